@@ -1,0 +1,1 @@
+# speed-versus-error harness: added with the benchmark

@@ -1,0 +1,1 @@
+# epivol and epivol-client

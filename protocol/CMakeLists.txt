@@ -1,0 +1,6 @@
+file(GLOB PROTOCOL_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+if(PROTOCOL_SOURCES)
+  add_library(epivol_protocol STATIC ${PROTOCOL_SOURCES})
+  target_include_directories(epivol_protocol PUBLIC include)
+  target_link_libraries(epivol_protocol PUBLIC nlohmann_json::nlohmann_json)
+endif()

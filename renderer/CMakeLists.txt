@@ -1,0 +1,21 @@
+# renderer/ is three libraries so that code without GL stays testable without a context:
+#   epivol_core   rail math, quilt layout, image I/O, metrics (pure CPU)
+#   epivol_scene  glTF loading and procedural scenes (pure CPU)
+#   epivol_renderer  the headless GL context, residency and pipelines (the only GL code)
+file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
+add_library(epivol_core STATIC ${CORE_SOURCES})
+target_include_directories(epivol_core PUBLIC include)
+target_include_directories(epivol_core PRIVATE /usr/include/stb)
+target_link_libraries(epivol_core PUBLIC glm::glm PRIVATE PkgConfig::STB OpenEXR::OpenEXR)
+
+file(GLOB SCENE_SOURCES CONFIGURE_DEPENDS src/scene/*.cpp)
+add_library(epivol_scene STATIC ${SCENE_SOURCES})
+target_include_directories(epivol_scene PUBLIC include PRIVATE src /usr/include/stb)
+target_link_libraries(epivol_scene PUBLIC epivol_core PRIVATE TinyGLTF::TinyGLTF tinygltf PkgConfig::STB
+                      nlohmann_json::nlohmann_json)
+
+file(GLOB GL_SOURCES CONFIGURE_DEPENDS src/gl/*.cpp src/pipelines/*.cpp src/*.cpp)
+add_library(epivol_renderer STATIC ${GL_SOURCES})
+target_include_directories(epivol_renderer PUBLIC include PRIVATE src)
+target_link_libraries(epivol_renderer PUBLIC epivol_scene epivol_core
+                      PRIVATE epivol_shaders PkgConfig::EPOXY spdlog::spdlog Threads::Threads)

@@ -1,0 +1,1 @@
+# epivold: added by the daemon work

@@ -1,0 +1,31 @@
+# Each test file is its own executable so one broken area never hides another:
+#   tests/unit/*_test.cpp     no GL, run anywhere
+#   tests/gl/*_GLTest.cpp     need a context (llvmpipe through EGL in CI), small images
+#   tests/e2e/*_e2e.cpp       the real daemon on loopback with separate client processes
+set(EPIVOL_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared CACHE PATH "shared/ with real scenes")
+set(EPIVOL_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/data)
+include(GoogleTest)
+
+function(epivol_add_test_dir dir pattern label)
+  file(GLOB files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/${pattern})
+  foreach(f ${files})
+    get_filename_component(name ${f} NAME_WE)
+    add_executable(${name} ${f})
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(${name} PRIVATE epivol_test_deps GTest::gtest_main GTest::gmock)
+    target_compile_definitions(${name} PRIVATE
+      EPIVOL_SHARED_DIR="${EPIVOL_SHARED_DIR}" EPIVOL_TEST_DATA="${EPIVOL_TEST_DATA}"
+      EPIVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin" EPIVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()
+
+add_library(epivol_test_deps INTERFACE)
+target_link_libraries(epivol_test_deps INTERFACE epivol_renderer epivol_scene epivol_core)
+if(TARGET epivol_protocol)
+  target_link_libraries(epivol_test_deps INTERFACE epivol_protocol)
+endif()
+
+epivol_add_test_dir(unit "*_test.cpp" unit)
+epivol_add_test_dir(gl "*_GLTest.cpp" gl)
+epivol_add_test_dir(e2e "*_e2e.cpp" e2e)
