@@ -1,5 +1,6 @@
 #pragma once
 // CPU images. Rows are stored top-down (row 0 is the top of the picture), as image files are.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -11,9 +12,9 @@ struct Image8 {
   int height = 0;
   std::vector<std::uint8_t> rgba;  // width * height * 4
 
-  std::uint8_t* pixel(int x, int y) { return rgba.data() + (static_cast<size_t>(y) * width + x) * 4; }
+  std::uint8_t* pixel(int x, int y) { return rgba.data() + (static_cast<std::size_t>(y) * width + x) * 4; }
   const std::uint8_t* pixel(int x, int y) const {
-    return rgba.data() + (static_cast<size_t>(y) * width + x) * 4;
+    return rgba.data() + (static_cast<std::size_t>(y) * width + x) * 4;
   }
 };
 
@@ -25,9 +26,9 @@ struct ImageF {
   std::vector<float> rgba;   // width * height * 4
   std::vector<float> depth;  // empty, or width * height
 
-  float* pixel(int x, int y) { return rgba.data() + (static_cast<size_t>(y) * width + x) * 4; }
+  float* pixel(int x, int y) { return rgba.data() + (static_cast<std::size_t>(y) * width + x) * 4; }
   const float* pixel(int x, int y) const {
-    return rgba.data() + (static_cast<size_t>(y) * width + x) * 4;
+    return rgba.data() + (static_cast<std::size_t>(y) * width + x) * 4;
   }
   bool hasDepth() const { return !depth.empty(); }
 };

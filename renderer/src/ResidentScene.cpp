@@ -1,0 +1,132 @@
+#include "ResidentScene.h"
+
+#include <algorithm>
+#include <cstddef>
+#include <string>
+
+#include "epivol/Error.h"
+
+namespace epivol {
+
+ResidentScene::ResidentScene(const SceneData& scene) {
+  if (scene.primitives.empty() || scene.instances.empty())
+    throw Error("scene '" + scene.name + "' has no geometry to make resident");
+  std::vector<GLint> baseVertex(scene.primitives.size());
+  std::vector<std::uint64_t> firstIndex(scene.primitives.size());
+  std::uint64_t nv = 0, ni = 0;
+  for (size_t i = 0; i < scene.primitives.size(); ++i) {
+    baseVertex[i] = static_cast<GLint>(nv);
+    firstIndex[i] = ni;
+    nv += scene.primitives[i].vertices.size();
+    ni += scene.primitives[i].indices.size();
+  }
+  if (nv > 0x7fffffffull) throw Error("scene '" + scene.name + "' has too many vertices");
+
+  glBindVertexArray(vao_.id());
+  glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(nv * sizeof(Vertex)), nullptr,
+               GL_STATIC_DRAW);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.id());
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
+               nullptr, GL_STATIC_DRAW);
+  for (size_t i = 0; i < scene.primitives.size(); ++i) {
+    const auto& p = scene.primitives[i];
+    glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
+                    static_cast<GLsizeiptr>(p.vertices.size() * sizeof(Vertex)),
+                    p.vertices.data());
+    glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
+                    static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
+                    static_cast<GLsizeiptr>(p.indices.size() * sizeof(std::uint32_t)),
+                    p.indices.data());
+  }
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, position)));
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, normal)));
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, uv)));
+  glBindVertexArray(0);
+
+  std::uint64_t textureBytes = 0;
+  for (const auto& t : scene.textures) {
+    gl::Texture tex;
+    glBindTexture(GL_TEXTURE_2D, tex.id());
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, t.width, t.height, 0, GL_RGBA,
+                 GL_UNSIGNED_BYTE, t.rgba.data());
+    glGenerateMipmap(GL_TEXTURE_2D);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    textureBytes += static_cast<std::uint64_t>(t.width) * t.height * 4 * 4 / 3;
+    textures_.push_back(std::move(tex));
+  }
+  const std::uint8_t whiteTexel[4] = {255, 255, 255, 255};
+  glBindTexture(GL_TEXTURE_2D, white_.id());
+  glTexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, 1, 1, 0, GL_RGBA, GL_UNSIGNED_BYTE, whiteTexel);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glBindTexture(GL_TEXTURE_2D, 0);
+
+  materials_ = scene.materials;
+  if (materials_.empty()) materials_.push_back(Material{});
+  for (const auto& inst : scene.instances) {
+    const auto& p = scene.primitives.at(static_cast<size_t>(inst.primitive));
+    draws_.push_back({static_cast<GLsizei>(p.indices.size()), firstIndex[inst.primitive],
+                      baseVertex[inst.primitive],
+                      std::clamp(p.material, 0, static_cast<int>(materials_.size()) - 1),
+                      inst.world});
+  }
+  // Group draws by material so state changes stay few.
+  std::stable_sort(draws_.begin(), draws_.end(),
+                   [](const Draw& a, const Draw& b) { return a.material < b.material; });
+
+  stats_.name = scene.name;
+  stats_.triangles = scene.triangleCount();
+  stats_.bounds = scene.worldBounds();
+  stats_.materials = static_cast<int>(materials_.size());
+  stats_.textures = static_cast<int>(scene.textures.size());
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes;
+}
+
+void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
+                         const glm::dvec3& railCenter, int instances) const {
+  glBindVertexArray(vao_.id());
+  glActiveTexture(GL_TEXTURE0);
+  program.set("uBaseColorTex", 0);
+  int boundMaterial = -1;
+  for (const auto& d : draws_) {
+    if (d.material != boundMaterial) {
+      const Material& m = materials_[static_cast<size_t>(d.material)];
+      const bool textured =
+          m.baseColorTexture >= 0 && m.baseColorTexture < static_cast<int>(textures_.size());
+      glBindTexture(GL_TEXTURE_2D, textured ? textures_[m.baseColorTexture].id() : white_.id());
+      program.set("uBaseColor", m.baseColor);
+      program.set("uAlphaCutoff", m.alphaMode == AlphaMode::Opaque ? -1.0f
+                                  : m.alphaMode == AlphaMode::Mask ? m.alphaCutoff
+                                                                   : 0.5f);
+      program.set("uSpecular", glm::vec4(m.specularColor, m.specularExponent));
+      if (m.doubleSided)
+        glDisable(GL_CULL_FACE);
+      else
+        glEnable(GL_CULL_FACE);
+      boundMaterial = d.material;
+    }
+    // Camera-relative in double: the rail centre is subtracted before anything becomes float.
+    glm::dmat4 world = d.world;
+    world[3] -= glm::dvec4(railCenter, 0.0);
+    const glm::dmat4 mv = viewRelative * world;
+    program.set("uModelView", glm::mat4(mv));
+    program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
+    glDrawElementsInstancedBaseVertex(
+        GL_TRIANGLES, d.count, GL_UNSIGNED_INT,
+        reinterpret_cast<void*>(d.firstIndex * sizeof(std::uint32_t)), instances, d.baseVertex);
+  }
+  glBindVertexArray(0);
+}
+
+}  // namespace epivol

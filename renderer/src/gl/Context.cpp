@@ -1,0 +1,164 @@
+#include "gl/Context.h"
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+#include "epivol/Error.h"
+
+namespace epivol::gl {
+namespace {
+
+void APIENTRY debugCallback(GLenum /*source*/, GLenum type, GLuint id, GLenum severity,
+                            GLsizei /*length*/, const GLchar* message, const void* /*user*/) {
+  if (severity == GL_DEBUG_SEVERITY_NOTIFICATION) {
+    spdlog::trace("GL [{}] {}", id, message);
+  } else if (type == GL_DEBUG_TYPE_ERROR || severity == GL_DEBUG_SEVERITY_HIGH) {
+    spdlog::error("GL [{}] {}", id, message);
+  } else {
+    spdlog::debug("GL [{}] {}", id, message);
+  }
+}
+
+std::string glString(GLenum name) {
+  const auto* s = reinterpret_cast<const char*>(glGetString(name));
+  return s ? s : "";
+}
+
+bool hasGlExtension(const char* name) {
+  GLint n = 0;
+  glGetIntegerv(GL_NUM_EXTENSIONS, &n);
+  for (GLint i = 0; i < n; ++i) {
+    const auto* e = reinterpret_cast<const char*>(glGetStringi(GL_EXTENSIONS, i));
+    if (e && std::string(e) == name) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::string& why) {
+  if (display == EGL_NO_DISPLAY) {
+    why += platform + ": no display; ";
+    return false;
+  }
+  EGLint major = 0, minor = 0;
+  if (!eglInitialize(display, &major, &minor)) {
+    why += platform + ": eglInitialize failed (0x" + std::to_string(eglGetError()) + "); ";
+    return false;
+  }
+  if (!eglBindAPI(EGL_OPENGL_API)) {
+    why += platform + ": no desktop OpenGL API; ";
+    eglTerminate(display);
+    return false;
+  }
+  const EGLint configAttribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
+  EGLConfig config = nullptr;
+  EGLint numConfigs = 0;
+  eglChooseConfig(display, configAttribs, &config, 1, &numConfigs);
+  if (numConfigs < 1) {
+    if (!epoxy_has_egl_extension(display, "EGL_KHR_no_config_context")) {
+      why += platform + ": no OpenGL config; ";
+      eglTerminate(display);
+      return false;
+    }
+    config = EGL_NO_CONFIG_KHR;
+  }
+  std::vector<EGLint> ctxAttribs = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 3,
+                                    EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                                    EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT};
+  ctxAttribs.push_back(EGL_NONE);
+  EGLContext ctx = eglCreateContext(display, config, EGL_NO_CONTEXT, ctxAttribs.data());
+  if (ctx == EGL_NO_CONTEXT) {
+    why += platform + ": no OpenGL 4.3 core context (EGL error 0x" +
+           std::to_string(eglGetError()) + "); ";
+    eglTerminate(display);
+    return false;
+  }
+  if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx)) {
+    why += platform + ": surfaceless eglMakeCurrent failed; ";
+    eglDestroyContext(display, ctx);
+    eglTerminate(display);
+    return false;
+  }
+  display_ = display;
+  context_ = ctx;
+  info_.platform = platform;
+  return true;
+}
+
+Context::Context(bool debugOutput) {
+  std::string why;
+  bool ok = false;
+  if (epoxy_has_egl_extension(EGL_NO_DISPLAY, "EGL_EXT_device_enumeration") &&
+      epoxy_has_egl_extension(EGL_NO_DISPLAY, "EGL_EXT_platform_device")) {
+    EGLint count = 0;
+    eglQueryDevicesEXT(0, nullptr, &count);
+    std::vector<EGLDeviceEXT> devices(static_cast<size_t>(std::max(count, 0)));
+    if (count > 0) eglQueryDevicesEXT(count, devices.data(), &count);
+    // EPIVOL_EGL_DEVICE picks one device; otherwise hardware devices are tried before Mesa's
+    // software device, so a GPU wins where there is one.
+    std::vector<EGLDeviceEXT> order;
+    if (const char* pick = std::getenv("EPIVOL_EGL_DEVICE"); pick && *pick) {
+      const int i = std::atoi(pick);
+      if (i >= 0 && i < count) order.push_back(devices[i]);
+    } else {
+      std::vector<EGLDeviceEXT> software;
+      for (EGLDeviceEXT d : devices) {
+        const char* ext = eglQueryDeviceStringEXT(d, EGL_EXTENSIONS);
+        const bool isSoftware = ext && std::string(ext).find("EGL_MESA_device_software") !=
+                                           std::string::npos;
+        (isSoftware ? software : order).push_back(d);
+      }
+      order.insert(order.end(), software.begin(), software.end());
+    }
+    for (size_t i = 0; i < order.size() && !ok; ++i)
+      ok = tryDisplay(eglGetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, order[i], nullptr),
+                      "device", why);
+  } else {
+    why += "device: EGL_EXT_device_enumeration/EGL_EXT_platform_device missing; ";
+  }
+  if (!ok && epoxy_has_egl_extension(EGL_NO_DISPLAY, "EGL_MESA_platform_surfaceless")) {
+    ok = tryDisplay(eglGetPlatformDisplayEXT(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY,
+                                             nullptr),
+                    "surfaceless", why);
+  } else if (!ok) {
+    why += "surfaceless: EGL_MESA_platform_surfaceless missing; ";
+  }
+  if (!ok)
+    throw Error("no headless OpenGL 4.3 core context: " + why +
+                "install libegl-mesa0 and libgl1-mesa-dri (Mesa llvmpipe) or a GPU driver with EGL");
+
+  info_.vendor = glString(GL_VENDOR);
+  info_.renderer = glString(GL_RENDERER);
+  info_.version = glString(GL_VERSION);
+  GLint major = 0, minor = 0;
+  glGetIntegerv(GL_MAJOR_VERSION, &major);
+  glGetIntegerv(GL_MINOR_VERSION, &minor);
+  if (major * 10 + minor < 43)
+    throw Error("OpenGL 4.3 core is required; the context is " + std::to_string(major) + "." +
+                std::to_string(minor) + " (" + info_.renderer + ")");
+
+  if (debugOutput) {
+    glEnable(GL_DEBUG_OUTPUT);
+    glDebugMessageCallback(debugCallback, nullptr);
+  }
+  caps_.clipControl = major * 10 + minor >= 45 || hasGlExtension("GL_ARB_clip_control");
+  glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &caps_.maxArrayLayers);
+  glGetIntegerv(GL_MAX_FRAMEBUFFER_LAYERS, &caps_.maxFramebufferLayers);
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &caps_.maxTextureSize);
+  spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,
+               info_.version, info_.vendor);
+}
+
+Context::~Context() {
+  if (display_ != EGL_NO_DISPLAY) {
+    eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
+    if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
+    eglTerminate(display_);
+  }
+}
+
+}  // namespace epivol::gl

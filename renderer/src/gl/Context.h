@@ -1,0 +1,37 @@
+#pragma once
+// A headless OpenGL 4.3+ core context: EGL's device platform first (every GPU and Mesa's
+// software device), EGL_MESA_platform_surfaceless as the fallback. No window, no surface.
+#include <string>
+
+#include "epivol/Renderer.h"
+#include "gl/Gl.h"
+
+namespace epivol::gl {
+
+struct Capabilities {
+  bool clipControl = false;  // glClipControl: reversed-Z with a [0, 1] depth range
+  bool timerQuery = true;
+  int maxArrayLayers = 0;
+  int maxFramebufferLayers = 0;
+  int maxTextureSize = 0;
+};
+
+class Context {
+ public:
+  explicit Context(bool debugOutput);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  const ContextInfo& info() const { return info_; }
+  const Capabilities& caps() const { return caps_; }
+
+ private:
+  bool tryDisplay(EGLDisplay display, const std::string& platform, std::string& why);
+  EGLDisplay display_ = EGL_NO_DISPLAY;
+  EGLContext context_ = EGL_NO_CONTEXT;
+  ContextInfo info_;
+  Capabilities caps_;
+};
+
+}  // namespace epivol::gl

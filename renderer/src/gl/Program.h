@@ -1,0 +1,50 @@
+#pragma once
+// Shader programs built from the embedded GLSL files. A variant is the same files with extra
+// #defines prepended; `#include "file.glsl"` lines are expanded from the same embedded set.
+#include <map>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "gl/Objects.h"
+
+namespace epivol::gl {
+
+struct ShaderStage {
+  GLenum type;       // GL_VERTEX_SHADER, ...
+  std::string file;  // name in shaders/, e.g. "gbuffer.vert.glsl"
+};
+
+struct ProgramDesc {
+  std::vector<ShaderStage> stages;
+  std::vector<std::string> defines;           // "NAME" or "NAME VALUE"
+  std::vector<std::string> feedbackVaryings;  // transform feedback outputs, interleaved
+};
+
+class Program {
+ public:
+  // Compiles and links; throws epivol::Error with the file names and the GL info log.
+  explicit Program(const ProgramDesc& desc);
+  void use() const { glUseProgram(program_.id()); }
+  GLint uniform(const char* name) const;  // -1 when absent (optimised away)
+
+  void set(const char* name, int v) const;
+  void set(const char* name, float v) const;
+  void set(const char* name, const glm::vec2& v) const;
+  void set(const char* name, const glm::vec3& v) const;
+  void set(const char* name, const glm::vec4& v) const;
+  void set(const char* name, const glm::ivec2& v) const;
+  void set(const char* name, const glm::mat3& v) const;
+  void set(const char* name, const glm::mat4& v) const;
+
+ private:
+  ProgramObject program_;
+  mutable std::map<std::string, GLint, std::less<>> uniforms_;
+};
+
+// Expands `#include "name"` lines (one level deep is enough for our files, but nesting works)
+// and inserts the defines after the #version line. Exposed for tests.
+std::string preprocessShader(const std::string& file, const std::vector<std::string>& defines);
+
+}  // namespace epivol::gl

@@ -1,0 +1,57 @@
+#include "pipelines/Pipeline.h"
+
+#include "epivol/Error.h"
+
+namespace epivol {
+
+glm::mat4 FrameInputs::projection(int /*view*/) const {
+  // The NDC shift of off-axis views is added in the shaders (clip.x += shift * clip.w), so all
+  // views share this matrix.
+  glm::dmat4 p = rail.projection(0, depth.reversed);
+  p[2][0] = 0.0;
+  return glm::mat4(p);
+}
+
+void FrameInputs::setShading(const gl::Program& program) const {
+  const glm::dvec3 l = glm::dmat3(rail.viewRelative()) * lighting.towardLightWorld;
+  program.set("uLightDir", glm::vec3(glm::normalize(l)));
+  program.set("uLightColor", lighting.color);
+  program.set("uAmbient", lighting.ambient);
+  program.set("uProj", projection(0));
+}
+
+void FrameInputs::drawFullscreen() const {
+  glBindVertexArray(emptyVao.id());
+  glDrawArrays(GL_TRIANGLES, 0, 3);
+}
+
+const gl::Program& ProgramCache::get(const gl::ProgramDesc& desc) {
+  std::string key;
+  for (const auto& s : desc.stages) key += s.file + "|";
+  for (const auto& d : desc.defines) key += "#" + d;
+  for (const auto& v : desc.feedbackVaryings) key += "@" + v;
+  auto& slot = programs_[key];
+  if (!slot) slot = std::make_unique<gl::Program>(desc);
+  return *slot;
+}
+
+gl::Texture makeTexture2D(GLenum format, int width, int height) {
+  gl::Texture t;
+  glBindTexture(GL_TEXTURE_2D, t.id());
+  glTexStorage2D(GL_TEXTURE_2D, 1, format, width, height);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+  glBindTexture(GL_TEXTURE_2D, 0);
+  return t;
+}
+
+void checkFramebuffer(const char* what) {
+  const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+  if (status != GL_FRAMEBUFFER_COMPLETE)
+    throw Error(std::string(what) + ": framebuffer incomplete (status 0x" +
+                std::to_string(status) + ")");
+}
+
+}  // namespace epivol

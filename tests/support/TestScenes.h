@@ -1,0 +1,81 @@
+#pragma once
+// Small scenes built in code for GL tests: their geometry is known exactly, so a test can
+// predict where each piece must land in every view.
+#include <cmath>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "epivol/CameraRail.h"
+#include "epivol/Image.h"
+#include "epivol/Scene.h"
+
+namespace epivol::test {
+
+// An axis-aligned quad facing +z (towards a camera on the +z side), centred at `center`,
+// as its own primitive and instance (the instance carries the translation, in double).
+inline void addQuad(SceneData& s, const glm::dvec3& center, double halfW, double halfH,
+                    int material = 0) {
+  Primitive p;
+  const float w = static_cast<float>(halfW), h = static_cast<float>(halfH);
+  p.vertices = {{{-w, -h, 0}, {0, 0, 1}, {0, 0}},
+                {{w, -h, 0}, {0, 0, 1}, {1, 0}},
+                {{w, h, 0}, {0, 0, 1}, {1, 1}},
+                {{-w, h, 0}, {0, 0, 1}, {0, 1}}};
+  p.indices = {0, 1, 2, 0, 2, 3};
+  p.material = material;
+  p.boundsMin = {-w, -h, 0};
+  p.boundsMax = {w, h, 0};
+  s.primitives.push_back(std::move(p));
+  Instance inst;
+  inst.primitive = static_cast<int>(s.primitives.size()) - 1;
+  inst.world = glm::translate(glm::dmat4(1.0), center);
+  s.instances.push_back(inst);
+}
+
+// An axis-aligned box (outward normals, CCW from outside).
+inline void addBox(SceneData& s, const glm::dvec3& center, const glm::dvec3& half, int material = 0) {
+  Primitive p;
+  const glm::vec3 h(half);
+  const glm::vec3 n[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (const auto& nn : n) {
+    const glm::vec3 a = std::abs(nn.y) > 0.5f ? glm::vec3(1, 0, 0) : glm::vec3(0, 1, 0);
+    const glm::vec3 u = glm::cross(a, nn), v = glm::cross(nn, u);
+    const auto base = static_cast<std::uint32_t>(p.vertices.size());
+    const glm::vec2 uvs[4] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    const float su[4] = {-1, 1, 1, -1}, sv[4] = {-1, -1, 1, 1};
+    for (int k = 0; k < 4; ++k) p.vertices.push_back({(nn + su[k] * u + sv[k] * v) * h, nn, uvs[k]});
+    p.indices.insert(p.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+  }
+  p.material = material;
+  p.boundsMin = -h;
+  p.boundsMax = h;
+  s.primitives.push_back(std::move(p));
+  Instance inst;
+  inst.primitive = static_cast<int>(s.primitives.size()) - 1;
+  inst.world = glm::translate(glm::dmat4(1.0), center);
+  s.instances.push_back(inst);
+}
+
+inline Material flatMaterial(const glm::vec3& colour) {
+  Material m;
+  m.baseColor = glm::vec4(colour, 1.0f);
+  m.doubleSided = true;
+  return m;
+}
+
+// Centroid of pixels whose alpha is above 0.5 (coverage), or (-1, -1) when none.
+// Rows [y0, y1) only, when given.
+inline glm::dvec2 coverageCentroid(const ImageF& img, int y0 = 0, int y1 = -1) {
+  if (y1 < 0) y1 = img.height;
+  double sx = 0, sy = 0, n = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = 0; x < img.width; ++x)
+      if (img.pixel(x, y)[3] > 0.5f) {
+        sx += x + 0.5;
+        sy += y + 0.5;
+        n += 1;
+      }
+  return n > 0 ? glm::dvec2(sx / n, sy / n) : glm::dvec2(-1);
+}
+
+}  // namespace epivol::test
