@@ -15,8 +15,10 @@
 #include <spdlog/spdlog.h>
 
 #include "CliOptions.h"
+#include "Evaluation.h"
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
+#include "epivol/Metrics.h"
 #include "epivol/Quilt.h"
 #include "epivol/Renderer.h"
 #include "epivol/Scene.h"
@@ -37,16 +39,10 @@ struct RenderArgs {
   bool depth = false;
   int maxLayers = 10;
   std::string quilt, viewsOut, report;
+  std::string reference, errorMaps;
   int frames = 1;
   bool quiet = false;
 };
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 // A one-line progress bar on stderr, only when stderr is a terminal.
 class Progress {
@@ -68,12 +64,6 @@ class Progress {
   int total_;
   bool enabled_;
 };
-
-json statsJson(const std::vector<double>& v) {
-  return {{"median", median(v)},
-          {"min", v.empty() ? 0 : *std::min_element(v.begin(), v.end())},
-          {"max", v.empty() ? 0 : *std::max_element(v.begin(), v.end())}};
-}
 
 int runRender(const RenderArgs& a) {
   const glm::ivec2 size = cli::parseSize("--size", a.view.size);
@@ -117,18 +107,24 @@ int runRender(const RenderArgs& a) {
                  sstats.triangles, n, size.x, size.y, a.pipeline, renderer.info().renderer);
 
   // One warm-up frame (program compilation, allocation), then the timed frames.
+  std::optional<Pipeline> reference;
+  if (!a.reference.empty()) {
+    reference = parsePipeline(a.reference);
+    if (!reference || isEpipolar(*reference))
+      throw Error("--reference: '" + a.reference + "' is not a reference pipeline (deferred, multiview)");
+  }
+  if (!a.errorMaps.empty() && !reference) throw Error("--error-maps needs --reference");
+  bench::TimedRun run;
   renderer.renderFrame(sceneId, rail, opt);
-  std::vector<double> cpu, gpu;
-  std::map<std::string, std::vector<double>> stages;
-  FrameStats last;
   Progress progress("rendering", a.frames, !a.quiet && a.frames > 1);
   for (int f = 0; f < a.frames; ++f) {
-    last = renderer.renderFrame(sceneId, rail, opt);
-    cpu.push_back(last.cpuMs);
-    gpu.push_back(last.gpuMs);
-    for (const auto& [name, ms] : last.stagesMs) stages[name].push_back(ms);
+    run.add(renderer.renderFrame(sceneId, rail, opt));
     progress.step(f + 1);
   }
+  const FrameStats& last = run.last;
+  const auto& cpu = run.cpuMs;
+  const auto& gpu = run.gpuMs;
+  const auto& stages = run.stagesMs;
 
   if (!quiltPath.empty()) {
     const fs::path out = withQuiltSuffix(quiltPath, layout);
@@ -148,9 +144,36 @@ int runRender(const RenderArgs& a) {
     if (!a.quiet) spdlog::info("wrote {} views to {}", n, a.viewsOut);
   }
 
-  const double frameMedian = median(cpu);
+  // The reference renders after every output of the pipeline under test has been read back.
+  json referenceJson, qualityJson;
+  if (reference) {
+    const std::vector<Image8> tested = bench::readViews8(renderer, n);
+    RenderOptions refOpt = opt;
+    refOpt.pipeline = *reference;
+    bench::TimedRun refRun;
+    bench::timeFrames(renderer, sceneId, rail, refOpt, a.frames, refRun);
+    const std::vector<Image8> ref = bench::readViews8(renderer, n);
+    const bench::QualityReport q = bench::evaluate(tested, ref);
+    referenceJson = {{"pipeline", a.reference}, {"frame_ms", bench::statsJson(refRun.cpuMs)},
+                     {"gpu_ms", bench::statsJson(refRun.gpuMs)}};
+    qualityJson = bench::qualityJson(q);
+    std::printf("quality vs %s: PSNR mean %.2f dB (min %.2f), SSIM mean %.4f (min %.4f), "
+                "PSNR-HVS-M mean %.2f dB, holes %.3f %%; reference %.2f ms per frame\n",
+                a.reference.c_str(), q.psnr.mean, q.psnr.min, q.ssim.mean, q.ssim.min,
+                q.psnrHvsM.mean, 100.0 * q.holes.mean, bench::median(refRun.cpuMs));
+    if (!a.errorMaps.empty()) {
+      fs::create_directories(a.errorMaps);
+      for (int v = 0; v < n; ++v) {
+        char name[32];
+        std::snprintf(name, sizeof name, "error_%03d.png", v);
+        writeFileAtomic(fs::path(a.errorMaps) / name, encodePng(absoluteErrorMap(tested[v], ref[v], 4.0)));
+      }
+    }
+  }
+
+  const double frameMedian = bench::median(cpu);
   std::printf("%s: %d views of %dx%d in %.2f ms per frame (median of %d; GPU %.2f ms; %.3f ms per view)\n",
-              a.pipeline.c_str(), n, size.x, size.y, frameMedian, a.frames, median(gpu),
+              a.pipeline.c_str(), n, size.x, size.y, frameMedian, a.frames, bench::median(gpu),
               frameMedian / n);
 
   if (!a.report.empty()) {
@@ -163,10 +186,10 @@ int runRender(const RenderArgs& a) {
     r["gl_renderer"] = renderer.info().renderer;
     r["gl_platform"] = renderer.info().platform;
     r["frames"] = a.frames;
-    r["frame_ms"] = statsJson(cpu);
-    r["gpu_ms"] = statsJson(gpu);
+    r["frame_ms"] = bench::statsJson(cpu);
+    r["gpu_ms"] = bench::statsJson(gpu);
     json st = json::object();
-    for (const auto& [name, v] : stages) st[name] = median(v);
+    for (const auto& [name, v] : stages) st[name] = bench::median(v);
     r["stages_ms"] = st;
     json mem = json::object();
     for (const auto& [k, v] : last.memoryBytes) mem[k] = v;
@@ -175,6 +198,10 @@ int runRender(const RenderArgs& a) {
     for (const auto& [k, v] : last.counters) counters[k] = v;
     r["counters"] = counters;
     r["setup_ms"] = setupMs;
+    if (reference) {
+      r["reference"] = referenceJson;
+      r["quality"] = qualityJson;
+    }
     const auto& p = rail.params();
     r["rail"] = {{"center", {p.center.x, p.center.y, p.center.z}},
                  {"target", {p.target.x, p.target.y, p.target.z}},
@@ -236,6 +263,10 @@ int main(int argc, char** argv) {
   render->add_option("--views-out", ra.viewsOut, "Folder for view_000.png ... (view 0 leftmost)");
   render->add_option("--frames", ra.frames, "Timed frames after one warm-up; timings are medians (default 1)");
   render->add_option("--report", ra.report, "Write a JSON report of timings, memory and settings");
+  render->add_option("--reference", ra.reference,
+                     "Also render with this brute-force pipeline (deferred or multiview) and report "
+                     "PSNR, SSIM, PSNR-HVS-M and MSE per view against it");
+  render->add_option("--error-maps", ra.errorMaps, "With --reference: write |test - reference| x4 per view here");
   render->add_flag("--quiet", ra.quiet, "Print only the timing line");
 
   std::string infoScene = "builtin:atrium";

@@ -57,9 +57,8 @@ struct Renderer::Impl {
       switch (p) {
         case Pipeline::Deferred: slot = makeDeferredPipeline(programs); break;
         case Pipeline::Multiview: slot = makeMultiviewPipeline(programs); break;
-        case Pipeline::Center:
-        case Pipeline::Dual:
-          throw Error("pipeline '" + std::string(pipelineName(p)) + "' is not available yet");
+        case Pipeline::Center: slot = makeEpipolarPipeline(programs, false); break;
+        case Pipeline::Dual: slot = makeEpipolarPipeline(programs, true); break;
       }
     }
     return *slot;

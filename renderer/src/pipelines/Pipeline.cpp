@@ -25,6 +25,11 @@ void FrameInputs::drawFullscreen() const {
   glDrawArrays(GL_TRIANGLES, 0, 3);
 }
 
+void FrameInputs::drawPoints(GLsizei count) const {
+  glBindVertexArray(emptyVao.id());
+  glDrawArrays(GL_POINTS, 0, count);
+}
+
 const gl::Program& ProgramCache::get(const gl::ProgramDesc& desc) {
   std::string key;
   for (const auto& s : desc.stages) key += s.file + "|";

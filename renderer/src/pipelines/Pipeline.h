@@ -48,6 +48,7 @@ struct FrameInputs {
   // Sets uLightDir/uLightColor/uAmbient/uProj on a program that includes common.glsl.
   void setShading(const gl::Program& program) const;
   void drawFullscreen() const;
+  void drawPoints(GLsizei count) const;  // attribute-less points (gl_VertexID only)
 };
 
 // Programs compiled once per context and variant.
@@ -68,6 +69,8 @@ class PipelineImpl {
 
 std::unique_ptr<PipelineImpl> makeDeferredPipeline(ProgramCache& programs);
 std::unique_ptr<PipelineImpl> makeMultiviewPipeline(ProgramCache& programs);
+// center (one source camera at the rail centre) or dual (the two end cameras).
+std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, bool dual);
 
 // Small helpers shared by the pipelines.
 gl::Texture makeTexture2D(GLenum format, int width, int height);
