@@ -32,7 +32,7 @@ namespace {
 struct RenderArgs {
   std::string scene = "builtin:atrium";
   int detail = 1;
-  std::string pipeline = "deferred";
+  std::string pipeline = "dual";
   cli::RailFlags rail;
   cli::ViewFlags view;
   std::string ssao = "off", specular = "off", depthOffset = "on";
@@ -249,7 +249,7 @@ int main(int argc, char** argv) {
   auto* render = app.add_subcommand("render", "Render all views of a camera rail (the default command)");
   render->add_option("--scene", ra.scene, "Scene: a .gltf/.glb path, or builtin:atrium (default), builtin:cube");
   render->add_option("--detail", ra.detail, "Detail level of builtin scenes, 0..4 (default 1)");
-  render->add_option("--pipeline", ra.pipeline, "deferred (default), multiview, center, dual");
+  render->add_option("--pipeline", ra.pipeline, "dual (default: epipolar from the two end cameras), center, deferred, multiview");
   cli::addRailFlags(*render, ra.rail);
   cli::addViewFlags(*render, ra.view);
   render->add_option("--ssao", ra.ssao, "Screen-space ambient occlusion on|off (default off)");
