@@ -110,13 +110,15 @@ TEST(QuiltLayoutTest, DefaultGrids) {
   EXPECT_EQ(grid(66), "11x6");
   EXPECT_EQ(grid(49), "7x7");
   EXPECT_EQ(grid(1), "1x1");
-  // The fallback rule: fewest empty tiles, then most square, with cols >= rows.
+  // The fallback rule: rows <= cols <= 2 rows, fewest empty tiles, then most square.
   EXPECT_EQ(grid(12), "4x3");
-  EXPECT_EQ(grid(10), "5x2");  // 5x2 is full; the squarer 4x3 would leave 2 tiles empty
+  EXPECT_EQ(grid(10), "4x3");  // 5x2 would be full but is a strip
   EXPECT_EQ(grid(9), "3x3");
   EXPECT_EQ(grid(100), "10x10");
   EXPECT_EQ(grid(32), "8x4");
-  EXPECT_EQ(grid(7), "7x1");  // a prime fills only a single row
+  EXPECT_EQ(grid(47), "8x6");  // a prime still gets a near-square grid
+  EXPECT_EQ(grid(7), "4x2");
+  EXPECT_EQ(grid(3), "2x2");
   EXPECT_EQ(grid(2), "2x1");
   EXPECT_NE(errorOf([] { epivol::defaultQuiltGrid(0); }).find("0"), std::string::npos);
 }

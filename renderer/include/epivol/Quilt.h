@@ -33,7 +33,8 @@ struct QuiltLayout {
 };
 
 // The grid Looking Glass tools use for common view counts (48 -> 8x6, 45 -> 5x9, 72 -> 8x9,
-// 66 -> 11x6, 49 -> 7x7); otherwise the most square grid with cols >= rows that holds all views.
+// 66 -> 11x6, 49 -> 7x7); otherwise, among grids with rows <= cols <= 2 rows that hold all
+// views, the one with the fewest empty tiles, then the most square (see Quilt.cpp).
 QuiltGrid defaultQuiltGrid(int views);
 
 // Throws epivol::Error if the grid cannot hold the views or sizes are not positive.

@@ -49,16 +49,17 @@ QuiltGrid defaultQuiltGrid(int views) {
   for (const Preset& p : kPresets)
     if (p.views == views) return p.grid;
 
-  // Other counts: among grids with cols >= rows that hold every view, the fewest empty tiles
-  // wins (they cost texture memory and display nothing), then the smallest cols - rows (the
-  // most square). For a given row count the fewest columns is ceil(views / rows), so only row
-  // counts need searching. A prime count thus gets a single row (its only full grid).
-  QuiltGrid best{views, 1};
+  // Other counts: among grids with rows <= cols <= 2 rows that hold every view (a long strip
+  // of tiles wastes the square-ish texture displays expect), the fewest empty tiles wins, then
+  // the most square. For a row count the fewest columns is ceil(views / rows). So 47 -> 8x6,
+  // 32 -> 8x4, 10 -> 4x3, 13 -> 5x3, 3 -> 2x2, 2 -> 2x1.
+  QuiltGrid best{0, 0};
   auto emptyTiles = [views](QuiltGrid g) { return std::int64_t{g.cols} * g.rows - views; };
-  for (int rows = 2;; ++rows) {
+  for (int rows = 1;; ++rows) {
     const QuiltGrid g{views / rows + (views % rows != 0), rows};
     if (g.cols < g.rows) break;
-    if (emptyTiles(g) < emptyTiles(best) ||
+    if (g.cols > 2 * g.rows) continue;
+    if (best.rows == 0 || emptyTiles(g) < emptyTiles(best) ||
         (emptyTiles(g) == emptyTiles(best) && g.cols - g.rows < best.cols - best.rows))
       best = g;
   }
