@@ -1,0 +1,53 @@
+#include "epivol/protocol/Messages.h"
+
+#include <stdexcept>
+
+#include "Wire.h"
+
+namespace epivol::protocol {
+namespace {
+
+template <class Enum>
+std::string_view nameOf(std::span<const detail::NameEntry<Enum>> table, Enum value) {
+  for (const auto& entry : table) {
+    if (entry.value == value) return entry.name;
+  }
+  throw std::invalid_argument("wireName: enum value " + std::to_string(static_cast<int>(value)) +
+                              " has no wire name");
+}
+
+}  // namespace
+
+std::string_view wireName(Pipeline value) {
+  return nameOf<Pipeline>(detail::kPipelineNames, value);
+}
+std::string_view wireName(OutputKind value) {
+  return nameOf<OutputKind>(detail::kOutputKindNames, value);
+}
+std::string_view wireName(ImageFormat value) {
+  return nameOf<ImageFormat>(detail::kImageFormatNames, value);
+}
+std::optional<Pipeline> parsePipeline(std::string_view name) {
+  return detail::findByName<Pipeline>(detail::kPipelineNames, name);
+}
+std::optional<OutputKind> parseOutputKind(std::string_view name) {
+  return detail::findByName<OutputKind>(detail::kOutputKindNames, name);
+}
+std::optional<ImageFormat> parseImageFormat(std::string_view name) {
+  return detail::findByName<ImageFormat>(detail::kImageFormatNames, name);
+}
+
+std::string_view messageType(const Request& request) {
+  return std::visit([](const auto& message) { return message.kType; }, request);
+}
+
+std::string_view messageType(const Reply& reply) {
+  return std::visit([](const auto& message) { return message.kType; }, reply);
+}
+
+bool isFinal(const Reply& reply) {
+  return !std::holds_alternative<AcceptedReply>(reply) &&
+         !std::holds_alternative<SliceReply>(reply) && !std::holds_alternative<QuiltReply>(reply);
+}
+
+}  // namespace epivol::protocol

@@ -1,0 +1,271 @@
+// Requests: read strictly (unknown fields are errors, so a client's typo or a feature this server
+// lacks is reported rather than silently ignored) and written by encodeRequest.
+#include <algorithm>
+#include <cctype>
+#include <stdexcept>
+
+#include "Wire.h"
+
+namespace epivol::protocol {
+namespace {
+
+using namespace detail;
+
+constexpr std::string_view kGlbFormat = "glb";  // the one upload format
+
+// The decoder only refuses paths that are obviously not below the scene root; the server still
+// resolves the path (symlinks included) and checks that it stays inside the root.
+std::string asScenePath(const Field& field) {
+  std::string path = asName(field, kMaxPathChars);
+  const bool absolute = path[0] == '/' || path[0] == '\\' ||
+                        (path.size() >= 2 && std::isalpha(static_cast<unsigned char>(path[0])) &&
+                         path[1] == ':');
+  if (absolute) fail(ErrorCode::Forbidden, field.path + " must be relative to the scene root");
+  std::size_t begin = 0;
+  while (begin <= path.size()) {
+    const std::size_t end = std::min(path.find_first_of("/\\", begin), path.size());
+    if (path.compare(begin, end - begin, "..") == 0) {
+      fail(ErrorCode::Forbidden, field.path + " must not contain \"..\"");
+    }
+    begin = end + 1;
+  }
+  return path;
+}
+
+double asPositive(const Field& field) {
+  const double value = asNumber(field);
+  if (!(value > 0)) badField(field, "a number greater than 0");
+  return value;
+}
+
+RailSpec readRail(ObjectReader rail) {
+  RailSpec out;
+  const auto center = rail.find("center");
+  const auto target = rail.find("target");
+  if (center.has_value() != target.has_value()) {
+    fail(ErrorCode::BadRequest, rail.path("center") + " and " + rail.path("target") +
+                                    " go together: give both or neither");
+  }
+  if (center) {
+    out.center = asVec3(*center);
+    out.target = asVec3(*target);
+  }
+  if (const auto up = rail.find("up")) out.up = asVec3(*up);
+  if (const auto baseline = rail.find("baseline")) {
+    out.baseline = asNumber(*baseline);
+    if (*out.baseline < 0) badField(*baseline, "a number >= 0");
+  }
+  out.views = static_cast<int>(asInteger(rail.value("views"), 1, kIntMax));
+  if (const auto fov = rail.find("fov_deg")) {
+    out.fovDeg = asNumber(*fov);
+    if (!(out.fovDeg > 0 && out.fovDeg < 180)) badField(*fov, "a number in (0, 180)");
+  }
+  if (const auto focus = rail.find("focus")) out.focus = asPositive(*focus);
+  if (const auto nearPlane = rail.find("near")) out.nearPlane = asPositive(*nearPlane);
+  if (const auto farPlane = rail.find("far")) {
+    out.farPlane = asPositive(*farPlane);
+    if (out.nearPlane && !(*out.farPlane > *out.nearPlane)) {
+      badField(*farPlane, "greater than " + rail.path("near"));
+    }
+  }
+  rail.rejectUnread();
+  return out;
+}
+
+OutputSpec readOutput(ObjectReader output, int views) {
+  OutputSpec out;
+  out.kind = asEnum<OutputKind>(output.value("kind"), kOutputKindNames);
+  out.format = asEnum<ImageFormat>(output.value("format"), kImageFormatNames);
+  if (const auto grid = output.find("grid")) {
+    if (out.kind != OutputKind::Quilt) {
+      fail(ErrorCode::BadRequest, grid->path + " is only for kind quilt");
+    }
+    const auto colsRows = asIntegers(*grid, 2, 1, kIntMax);
+    if (colsRows[0] * colsRows[1] < views) {
+      fail(ErrorCode::BadRequest, grid->path + " " + std::to_string(colsRows[0]) + "x" +
+                                      std::to_string(colsRows[1]) + " holds fewer tiles than " +
+                                      std::to_string(views) + " views");
+    }
+    out.grid = Grid{static_cast<int>(colsRows[0]), static_cast<int>(colsRows[1])};
+  }
+  output.rejectUnread();
+  return out;
+}
+
+// The server's limits, checked once the request is well formed so that BAD_REQUEST (fix your
+// request) wins over TOO_LARGE (ask for less).
+void checkLimits(const RenderRequest& request, const Limits& limits) {
+  const std::uint64_t pixels = static_cast<std::uint64_t>(request.width) * request.height;
+  if (pixels > limits.maxPixels) fail(tooLargeError("size", pixels, limits.maxPixels, "pixels"));
+  const auto views = static_cast<std::uint64_t>(request.rail.views);
+  if (views > limits.maxViews) fail(tooLargeError("rail.views", views, limits.maxViews, "views"));
+  if (const std::uint64_t volume = saturatingMul(views, pixels); volume > limits.maxVolumePixels) {
+    fail(tooLargeError("view volume", volume, limits.maxVolumePixels, "pixels"));
+  }
+  if (const auto& grid = request.output.grid) {
+    const std::uint64_t quilt =
+        saturatingMul(static_cast<std::uint64_t>(grid->cols) * grid->rows, pixels);
+    if (quilt > limits.maxVolumePixels) {
+      fail(tooLargeError("quilt", quilt, limits.maxVolumePixels, "pixels"));
+    }
+  }
+}
+
+// ---- Bodies, one reader and one writer per request type ------------------------------------
+
+template <class Empty>
+  requires std::is_empty_v<Empty>
+Empty read(ObjectReader&, std::type_identity<Empty>, const Limits&) {
+  return {};
+}
+
+LoadSceneRequest read(ObjectReader& header, std::type_identity<LoadSceneRequest>, const Limits&) {
+  LoadSceneRequest out;
+  out.name = asName(header.value("name"), kMaxNameChars);
+  const bool hasPath = header.has("path");
+  const bool hasBuiltin = header.has("builtin");
+  const bool hasFormat = header.has("format");
+  if (hasPath + hasBuiltin + hasFormat != 1) {
+    fail(ErrorCode::BadRequest, "load_scene takes exactly one of path, builtin, format");
+  }
+  if (header.has("detail") && !hasBuiltin) {
+    fail(ErrorCode::BadRequest, "detail is only for builtin scenes");
+  }
+  if (hasPath) {
+    out.source = LoadSceneRequest::FromPath{asScenePath(header.value("path"))};
+  } else if (hasBuiltin) {
+    LoadSceneRequest::Builtin builtin{asName(header.value("builtin"), kMaxNameChars)};
+    if (const auto detail = header.find("detail")) {
+      builtin.detail = static_cast<int>(asInteger(*detail, 0, kIntMax));
+    }
+    out.source = std::move(builtin);
+  } else {
+    const Field format = header.value("format");
+    if (const std::string name = asString(format); name != kGlbFormat) {
+      fail(ErrorCode::BadRequest, format.path + " must be \"" + std::string(kGlbFormat) +
+                                      "\", got \"" + clipUtf8(name, 64) + "\"");
+    }
+    out.source = LoadSceneRequest::Glb{};
+  }
+  return out;
+}
+
+UnloadSceneRequest read(ObjectReader& header, std::type_identity<UnloadSceneRequest>,
+                        const Limits&) {
+  return {asName(header.value("name"), kMaxNameChars)};
+}
+
+RenderRequest read(ObjectReader& header, std::type_identity<RenderRequest>, const Limits& limits) {
+  RenderRequest out;
+  out.scene = asName(header.value("scene"), kMaxNameChars);
+  const auto size = asIntegers(header.value("size"), 2, 1, kIntMax);
+  out.width = static_cast<int>(size[0]);
+  out.height = static_cast<int>(size[1]);
+  out.pipeline = asEnum<Pipeline>(header.value("pipeline"), kPipelineNames);
+  out.rail = readRail(ObjectReader(header.value("rail")));
+  out.output = readOutput(ObjectReader(header.value("output")), out.rail.views);
+  checkLimits(out, limits);
+  return out;
+}
+
+CancelRequest read(ObjectReader& header, std::type_identity<CancelRequest>, const Limits&) {
+  return {asName(header.value("target"), kMaxIdChars)};
+}
+
+template <class Empty>
+  requires std::is_empty_v<Empty>
+void write(Json&, const Empty&) {}
+
+void write(Json& header, const LoadSceneRequest& request) {
+  header["name"] = request.name;
+  if (const auto* path = std::get_if<LoadSceneRequest::FromPath>(&request.source)) {
+    header["path"] = path->path;
+  } else if (const auto* builtin = std::get_if<LoadSceneRequest::Builtin>(&request.source)) {
+    header["builtin"] = builtin->builtin;
+    if (builtin->detail) header["detail"] = *builtin->detail;
+  } else {
+    header["format"] = kGlbFormat;
+  }
+}
+
+void write(Json& header, const UnloadSceneRequest& request) { header["name"] = request.name; }
+
+void write(Json& header, const RenderRequest& request) {
+  header["scene"] = request.scene;
+  header["size"] = Json::array({request.width, request.height});
+  header["pipeline"] = wireName(request.pipeline);
+  const RailSpec& rail = request.rail;
+  Json railJson = Json::object();
+  if (rail.center) railJson["center"] = toJson(*rail.center);
+  if (rail.target) railJson["target"] = toJson(*rail.target);
+  railJson["up"] = toJson(rail.up);
+  if (rail.baseline) railJson["baseline"] = *rail.baseline;
+  railJson["views"] = rail.views;
+  railJson["fov_deg"] = rail.fovDeg;
+  if (rail.focus) railJson["focus"] = *rail.focus;
+  if (rail.nearPlane) railJson["near"] = *rail.nearPlane;
+  if (rail.farPlane) railJson["far"] = *rail.farPlane;
+  header["rail"] = std::move(railJson);
+  Json output = Json::object();
+  output["kind"] = wireName(request.output.kind);
+  output["format"] = wireName(request.output.format);
+  if (const auto& grid = request.output.grid) {
+    output["grid"] = Json::array({grid->cols, grid->rows});
+  }
+  header["output"] = std::move(output);
+}
+
+void write(Json& header, const CancelRequest& request) { header["target"] = request.target; }
+
+std::optional<std::string> payloadProblem(const Request& request, bool present,
+                                          std::size_t bytes) {
+  const auto* load = std::get_if<LoadSceneRequest>(&request);
+  if (load && std::holds_alternative<LoadSceneRequest::Glb>(load->source)) {
+    return detail::payloadProblem("load_scene with format glb", PayloadRule::Required, present,
+                                  bytes);
+  }
+  return detail::payloadProblem(messageType(request), PayloadRule::None, present, bytes);
+}
+
+}  // namespace
+
+DecodedRequest decodeRequest(const Frames& frames, const Limits& limits) {
+  DecodedRequest out;
+  try {
+    const Json header = readHeader(frames);
+    ObjectReader reader(Field{header, ""});
+    out.id = asName(reader.value("id"), kMaxIdChars);
+    const std::string type = asString(reader.value("type"));
+    auto request = readByType<Request>(type, [&](auto tag) { return read(reader, tag, limits); });
+    if (!request) {
+      fail(ErrorCode::BadRequest, "type \"" + clipUtf8(type, 64) + "\" is not a request type");
+    }
+    reader.rejectUnread();
+    const std::size_t bytes = payloadBytes(frames);
+    if (auto problem = payloadProblem(*request, frames.size() > 2, bytes)) {
+      fail(ErrorCode::BadRequest, *problem);
+    }
+    checkPayloadSize(frames, limits.maxPayloadBytes);
+    out.payload = joinPayload(frames, bytes);
+    out.message = std::move(request);
+  } catch (const DecodeFailure& failure) {
+    out.error = failure.error;
+  }
+  return out;
+}
+
+Frames encodeRequest(const std::string& id, const Request& request,
+                     std::span<const std::uint8_t> payload, std::size_t maxFrameBytes) {
+  // A bad id would come back as an error with a null id that the client could not match.
+  if (auto problem = nameProblem(id, kMaxIdChars)) {
+    throw std::invalid_argument("encodeRequest: id " + *problem);
+  }
+  if (auto problem = payloadProblem(request, !payload.empty(), payload.size())) {
+    throw std::invalid_argument("encodeRequest: " + *problem);
+  }
+  Json header = {{"type", messageType(request)}, {"id", id}};
+  std::visit([&](const auto& body) { write(header, body); }, request);
+  return makeFrames(header, payload, maxFrameBytes);
+}
+
+}  // namespace epivol::protocol
