@@ -54,8 +54,8 @@ struct Sample {
   vec3 normal;
 };
 
-vec4 gSpecular;  // this pixel's specular colour and exponent; outputs are reset by EmitVertex
-float gSlope;    // depth change to the continuous neighbours, for the slope-scaled bias
+vec4 gSpecular = vec4(0.0);  // this pixel's specular colour and exponent; outputs are reset by EmitVertex
+float gSlope = 0.0;  // depth change to the continuous neighbours, for the slope-scaled bias
 
 vec3 sourcePosition(float xs, float ys, float z) {
   float ndcX = xs / uSize.x * 2.0 - 1.0, ndcY = ys / uSize.y * 2.0 - 1.0;
@@ -107,19 +107,22 @@ Sample fetch(ivec2 p) {
   return s;
 }
 
-// Whether pixels l and r (r = l + 1) lie on one surface: either one's tangent plane predicts
-// the other's depth within 2 %, or their disparities differ by under a pixel over the whole
-// rail (then joining them cannot tear anything visible). Symmetric, so both pixels agree.
-bool continuous(Sample l, Sample r, float ys) {
-  if (l.z <= 0.0 || r.z <= 0.0) return false;
-  float span = abs(uViewStep) * float(uViews + 1);
-  if (0.5 * uSize.x * uP00 * span * abs(1.0 / l.z - 1.0 / r.z) < 1.0) return true;
+// Whether pixels l and r (r = l + 1) are joined: 1 when their normals face the same way and
+// either one's tangent plane predicts the other's depth within 2 % (one surface; the normal
+// check keeps a silhouette's grazing tangent plane from "predicting" the wall behind it); 2 when only their disparities differ by under a pixel
+// over the whole rail (joining cannot tear anything visible, but they may be two thin objects
+// with a gap between them, so the join is treated like a silhouette for the bias); 0 otherwise.
+// Symmetric, so both pixels agree.
+int joinKind(Sample l, Sample r, float ys) {
+  if (l.z <= 0.0 || r.z <= 0.0) return 0;
   vec3 pl = sourcePosition(l.xs, ys, l.z), pr = sourcePosition(r.xs, ys, r.z);
   vec3 dl = pl / l.z, dr = pr / r.z;  // rays with unit depth
   float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
   bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
   bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
-  return okL || okR;
+  if ((okL || okR) && dot(l.normal, r.normal) > 0.0) return 1;
+  float span = abs(uViewStep) * float(uViews + 1);
+  return 0.5 * uSize.x * uP00 * span * abs(1.0 / l.z - 1.0 / r.z) < 1.0 ? 2 : 0;
 }
 
 void main() {
@@ -134,8 +137,9 @@ void main() {
   int w = int(uSize.x);
   Sample l = p.x > 0 ? fetch(p - ivec2(1, 0)) : c;
   Sample r = p.x + 1 < w ? fetch(p + ivec2(1, 0)) : c;
-  bool joinLeft = p.x > 0 && continuous(l, c, ys);
-  bool joinRight = p.x + 1 < w && continuous(c, r, ys);
+  int left = p.x > 0 ? joinKind(l, c, ys) : 0;
+  int right = p.x + 1 < w ? joinKind(c, r, ys) : 0;
+  bool joinLeft = left != 0, joinRight = right != 0;
   gSlope = max(joinLeft ? abs(c.z - l.z) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
   Sample edge = c;
   if (!joinLeft) {
@@ -143,7 +147,7 @@ void main() {
     quad(edge, c, ys, p.y, 1.0);
   }
   if (joinRight) {
-    quad(c, r, ys, p.y, 0.0);
+    quad(c, r, ys, p.y, right == 2 ? 1.0 : 0.0);
   } else {
     edge.xs = c.xs + 0.5 + uWiden;
     quad(c, edge, ys, p.y, 1.0);

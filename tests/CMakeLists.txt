@@ -21,7 +21,7 @@ function(epivol_add_test_dir dir pattern label)
 endfunction()
 
 add_library(epivol_test_deps INTERFACE)
-target_link_libraries(epivol_test_deps INTERFACE epivol_renderer epivol_scene epivol_core)
+target_link_libraries(epivol_test_deps INTERFACE epivol_bench epivol_renderer epivol_scene epivol_core)
 if(TARGET epivol_protocol)
   target_link_libraries(epivol_test_deps INTERFACE epivol_protocol)
 endif()
