@@ -7,7 +7,4 @@ target_link_libraries(epivol_cli_common PUBLIC epivol_core epivol_scene CLI11::C
 add_executable(epivol epivol_main.cpp)
 target_link_libraries(epivol PRIVATE epivol_cli_common epivol_renderer epivol_core epivol_scene
                       nlohmann_json::nlohmann_json spdlog::spdlog)
-if(TARGET epivol_bench)
-  target_link_libraries(epivol PRIVATE epivol_bench)
-  target_compile_definitions(epivol PRIVATE EPIVOL_HAVE_BENCH=1)
-endif()
+target_link_libraries(epivol PRIVATE epivol_bench)

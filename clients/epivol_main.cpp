@@ -14,6 +14,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "Bench.h"
 #include "CliOptions.h"
 #include "Evaluation.h"
 #include "epivol/Error.h"
@@ -275,6 +276,22 @@ int main(int argc, char** argv) {
   info->add_option("--scene", infoScene, "Scene: a .gltf/.glb path or builtin:NAME");
   info->add_option("--detail", infoDetail, "Detail level of builtin scenes, 0..4");
 
+  bench::BenchArgs ba;
+  auto* benchCmd = app.add_subcommand(
+      "bench", "Speed-versus-error sweep: pipelines x views x scenes x sizes, interleaved, with quality vs the reference");
+  benchCmd->add_option("--scenes", ba.scenes, "Scenes, SPEC[@detail] (default builtin:atrium@1 builtin:atrium@2)");
+  benchCmd->add_option("--pipelines", ba.pipelines, "Pipelines (default deferred multiview center dual)");
+  benchCmd->add_option("--views", ba.views, "View counts (default 2 10 25 50 75 100)");
+  benchCmd->add_option("--sizes", ba.sizes, "View sizes WxH (default 256x256)");
+  benchCmd->add_option("--reference", ba.reference, "Reference pipeline for speed-up and quality (default deferred)");
+  benchCmd->add_option("--shared-scenes", ba.sharedScenes,
+                       "Folder of the real scenes, added when present (default ../shared/scenes)");
+  benchCmd->add_flag("!--no-real-scenes", ba.realScenes, "Leave out the real scenes");
+  benchCmd->add_option("--frames", ba.frames, "Timed frames per round after a warm-up (default 3)");
+  benchCmd->add_option("--rounds", ba.rounds, "Interleaved rounds A B A B (default 2)");
+  benchCmd->add_option("--out", ba.out, "Output folder for results.csv, results.json, report.svg (default bench-out)");
+  benchCmd->add_flag("--quiet", ba.quiet, "No per-configuration lines");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -285,6 +302,7 @@ int main(int argc, char** argv) {
     spdlog::set_default_logger(spdlog::stderr_color_mt("epivol"));
     spdlog::set_level(spdlog::level::from_str(logLevel));
     if (info->parsed()) return runInfo(infoScene, infoDetail);
+    if (benchCmd->parsed()) return bench::runBench(ba);
     return runRender(ra);  // no subcommand: render with every default
   } catch (const std::exception& e) {
     std::fprintf(stderr, "epivol: error: %s\n", e.what());

@@ -1,5 +1,6 @@
 #include "epivol/Renderer.h"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -187,6 +188,40 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   stats.cpuMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return stats;
+}
+
+double Renderer::measureFillFloor(int width, int height, int views, int repeats) {
+  Impl& im = *impl_;
+  gl::Texture target;
+  glBindTexture(GL_TEXTURE_2D_ARRAY, target.id());
+  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_RGBA16F, width, height, views);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+  gl::Framebuffer fbo;
+  glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
+  glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, target.id(), 0);
+  const GLenum buf = GL_COLOR_ATTACHMENT0;
+  glDrawBuffers(1, &buf);
+  checkFramebuffer("fill floor");
+  const auto& prog = im.programs.get({{{GL_VERTEX_SHADER, "fill.vert.glsl"},
+                                       {GL_GEOMETRY_SHADER, "fill.geom.glsl"},
+                                       {GL_FRAGMENT_SHADER, "fill.frag.glsl"}}});
+  prog.use();
+  glViewport(0, 0, width, height);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glBindVertexArray(im.emptyVao.id());
+  std::vector<double> ms;
+  for (int r = 0; r <= repeats; ++r) {  // the first run warms up
+    im.timer.begin();
+    glDrawArraysInstanced(GL_TRIANGLES, 0, 3, views);
+    im.timer.mark("fill");
+    double total = 0;
+    im.timer.resolve(total);
+    if (r > 0) ms.push_back(total);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
 }
 
 ImageF Renderer::readView(int view) {

@@ -92,6 +92,11 @@ class Renderer {
   ImageF readView(int view);
   ImageF readQuilt(const QuiltLayout& layout);
 
+  // The fill floor F0 (GPU ms, median of `repeats`): one trivial fragment per texel of a view
+  // volume of views x width x height (RGBA16F, the volume's format), layered like multiview.
+  // No pipeline can fill its output faster; benchmarks report pipeline time / F0.
+  double measureFillFloor(int width, int height, int views, int repeats = 5);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

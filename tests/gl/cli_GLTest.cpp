@@ -1,0 +1,146 @@
+// The offline CLI as a user runs it: the default command, quilt files, bad arguments.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "epivol/ImageIO.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string output;
+};
+
+Result run(const std::string& args, const fs::path& cwd) {
+  const std::string cmd = "cd '" + cwd.string() + "' && '" EPIVOL_BIN_DIR "/epivol' " + args + " 2>&1";
+  Result r{-1, {}};
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof buf, p)) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path tempDir(const std::string& name) {
+  fs::path d = fs::temp_directory_path() / ("epivol_cli_" + name + "_" + std::to_string(getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// `epivol render` with no arguments: builtin:atrium, 48 views of 420x560 into an 8x6 quilt
+// (3360 x 3360) named with the Looking Glass suffix, and a timing line.
+TEST(Cli, DefaultRenderWritesNonBlankQuilt) {
+  const fs::path dir = tempDir("default");
+  const Result r = run("render", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("ms per frame"), std::string::npos) << r.output;
+  const fs::path quilt = dir / "atrium_qs8x6a0.75.png";
+  ASSERT_TRUE(fs::exists(quilt)) << r.output;
+  const epivol::Image8 img = epivol::decodePng(epivol::readFile(quilt));
+  EXPECT_EQ(img.width, 3360);
+  EXPECT_EQ(img.height, 3360);
+  // Non-blank in every tile: each view's centre pixel is covered and not black.
+  for (int v = 0; v < 48; ++v) {
+    const int x = (v % 8) * 420 + 210, y = (5 - v / 8) * 560 + 280;
+    const auto* px = img.pixel(x, y);
+    EXPECT_EQ(px[3], 255) << "view " << v;
+    EXPECT_GT(px[0] + px[1] + px[2], 30) << "view " << v;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Cli, ExrQuiltWithDepthAndReport) {
+  const fs::path dir = tempDir("exr");
+  const Result r = run("render --scene builtin:cube --views 5 --size 40x30 --pipeline deferred "
+                       "--quilt q.exr --depth --report r.json --quiet", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path quilt = dir / "q_qs3x2a1.3333.exr";
+  ASSERT_TRUE(fs::exists(quilt)) << r.output;
+  const epivol::ImageF img = epivol::decodeExr(epivol::readFile(quilt));
+  EXPECT_EQ(img.width, 120);
+  EXPECT_EQ(img.height, 60);
+  ASSERT_TRUE(img.hasDepth());
+  std::ifstream in(dir / "r.json");
+  const auto report = nlohmann::json::parse(in);
+  for (const char* key : {"scene", "views", "width", "height", "pipeline", "gl_renderer", "frames",
+                          "frame_ms", "gpu_ms", "stages_ms", "memory_bytes"})
+    EXPECT_TRUE(report.contains(key)) << key;
+  EXPECT_EQ(report["views"], 5);
+  EXPECT_GT(report["memory_bytes"]["total"].get<double>(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(Cli, ReferenceReportsQualityPerView) {
+  const fs::path dir = tempDir("quality");
+  const Result r = run("render --scene builtin:atrium --detail 0 --views 4 --size 64x48 "
+                       "--pipeline dual --reference deferred --report r.json --views-out v "
+                       "--error-maps e --quiet", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "r.json");
+  const auto report = nlohmann::json::parse(in);
+  ASSERT_TRUE(report.contains("quality"));
+  EXPECT_EQ(report["quality"]["per_view"].size(), 4u);
+  EXPECT_EQ(report["reference"]["pipeline"], "deferred");
+  EXPECT_TRUE(fs::exists(dir / "v" / "view_003.png"));
+  EXPECT_TRUE(fs::exists(dir / "e" / "error_003.png"));
+  fs::remove_all(dir);
+}
+
+// Bad arguments: a non-zero exit and a message naming the problem, never a crash.
+TEST(Cli, BadArgumentsAreNamed) {
+  const fs::path dir = tempDir("bad");
+  const std::pair<const char*, const char*> cases[] = {
+      {"render --size 0x10", "--size"},
+      {"render --size abc", "--size"},
+      {"render --camera 1,2", "--camera"},
+      {"render --camera 1,2,nan", "--camera"},
+      {"render --views 0", "--views"},
+      {"render --pipeline nope", "--pipeline"},
+      {"render --quilt out.jpg", "--quilt"},
+      {"render --view-cone 30", "--view-cone"},
+      {"render --fov 180", "fov"},
+      {"render --near 5 --far 1", "far"},
+      {"render --scene /nonexistent.gltf", "nonexistent"},
+      {"render --scene builtin:nope", "nope"},
+      {"render --ssao maybe", "--ssao"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const Result r = run(args, dir);
+    EXPECT_NE(r.code, 0) << args;
+    EXPECT_LT(r.code, 128) << args << ": killed by a signal";
+    EXPECT_NE(r.output.find(needle), std::string::npos) << args << ": " << r.output;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Cli, BenchWritesCsvJsonAndSvg) {
+  const fs::path dir = tempDir("bench");
+  const Result r = run("bench --scenes builtin:cube@0 --views 2 4 --sizes 32x24 --frames 1 "
+                       "--rounds 2 --no-real-scenes --out b --quiet", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"results.csv", "results.json", "report.svg"})
+    EXPECT_TRUE(fs::exists(dir / "b" / f)) << f;
+  std::ifstream in(dir / "b" / "results.json");
+  const auto doc = nlohmann::json::parse(in);
+  EXPECT_EQ(doc["results"].size(), 8u);  // 2 view counts x 4 pipelines
+  for (const auto& row : doc["results"]) {
+    EXPECT_EQ(row["samples"], 2);  // 1 frame x 2 rounds
+    EXPECT_GT(row["f0_ms"].get<double>(), 0);
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
