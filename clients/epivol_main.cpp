@@ -36,7 +36,7 @@ struct RenderArgs {
   std::string pipeline = "dual";
   cli::RailFlags rail;
   cli::ViewFlags view;
-  std::string ssao = "off", specular = "off", depthOffset = "on";
+  std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on";
   bool depth = false;
   int maxLayers = 10;
   std::string quilt, viewsOut, report;
@@ -78,6 +78,7 @@ int runRender(const RenderArgs& a) {
   opt.ssao = cli::parseOnOff("--ssao", a.ssao);
   opt.specular = cli::parseOnOff("--specular", a.specular);
   opt.depthOffset = cli::parseOnOff("--depth-offset", a.depthOffset);
+  opt.layerReduction = cli::parseOnOff("--layer-reduction", a.layerReduction);
   opt.depth = a.depth;
   opt.maxLayers = a.maxLayers;
 
@@ -213,7 +214,8 @@ int runRender(const RenderArgs& a) {
                  {"far", p.farPlane},
                  {"focus", p.focus ? json(*p.focus) : json(nullptr)}};
     r["options"] = {{"ssao", opt.ssao}, {"specular", opt.specular}, {"depth", opt.depth},
-                    {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset}};
+                    {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
+                    {"layer_reduction", opt.layerReduction}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
@@ -258,6 +260,9 @@ int main(int argc, char** argv) {
   render->add_flag("--depth", ra.depth, "Add a Z channel to EXR output");
   render->add_option("--max-layers", ra.maxLayers, "Epipolar: depth-peeling layers per source camera (default 10)");
   render->add_option("--depth-offset", ra.depthOffset, "Epipolar: extended depth offset on|off (default on)");
+  render->add_option("--layer-reduction", ra.layerReduction,
+                     "Epipolar: from the second frame of an unchanged request, peel only the layers the "
+                     "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
   render->add_option("--quilt", ra.quilt,
                      "Quilt file, .png (8-bit sRGB) or .exr (half linear); _qs{C}x{R}a{aspect} is "
                      "appended when absent (default <scene>.png when no other output is given)");

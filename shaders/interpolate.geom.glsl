@@ -33,6 +33,7 @@ uniform float uViewStep;    // b(view + 1) - b(view)
 uniform int uViews;         // N
 uniform float uBias;        // relative depth bias per unit of normalised distance
 uniform float uBiasNorm;    // 1 / (largest |b - b_s| over the rail)
+uniform float uBiasSide;    // 0: source inside the rail (|b - b_s|); +-1: at an end, see quad()
 uniform float uDepthScale;  // 1 / (far * margin): linear depth to [0, 1]
 uniform int uZeroToOne;     // clip z range
 uniform float uWiden;       // how much wider than half a pixel a lone side is
@@ -75,8 +76,9 @@ void emit(Sample s, float ys, float t, int layer, float edge) {
   // source's sample of what lies behind is there, that sample should win near that source. The
   // extra edge bias gives it that precedence while a real occluder (farther in front than the
   // bias) still wins.
-  float bias = ((uBias + edge * uEdgeBias) * s.z + gSlope) * abs(b - uSrcOffset) * uBiasNorm;
-  float d = (s.z + min(bias, s.z)) * uDepthScale;
+  float dist = uBiasSide == 0.0 ? abs(b - uSrcOffset) : uBiasSide * (b - uSrcOffset);
+  float bias = ((uBias + edge * uEdgeBias) * s.z + gSlope) * dist * uBiasNorm;
+  float d = (s.z + clamp(bias, -0.5 * s.z, s.z)) * uDepthScale;
   gl_Position = vec4(x / uSize.x * 2.0 - 1.0, rowY / float(uViews + 2) * 2.0 - 1.0,
                      uZeroToOne != 0 ? d : d * 2.0 - 1.0, 1.0);
   gl_Layer = layer;
@@ -89,9 +91,14 @@ void emit(Sample s, float ys, float t, int layer, float edge) {
 }
 
 // One quad between samples a (left) and b (right), spanning every view plus the virtual ones.
+// A source inside the rail (center) needs a split at its own row, where |b - b_s| has its kink;
+// a source at an end (dual) sees every real view on one side, so the signed distance is linear
+// over the whole quad (only the virtual view beyond the source gets a negative bias, and it is
+// never read) and one segment, two triangles, suffices.
 void quad(Sample a, Sample b, float ys, int layer, float edge) {
   float ts[3] = float[3](-1.0, clamp(uSrcRow, -1.0, float(uViews)), float(uViews));
   for (int k = 0; k < 3; ++k) {
+    if (k == 1 && uBiasSide != 0.0) continue;
     emit(a, ys, ts[k], layer, edge);
     emit(b, ys, ts[k], layer, edge);
   }

@@ -37,6 +37,7 @@ struct RenderOptions {
   bool depth = false;        // keep per-view depth for readback (EXR Z)
   int maxLayers = 10;        // epipolar: depth-peeling layers per source camera
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
+  bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
 };
 
 struct ContextInfo {

@@ -29,9 +29,9 @@ class DepthPeeler {
  public:
   explicit DepthPeeler(ProgramCache& programs) : programs_(programs) {}
 
-  // Renders layer k from `cam` into the next ping-pong slot; returns the samples that passed
-  // (0: nothing left to peel). The layer is then current().
-  std::uint64_t peel(FrameInputs& in, const SourceCamera& cam, int k) {
+  // Renders layer k from `cam` into the next ping-pong slot, counting its samples in occlusion
+  // query `query` (read with samples()). The layer is then current().
+  void peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query) {
     const int w = in.options.width, h = in.options.height;
     const bool specular = in.options.specular;
     ensure(w, h, specular);
@@ -76,15 +76,20 @@ class DepthPeeler {
     glActiveTexture(GL_TEXTURE1);
     glBindTexture(GL_TEXTURE_2D, prev.depth ? prev.depth.id() : cur.depth.id());
 
-    glBeginQuery(GL_SAMPLES_PASSED, query_.id());
+    while (queries_.size() <= query) queries_.emplace_back();
+    glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());
     in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1);
     glEndQuery(GL_SAMPLES_PASSED);
     glDisable(GL_DEPTH_TEST);
     glDisable(GL_CULL_FACE);
-    GLuint64 samples = 0;
-    glGetQueryObjectui64v(query_.id(), GL_QUERY_RESULT, &samples);  // the stall the thesis notes
     in.timer.mark("acquisition");
-    return samples;
+  }
+
+  // Waits for query `query`: read at once, this is the stall the thesis notes.
+  std::uint64_t samples(size_t query) const {
+    GLuint64 n = 0;
+    glGetQueryObjectui64v(queries_[query].id(), GL_QUERY_RESULT, &n);
+    return n;
   }
 
   const LayerTextures& current() const { return layers_[slot_]; }
@@ -114,7 +119,7 @@ class DepthPeeler {
   std::array<LayerTextures, 2> layers_;
   gl::Texture zbuffer_{gl::NoCreate};
   gl::Framebuffer fbo_;
-  gl::Query query_;
+  std::vector<gl::Query> queries_;
   std::uint64_t bytes_ = 0;
 };
 
@@ -156,13 +161,13 @@ class EpipolarInterpolator {
     in.memory["epipolar_depth"] = static_cast<std::uint64_t>(w) * rows * layers * 4;
   }
 
-  // CaptureActivePixels then DrawDepthLayer for the current layer of `cam`.
+  // CaptureActivePixels then DrawDepthLayer for the current layer of `cam`. `capacity` bounds
+  // the layer's active pixels (its occlusion-query count, or last frame's estimate of it).
   void interpolate(FrameInputs& in, const SourceCamera& cam, int sources,
-                   const LayerTextures& layer, std::uint64_t samples) {
+                   const LayerTextures& layer, std::uint64_t capacity) {
     const int w = in.options.width, h = in.options.height;
     const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
-    // Sized from the layer: the occlusion query's count bounds its active pixels.
-    const std::uint64_t capacity = std::min(samples, pixels);
+    capacity = std::max<std::uint64_t>(1, std::min(capacity, pixels));
     glBindBuffer(GL_ARRAY_BUFFER, pixels_.id());
     if (capacity > capacity_) {
       capacity_ = capacity;
@@ -218,6 +223,9 @@ class EpipolarInterpolator {
     draw.set("uViews", n);
     draw.set("uBias", 1e-3f);
     draw.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
+    // Dual's sources sit at the ends (rows 0 and N - 1): every real view is on one side.
+    const bool atEnd = sources > 1 && (cam.row <= 0.0 || cam.row >= n - 1);
+    draw.set("uBiasSide", atEnd ? (cam.row <= 0.0 ? 1.0f : -1.0f) * (step >= 0 ? 1.0f : -1.0f) : 0.0f);
     // The bias at most doubles a depth (see interpolate.geom.glsl), so 2.5 far keeps it in [0, 1].
     draw.set("uDepthScale", static_cast<float>(1.0 / (rail.params().farPlane * 2.5)));
     draw.set("uZeroToOne", in.depth.reversed ? 1 : 0);
@@ -280,20 +288,51 @@ class EpipolarPipeline final : public PipelineImpl {
     } else {
       sources = {{0.0, 0.5 * (n - 1)}};
     }
+    const std::uint64_t pixels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
     interpolator_.beginFrame(in);
+    // Dynamic layer reduction (thesis 3.4.4): when the last frame had the same scene, rail and
+    // options, peel exactly the layers it found non-empty, with buffers sized from its counts,
+    // and read this frame's occlusion queries only at the end (one frame late): no stall per
+    // layer and no geometry pass that only proves a layer empty. Otherwise probe: peel until a
+    // query counts zero, waiting for each.
+    const bool planned = in.options.layerReduction && plan_.matches(in);
+    const int maxLayers = in.options.maxLayers;
+    std::vector<std::vector<std::uint64_t>> counts(sources.size());
     int totalLayers = 0;
+    bool overflow = false;
     for (size_t s = 0; s < sources.size(); ++s) {
-      int layers = 0;
-      for (int k = 0; k < in.options.maxLayers; ++k) {
-        const std::uint64_t samples = peeler_.peel(in, sources[s], k);
-        if (samples == 0) break;
+      const int layers = planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers;
+      int drawn = 0;
+      for (int k = 0; k < layers; ++k) {
+        const size_t q = s * static_cast<size_t>(maxLayers) + static_cast<size_t>(k);
+        peeler_.peel(in, sources[s], k, q);
+        std::uint64_t capacity;
+        if (planned) {
+          // Room for the scene to change a little before the frame after notices.
+          capacity = plan_.counts[s][k] + plan_.counts[s][k] / 4 + 1024;
+        } else {
+          capacity = peeler_.samples(q);
+          counts[s].push_back(capacity);
+          if (capacity == 0) break;
+        }
         interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()),
-                                  peeler_.current(), samples);
-        ++layers;
+                                  peeler_.current(), capacity);
+        ++drawn;
       }
-      in.counters["layers_source" + std::to_string(s)] = layers;
-      totalLayers += layers;
+      if (planned) {
+        for (int k = 0; k < layers; ++k) {
+          const std::uint64_t c = peeler_.samples(s * static_cast<size_t>(maxLayers) + k);
+          overflow |= std::min(c, pixels) > plan_.counts[s][k] + plan_.counts[s][k] / 4 + 1024;
+          counts[s].push_back(c);
+        }
+      }
+      in.counters["layers_source" + std::to_string(s)] = drawn;
+      totalLayers += drawn;
     }
+    // Next frame's plan: the non-empty layers; every kProbeInterval frames one more layer past
+    // the deepest non-empty one is peeled, in case the scene has grown a layer.
+    plan_.remember(in, counts, overflow);
+    in.counters["layer_reduction"] = planned ? 1 : 0;
     in.counters["layers"] = totalLayers;
     in.counters["source_views"] = static_cast<double>(sources.size());
     in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
@@ -302,9 +341,52 @@ class EpipolarPipeline final : public PipelineImpl {
   }
 
  private:
+  struct LayerPlan {
+    const ResidentScene* scene = nullptr;
+    RailParams rail;
+    RenderOptions options;
+    bool valid = false;
+    int sinceProbe = 0;
+    std::vector<std::vector<std::uint64_t>> counts;  // per source, per layer to peel
+    static constexpr int kProbeInterval = 8;
+
+    bool matches(const FrameInputs& in) const {
+      const RailParams& a = rail;
+      const RailParams& b = in.rail.params();
+      const RenderOptions& o = in.options;
+      return valid && scene == &in.scene && a.center == b.center && a.target == b.target &&
+             a.up == b.up && a.views == b.views && a.baseline == b.baseline &&
+             a.fovDeg == b.fovDeg && a.aspect == b.aspect && a.nearPlane == b.nearPlane &&
+             a.farPlane == b.farPlane && a.focus == b.focus && options.width == o.width &&
+             options.height == o.height && options.maxLayers == o.maxLayers &&
+             options.depthOffset == o.depthOffset;
+    }
+
+    void remember(const FrameInputs& in, const std::vector<std::vector<std::uint64_t>>& measured,
+                  bool overflow) {
+      scene = &in.scene;
+      rail = in.rail.params();
+      options = in.options;
+      valid = !overflow;  // a layer outgrew its buffer: probe again next frame
+      const bool probe = ++sinceProbe >= kProbeInterval;
+      if (probe) sinceProbe = 0;
+      counts.assign(measured.size(), {});
+      for (size_t s = 0; s < measured.size(); ++s) {
+        for (std::uint64_t c : measured[s]) {
+          if (c == 0) break;
+          counts[s].push_back(c);
+        }
+        const bool deepestFull = !counts[s].empty() && counts[s].size() == measured[s].size();
+        if (probe && deepestFull && static_cast<int>(counts[s].size()) < in.options.maxLayers)
+          counts[s].push_back(counts[s].back());
+      }
+    }
+  };
+
   bool dual_;
   DepthPeeler peeler_;
   EpipolarInterpolator interpolator_;
+  LayerPlan plan_;
 };
 
 }  // namespace
