@@ -1,0 +1,93 @@
+#pragma once
+// The bounded queue between the I/O thread (which decodes requests) and the render thread
+// (which runs them, one at a time), and the bookkeeping both need about work in flight: which
+// request is running, which ids a connection has in flight, how to stop a request.
+//
+// Ownership of a job's final reply follows the job: while queued, whoever takes it out of the
+// queue (cancel, a vanished client, shutdown) answers it; once popped, the render thread does.
+// So each request gets exactly one final reply however it ends.
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "epivol/protocol/Codec.h"
+
+namespace epivol::server {
+
+// Why a running job should stop. The I/O thread sets it; the render thread checks it between
+// views and messages (a frame that is being rendered is never interrupted).
+enum class StopReason { None, Cancelled, ClientGone, ShuttingDown };
+using StopFlag = std::atomic<StopReason>;
+
+struct Job {
+  std::string peer;  // the ROUTER identity of the connection that sent it
+  std::string id;    // the request id, unique among the connection's requests in flight
+  protocol::Request request;  // load_scene, unload_scene, list_scenes or render
+  protocol::Payload payload;
+  std::chrono::steady_clock::time_point received;
+  std::shared_ptr<StopFlag> stop = std::make_shared<StopFlag>(StopReason::None);
+};
+
+class RequestQueue {
+ public:
+  explicit RequestQueue(std::size_t capacity) : capacity_(capacity) {}
+
+  enum class PushResult { Queued, Full, Closed, IdInUse };
+  // The job is moved from only when Queued.
+  PushResult push(Job& job);
+
+  // Blocks until a job is queued (it becomes the running one) or close() was called.
+  std::optional<Job> pop();
+  // The render thread is done with the running job (called before its final reply is sent, so a
+  // client that reads the reply and asks for stats sees the job gone).
+  void finishRunning();
+
+  enum class CancelOutcome { NotFound, Dequeued, Flagged };
+  struct CancelResult {
+    CancelOutcome outcome = CancelOutcome::NotFound;
+    std::optional<Job> dequeued;  // set when Dequeued: the caller answers it CANCELLED
+  };
+  CancelResult cancel(const std::string& peer, const std::string& target);
+
+  // The connection is gone: its queued jobs are returned (nobody to answer, but they are logged)
+  // and its running job, if any, is flagged ClientGone.
+  std::vector<Job> dropPeer(const std::string& peer);
+
+  // Refuses further pushes, flags the running job ShuttingDown and returns the queued jobs for
+  // the caller to answer SHUTTING_DOWN. pop() returns nothing from now on.
+  std::vector<Job> close();
+
+  // Whether a load_scene of `scene` is queued or running: a render naming it is accepted
+  // because it runs after the load. The running load adds its scene to the registry before
+  // finishRunning(), so checking this first and the registry second never misses a scene.
+  bool loadPending(const std::string& scene) const;
+  // Scenes that queued renders name; the registry never evicts these to make room.
+  std::set<std::string> scenesNeeded() const;
+
+  std::size_t depth() const;
+  std::size_t running() const;  // 0 or 1
+
+ private:
+  struct Running {
+    std::string peer, id;
+    std::shared_ptr<StopFlag> stop;
+    std::string loading;  // the scene a running load_scene creates, else empty
+  };
+
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::deque<Job> jobs_;
+  std::optional<Running> running_;
+  std::size_t capacity_;
+  bool closed_ = false;
+};
+
+}  // namespace epivol::server
