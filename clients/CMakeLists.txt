@@ -8,3 +8,13 @@ add_executable(epivol epivol_main.cpp)
 target_link_libraries(epivol PRIVATE epivol_cli_common epivol_renderer epivol_core epivol_scene
                       nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(epivol PRIVATE epivol_bench)
+
+# epivol-client: the reference client of epivold. Its connection code (request/reply with
+# retries and diagnostics) is a library so other tools can reuse it.
+add_library(epivol_client_connection STATIC client/Connection.cpp)
+target_include_directories(epivol_client_connection PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(epivol_client_connection PUBLIC epivol_protocol PRIVATE PkgConfig::ZMQ spdlog::spdlog)
+
+add_executable(epivol-client epivol_client_main.cpp)
+target_link_libraries(epivol-client PRIVATE epivol_client_connection epivol_cli_common epivol_core
+                      epivol_protocol PkgConfig::ZMQ CLI11::CLI11 spdlog::spdlog)
