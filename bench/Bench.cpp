@@ -100,7 +100,7 @@ int runBench(const BenchArgs& a) {
       if (x == std::string::npos) throw Error("--sizes: expected WxH, got '" + size + "'");
       const int w = std::stoi(size.substr(0, x)), h = std::stoi(size.substr(x + 1));
       for (int n : a.views) {
-        const CameraRail rail(defaultRailFor(data.worldBounds(), n, double(w) / h));
+        const CameraRail rail(defaultRailFor(data.worldBounds(), n, double(w) / h, data.viewHint));
         std::vector<Row> group(pipelines.size());
         for (int round = 0; round < a.rounds; ++round)
           for (size_t i = 0; i < pipelines.size(); ++i) {

@@ -36,7 +36,7 @@ struct RenderArgs {
   std::string pipeline = "dual";
   cli::RailFlags rail;
   cli::ViewFlags view;
-  std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on";
+  std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on", coalesce = "on";
   bool depth = false;
   int maxLayers = 10;
   std::string quilt, viewsOut, report;
@@ -79,13 +79,14 @@ int runRender(const RenderArgs& a) {
   opt.specular = cli::parseOnOff("--specular", a.specular);
   opt.depthOffset = cli::parseOnOff("--depth-offset", a.depthOffset);
   opt.layerReduction = cli::parseOnOff("--layer-reduction", a.layerReduction);
+  opt.coalesce = cli::parseOnOff("--coalesce", a.coalesce);
   opt.depth = a.depth;
   opt.maxLayers = a.maxLayers;
 
   const auto tLoad = std::chrono::steady_clock::now();
   SceneData scene = loadSceneSpec(a.scene, a.detail);
   const double aspect = static_cast<double>(size.x) / size.y;
-  const CameraRail rail(cli::railFromFlags(a.rail, scene.worldBounds(), aspect));
+  const CameraRail rail(cli::railFromFlags(a.rail, scene.worldBounds(), aspect, scene.viewHint));
   const int n = rail.views();
 
   std::string quiltPath = a.quilt;
@@ -215,7 +216,7 @@ int runRender(const RenderArgs& a) {
                  {"focus", p.focus ? json(*p.focus) : json(nullptr)}};
     r["options"] = {{"ssao", opt.ssao}, {"specular", opt.specular}, {"depth", opt.depth},
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
-                    {"layer_reduction", opt.layerReduction}};
+                    {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
@@ -260,6 +261,8 @@ int main(int argc, char** argv) {
   render->add_flag("--depth", ra.depth, "Add a Z channel to EXR output");
   render->add_option("--max-layers", ra.maxLayers, "Epipolar: depth-peeling layers per source camera (default 10)");
   render->add_option("--depth-offset", ra.depthOffset, "Epipolar: extended depth offset on|off (default on)");
+  render->add_option("--coalesce", ra.coalesce,
+                     "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
   render->add_option("--layer-reduction", ra.layerReduction,
                      "Epipolar: from the second frame of an unchanged request, peel only the layers the "
                      "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");

@@ -1,6 +1,6 @@
 #version 430 core
 // CaptureActivePixels (thesis 3.3.2): one vertex per source pixel, from gl_VertexID alone.
-layout(binding = 0) uniform sampler2D uLayerDepth;
+layout(binding = 1) uniform sampler2D uLayerDepth;
 uniform int uWidth;
 out vec3 vPixel;  // x, y, depth
 void main() {

@@ -15,26 +15,19 @@
 layout(points) in;
 layout(triangle_strip, max_vertices = 12) out;
 
-layout(binding = 0) uniform sampler2D uLayerColor;
-layout(binding = 1) uniform sampler2D uLayerDepth;
-layout(binding = 2) uniform sampler2D uLayerNormal;
+#include "epipolar.glsl"
+
 #ifdef SPECULAR
 layout(binding = 3) uniform sampler2D uLayerSpecular;
 #endif
 
-uniform vec2 uSize;         // W, H of a view
-uniform float uP00, uP11;
 uniform float uInvFocus;    // 1 / D, or 0
 uniform float uSrcOffset;   // b_s
-uniform float uSrcShift;    // NDC shift of the source camera
 uniform float uSrcRow;      // the source camera's position in view units (may be fractional)
 uniform float uViewOffset0; // b of view 0
-uniform float uViewStep;    // b(view + 1) - b(view)
-uniform int uViews;         // N
 uniform float uBias;        // relative depth bias per unit of normalised distance
 uniform float uBiasNorm;    // 1 / (largest |b - b_s| over the rail)
-uniform float uBiasSide;    // 0: source inside the rail (|b - b_s|); +-1: at an end, see quad()
-uniform float uDepthScale;  // 1 / (far * margin): linear depth to [0, 1]
+uniform float uNear;        // near plane: the depth written is near / z (see emit())
 uniform int uZeroToOne;     // clip z range
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 uniform float uEdgeBias;    // extra relative bias of lone sides (silhouettes), see emit()
@@ -44,28 +37,28 @@ out Epi {
   noperspective vec4 color;
   noperspective vec3 posSrc;  // source-camera view space
   noperspective vec3 normal;
-  noperspective float depth;
+  noperspective float invDepth;  // 1 / z, linear in the plane for planar runs
+  noperspective float xs;     // source column, for runs
   flat vec4 specular;
+  flat ivec2 run;             // (source row, 1 when the fragment shader fetches the colour)
 } eo;
 
-struct Sample {
-  float xs;     // source column (continuous, pixels)
-  float z;      // depth
-  vec4 color;
-  vec3 normal;
-};
+int gRun = 0;  // set while a coalesced run's quad is emitted
+
 
 vec4 gSpecular = vec4(0.0);  // this pixel's specular colour and exponent; outputs are reset by EmitVertex
 float gSlope = 0.0;  // depth change to the continuous neighbours, for the slope-scaled bias
 
-vec3 sourcePosition(float xs, float ys, float z) {
-  float ndcX = xs / uSize.x * 2.0 - 1.0, ndcY = ys / uSize.y * 2.0 - 1.0;
-  return vec3((ndcX - uSrcShift) * z / uP00, ndcY * z / uP11, -z);
+
+// Where sample s lands in the plane at view t (fractional; -1 and N are the virtual views).
+float planeX(Sample s, float t) {
+  float b = uViewOffset0 + t * uViewStep;
+  return s.xs + 0.5 * uSize.x * uP00 * (uSrcOffset - b) * (1.0 / s.z - uInvFocus);
 }
 
 void emit(Sample s, float ys, float t, int layer, float edge) {
   float b = uViewOffset0 + t * uViewStep;
-  float x = s.xs + 0.5 * uSize.x * uP00 * (uSrcOffset - b) * (1.0 / s.z - uInvFocus);
+  float x = planeX(s, t);
   float rowY = t + 1.5;  // plane row centre of view t (row 0 is the first virtual view)
   // Depth bias growing with the distance from the source camera, so that where sources overlap
   // the nearer one wins (thesis 3.3.2). Its size is relative (uBias z) plus this pixel's depth
@@ -76,60 +69,46 @@ void emit(Sample s, float ys, float t, int layer, float edge) {
   // source's sample of what lies behind is there, that sample should win near that source. The
   // extra edge bias gives it that precedence while a real occluder (farther in front than the
   // bias) still wins.
-  float dist = uBiasSide == 0.0 ? abs(b - uSrcOffset) : uBiasSide * (b - uSrcOffset);
+  float dist = abs(b - uSrcOffset);
   float bias = ((uBias + edge * uEdgeBias) * s.z + gSlope) * dist * uBiasNorm;
-  float d = (s.z + clamp(bias, -0.5 * s.z, s.z)) * uDepthScale;
+  // Depth is written as near / z and tested with GL_GREATER: 1/z is what varies linearly across
+  // a planar run (z itself does not, and a slanted run's interior would sink behind the surface
+  // it is), and like reversed-Z it keeps float precision at every distance.
+  float d = uNear / (s.z + clamp(bias, -0.5 * s.z, s.z));
   gl_Position = vec4(x / uSize.x * 2.0 - 1.0, rowY / float(uViews + 2) * 2.0 - 1.0,
                      uZeroToOne != 0 ? d : d * 2.0 - 1.0, 1.0);
   gl_Layer = layer;
   eo.color = s.color;
   eo.posSrc = sourcePosition(s.xs, ys, s.z);
   eo.normal = s.normal;
-  eo.depth = s.z;
+  eo.invDepth = 1.0 / s.z;
   eo.specular = gSpecular;
+  eo.xs = s.xs;
+  eo.run = ivec2(layer, gRun);
   EmitVertex();
 }
 
-// One quad between samples a (left) and b (right), spanning every view plus the virtual ones.
-// A source inside the rail (center) needs a split at its own row, where |b - b_s| has its kink;
-// a source at an end (dual) sees every real view on one side, so the signed distance is linear
-// over the whole quad (only the virtual view beyond the source gets a negative bias, and it is
-// never read) and one segment, two triangles, suffices.
+// One quad between samples a (left) and b (right), spanning the views where a stays left of b.
+// Its edges are straight lines in the plane; where they cross, the surface between a and b
+// turns its back to the cameras beyond (a wall seen ever more edge-on), so the quad is clipped
+// at the crossing rather than drawn as a bow-tie, which would also leave part of the views before
+// the crossing uncovered. The source's own row always lies inside (there b is right of a).
+// Each quad is split at the source's own row: there the bias has its kink, and with depth
+// written as near / (z + bias) (not linear in the bias) a vertex at that row is what keeps the
+// source's own view exact (without the split, dual's end views fell from 58 to 34 dB).
 void quad(Sample a, Sample b, float ys, int layer, float edge) {
-  float ts[3] = float[3](-1.0, clamp(uSrcRow, -1.0, float(uViews)), float(uViews));
+  float t0 = -1.0, t1 = float(uViews);
+  float w0 = planeX(b, t0) - planeX(a, t0), w1 = planeX(b, t1) - planeX(a, t1);
+  float tc = t0 + (t1 - t0) * w0 / (w0 - w1);  // where the width is zero, if it changes sign
+  if (w0 <= 0.0 && w1 > 0.0) t0 = tc;
+  if (w0 > 0.0 && w1 <= 0.0) t1 = tc;
+  if (w0 <= 0.0 && w1 <= 0.0) return;
+  float ts[3] = float[3](t0, clamp(uSrcRow, t0, t1), t1);
   for (int k = 0; k < 3; ++k) {
-    if (k == 1 && uBiasSide != 0.0) continue;
     emit(a, ys, ts[k], layer, edge);
     emit(b, ys, ts[k], layer, edge);
   }
   EndPrimitive();
-}
-
-Sample fetch(ivec2 p) {
-  Sample s;
-  s.xs = float(p.x) + 0.5;
-  s.z = texelFetch(uLayerDepth, p, 0).r;
-  s.color = texelFetch(uLayerColor, p, 0);
-  s.normal = texelFetch(uLayerNormal, p, 0).xyz;
-  return s;
-}
-
-// Whether pixels l and r (r = l + 1) are joined: 1 when their normals face the same way and
-// either one's tangent plane predicts the other's depth within 2 % (one surface; the normal
-// check keeps a silhouette's grazing tangent plane from "predicting" the wall behind it); 2 when only their disparities differ by under a pixel
-// over the whole rail (joining cannot tear anything visible, but they may be two thin objects
-// with a gap between them, so the join is treated like a silhouette for the bias); 0 otherwise.
-// Symmetric, so both pixels agree.
-int joinKind(Sample l, Sample r, float ys) {
-  if (l.z <= 0.0 || r.z <= 0.0) return 0;
-  vec3 pl = sourcePosition(l.xs, ys, l.z), pr = sourcePosition(r.xs, ys, r.z);
-  vec3 dl = pl / l.z, dr = pr / r.z;  // rays with unit depth
-  float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
-  bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
-  bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
-  if ((okL || okR) && dot(l.normal, r.normal) > 0.0) return 1;
-  float span = abs(uViewStep) * float(uViews + 1);
-  return 0.5 * uSize.x * uP00 * span * abs(1.0 / l.z - 1.0 / r.z) < 1.0 ? 2 : 0;
 }
 
 void main() {
@@ -153,7 +132,12 @@ void main() {
     edge.xs = c.xs - 0.5 - uWiden;
     quad(edge, c, ys, p.y, 1.0);
   }
-  if (joinRight) {
+  int stride = int(vPixel[0].w);
+  if (stride > 0) {
+    gRun = 1;
+    quad(c, fetch(p + ivec2(stride, 0)), ys, p.y, 0.0);
+    gRun = 0;
+  } else if (joinRight) {
     quad(c, r, ys, p.y, right == 2 ? 1.0 : 0.0);
   } else {
     edge.xs = c.xs + 0.5 + uWiden;

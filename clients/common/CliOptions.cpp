@@ -92,33 +92,21 @@ void addViewFlags(CLI::App& app, ViewFlags& f) {
   app.add_option("--quilt-grid", f.quiltGrid, "Quilt grid CxR (default from N, e.g. 48 -> 8x6)");
 }
 
-RailParams railFromFlags(const RailFlags& f, const Bounds& bounds, double aspect) {
+RailParams railFromFlags(const RailFlags& f, const Bounds& bounds, double aspect,
+                         const std::optional<ViewHint>& hint) {
   const int views = f.views.value_or(48);
   if (views < 1) throw Error("--views: must be at least 1 (got " + std::to_string(views) + ")");
-  RailParams p = defaultRailFor(bounds, views, aspect);
+  RailParams p = defaultRailFor(bounds, views, aspect, hint);
   if (!f.camera.empty()) p.center = parseVec3("--camera", f.camera);
   if (!f.target.empty()) p.target = parseVec3("--target", f.target);
   if (!f.up.empty()) p.up = parseVec3("--up", f.up);
   if (f.fov) p.fovDeg = *f.fov;
-  if ((!f.camera.empty() || !f.target.empty()) && !bounds.empty) {
-    // Near/far bracket the bounds along the actual view direction (the same for every camera:
-    // the rail is perpendicular to it).
-    const glm::dvec3 d = glm::normalize(p.target - p.center);
-    double zmax = 0, zmin = INFINITY;
-    for (int i = 0; i < 8; ++i) {
-      const glm::dvec3 c((i & 1) ? bounds.max.x : bounds.min.x, (i & 2) ? bounds.max.y : bounds.min.y,
-                         (i & 4) ? bounds.max.z : bounds.min.z);
-      const double z = glm::dot(c - p.center, d);
-      zmax = std::max(zmax, z);
-      zmin = std::min(zmin, z);
-    }
-    p.farPlane = std::max(zmax * 1.05, 1e-3);
-    p.nearPlane = std::max(zmin * 0.9, p.farPlane * 1e-3);
+  if (!f.camera.empty() || !f.target.empty()) {
+    bracketDepthRange(p, bounds);
+    p.baseline = defaultBaseline(p);
   }
   if (f.nearPlane) p.nearPlane = *f.nearPlane;
   if (f.farPlane) p.farPlane = *f.farPlane;
-  if (f.camera.size() && !f.baseline && !f.viewCone)
-    p.baseline = 0.1 * glm::length(p.target - p.center);
   if (f.baseline) p.baseline = *f.baseline;
   p.focus = f.focus;
   if (f.viewCone) {

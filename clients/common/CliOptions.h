@@ -32,7 +32,9 @@ glm::ivec2 parseSize(const std::string& flag, const std::string& text);  // "WxH
 QuiltGrid parseGrid(const std::string& flag, const std::string& text);   // "CxR"
 bool parseOnOff(const std::string& flag, const std::string& text);
 
-// Rail from the flags, with defaults that frame `bounds`; throws epivol::Error naming the flag.
-RailParams railFromFlags(const RailFlags& flags, const Bounds& bounds, double aspect);
+// Rail from the flags, with defaults that frame the scene (its view hint, else its bounds);
+// throws epivol::Error naming the flag.
+RailParams railFromFlags(const RailFlags& flags, const Bounds& bounds, double aspect,
+                         const std::optional<ViewHint>& hint = std::nullopt);
 
 }  // namespace epivol::cli

@@ -173,7 +173,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   DepthConvention depth{caps.clipControl};
   if (depth.reversed) glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
   im.volume.ensure(pipeline.layout(), options.width, options.height, rail.views(), options.depth);
-  FrameInputs in{scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
+  FrameInputs in{sceneId, scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
                  stats.memoryBytes, stats.counters, im.emptyVao};
   im.timer.begin();
   pipeline.render(in);

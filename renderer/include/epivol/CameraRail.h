@@ -31,9 +31,19 @@ void validateRail(const RailParams& params);
 // Baseline from a view cone (degrees) at the focus distance: B = 2 D tan(cone / 2).
 double baselineFromViewCone(double focus, double coneDeg);
 
-// Default rail that frames `bounds`: centre in front of the bounds (+z side), looking at their
-// centre, baseline a fraction of the distance, near/far bracketing the bounds.
-RailParams defaultRailFor(const Bounds& bounds, int views, double aspect);
+// Default rail for a scene: from `hint` when there is one, else centred in front of the bounds
+// (+z side) looking at their centre so the bounding sphere fits; baseline defaultBaseline(),
+// near/far from bracketDepthRange().
+RailParams defaultRailFor(const Bounds& bounds, int views, double aspect,
+                          const std::optional<ViewHint>& hint = std::nullopt);
+
+// Near and far that bracket `bounds` along the view direction (the same for every camera on
+// the rail): far 5 % beyond the farthest corner, near 10 % before the nearest one but at least
+// far / 1000 (a camera inside the bounds). Leaves the rail as it is for empty bounds.
+void bracketDepthRange(RailParams& rail, const Bounds& bounds);
+
+// A tenth of the distance from the rail centre to the target.
+double defaultBaseline(const RailParams& rail);
 
 class CameraRail {
  public:

@@ -38,6 +38,7 @@ struct RenderOptions {
   int maxLayers = 10;        // epipolar: depth-peeling layers per source camera
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
   bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
+  bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
 };
 
 struct ContextInfo {

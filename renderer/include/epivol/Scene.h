@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -64,8 +65,15 @@ struct Bounds {
   void extend(const glm::dvec3& p);
 };
 
+// A camera that frames a scene well (an interior from inside, say), for default rails.
+struct ViewHint {
+  glm::dvec3 eye{0};
+  glm::dvec3 target{0, 0, -1};
+};
+
 struct SceneData {
   std::string name;
+  std::optional<ViewHint> viewHint;  // set by procedural scenes; none for files
   std::vector<Primitive> primitives;
   std::vector<Instance> instances;
   std::vector<Material> materials;  // at least one (a default grey one when the file has none)

@@ -1,5 +1,6 @@
 #include "epivol/CameraRail.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -54,25 +55,50 @@ double baselineFromViewCone(double focus, double coneDeg) {
   return 2.0 * focus * std::tan(glm::radians(coneDeg) * 0.5);
 }
 
-RailParams defaultRailFor(const Bounds& bounds, int views, double aspect) {
+void bracketDepthRange(RailParams& p, const Bounds& bounds) {
+  if (bounds.empty) return;
+  const glm::dvec3 d = glm::normalize(p.target - p.center);
+  double zmin = INFINITY, zmax = 0;
+  for (int i = 0; i < 8; ++i) {
+    const glm::dvec3 c((i & 1) ? bounds.max.x : bounds.min.x, (i & 2) ? bounds.max.y : bounds.min.y,
+                       (i & 4) ? bounds.max.z : bounds.min.z);
+    const double z = glm::dot(c - p.center, d);
+    zmin = std::min(zmin, z);
+    zmax = std::max(zmax, z);
+  }
+  if (!std::isfinite(zmin) || !std::isfinite(zmax)) return;  // target == center: validate says so
+  p.farPlane = std::max(zmax * 1.05, 1e-3);
+  p.nearPlane = std::max(zmin * 0.9, p.farPlane * 1e-3);
+}
+
+double defaultBaseline(const RailParams& p) { return 0.1 * glm::length(p.target - p.center); }
+
+RailParams defaultRailFor(const Bounds& bounds, int views, double aspect,
+                          const std::optional<ViewHint>& hint) {
   RailParams p;
   p.views = views;
   p.aspect = aspect;
-  glm::dvec3 c{0}, size{2};
-  if (!bounds.empty) {
-    c = bounds.center();
-    size = glm::max(bounds.size(), glm::dvec3(1e-6));
-  }
-  const double radius = 0.5 * glm::length(size);
   p.fovDeg = 40.0;
-  const double halfFov = glm::radians(p.fovDeg) * 0.5;
-  const double halfFovMin = std::min(halfFov, std::atan(std::tan(halfFov) * aspect));
-  const double distance = radius / std::sin(halfFovMin);
-  p.target = c;
-  p.center = c + glm::dvec3(0, 0, distance);
-  p.baseline = 0.1 * distance;
-  p.nearPlane = std::max(distance - radius, distance * 1e-3) * 0.5;
-  p.farPlane = (distance + radius) * 1.5;
+  if (hint) {
+    p.center = hint->eye;
+    p.target = hint->target;
+  } else {
+    glm::dvec3 c{0}, size{2};
+    if (!bounds.empty) {
+      c = bounds.center();
+      size = glm::max(bounds.size(), glm::dvec3(1e-6));
+    }
+    const double radius = 0.5 * glm::length(size);
+    const double halfFov = glm::radians(p.fovDeg) * 0.5;
+    const double halfFovMin = std::min(halfFov, std::atan(std::tan(halfFov) * aspect));
+    p.target = c;
+    p.center = c + glm::dvec3(0, 0, radius / std::sin(halfFovMin));
+  }
+  p.baseline = defaultBaseline(p);
+  const double distance = glm::length(p.target - p.center);
+  p.nearPlane = distance * 1e-3;
+  p.farPlane = distance * 2.0;
+  bracketDepthRange(p, bounds);
   return p;
 }
 

@@ -152,10 +152,10 @@ class EpipolarInterpolator {
     const GLenum bufs[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
     glDrawBuffers(in.volume.hasDepth() ? 2 : 1, bufs);
     checkFramebuffer("epipolar volume");
-    const float zero[4] = {0, 0, 0, 0}, one = 1.0f, inf = INFINITY;
+    const float zero[4] = {0, 0, 0, 0}, inf = INFINITY;
     glClearBufferfv(GL_COLOR, 0, zero);
     if (in.volume.hasDepth()) glClearBufferfv(GL_COLOR, 1, &inf);
-    glClearBufferfv(GL_DEPTH, 0, &one);
+    glClearBufferfv(GL_DEPTH, 0, zero);  // depth is near / z, tested with GL_GREATER
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
     activePixels_ = 0;
     in.memory["epipolar_depth"] = static_cast<std::uint64_t>(w) * rows * layers * 4;
@@ -182,8 +182,8 @@ class EpipolarInterpolator {
                                          {"tfPixel"}});
     capture.use();
     capture.set("uWidth", w);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D, layer.depth.id());
+    setRailUniforms(capture, in, cam);
+    bindLayer(layer);
     glEnable(GL_RASTERIZER_DISCARD);
     glBindTransformFeedback(GL_TRANSFORM_FEEDBACK, tfo_.id());
     glBindBufferRange(GL_TRANSFORM_FEEDBACK_BUFFER, 0, pixels_.id(), 0,
@@ -211,23 +211,14 @@ class EpipolarInterpolator {
     const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
     const double b0 = rail.offset(0);
     const double reach = std::max(std::abs(b0 - step - cam.offset), std::abs(b0 + n * step - cam.offset));
-    draw.set("uSize", glm::vec2(w, h));
-    draw.set("uP00", static_cast<float>(rail.p00()));
-    draw.set("uP11", static_cast<float>(rail.p11()));
+    setRailUniforms(draw, in, cam);
     draw.set("uInvFocus", static_cast<float>(rail.params().focus ? 1.0 / *rail.params().focus : 0.0));
     draw.set("uSrcOffset", static_cast<float>(cam.offset));
-    draw.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
     draw.set("uSrcRow", static_cast<float>(cam.row));
     draw.set("uViewOffset0", static_cast<float>(b0));
-    draw.set("uViewStep", static_cast<float>(step));
-    draw.set("uViews", n);
     draw.set("uBias", 1e-3f);
     draw.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
-    // Dual's sources sit at the ends (rows 0 and N - 1): every real view is on one side.
-    const bool atEnd = sources > 1 && (cam.row <= 0.0 || cam.row >= n - 1);
-    draw.set("uBiasSide", atEnd ? (cam.row <= 0.0 ? 1.0f : -1.0f) * (step >= 0 ? 1.0f : -1.0f) : 0.0f);
-    // The bias at most doubles a depth (see interpolate.geom.glsl), so 2.5 far keeps it in [0, 1].
-    draw.set("uDepthScale", static_cast<float>(1.0 / (rail.params().farPlane * 2.5)));
+    draw.set("uNear", static_cast<float>(rail.params().nearPlane));
     draw.set("uZeroToOne", in.depth.reversed ? 1 : 0);
     draw.set("uWiden", 0.05f);
     // Silhouette precedence only matters between sources (dual): measured on the default atrium
@@ -235,15 +226,11 @@ class EpipolarInterpolator {
     // only erode silhouettes against that source's own deeper layers.
     draw.set("uEdgeBias", sources > 1 ? 1.0f : 0.0f);
     draw.set("uSpecularOn", in.options.specular ? 1 : 0);
-    for (int i = 0; i < 4; ++i) {
-      glActiveTexture(GL_TEXTURE0 + i);
-      const gl::Texture* t[] = {&layer.color, &layer.depth, &layer.normal, &layer.specular};
-      glBindTexture(GL_TEXTURE_2D, *t[i] ? t[i]->id() : layer.color.id());
-    }
+    bindLayer(layer);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
     glViewport(0, 0, in.volume.texWidth(), in.volume.texHeight());
     glEnable(GL_DEPTH_TEST);
-    glDepthFunc(GL_LESS);
+    glDepthFunc(GL_GREATER);
     glDepthMask(GL_TRUE);
     glDisable(GL_CULL_FACE);
     glBindVertexArray(vao_.id());
@@ -259,9 +246,33 @@ class EpipolarInterpolator {
   }
 
   std::uint64_t activePixels() const { return activePixels_; }
+
+  // Pixels a coalesced run may span at most (thesis 3.4.3); 1 turns coalescing off.
+  static constexpr int kRunLimit = 16;
   std::uint64_t bufferBytes() const { return peakBytes_; }
 
  private:
+  // The uniforms of shaders/epipolar.glsl, shared by capture and drawing.
+  static void setRailUniforms(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam) {
+    const CameraRail& rail = in.rail;
+    const int n = rail.views();
+    prog.set("uSize", glm::vec2(in.options.width, in.options.height));
+    prog.set("uP00", static_cast<float>(rail.p00()));
+    prog.set("uP11", static_cast<float>(rail.p11()));
+    prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
+    prog.set("uViewStep", static_cast<float>(n > 1 ? rail.offset(1) - rail.offset(0) : 0.0));
+    prog.set("uViews", n);
+    prog.set("uRunLimit", in.options.coalesce ? kRunLimit : 1);
+  }
+
+  static void bindLayer(const LayerTextures& layer) {
+    const gl::Texture* t[] = {&layer.color, &layer.depth, &layer.normal, &layer.specular};
+    for (int i = 0; i < 4; ++i) {
+      glActiveTexture(GL_TEXTURE0 + i);
+      glBindTexture(GL_TEXTURE_2D, *t[i] ? t[i]->id() : layer.color.id());
+    }
+  }
+
   ProgramCache& programs_;
   gl::Framebuffer fbo_;
   gl::VertexArray vao_;
@@ -342,7 +353,7 @@ class EpipolarPipeline final : public PipelineImpl {
 
  private:
   struct LayerPlan {
-    const ResidentScene* scene = nullptr;
+    std::uint64_t sceneId = 0;
     RailParams rail;
     RenderOptions options;
     bool valid = false;
@@ -354,7 +365,7 @@ class EpipolarPipeline final : public PipelineImpl {
       const RailParams& a = rail;
       const RailParams& b = in.rail.params();
       const RenderOptions& o = in.options;
-      return valid && scene == &in.scene && a.center == b.center && a.target == b.target &&
+      return valid && sceneId == in.sceneId && a.center == b.center && a.target == b.target &&
              a.up == b.up && a.views == b.views && a.baseline == b.baseline &&
              a.fovDeg == b.fovDeg && a.aspect == b.aspect && a.nearPlane == b.nearPlane &&
              a.farPlane == b.farPlane && a.focus == b.focus && options.width == o.width &&
@@ -364,7 +375,7 @@ class EpipolarPipeline final : public PipelineImpl {
 
     void remember(const FrameInputs& in, const std::vector<std::vector<std::uint64_t>>& measured,
                   bool overflow) {
-      scene = &in.scene;
+      sceneId = in.sceneId;
       rail = in.rail.params();
       options = in.options;
       valid = !overflow;  // a layer outgrew its buffer: probe again next frame

@@ -32,6 +32,7 @@ struct Lighting {
 };
 
 struct FrameInputs {
+  std::uint64_t sceneId;  // unique for the renderer's lifetime (addresses are reused)
   const ResidentScene& scene;
   const CameraRail& rail;
   const RenderOptions& options;

@@ -435,7 +435,7 @@ Material makeMaterial(const char* name, glm::vec3 color, glm::vec3 specular, flo
 // open to the sky and towards +z. A two-storey arcade of columns and round arches runs along the
 // back and side walls three metres in front of them, carrying a gallery floor (with a
 // balustrade) and a roof; curtains hang in some ground-floor arches, objects stand in the court.
-SceneData atrium(int detail) {
+SceneData atriumGeometry(int detail) {
   Builder b("atrium", detail);
   const int tiles = b.texture(floorTiles()), brick = b.texture(bricks()),
             cloth = b.texture(stripes()), planks = b.texture(wood());
@@ -532,6 +532,14 @@ SceneData atrium(int detail) {
     box(b, woodMat, {-6.3f, 0, 3.2f}, {-5.6f, 0.7f, 3.9f}, 2.0f, 1.0f);
     box(b, woodMat, {-7.3f, 1.0f, 2.2f}, {-6.7f, 1.6f, 2.8f}, 2.0f, 1.0f);
   });
+}
+
+// The default view: from just outside the open front, at gallery height, looking at the middle
+// of the back wall, so a portrait view shows both storeys and the court rather than the outside.
+SceneData atrium(int detail) {
+  SceneData s = atriumGeometry(detail);
+  s.viewHint = ViewHint{{0.0, 6.0, 14.0}, {0.0, 5.5, -6.0}};
+  return s;
 }
 
 // A unit cube centred on the origin, one colour per face (+x red, -x cyan, +y green, -y magenta,

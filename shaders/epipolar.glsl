@@ -1,0 +1,97 @@
+// Shared by CaptureActivePixels and DrawDepthLayer: the source layer, the rail in the terms the
+// epipolar plane needs, and the one test of whether two neighbouring source pixels are joined,
+// so capture (which coalesces runs) and drawing (which emits them) always agree.
+layout(binding = 0) uniform sampler2D uLayerColor;
+layout(binding = 1) uniform sampler2D uLayerDepth;
+layout(binding = 2) uniform sampler2D uLayerNormal;
+
+uniform vec2 uSize;         // W, H of a view
+uniform float uP00, uP11;
+uniform float uSrcShift;    // NDC shift of the source camera
+uniform float uViewStep;    // b(view + 1) - b(view)
+uniform int uViews;         // N
+
+struct Sample {
+  float xs;     // source column (continuous, pixels)
+  float z;      // depth
+  vec4 color;
+  vec3 normal;
+};
+
+vec3 sourcePosition(float xs, float ys, float z) {
+  float ndcX = xs / uSize.x * 2.0 - 1.0, ndcY = ys / uSize.y * 2.0 - 1.0;
+  return vec3((ndcX - uSrcShift) * z / uP00, ndcY * z / uP11, -z);
+}
+
+Sample fetch(ivec2 p) {
+  Sample s;
+  s.xs = float(p.x) + 0.5;
+  s.z = texelFetch(uLayerDepth, p, 0).r;
+  s.color = texelFetch(uLayerColor, p, 0);
+  s.normal = texelFetch(uLayerNormal, p, 0).xyz;
+  return s;
+}
+
+// Pixels of disparity change per unit of 1/z between the two virtual views.
+float disparityScale() { return 0.5 * uSize.x * uP00 * abs(uViewStep) * float(uViews + 1); }
+
+// Whether pixels l and r (r = l + 1) are joined: 1 when their normals face the same way and
+// either one's tangent plane predicts the other's depth within 2 % (one surface; the normal
+// check keeps a silhouette's grazing tangent plane from "predicting" the wall behind it); 2 when
+// only their disparities differ by under a pixel over the whole rail (joining cannot tear anything visible, but they may be two thin objects
+// with a gap between them, so the join is treated like a silhouette for the bias); 0 otherwise.
+// Symmetric, so both pixels agree.
+int joinKind(Sample l, Sample r, float ys) {
+  if (l.z <= 0.0 || r.z <= 0.0) return 0;
+  vec3 pl = sourcePosition(l.xs, ys, l.z), pr = sourcePosition(r.xs, ys, r.z);
+  vec3 dl = pl / l.z, dr = pr / r.z;  // rays with unit depth
+  float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
+  bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
+  bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
+  if ((okL || okR) && dot(l.normal, r.normal) > 0.0) return 1;
+  return disparityScale() * abs(1.0 / l.z - 1.0 / r.z) < 1.0 ? 2 : 0;
+}
+
+// Primitive coalescing (thesis 3.4.3). A run is a chain of pixels s .. e joined as one surface
+// (kind 1) whose 1/z stays within tol (a quarter pixel of disparity over the rail) of the chord
+// from s to e: one quad from centre s to centre e then moves like the per-pixel quads would (a
+// point's position in a view is linear in 1/z), and the fragment shader fetches each fragment's
+// colour from the layer at its source column. The chord test is O(1) per step: every interior
+// pixel k bounds the chord's slope to [(1/z_k - 1/z_s -+ tol) / (k - s)], and a new end is
+// accepted while its slope stays inside all those bounds. Runs end at least every uRunLimit
+// pixels (block boundaries), so finding one's own run is a short scan.
+uniform int uRunLimit;
+
+int runEnd(int s, int y) {
+  int w = int(uSize.x);
+  int limit = min(w - 1, (s / uRunLimit + 1) * uRunLimit);
+  float ys = float(y) + 0.5;
+  float tol = 0.25 / max(disparityScale(), 1e-12);
+  Sample prev = fetch(ivec2(s, y));
+  float is = 1.0 / prev.z;
+  float lo = -3.0e38, hi = 3.0e38;
+  int e = s;
+  while (e < limit) {
+    Sample next = fetch(ivec2(e + 1, y));
+    if (joinKind(prev, next, ys) != 1) break;
+    float n = float(e + 1 - s), in1 = 1.0 / next.z;
+    float slope = (in1 - is) / n;
+    if (slope < lo || slope > hi) break;
+    lo = max(lo, (in1 - tol - is) / n);
+    hi = min(hi, (in1 + tol - is) / n);
+    prev = next;
+    ++e;
+  }
+  return e;
+}
+
+// The run starting at pixel x, or -1 when x lies inside a run that starts left of it: replays
+// the scan from x's block start, leader by leader.
+int runFrom(int x, int y) {
+  int i = (x / uRunLimit) * uRunLimit;
+  while (i < x) {
+    int e = runEnd(i, y);
+    i = e > i ? e : i + 1;
+  }
+  return i == x ? runEnd(x, y) : -1;
+}
