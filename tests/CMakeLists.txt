@@ -29,3 +29,14 @@ endif()
 epivol_add_test_dir(unit "*_test.cpp" unit)
 epivol_add_test_dir(gl "*_GLTest.cpp" gl)
 epivol_add_test_dir(e2e "*_e2e.cpp" e2e)
+
+# The end-to-end tests drive the real daemon over ZeroMQ (tests/e2e/DaemonFixture.h) and run the
+# daemon and client binaries, so they link libzmq and are built after both.
+if(TARGET epivold AND TARGET epivol-client)
+  file(GLOB e2e_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_e2e.cpp)
+  foreach(f ${e2e_tests})
+    get_filename_component(name ${f} NAME_WE)
+    target_link_libraries(${name} PRIVATE PkgConfig::ZMQ)
+    add_dependencies(${name} epivold epivol-client)
+  endforeach()
+endif()
