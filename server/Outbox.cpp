@@ -15,6 +15,7 @@ constexpr std::chrono::milliseconds kMaxBackoff{100};
 // Renders are bounded by the SendWindow, but the I/O thread's own replies are not: a client
 // that keeps sending pings and never reads would otherwise grow its backlog without end.
 constexpr std::size_t kMaxBacklog = 10000;
+constexpr std::size_t kRememberGone = 64;
 
 }  // namespace
 
@@ -64,6 +65,7 @@ Outbox::Attempt Outbox::attempt(const std::string& peer, Pending& pending) {
 }
 
 void Outbox::handedOver(const std::string& peer, const Pending& pending) {
+  if (!gone_.empty()) std::erase(gone_, peer);
   window_.release(peer, pending.windowBytes);
   callbacks_.delivered(pending.kind);
 }
@@ -77,7 +79,14 @@ void Outbox::forget(const std::string& peer, Pending* also) {
     backlogs_.erase(it);
   }
   window_.release(peer, bytes);
-  spdlog::info("client={} is gone; dropped {} replies for it", peerName(peer), dropped);
+  if (std::find(gone_.begin(), gone_.end(), peer) != gone_.end()) {
+    spdlog::debug("client={} is gone; dropped {} more replies for it", peerName(peer), dropped);
+    return;
+  }
+  if (gone_.size() == kRememberGone) gone_.pop_front();
+  gone_.push_back(peer);
+  spdlog::info("client={} is gone; dropped {} replies for it and cancelled its work",
+               peerName(peer), dropped);
   callbacks_.peerGone(peer);
 }
 

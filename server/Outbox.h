@@ -61,6 +61,10 @@ class Outbox {
   SendWindow& window_;
   Callbacks callbacks_;
   std::map<std::string, Backlog> backlogs_;
+  // Peers already reported gone: replies still in flight for them (the running job's, until it
+  // stops) are dropped without another report. Bounded, and a peer leaves it when a send to it
+  // succeeds again (a client that reconnected with its own ZMQ_ROUTING_ID).
+  std::deque<std::string> gone_;
 };
 
 }  // namespace epivol::server

@@ -1,5 +1,9 @@
 #include "Server.h"
 
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
@@ -40,6 +44,23 @@ constexpr const char* kControlEndpoint = "inproc://epivold-control";
 constexpr int kBatch = 64;
 // What the I/O thread leaves of the stop deadline for closing sockets and the context.
 constexpr std::chrono::milliseconds kCloseReserve{250};
+
+// libzmq binds an ipc:// path by deleting whatever socket file is there, so a second daemon
+// would silently take the first one's clients. Refuse when something still accepts on it.
+void refuseLiveIpcSocket(const std::string& endpoint) {
+  constexpr std::string_view kIpc = "ipc://";
+  if (!endpoint.starts_with(kIpc)) return;
+  const std::string path = endpoint.substr(kIpc.size());
+  sockaddr_un address{};
+  if (path.empty() || path.front() == '@' || path.size() >= sizeof address.sun_path) return;
+  address.sun_family = AF_UNIX;
+  std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
+  const int probe = socket(AF_UNIX, SOCK_STREAM, 0);
+  const bool live =
+      probe >= 0 && connect(probe, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0;
+  if (probe >= 0) ::close(probe);
+  if (live) throw std::runtime_error("cannot bind " + endpoint + ": another process listens there");
+}
 
 template <class... F>
 struct Overloaded : F... {
@@ -142,6 +163,7 @@ Server::Impl::Impl(const Config& configIn) : config(configIn) {
     router.set(zmq::sockopt::curve_secretkey, config.curve->server.secretKey);
   }
   for (const std::string& endpoint : config.endpoints) {
+    refuseLiveIpcSocket(endpoint);
     try {
       router.bind(endpoint);
     } catch (const zmq::error_t& e) {

@@ -137,7 +137,13 @@ void Connection::Impl::onEvent(std::uint16_t event, std::uint32_t value) {
       }
       break;
     case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL:
-      link.fatal = "the handshake with " + endpoint + " failed";
+      // The server dropped the connection mid-handshake: what a client sees when the server
+      // cannot decrypt its CURVE hello, or (depending on timing) when only one side uses CURVE.
+      link.fatal = "the handshake with " + endpoint + " failed: " +
+                   (options.curve ? "check that --server-key is that server's public key and "
+                                    "that it uses CURVE"
+                                  : "the server may require CURVE: give --server-key and "
+                                    "--client-key");
       break;
     default:
       break;
@@ -170,7 +176,12 @@ std::optional<protocol::DecodedReply> Connection::Impl::receive(
     if (left.count() <= 0) return std::nullopt;
     zmq::pollitem_t items[] = {{socket->handle(), 0, ZMQ_POLLIN, 0},
                                {monitor->handle(), 0, ZMQ_POLLIN, 0}};
-    zmq::poll(items, 2, std::min(left, kPollSlice));
+    try {
+      zmq::poll(items, 2, std::min(left, kPollSlice));
+    } catch (const zmq::error_t& e) {
+      if (e.num() == EINTR) continue;  // Ctrl-C: the tick sees the flag the handler set
+      throw;
+    }
     if (!(items[0].revents & ZMQ_POLLIN)) continue;
     std::vector<zmq::message_t> parts;
     if (!zmq::recv_multipart(*socket, std::back_inserter(parts), zmq::recv_flags::dontwait)) {

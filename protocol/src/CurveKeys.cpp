@@ -58,6 +58,10 @@ std::string formatKeyPairFile(const CurveKeyPair& keys) {
 CurveKeyPair parseKeyPairFile(std::string_view text, std::string_view source) {
   std::optional<std::string> publicKey, secretKey;
   forEachLine(text, [&](std::size_t number, std::string_view line) {
+    if (isZ85Key(line)) {
+      fail(source, number, "a bare key, as in a .pub file; a key pair file has "
+                           "\"public-key = KEY\" and \"secret-key = KEY\" lines");
+    }
     const auto equals = line.find('=');
     const std::string_view name = trim(line.substr(0, equals));
     if (equals == std::string_view::npos || (name != "public-key" && name != "secret-key")) {
