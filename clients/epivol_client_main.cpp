@@ -123,6 +123,9 @@ struct LoadArgs {
 };
 
 int load(Connection& connection, const LoadArgs& args) {
+  if (args.builtin.empty() && args.path.empty() && args.glb.empty()) {
+    throw Error("load needs a source: --builtin, --path or --glb");
+  }
   protocol::LoadSceneRequest request;
   Bytes payload;
   if (!args.builtin.empty()) {
@@ -351,10 +354,11 @@ int main(int argc, char** argv) {
                  "This client's key pair (a .key file from keygen); its public key must be on "
                  "the server's --allow list");
   app.add_option("--timeout", timeoutS, "Seconds to wait for a reply before retrying (default 5)");
-  app.add_option("--retries", options.attempts,
-                 "Tries of a request before giving up (default 3; a render is only retried "
-                 "until the server accepts it)")
-      ->check(CLI::Range(1, 100));
+  int retries = 2;
+  app.add_option("--retries", retries,
+                 "Times a request is sent again after a timeout, on a fresh socket (default 2; "
+                 "a render only until the server accepts it)")
+      ->check(CLI::Range(0, 100));
   app.add_option("--log-level", logLevel, "trace, debug, info, warn (default), error");
 
   std::string keygenPrefix;
@@ -376,7 +380,6 @@ int main(int argc, char** argv) {
   auto* glbOpt = loadCmd->add_option("--glb", loadArgs.glb, "A local .glb file to upload")->check(CLI::ExistingFile);
   builtinOpt->excludes(pathOpt)->excludes(glbOpt);
   pathOpt->excludes(glbOpt);
-  loadCmd->require_option(1, 0);
 
   std::string unloadName;
   auto* unloadCmd = app.add_subcommand("unload", "Release a resident scene");
@@ -416,6 +419,7 @@ int main(int argc, char** argv) {
     }
     if (!(timeoutS > 0)) throw Error("--timeout must be positive");
     options.timeout = std::chrono::milliseconds(static_cast<long>(timeoutS * 1000));
+    options.attempts = retries + 1;
     Connection connection(options);
     if (pingCmd->parsed()) return ping(connection, options.endpoint);
     if (listCmd->parsed()) return list(connection);

@@ -39,6 +39,13 @@ std::optional<Envelope> readEnvelope(std::vector<zmq::message_t> parts) {
   Envelope envelope;
   envelope.peer = parts[0].to_string();
   envelope.kind = static_cast<ReplyKind>(*parts[1].data<std::uint8_t>());
+  switch (envelope.kind) {
+    case ReplyKind::Progress:
+    case ReplyKind::Final:
+    case ReplyKind::FinalError:
+    case ReplyKind::WorkerStopped: break;
+    default: return std::nullopt;
+  }
   for (std::size_t i = 2; i < parts.size(); ++i) {
     envelope.bytes += parts[i].size();
     envelope.message.push_back(std::move(parts[i]));

@@ -39,7 +39,7 @@ ZapHandler::~ZapHandler() {
 }
 
 bool ZapHandler::admits(const std::vector<zmq::message_t>& request, std::string& why) const {
-  if (request.size() < kCredentials) {
+  if (request.size() <= kMechanism) {
     why = "malformed ZAP request";
     return false;
   }
@@ -49,7 +49,7 @@ bool ZapHandler::admits(const std::vector<zmq::message_t>& request, std::string&
   }
   if (request[kMechanism].to_string_view() != "CURVE" || request.size() <= kCredentials ||
       request[kCredentials].size() != 32) {
-    why = "mechanism " + request[kMechanism].to_string() + " is not CURVE";
+    why = "mechanism " + request[kMechanism].to_string() + " without a CURVE key";
     return false;
   }
   char key[protocol::kCurveKeyChars + 1] = {};

@@ -106,6 +106,9 @@ TEST(ClientCommands, ErrorsAndBadFlagsExitOne) {
   r = daemon.client({"render", "--scene", "x", "--quilt", "q.jpg"});
   EXPECT_EQ(r.exitCode, 1);
   EXPECT_TRUE(contains(r, ".png or .exr")) << r.output;
+  r = daemon.client({"load", "--name", "x"});
+  EXPECT_EQ(r.exitCode, 1);
+  EXPECT_TRUE(contains(r, "load needs a source")) << r.output;
 }
 
 TEST(ClientCommands, ServerDownExitsTwoWithAClearMessage) {
@@ -115,7 +118,7 @@ TEST(ClientCommands, ServerDownExitsTwoWithAClearMessage) {
        {"ipc://" + (dir.path() / "nobody.sock").string(), std::string("tcp://127.0.0.1:1")}) {
     const auto start = Clock::now();
     const CommandResult r = runCommand(
-        {client, "--server", endpoint, "--timeout", "0.3", "--retries", "2", "ping"});
+        {client, "--server", endpoint, "--timeout", "0.3", "--retries", "1", "ping"});
     EXPECT_EQ(r.exitCode, 2) << r.output;
     EXPECT_TRUE(contains(r, "cannot reach epivold at " + endpoint)) << r.output;
     // Two tries of 0.3 s, then it gives up: bounded, not hanging.

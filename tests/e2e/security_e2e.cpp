@@ -37,7 +37,7 @@ class Curve : public ::testing::Test {
   }
 
   CommandResult runClient(std::vector<std::string> args) {
-    args.insert(args.begin(), {"--timeout", "1", "--retries", "1"});
+    args.insert(args.begin(), {"--timeout", "1", "--retries", "0"});
     return daemon->client(args);
   }
 
