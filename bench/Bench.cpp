@@ -39,7 +39,9 @@ SceneSpec parseSceneSpec(const std::string& s) {
       throw Error("--scenes: bad detail in '" + s + "'");
     }
   }
-  r.label = fs::path(r.spec).stem().string();
+  // Real scenes are named after their folder when the file has a generic name (scene.gltf).
+  const fs::path path(r.spec);
+  r.label = path.stem() == "scene" ? path.parent_path().filename().string() : path.stem().string();
   if (r.spec.rfind("builtin:", 0) == 0) r.label = r.spec.substr(8) + "@" + std::to_string(r.detail);
   return r;
 }
