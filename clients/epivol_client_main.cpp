@@ -3,19 +3,18 @@
 // 1 the server answered with an error (or a local failure: bad flag value, unwritable file),
 // 2 no answer (server down, timeout, refused handshake), 130 a render cancelled with Ctrl-C.
 #include <signal.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <zmq.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
-
-#include <CLI/CLI.hpp>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "CliOptions.h"
 #include "client/Connection.h"
@@ -166,8 +165,9 @@ protocol::RailSpec railSpec(const cli::RailFlags& flags) {
   protocol::RailSpec rail;
   rail.views = flags.views.value_or(48);
   if (flags.camera.empty() != flags.target.empty()) {
-    throw Error("--camera and --target go together here (without both the server frames the "
-                "scene)");
+    throw Error(
+        "--camera and --target go together here (without both the server frames the "
+        "scene)");
   }
   const auto toVec3 = [](const glm::dvec3& v) { return protocol::Vec3{v.x, v.y, v.z}; };
   if (!flags.camera.empty()) {
@@ -226,7 +226,8 @@ int render(Connection& connection, const RenderArgs& args) {
   if (!quiltPath.empty()) {
     request.output.kind = protocol::OutputKind::Quilt;
     const std::string ext = fs::path(quiltPath).extension().string();
-    if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
+    if (ext != ".png" && ext != ".exr")
+      throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
     request.output.format = ext == ".png" ? protocol::ImageFormat::Png : protocol::ImageFormat::Exr;
     if (!args.view.quiltGrid.empty()) {
       const QuiltGrid grid = cli::parseGrid("--quilt-grid", args.view.quiltGrid);
@@ -235,7 +236,8 @@ int render(Connection& connection, const RenderArgs& args) {
   } else {
     request.output.kind = protocol::OutputKind::Slices;
     const auto format = protocol::parseImageFormat(args.viewsFormat);
-    if (!format) throw Error("--views-format: expected png, exr or rgba8, got '" + args.viewsFormat + "'");
+    if (!format)
+      throw Error("--views-format: expected png, exr or rgba8, got '" + args.viewsFormat + "'");
     request.output.format = *format;
     viewsExtension = *format == protocol::ImageFormat::Rgba8 ? ".rgba" : "." + args.viewsFormat;
     fs::create_directories(args.viewsOut);
@@ -297,8 +299,8 @@ int ping(Connection& connection, const std::string& endpoint) {
   const protocol::DecodedReply reply = connection.call(protocol::PingRequest{});
   if (const int code = reportError(reply)) return code;
   const auto& pong = expect<protocol::PongReply>(reply);
-  std::printf("pong from %s: epivold %s on %s, up %.1f s\n", endpoint.c_str(),
-              pong.version.c_str(), pong.glRenderer.c_str(), pong.uptimeS);
+  std::printf("pong from %s: epivold %s on %s, up %.1f s\n", endpoint.c_str(), pong.version.c_str(),
+              pong.glRenderer.c_str(), pong.uptimeS);
   return 0;
 }
 
@@ -319,12 +321,12 @@ int stats(Connection& connection) {
   const protocol::DecodedReply reply = connection.call(protocol::StatsRequest{});
   if (const int code = reportError(reply)) return code;
   const auto& s = expect<protocol::StatsReply>(reply);
-  std::printf("queue_depth %llu\nactive %llu\nscenes %llu\nserved %llu\nerrors %llu\n"
-              "uptime_s %.1f\n",
-              static_cast<unsigned long long>(s.queueDepth),
-              static_cast<unsigned long long>(s.active), static_cast<unsigned long long>(s.scenes),
-              static_cast<unsigned long long>(s.served), static_cast<unsigned long long>(s.errors),
-              s.uptimeS);
+  std::printf(
+      "queue_depth %llu\nactive %llu\nscenes %llu\nserved %llu\nerrors %llu\n"
+      "uptime_s %.1f\n",
+      static_cast<unsigned long long>(s.queueDepth), static_cast<unsigned long long>(s.active),
+      static_cast<unsigned long long>(s.scenes), static_cast<unsigned long long>(s.served),
+      static_cast<unsigned long long>(s.errors), s.uptimeS);
   return 0;
 }
 
@@ -363,7 +365,8 @@ int main(int argc, char** argv) {
 
   std::string keygenPrefix;
   bool keygenForce = false;
-  auto* keygenCmd = app.add_subcommand("keygen", "Make a CURVE key pair: PREFIX.key and PREFIX.pub");
+  auto* keygenCmd =
+      app.add_subcommand("keygen", "Make a CURVE key pair: PREFIX.key and PREFIX.pub");
   keygenCmd->add_option("--out", keygenPrefix, "File name prefix")->required();
   keygenCmd->add_flag("--force", keygenForce, "Overwrite existing key files");
 
@@ -373,11 +376,16 @@ int main(int argc, char** argv) {
 
   LoadArgs loadArgs;
   auto* loadCmd = app.add_subcommand("load", "Load a scene and keep it resident");
-  loadCmd->add_option("--name", loadArgs.name, "Name for later requests (default: from the source)");
-  auto* builtinOpt = loadCmd->add_option("--builtin", loadArgs.builtin, "A procedural scene: atrium or cube");
-  loadCmd->add_option("--detail", loadArgs.detail, "Detail of a builtin scene (atrium 0..4)")->needs(builtinOpt);
-  auto* pathOpt = loadCmd->add_option("--path", loadArgs.path, "A .gltf/.glb path under the server's --scene-root");
-  auto* glbOpt = loadCmd->add_option("--glb", loadArgs.glb, "A local .glb file to upload")->check(CLI::ExistingFile);
+  loadCmd->add_option("--name", loadArgs.name,
+                      "Name for later requests (default: from the source)");
+  auto* builtinOpt =
+      loadCmd->add_option("--builtin", loadArgs.builtin, "A procedural scene: atrium or cube");
+  loadCmd->add_option("--detail", loadArgs.detail, "Detail of a builtin scene (atrium 0..4)")
+      ->needs(builtinOpt);
+  auto* pathOpt = loadCmd->add_option("--path", loadArgs.path,
+                                      "A .gltf/.glb path under the server's --scene-root");
+  auto* glbOpt = loadCmd->add_option("--glb", loadArgs.glb, "A local .glb file to upload")
+                     ->check(CLI::ExistingFile);
   builtinOpt->excludes(pathOpt)->excludes(glbOpt);
   pathOpt->excludes(glbOpt);
 
@@ -389,13 +397,15 @@ int main(int argc, char** argv) {
   auto* renderCmd = app.add_subcommand(
       "render", "Render a camera rail of a loaded scene to a quilt or view files; Ctrl-C cancels");
   renderCmd->add_option("--scene", renderArgs.scene, "Name of a loaded scene")->required();
-  renderCmd->add_option("--pipeline", renderArgs.pipeline, "dual (default), center, deferred, multiview");
+  renderCmd->add_option("--pipeline", renderArgs.pipeline,
+                        "dual (default), center, deferred, multiview");
   cli::addRailFlags(*renderCmd, renderArgs.rail);
   cli::addViewFlags(*renderCmd, renderArgs.view);
   renderCmd->add_option("--quilt", renderArgs.quilt,
                         "Quilt file, .png or .exr; _qs{C}x{R}a{aspect} is appended when absent "
                         "(default <scene>.png when no other output is given)");
-  renderCmd->add_option("--views-out", renderArgs.viewsOut, "Folder for view_000.png ... (view 0 leftmost)");
+  renderCmd->add_option("--views-out", renderArgs.viewsOut,
+                        "Folder for view_000.png ... (view 0 leftmost)");
   renderCmd->add_option("--views-format", renderArgs.viewsFormat,
                         "Format of the view files: png (default), exr, rgba8 (raw, .rgba)");
   renderCmd->add_option("--render-timeout", renderArgs.timeoutS,

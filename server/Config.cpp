@@ -3,11 +3,10 @@
 #include <arpa/inet.h>
 #include <zmq.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
-
-#include <CLI/CLI.hpp>
 
 #include "epivol/ImageIO.h"
 
@@ -41,7 +40,8 @@ void finishConfig(Config& config, const std::string& sceneRoot, const std::strin
   if (config.maxQueue < 1) throw std::invalid_argument("--max-queue must be >= 1");
   // A smaller limit would refuse headers the protocol allows.
   if (config.maxMessageBytes < protocol::kMaxHeaderBytes ||
-      config.maxMessageBytes > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+      config.maxMessageBytes >
+          static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
     throw std::invalid_argument("--max-message must be at least " +
                                 std::to_string(protocol::kMaxHeaderBytes) + " bytes");
   }
@@ -51,13 +51,15 @@ void finishConfig(Config& config, const std::string& sceneRoot, const std::strin
   config.shutdownTimeout = std::chrono::milliseconds(static_cast<long>(shutdownSeconds * 1000));
 
   if (curveSecret.empty() != allowFile.empty()) {
-    throw std::invalid_argument("--curve-secret and --allow go together: CURVE admits only the "
-                                "client keys listed in --allow");
+    throw std::invalid_argument(
+        "--curve-secret and --allow go together: CURVE admits only the "
+        "client keys listed in --allow");
   }
   if (!curveSecret.empty()) {
     if (!zmq_has("curve")) {
-      throw std::invalid_argument("this libzmq was built without CURVE support (zmq_has(\"curve\") "
-                                  "is false); --curve-secret cannot work");
+      throw std::invalid_argument(
+          "this libzmq was built without CURVE support (zmq_has(\"curve\") "
+          "is false); --curve-secret cannot work");
     }
     CurveConfig curve{loadServerKeys(curveSecret),
                       protocol::parseKeyList(readText(allowFile), allowFile)};
@@ -69,7 +71,8 @@ void finishConfig(Config& config, const std::string& sceneRoot, const std::strin
   for (const std::string& endpoint : config.endpoints) {
     if (!config.curve && !insecure && !isLoopbackEndpoint(endpoint)) {
       throw std::invalid_argument(
-          "refusing to bind " + endpoint + " without CURVE: it is reachable from other machines "
+          "refusing to bind " + endpoint +
+          " without CURVE: it is reachable from other machines "
           "and anyone there could render and load files. Use --curve-secret and --allow, or "
           "--insecure on a network you trust");
     }
@@ -79,8 +82,9 @@ void finishConfig(Config& config, const std::string& sceneRoot, const std::strin
 }  // namespace
 
 std::optional<int> parseCommandLine(int argc, char** argv, Config& config) {
-  CLI::App app{"epivold: the Epivol render daemon. Keeps scenes resident on the GPU and renders "
-               "camera-rail requests (protocol EPV1 over ZeroMQ)."};
+  CLI::App app{
+      "epivold: the Epivol render daemon. Keeps scenes resident on the GPU and renders "
+      "camera-rail requests (protocol EPV1 over ZeroMQ)."};
   std::vector<std::string> endpoints;
   std::string sceneRoot, curveSecret, allowFile;
   bool insecure = false;

@@ -32,16 +32,16 @@ inline constexpr std::chrono::seconds kStallTimeout{30};
 inline constexpr std::string_view kZapDomain = "epivol";
 
 struct CurveConfig {
-  protocol::CurveKeyPair server;             // from --curve-secret
-  std::vector<std::string> allowedClients;   // from --allow, Z85
+  protocol::CurveKeyPair server;            // from --curve-secret
+  std::vector<std::string> allowedClients;  // from --allow, Z85
 };
 
 struct Config {
   std::vector<std::string> endpoints{"tcp://127.0.0.1:7878"};
   std::optional<std::filesystem::path> sceneRoot;  // canonical; none: loads by path are refused
   std::uint64_t gpuBudgetBytes = 4ull << 30;
-  std::size_t maxQueue = 16;                       // requests waiting, the running one excluded
-  protocol::Limits limits;                         // views, pixels, upload bytes
+  std::size_t maxQueue = 16;  // requests waiting, the running one excluded
+  protocol::Limits limits;    // views, pixels, upload bytes
   std::uint64_t maxMessageBytes = protocol::kMaxFrameBytes;  // per frame (ZMQ_MAXMSGSIZE)
   std::optional<CurveConfig> curve;
   std::string logLevel = "info";

@@ -1,8 +1,8 @@
 #include "Outbox.h"
 
-#include <algorithm>
-
 #include <spdlog/spdlog.h>
+
+#include <algorithm>
 
 #include "RequestLog.h"
 
@@ -24,8 +24,8 @@ void Outbox::send(const std::string& peer, ReplyKind kind, std::vector<zmq::mess
   Pending pending{kind, std::move(message), windowBytes};
   if (const auto it = backlogs_.find(peer); it != backlogs_.end()) {
     if (it->second.messages.size() >= kMaxBacklog) {
-      spdlog::warn("client={} has {} replies waiting and reads none; dropping one",
-                   peerName(peer), it->second.messages.size());
+      spdlog::warn("client={} has {} replies waiting and reads none; dropping one", peerName(peer),
+                   it->second.messages.size());
       window_.release(peer, windowBytes);
       return;
     }
@@ -33,14 +33,18 @@ void Outbox::send(const std::string& peer, ReplyKind kind, std::vector<zmq::mess
     return;
   }
   switch (attempt(peer, pending)) {
-    case Attempt::Sent: handedOver(peer, pending); break;
+    case Attempt::Sent:
+      handedOver(peer, pending);
+      break;
     case Attempt::WouldBlock: {
       Backlog& backlog = backlogs_[peer];
       backlog.messages.push_back(std::move(pending));
       backlog.nextTry = Clock::now() + backlog.backoff;
       break;
     }
-    case Attempt::Unreachable: forget(peer, &pending); break;
+    case Attempt::Unreachable:
+      forget(peer, &pending);
+      break;
   }
 }
 
@@ -57,9 +61,8 @@ Outbox::Attempt Outbox::attempt(const std::string& peer, Pending& pending) {
   // high-water mark (libzmq router.cpp checks the HWM on the first frame only).
   for (std::size_t i = 0; i < pending.message.size(); ++i) {
     const bool last = i + 1 == pending.message.size();
-    router_.send(pending.message[i],
-                 (last ? zmq::send_flags::none : zmq::send_flags::sndmore) |
-                     zmq::send_flags::dontwait);
+    router_.send(pending.message[i], (last ? zmq::send_flags::none : zmq::send_flags::sndmore) |
+                                         zmq::send_flags::dontwait);
   }
   return Attempt::Sent;
 }
@@ -128,8 +131,8 @@ std::optional<std::chrono::milliseconds> Outbox::untilNextRetry() const {
     if (!next || backlog.nextTry < *next) next = backlog.nextTry;
   }
   if (!next) return std::nullopt;
-  return std::max(std::chrono::milliseconds(0), std::chrono::ceil<std::chrono::milliseconds>(
-                                                    *next - Clock::now()));
+  return std::max(std::chrono::milliseconds(0),
+                  std::chrono::ceil<std::chrono::milliseconds>(*next - Clock::now()));
 }
 
 std::size_t Outbox::waiting() const {

@@ -13,7 +13,6 @@
 #include <optional>
 #include <string>
 #include <vector>
-
 #include <zmq.hpp>
 
 #include "ReplyChannel.h"

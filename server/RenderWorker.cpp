@@ -1,10 +1,7 @@
 #include "RenderWorker.h"
 
 #include <chrono>
-#include <cstdio>
 #include <optional>
-
-#include <spdlog/spdlog.h>
 
 #include "ReplyChannel.h"
 #include "RequestError.h"
@@ -27,32 +24,33 @@ double msSince(Clock::time_point start) {
 // The protocol's pipeline names are a stable wire vocabulary; the renderer's enum may change.
 Pipeline toRenderer(protocol::Pipeline pipeline) {
   switch (pipeline) {
-    case protocol::Pipeline::Deferred: return Pipeline::Deferred;
-    case protocol::Pipeline::Multiview: return Pipeline::Multiview;
-    case protocol::Pipeline::Center: return Pipeline::Center;
-    case protocol::Pipeline::Dual: return Pipeline::Dual;
+    case protocol::Pipeline::Deferred:
+      return Pipeline::Deferred;
+    case protocol::Pipeline::Multiview:
+      return Pipeline::Multiview;
+    case protocol::Pipeline::Center:
+      return Pipeline::Center;
+    case protocol::Pipeline::Dual:
+      return Pipeline::Dual;
   }
   throw RequestError(ErrorCode::Internal, "unmapped pipeline");
 }
 
 Bytes encodeImage(const ImageF& image, protocol::ImageFormat format) {
   switch (format) {
-    case protocol::ImageFormat::Png: return encodePng(toSrgb8(image));
-    case protocol::ImageFormat::Exr: return encodeExr(image, false);
-    case protocol::ImageFormat::Rgba8: return toSrgb8(image).rgba;
+    case protocol::ImageFormat::Png:
+      return encodePng(toSrgb8(image));
+    case protocol::ImageFormat::Exr:
+      return encodeExr(image, false);
+    case protocol::ImageFormat::Rgba8:
+      return toSrgb8(image).rgba;
   }
   throw RequestError(ErrorCode::Internal, "unmapped image format");
 }
 
 void throwIfStopped(const Job& job) {
-  switch (job.stop->load()) {
-    case StopReason::None: return;
-    case StopReason::Cancelled:
-      throw RequestError(ErrorCode::Cancelled, "cancelled by a cancel request");
-    case StopReason::ClientGone:
-      throw RequestError(ErrorCode::Cancelled, "cancelled: the client disconnected");
-    case StopReason::ShuttingDown:
-      throw RequestError(ErrorCode::ShuttingDown, "epivold is shutting down");
+  if (const StopReason reason = job.stop->load(); reason != StopReason::None) {
+    throw RequestError(stopError(reason));
   }
 }
 
@@ -68,8 +66,9 @@ class JobRunner {
     std::optional<protocol::ErrorInfo> error;
     protocol::Frames reply;
     try {
-      std::visit([&](const auto& request) { reply = encodeReply(job.id, execute(job, request, detail)); },
-                 job.request);
+      std::visit(
+          [&](const auto& request) { reply = encodeReply(job.id, execute(job, request, detail)); },
+          job.request);
     } catch (const RequestError& e) {
       error = e.info();
     } catch (const std::bad_alloc&) {
@@ -100,8 +99,8 @@ class JobRunner {
     }
     const SceneData scene = source.load();
     throwIfStopped(job);
-    const protocol::SceneInfo info = shared_.scenes.add(renderer_, request.name, source.key,
-                                                        scene, shared_.queue.scenesNeeded());
+    const protocol::SceneInfo info = shared_.scenes.add(renderer_, request.name, source.key, scene,
+                                                        shared_.queue.scenesNeeded());
     detail = "\"" + info.name + "\" " + std::to_string(info.triangles) + " triangles " +
              std::to_string(info.gpuBytes) + " bytes";
     return protocol::SceneLoadedReply{info};
@@ -142,10 +141,10 @@ class JobRunner {
     const protocol::ImageFormat format = request.output.format;
     if (quilt) {
       throwIfStopped(job);
-      sendProgress(job,
-                   protocol::QuiltReply{quilt->cols, quilt->rows, quilt->aspect, format,
-                                        quilt->suffix()},
-                   encodeImage(renderer_.readQuilt(*quilt), format));
+      sendProgress(
+          job,
+          protocol::QuiltReply{quilt->cols, quilt->rows, quilt->aspect, format, quilt->suffix()},
+          encodeImage(renderer_.readQuilt(*quilt), format));
     } else {
       for (int view = 0; view < rail.views(); ++view) {
         throwIfStopped(job);
@@ -158,9 +157,8 @@ class JobRunner {
     // a stage "output", so the name stays unique as the protocol requires.
     done.stagesMs.emplace_back("output", msSince(outputStart));
     detail = std::to_string(rail.views()) + " views " + std::to_string(request.width) + "x" +
-             std::to_string(request.height) + " " + std::string(wireName(request.pipeline)) +
-             " " + std::string(wireName(request.output.kind)) + " " +
-             std::string(wireName(format));
+             std::to_string(request.height) + " " + std::string(wireName(request.pipeline)) + " " +
+             std::string(wireName(request.output.kind)) + " " + std::string(wireName(format));
     return done;
   }
 
@@ -172,8 +170,8 @@ class JobRunner {
     const QuiltGrid grid = request.output.grid
                                ? QuiltGrid{request.output.grid->cols, request.output.grid->rows}
                                : defaultQuiltGrid(views);
-    const std::uint64_t pixels = static_cast<std::uint64_t>(grid.cols) * grid.rows *
-                                 request.width * request.height;
+    const std::uint64_t pixels =
+        static_cast<std::uint64_t>(grid.cols) * grid.rows * request.width * request.height;
     if (pixels > config_.limits.maxVolumePixels) {
       throw RequestError(
           protocol::tooLargeError("quilt", pixels, config_.limits.maxVolumePixels, "pixels"));
@@ -185,12 +183,14 @@ class JobRunner {
   void sendProgress(Job& job, const protocol::Reply& reply, const Bytes& payload) {
     protocol::Frames frames = protocol::encodeReply(job.id, reply, payload);
     switch (shared_.window.acquire(job.peer, frameBytes(frames), *job.stop, kStallTimeout)) {
-      case SendWindow::Wait::Granted: break;
-      case SendWindow::Wait::Stopped: throwIfStopped(job); break;
+      case SendWindow::Wait::Granted:
+        break;
+      case SendWindow::Wait::Stopped:
+        throwIfStopped(job);
+        break;
       case SendWindow::Wait::Stalled:
-        throw RequestError(ErrorCode::Cancelled,
-                           "cancelled: the client read nothing for " +
-                               std::to_string(kStallTimeout.count()) + " s");
+        throw RequestError(ErrorCode::Cancelled, "cancelled: the client read nothing for " +
+                                                     std::to_string(kStallTimeout.count()) + " s");
     }
     channel_.send(job.peer, ReplyKind::Progress, std::move(frames));
   }

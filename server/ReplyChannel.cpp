@@ -13,8 +13,9 @@ zmq::message_t toMessage(protocol::Frame frame) {
 }
 
 std::uint64_t frameBytes(const protocol::Frames& frames) {
-  return std::accumulate(frames.begin(), frames.end(), std::uint64_t{0},
-                         [](std::uint64_t sum, const protocol::Frame& f) { return sum + f.size(); });
+  return std::accumulate(
+      frames.begin(), frames.end(), std::uint64_t{0},
+      [](std::uint64_t sum, const protocol::Frame& f) { return sum + f.size(); });
 }
 
 ReplyChannel::ReplyChannel(zmq::context_t& context) : socket_(context, zmq::socket_type::push) {
@@ -26,8 +27,8 @@ ReplyChannel::ReplyChannel(zmq::context_t& context) : socket_(context, zmq::sock
 void ReplyChannel::send(const std::string& peer, ReplyKind kind, protocol::Frames message) {
   const auto tag = static_cast<std::uint8_t>(kind);
   socket_.send(zmq::buffer(peer), zmq::send_flags::sndmore);
-  socket_.send(zmq::buffer(&tag, 1), message.empty() ? zmq::send_flags::none
-                                                     : zmq::send_flags::sndmore);
+  socket_.send(zmq::buffer(&tag, 1),
+               message.empty() ? zmq::send_flags::none : zmq::send_flags::sndmore);
   for (std::size_t i = 0; i < message.size(); ++i) {
     socket_.send(toMessage(std::move(message[i])),
                  i + 1 < message.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
@@ -43,8 +44,10 @@ std::optional<Envelope> readEnvelope(std::vector<zmq::message_t> parts) {
     case ReplyKind::Progress:
     case ReplyKind::Final:
     case ReplyKind::FinalError:
-    case ReplyKind::WorkerStopped: break;
-    default: return std::nullopt;
+    case ReplyKind::WorkerStopped:
+      break;
+    default:
+      return std::nullopt;
   }
   for (std::size_t i = 2; i < parts.size(); ++i) {
     envelope.bytes += parts[i].size();

@@ -10,7 +10,6 @@
 #include <optional>
 #include <string>
 #include <vector>
-
 #include <zmq.hpp>
 
 #include "epivol/protocol/Codec.h"

@@ -14,8 +14,8 @@ namespace epivol::server {
 // A short printable form of a ROUTER identity (hex), the same in every line about that client.
 std::string peerName(std::string_view identity);
 
-void logRequest(std::string_view type, const std::optional<std::string>& id,
-                std::string_view peer, std::chrono::steady_clock::time_point received,
-                const protocol::ErrorInfo* error, std::string_view detail = {});
+void logRequest(std::string_view type, const std::optional<std::string>& id, std::string_view peer,
+                std::chrono::steady_clock::time_point received, const protocol::ErrorInfo* error,
+                std::string_view detail = {});
 
 }  // namespace epivol::server

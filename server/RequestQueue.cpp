@@ -5,15 +5,30 @@
 
 namespace epivol::server {
 
+protocol::ErrorInfo stopError(StopReason reason) {
+  using protocol::ErrorCode;
+  switch (reason) {
+    case StopReason::Cancelled:
+      return protocol::makeError(ErrorCode::Cancelled, "cancelled by a cancel request");
+    case StopReason::ClientGone:
+      return protocol::makeError(ErrorCode::Cancelled, "cancelled: the client disconnected");
+    case StopReason::ShuttingDown:
+      return protocol::makeError(ErrorCode::ShuttingDown, "epivold is shutting down");
+    case StopReason::None:
+      break;
+  }
+  return protocol::makeError(ErrorCode::Internal, "stopError: the request was not stopped");
+}
+
 RequestQueue::PushResult RequestQueue::push(Job& job) {
   {
     std::lock_guard lock(mutex_);
     if (closed_) return PushResult::Closed;
     // Ids must stay unique while in flight, or a cancel could not say which request it means.
-    const bool idInUse =
-        (running_ && running_->peer == job.peer && running_->id == job.id) ||
-        std::any_of(jobs_.begin(), jobs_.end(),
-                    [&](const Job& queued) { return queued.peer == job.peer && queued.id == job.id; });
+    const bool idInUse = (running_ && running_->peer == job.peer && running_->id == job.id) ||
+                         std::any_of(jobs_.begin(), jobs_.end(), [&](const Job& queued) {
+                           return queued.peer == job.peer && queued.id == job.id;
+                         });
     if (idInUse) return PushResult::IdInUse;
     if (jobs_.size() >= capacity_) return PushResult::Full;
     jobs_.push_back(std::move(job));

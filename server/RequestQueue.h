@@ -27,9 +27,12 @@ namespace epivol::server {
 enum class StopReason { None, Cancelled, ClientGone, ShuttingDown };
 using StopFlag = std::atomic<StopReason>;
 
+// The final reply of a request ended for `reason` (not None), the same whichever thread ends it.
+protocol::ErrorInfo stopError(StopReason reason);
+
 struct Job {
-  std::string peer;  // the ROUTER identity of the connection that sent it
-  std::string id;    // the request id, unique among the connection's requests in flight
+  std::string peer;           // the ROUTER identity of the connection that sent it
+  std::string id;             // the request id, unique among the connection's requests in flight
   protocol::Request request;  // load_scene, unload_scene, list_scenes or render
   protocol::Payload payload;
   std::chrono::steady_clock::time_point received;

@@ -41,9 +41,9 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
       if (keep.contains(sceneName)) kept += resident.info.gpuBytes;
     }
     if (kept + needed > budget_) {
-      throw RequestError(protocol::tooLargeError(
-          "scene \"" + name + "\" (queued renders need the other scenes)", needed,
-          budget_ - kept, "bytes"));
+      throw RequestError(
+          protocol::tooLargeError("scene \"" + name + "\" (queued renders need the other scenes)",
+                                  needed, budget_ - kept, "bytes"));
     }
     // Evicting every scene outside `keep` leaves used_ == kept, so this loop always ends.
     while (used_ + needed > budget_) {
@@ -64,8 +64,8 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   for (const ResidentScene& resident : evicted) renderer.release(resident.id);
   const Renderer::SceneId id = renderer.makeResident(scene);
   const SceneStats stats = renderer.sceneStats(id);
-  ResidentScene resident{{name, stats.triangles, stats.gpuBytes}, id, stats.bounds,
-                         std::move(source), 0};
+  ResidentScene resident{
+      {name, stats.triangles, stats.gpuBytes}, id, stats.bounds, std::move(source), 0};
   std::lock_guard lock(mutex_);
   resident.lastUse = ++clock_;
   used_ += stats.gpuBytes;

@@ -68,8 +68,8 @@ SceneSource resolveSceneSource(const LoadSceneRequest& request,
     if (std::find(names.begin(), names.end(), builtin->builtin) == names.end()) {
       std::string known;
       for (const auto& name : names) known += (known.empty() ? "" : ", ") + name;
-      throw RequestError(ErrorCode::BadRequest, "builtin must be one of " + known + ", got \"" +
-                                                    builtin->builtin + "\"");
+      throw RequestError(ErrorCode::BadRequest,
+                         "builtin must be one of " + known + ", got \"" + builtin->builtin + "\"");
     }
     // 1 is the generator's default, as protocol/README.md documents for an absent detail.
     const int detail = builtin->detail.value_or(1);

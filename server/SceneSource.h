@@ -15,7 +15,7 @@
 namespace epivol::server {
 
 struct SceneSource {
-  std::string key;               // equal keys name the same scene, e.g. "builtin:atrium:1"
+  std::string key;                  // equal keys name the same scene, e.g. "builtin:atrium:1"
   std::function<SceneData()> load;  // RequestError BAD_REQUEST for a malformed scene
 };
 

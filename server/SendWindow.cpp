@@ -3,8 +3,7 @@
 namespace epivol::server {
 
 SendWindow::Wait SendWindow::acquire(const std::string& peer, std::uint64_t bytes,
-                                     const StopFlag& stop,
-                                     std::chrono::milliseconds stallTimeout) {
+                                     const StopFlag& stop, std::chrono::milliseconds stallTimeout) {
   // The stop flag is set without notifying this condition variable, hence the short waits.
   constexpr std::chrono::milliseconds kPoll{20};
   std::unique_lock lock(mutex_);

@@ -1,5 +1,6 @@
 #include "Server.h"
 
+#include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -11,11 +12,8 @@
 #include <optional>
 #include <thread>
 #include <variant>
-
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
-
-#include <spdlog/spdlog.h>
 
 #include "Outbox.h"
 #include "RenderWorker.h"
@@ -56,8 +54,8 @@ void refuseLiveIpcSocket(const std::string& endpoint) {
   address.sun_family = AF_UNIX;
   std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
   const int probe = socket(AF_UNIX, SOCK_STREAM, 0);
-  const bool live =
-      probe >= 0 && connect(probe, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0;
+  const bool live = probe >= 0 && connect(probe, reinterpret_cast<const sockaddr*>(&address),
+                                          sizeof address) == 0;
   if (probe >= 0) ::close(probe);
   if (live) throw std::runtime_error("cannot bind " + endpoint + ": another process listens there");
 }
@@ -97,9 +95,7 @@ struct Server::Impl {
   void answerError(const std::string& peer, const std::optional<std::string>& id,
                    std::string_view type, const protocol::ErrorInfo& error,
                    Clock::time_point received);
-  double uptimeS() const {
-    return std::chrono::duration<double>(Clock::now() - started).count();
-  }
+  double uptimeS() const { return std::chrono::duration<double>(Clock::now() - started).count(); }
 
   const Config config;
   const Clock::time_point started = Clock::now();
@@ -120,7 +116,8 @@ struct Server::Impl {
   bool stopRequested = false;  // owner's thread
 
   // State of the I/O thread only.
-  Outbox outbox{router, window,
+  Outbox outbox{router,
+                window,
                 {[this](ReplyKind kind) {
                    if (kind == ReplyKind::Final || kind == ReplyKind::FinalError) ++served;
                    if (kind == ReplyKind::FinalError) ++errors;
@@ -190,8 +187,7 @@ bool Server::stop(Clock::time_point deadline) {
   impl_->stopRequested = true;
   const std::int64_t ticks = deadline.time_since_epoch().count();
   impl_->controlSender.send(zmq::buffer(&ticks, sizeof ticks), zmq::send_flags::none);
-  const bool ioEnded =
-      impl_->ioDone.get_future().wait_until(deadline) == std::future_status::ready;
+  const bool ioEnded = impl_->ioDone.get_future().wait_until(deadline) == std::future_status::ready;
   return ioEnded && impl_->workerStopped;
 }
 
@@ -224,7 +220,8 @@ void Server::Impl::pollOnce() {
   zmq::pollitem_t items[] = {{control.handle(), 0, ZMQ_POLLIN, 0},
                              {replies.handle(), 0, ZMQ_POLLIN, 0},
                              {router.handle(), 0, ZMQ_POLLIN, 0}};
-  std::chrono::milliseconds timeout = outbox.untilNextRetry().value_or(std::chrono::milliseconds(-1));
+  std::chrono::milliseconds timeout =
+      outbox.untilNextRetry().value_or(std::chrono::milliseconds(-1));
   if (stopping) {
     const auto left = std::chrono::ceil<std::chrono::milliseconds>(flushDeadline - Clock::now());
     timeout = timeout.count() < 0 ? left : std::min(timeout, left);
@@ -264,8 +261,7 @@ void Server::Impl::beginStop(Clock::time_point deadline) {
   const std::vector<Job> queued = queue.close();
   for (const Job& job : queued) {
     answerError(job.peer, job.id, protocol::messageType(job.request),
-                protocol::makeError(ErrorCode::ShuttingDown, "epivold is shutting down"),
-                job.received);
+                stopError(StopReason::ShuttingDown), job.received);
   }
   spdlog::info("stopping: answered {} queued requests SHUTTING_DOWN, {} still running",
                queued.size(), queue.running());
@@ -289,8 +285,7 @@ void Server::Impl::onPeerGone(const std::string& peer) {
   // Its queued work is dropped unanswered (nobody to answer); the running job stops at its next
   // check and its final reply is dropped like this one.
   for (const Job& job : queue.dropPeer(peer)) {
-    const protocol::ErrorInfo gone =
-        protocol::makeError(ErrorCode::Cancelled, "cancelled: the client disconnected");
+    const protocol::ErrorInfo gone = stopError(StopReason::ClientGone);
     logRequest(protocol::messageType(job.request), job.id, job.peer, job.received, &gone);
   }
 }
@@ -309,8 +304,8 @@ protocol::DecodedRequest Server::Impl::decode(const std::vector<zmq::message_t>&
   protocol::DecodedRequest in = protocol::decodeRequest(frames, config.limits);
   if (oversize && in.id) {
     in.message.reset();
-    in.error = protocol::tooLargeError("payload", payloadBytes, config.limits.maxPayloadBytes,
-                                       "bytes");
+    in.error =
+        protocol::tooLargeError("payload", payloadBytes, config.limits.maxPayloadBytes, "bytes");
   }
   return in;
 }
@@ -324,16 +319,13 @@ void Server::Impl::onRequest(std::vector<zmq::message_t>& parts) {
   const std::string& id = *in.id;
   const std::string_view type = protocol::messageType(*in.message);
   if (stopping) {
-    return answerError(peer, id, type,
-                       protocol::makeError(ErrorCode::ShuttingDown, "epivold is shutting down"),
-                       received);
+    return answerError(peer, id, type, stopError(StopReason::ShuttingDown), received);
   }
   std::visit(
       Overloaded{
           [&](const protocol::PingRequest&) {
             answer(peer, id, type,
-                   protocol::PongReply{EPIVOL_VERSION, worker->gl().renderer, uptimeS()},
-                   received);
+                   protocol::PongReply{EPIVOL_VERSION, worker->gl().renderer, uptimeS()}, received);
           },
           [&](const protocol::StatsRequest&) {
             answer(peer, id, type,
@@ -347,11 +339,11 @@ void Server::Impl::onRequest(std::vector<zmq::message_t>& parts) {
           [&](const protocol::RenderRequest& request) {
             // See RequestQueue::loadPending for why the queue is asked before the registry.
             if (!queue.loadPending(request.scene) && !scenes.contains(request.scene)) {
-              return answerError(peer, id, type,
-                                 protocol::makeError(ErrorCode::NotFound,
-                                                     "no scene named \"" + request.scene +
-                                                         "\" is loaded"),
-                                 received);
+              return answerError(
+                  peer, id, type,
+                  protocol::makeError(ErrorCode::NotFound,
+                                      "no scene named \"" + request.scene + "\" is loaded"),
+                  received);
             }
             enqueue(peer, id, request, {}, received);
           },
@@ -379,15 +371,12 @@ void Server::Impl::enqueue(const std::string& peer, const std::string& id,
       return;
     case RequestQueue::PushResult::Full:
       return answerError(peer, id, type,
-                         protocol::makeError(ErrorCode::Busy,
-                                             "the request queue is full (" +
-                                                 std::to_string(config.maxQueue) +
-                                                 " waiting); retry later"),
+                         protocol::makeError(ErrorCode::Busy, "the request queue is full (" +
+                                                                  std::to_string(config.maxQueue) +
+                                                                  " waiting); retry later"),
                          received);
     case RequestQueue::PushResult::Closed:
-      return answerError(peer, id, type,
-                         protocol::makeError(ErrorCode::ShuttingDown, "epivold is shutting down"),
-                         received);
+      return answerError(peer, id, type, stopError(StopReason::ShuttingDown), received);
     case RequestQueue::PushResult::IdInUse:
       return answerError(peer, id, type,
                          protocol::makeError(ErrorCode::BadRequest,
@@ -398,8 +387,8 @@ void Server::Impl::enqueue(const std::string& peer, const std::string& id,
   }
 }
 
-void Server::Impl::cancel(const std::string& peer, const std::string& id,
-                          const std::string& target, Clock::time_point received) {
+void Server::Impl::cancel(const std::string& peer, const std::string& id, const std::string& target,
+                          Clock::time_point received) {
   RequestQueue::CancelResult result = queue.cancel(peer, target);
   switch (result.outcome) {
     case RequestQueue::CancelOutcome::NotFound:
@@ -411,11 +400,11 @@ void Server::Impl::cancel(const std::string& peer, const std::string& id,
     case RequestQueue::CancelOutcome::Dequeued: {
       const Job& job = *result.dequeued;
       answerError(peer, job.id, protocol::messageType(job.request),
-                  protocol::makeError(ErrorCode::Cancelled, "cancelled by a cancel request"),
-                  job.received);
+                  stopError(StopReason::Cancelled), job.received);
       break;
     }
-    case RequestQueue::CancelOutcome::Flagged: break;  // the render thread answers the target
+    case RequestQueue::CancelOutcome::Flagged:
+      break;  // the render thread answers the target
   }
   answer(peer, id, protocol::CancelRequest::kType, protocol::CancelledReply{}, received);
 }

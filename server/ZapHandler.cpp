@@ -1,8 +1,8 @@
 #include "ZapHandler.h"
 
-#include <zmq_addon.hpp>
-
 #include <spdlog/spdlog.h>
+
+#include <zmq_addon.hpp>
 
 #include "epivol/protocol/CurveKeys.h"
 
@@ -77,12 +77,13 @@ void ZapHandler::run() {
                    request.size() > kAddress ? request[kAddress].to_string() : "?", why);
     }
     // A REP socket must answer every request, even a malformed one, or it stops receiving.
-    const std::string requestId = request.size() > kRequestId ? request[kRequestId].to_string() : "";
+    const std::string requestId =
+        request.size() > kRequestId ? request[kRequestId].to_string() : "";
     const std::string status = ok ? "200" : "400";
-    std::vector<zmq::const_buffer> reply = {zmq::str_buffer("1.0"), zmq::buffer(requestId),
-                                            zmq::buffer(status),
-                                            zmq::buffer(ok ? std::string_view("OK") : why),
-                                            zmq::str_buffer(""), zmq::str_buffer("")};
+    std::vector<zmq::const_buffer> reply = {
+        zmq::str_buffer("1.0"), zmq::buffer(requestId),
+        zmq::buffer(status),    zmq::buffer(ok ? std::string_view("OK") : why),
+        zmq::str_buffer(""),    zmq::str_buffer("")};
     zmq::send_multipart(handler_, reply);
   }
 }

@@ -1,13 +1,12 @@
 // epivold: the Epivol render daemon. Flags, limits, shutdown and security: server/README.md.
 #include <pthread.h>
 #include <signal.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
-
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 
 #include "Config.h"
 #include "Server.h"
@@ -35,8 +34,8 @@ int main(int argc, char** argv) {
       spdlog::info("listening on {}", endpoint);
     }
     if (config.curve) {
-      spdlog::info("CURVE on: server key {}, {} client keys allowed", config.curve->server.publicKey,
-                   config.curve->allowedClients.size());
+      spdlog::info("CURVE on: server key {}, {} client keys allowed",
+                   config.curve->server.publicKey, config.curve->allowedClients.size());
     }
     int signal = 0;
     sigwait(&stopSignals, &signal);

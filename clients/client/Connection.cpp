@@ -1,11 +1,10 @@
 #include "Connection.h"
 
-#include <zmq.hpp>
-#include <zmq_addon.hpp>
+#include <spdlog/spdlog.h>
 
 #include <cstring>
-
-#include <spdlog/spdlog.h>
+#include <zmq.hpp>
+#include <zmq_addon.hpp>
 
 namespace epivol::client {
 namespace {
@@ -21,7 +20,8 @@ constexpr std::chrono::milliseconds kPollSlice{100};
 
 std::string secondsText(std::chrono::milliseconds ms) {
   const auto tenths = ms.count() / 100;
-  return std::to_string(tenths / 10) + (tenths % 10 ? "." + std::to_string(tenths % 10) : "") + " s";
+  return std::to_string(tenths / 10) + (tenths % 10 ? "." + std::to_string(tenths % 10) : "") +
+         " s";
 }
 
 }  // namespace
@@ -29,9 +29,9 @@ std::string secondsText(std::chrono::milliseconds ms) {
 struct Connection::Impl {
   // What the socket monitor has told about the current socket.
   struct LinkState {
-    bool connected = false;        // a TCP/IPC connection exists
+    bool connected = false;  // a TCP/IPC connection exists
     bool everConnected = false;
-    bool handshaken = false;       // the ZMTP (and CURVE) handshake completed at least once
+    bool handshaken = false;  // the ZMTP (and CURVE) handshake completed at least once
     int disconnects = 0;
     std::optional<std::string> fatal;  // a handshake failure that no retry can fix
   };
@@ -118,8 +118,8 @@ void Connection::Impl::onEvent(std::uint16_t event, std::uint32_t value) {
       break;
     case ZMQ_EVENT_HANDSHAKE_FAILED_AUTH:
       link.fatal = endpoint + " refused this client's CURVE key " +
-                   (options.curve ? options.curve->client.publicKey : std::string()) +
-                   " (status " + std::to_string(value) +
+                   (options.curve ? options.curve->client.publicKey : std::string()) + " (status " +
+                   std::to_string(value) +
                    "): ask its operator to add the key to epivold's --allow file";
       break;
     case ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL:
@@ -133,7 +133,8 @@ void Connection::Impl::onEvent(std::uint16_t event, std::uint32_t value) {
       } else {
         char code[16];
         std::snprintf(code, sizeof code, "0x%08x", value);
-        link.fatal = "the handshake with " + endpoint + " failed (ZMTP protocol error " + code + ")";
+        link.fatal =
+            "the handshake with " + endpoint + " failed (ZMTP protocol error " + code + ")";
       }
       break;
     case ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL:
@@ -166,8 +167,8 @@ void Connection::Impl::readMonitor() {
   }
 }
 
-std::optional<protocol::DecodedReply> Connection::Impl::receive(
-    Clock::time_point deadline, const std::function<void()>& tick) {
+std::optional<protocol::DecodedReply> Connection::Impl::receive(Clock::time_point deadline,
+                                                                const std::function<void()>& tick) {
   while (true) {
     readMonitor();
     if (link.fatal) throw ConnectionError(*link.fatal);
@@ -201,16 +202,18 @@ std::optional<protocol::DecodedReply> Connection::Impl::receive(
 std::string Connection::Impl::silence() const {
   const std::string& endpoint = options.endpoint;
   if (!link.everConnected) {
-    return "cannot reach epivold at " + endpoint + ": nothing accepted the connection (is the "
+    return "cannot reach epivold at " + endpoint +
+           ": nothing accepted the connection (is the "
            "daemon running, and is --server right?)";
   }
   if (!link.handshaken) {
     return "connected to " + endpoint + " but the handshake never completed: " +
-           (options.curve ? std::string("check --server-key (the server's public key)")
-                          : std::string("the server may require CURVE (--server-key, --client-key)"));
+           (options.curve
+                ? std::string("check --server-key (the server's public key)")
+                : std::string("the server may require CURVE (--server-key, --client-key)"));
   }
-  return "epivold at " + endpoint + " did not answer within " + secondsText(options.timeout) + " (" +
-         std::to_string(options.attempts) + (options.attempts == 1 ? " try)" : " tries)");
+  return "epivold at " + endpoint + " did not answer within " + secondsText(options.timeout) +
+         " (" + std::to_string(options.attempts) + (options.attempts == 1 ? " try)" : " tries)");
 }
 
 Connection::Connection(ConnectionOptions options)
@@ -259,13 +262,14 @@ protocol::DecodedReply Connection::stream(
     if (attempt > 1) {
       if (cancelId) throw ConnectionError(im.silence());  // a repeat would undo the cancel
       spdlog::warn("render not accepted by {} within {}; sending it again ({}/{})",
-                   im.options.endpoint, secondsText(im.options.timeout), attempt, im.options.attempts);
+                   im.options.endpoint, secondsText(im.options.timeout), attempt,
+                   im.options.attempts);
       im.open();
     }
     im.send(id, request, {});
     const auto deadline = Clock::now() + im.options.timeout;
     while (auto reply = im.receive(deadline, sendCancelOnce)) {
-      if (reply->id != id) continue;  // the cancel's own reply
+      if (reply->id != id) continue;                                     // the cancel's own reply
       if (protocol::isFinal(*reply->message)) return std::move(*reply);  // e.g. BUSY
       accepted = true;
       disconnectsAtAccept = im.link.disconnects;

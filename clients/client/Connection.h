@@ -20,8 +20,8 @@
 namespace epivol::client {
 
 struct CurveKeys {
-  std::string serverPublicKey;     // Z85
-  protocol::CurveKeyPair client;   // this client's pair; its public key must be on --allow
+  std::string serverPublicKey;    // Z85
+  protocol::CurveKeyPair client;  // this client's pair; its public key must be on --allow
 };
 
 struct ConnectionOptions {

@@ -51,16 +51,17 @@ bool isZ85Key(std::string_view text) {
 
 std::string formatKeyPairFile(const CurveKeyPair& keys) {
   return "# epivol CURVE key pair (epivol-client keygen). Keep this file private.\n"
-         "public-key = " + keys.publicKey + "\n" +
-         "secret-key = " + keys.secretKey + "\n";
+         "public-key = " +
+         keys.publicKey + "\n" + "secret-key = " + keys.secretKey + "\n";
 }
 
 CurveKeyPair parseKeyPairFile(std::string_view text, std::string_view source) {
   std::optional<std::string> publicKey, secretKey;
   forEachLine(text, [&](std::size_t number, std::string_view line) {
     if (isZ85Key(line)) {
-      fail(source, number, "a bare key, as in a .pub file; a key pair file has "
-                           "\"public-key = KEY\" and \"secret-key = KEY\" lines");
+      fail(source, number,
+           "a bare key, as in a .pub file; a key pair file has "
+           "\"public-key = KEY\" and \"secret-key = KEY\" lines");
     }
     const auto equals = line.find('=');
     const std::string_view name = trim(line.substr(0, equals));
@@ -80,7 +81,8 @@ CurveKeyPair parseKeyPairFile(std::string_view text, std::string_view source) {
 
 std::string formatPublicKeyFile(std::string_view publicKey) {
   return "# epivol CURVE public key (epivol-client keygen); one such line per client in "
-         "epivold --allow\n" + std::string(publicKey) + "\n";
+         "epivold --allow\n" +
+         std::string(publicKey) + "\n";
 }
 
 std::vector<std::string> parseKeyList(std::string_view text, std::string_view source) {

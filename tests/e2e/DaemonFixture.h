@@ -22,7 +22,6 @@
 #include <utility>
 #include <variant>
 #include <vector>
-
 #include <zmq.hpp>
 #include <zmq_addon.hpp>
 
@@ -225,8 +224,8 @@ const T& as(const protocol::DecodedReply& reply) {
   std::string what = "expected " + std::string(T::kType) + ", got " +
                      std::string(protocol::messageType(*reply.message));
   if (const auto* error = std::get_if<protocol::ErrorReply>(&*reply.message)) {
-    what += " " + std::string(protocol::errorCodeName(error->error.code)) + ": " +
-            error->error.message;
+    what +=
+        " " + std::string(protocol::errorCodeName(error->error.code)) + ": " + error->error.message;
   }
   throw std::runtime_error(what);
 }
@@ -253,7 +252,8 @@ inline RenderResult collectRender(Client& client, const std::string& id,
   RenderResult result;
   while (true) {
     protocol::DecodedReply reply = client.receive(timeout);
-    if (reply.id != id) throw std::runtime_error("unexpected reply for id " + reply.id.value_or("null"));
+    if (reply.id != id)
+      throw std::runtime_error("unexpected reply for id " + reply.id.value_or("null"));
     if (const auto* accepted = std::get_if<protocol::AcceptedReply>(&*reply.message)) {
       result.accepted = *accepted;
     } else if (const auto* slice = std::get_if<protocol::SliceReply>(&*reply.message)) {
@@ -303,9 +303,8 @@ protocol::StatsReply waitForStats(Client& client, Done&& done,
                                   std::chrono::milliseconds timeout = 10s) {
   const auto deadline = Clock::now() + timeout;
   for (int attempt = 0;; ++attempt) {
-    const protocol::StatsReply stats =
-        as<protocol::StatsReply>(client.call("stats-" + std::to_string(attempt),
-                                             protocol::StatsRequest{}));
+    const protocol::StatsReply stats = as<protocol::StatsReply>(
+        client.call("stats-" + std::to_string(attempt), protocol::StatsRequest{}));
     if (done(stats)) return stats;
     if (Clock::now() > deadline) {
       throw std::runtime_error("stats never reached the expected state: queue_depth " +
@@ -333,9 +332,10 @@ inline protocol::RenderRequest slowRender(int views = 48) {
 }
 
 // A small render: tiny images keep llvmpipe fast (see DESIGN.md, testing without a GPU).
-inline protocol::RenderRequest tinyRender(const std::string& scene, int views = 4,
-                                          protocol::OutputKind kind = protocol::OutputKind::Slices,
-                                          protocol::ImageFormat format = protocol::ImageFormat::Rgba8) {
+inline protocol::RenderRequest tinyRender(
+    const std::string& scene, int views = 4,
+    protocol::OutputKind kind = protocol::OutputKind::Slices,
+    protocol::ImageFormat format = protocol::ImageFormat::Rgba8) {
   protocol::RenderRequest request;
   request.scene = scene;
   request.width = 32;
@@ -387,9 +387,9 @@ class Daemon {
   struct Options {
     std::vector<std::string> args;  // added to the defaults
     std::string logLevel = "warn";
-    bool tcp = false;                    // a free loopback port instead of ipc://
+    bool tcp = false;                       // a free loopback port instead of ipc://
     std::string tcpBindHost = "127.0.0.1";  // what --bind names; clients use 127.0.0.1
-    std::string ipcPath;                 // instead of one in the temporary folder
+    std::string ipcPath;                    // instead of one in the temporary folder
     bool waitReady = true;
     const ClientKeys* keys = nullptr;  // for the readiness ping when CURVE is on
   };
@@ -403,12 +403,16 @@ class Daemon {
       endpoint_ = "tcp://127.0.0.1:" + port;
       bind = "tcp://" + options.tcpBindHost + ":" + port;
     } else {
-      endpoint_ = bind = "ipc://" + (options.ipcPath.empty()
-                                         ? (dir_.path() / "epivold.sock").string()
-                                         : options.ipcPath);
+      endpoint_ = bind =
+          "ipc://" +
+          (options.ipcPath.empty() ? (dir_.path() / "epivold.sock").string() : options.ipcPath);
     }
-    std::vector<std::string> argv = {(binDir() / "epivold").string(), "--bind", bind,
-                                     "--scene-root", sceneRoot().string(), "--log-level",
+    std::vector<std::string> argv = {(binDir() / "epivold").string(),
+                                     "--bind",
+                                     bind,
+                                     "--scene-root",
+                                     sceneRoot().string(),
+                                     "--log-level",
                                      options.logLevel};
     argv.insert(argv.end(), options.args.begin(), options.args.end());
     process_.emplace(argv, logPath());
@@ -442,8 +446,7 @@ class Daemon {
   // epivol-client with --server set to this daemon, then `args`.
   CommandResult client(const std::vector<std::string>& args,
                        std::chrono::milliseconds timeout = 60s) const {
-    std::vector<std::string> argv = {(binDir() / "epivol-client").string(), "--server",
-                                     endpoint_};
+    std::vector<std::string> argv = {(binDir() / "epivol-client").string(), "--server", endpoint_};
     argv.insert(argv.end(), args.begin(), args.end());
     return runCommand(argv, timeout);
   }

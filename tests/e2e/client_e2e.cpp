@@ -53,9 +53,9 @@ TEST(ClientCommands, RenderWritesQuiltsWithTheirSuffix) {
   ASSERT_EQ(daemon.client({"load", "--builtin", "cube"}).exitCode, 0);
   const fs::path out = daemon.dir() / "out";
   fs::create_directories(out);
-  CommandResult r = daemon.client({"render", "--scene", "cube", "--pipeline", "center", "--views",
-                                   "6", "--size", "32x24", "--quilt-grid", "3x2", "--quilt",
-                                   (out / "cube.png").string()});
+  CommandResult r =
+      daemon.client({"render", "--scene", "cube", "--pipeline", "center", "--views", "6", "--size",
+                     "32x24", "--quilt-grid", "3x2", "--quilt", (out / "cube.png").string()});
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_TRUE(contains(r, "rendered 6 views of 32x24 with center")) << r.output;
   const Image8 quilt = decodePng(readFile(out / "cube_qs3x2a1.3333.png"));
@@ -86,8 +86,8 @@ TEST(ClientCommands, RenderWritesViewFiles) {
     EXPECT_EQ(image.width, 32);
     EXPECT_EQ(image.height, 24);
   }
-  r = daemon.client({"render", "--scene", "cube", "--views", "2", "--size", "32x24",
-                     "--views-out", views.string(), "--views-format", "rgba8"});
+  r = daemon.client({"render", "--scene", "cube", "--views", "2", "--size", "32x24", "--views-out",
+                     views.string(), "--views-format", "rgba8"});
   ASSERT_EQ(r.exitCode, 0) << r.output;
   EXPECT_EQ(fs::file_size(views / "view_001.rgba"), 32u * 24 * 4);
 }
@@ -117,8 +117,8 @@ TEST(ClientCommands, ServerDownExitsTwoWithAClearMessage) {
   for (const std::string& endpoint :
        {"ipc://" + (dir.path() / "nobody.sock").string(), std::string("tcp://127.0.0.1:1")}) {
     const auto start = Clock::now();
-    const CommandResult r = runCommand(
-        {client, "--server", endpoint, "--timeout", "0.3", "--retries", "1", "ping"});
+    const CommandResult r =
+        runCommand({client, "--server", endpoint, "--timeout", "0.3", "--retries", "1", "ping"});
     EXPECT_EQ(r.exitCode, 2) << r.output;
     EXPECT_TRUE(contains(r, "cannot reach epivold at " + endpoint)) << r.output;
     // Two tries of 0.3 s, then it gives up: bounded, not hanging.
@@ -129,8 +129,8 @@ TEST(ClientCommands, ServerDownExitsTwoWithAClearMessage) {
 TEST(ClientCommands, RetriesUntilTheServerAppears) {
   TempDir dir;
   const std::string socket = (dir.path() / "late.sock").string();
-  Process client({(binDir() / "epivol-client").string(), "--server", "ipc://" + socket,
-                  "--timeout", "0.5", "--retries", "20", "ping"},
+  Process client({(binDir() / "epivol-client").string(), "--server", "ipc://" + socket, "--timeout",
+                  "0.5", "--retries", "20", "ping"},
                  dir.path() / "client.log");
   std::this_thread::sleep_for(700ms);
   Daemon daemon{{.ipcPath = socket}};
@@ -143,8 +143,8 @@ TEST(ClientCommands, CtrlCCancelsTheRenderOnTheServer) {
   Client watcher(daemon.endpoint());
   as<protocol::SceneLoadedReply>(watcher.call("load", slowScene()));
   Process client({(binDir() / "epivol-client").string(), "--server", daemon.endpoint(), "render",
-                  "--scene", "slow", "--pipeline", "deferred", "--size", "64x48", "--views",
-                  "400", "--views-out", (daemon.dir() / "views").string()},
+                  "--scene", "slow", "--pipeline", "deferred", "--size", "64x48", "--views", "400",
+                  "--views-out", (daemon.dir() / "views").string()},
                  daemon.dir() / "client.log");
   waitForStats(watcher, [](const auto& s) { return s.active == 1; });
   client.signal(SIGINT);

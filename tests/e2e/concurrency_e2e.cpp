@@ -18,8 +18,8 @@ const bool kDoomedClientRan = [] {
   const char* endpoint = std::getenv("EPIVOL_E2E_DOOMED_CLIENT");
   if (!endpoint) return false;
   Client client(endpoint);
-  protocol::RenderRequest request = tinyRender("cube", 256, protocol::OutputKind::Slices,
-                                               protocol::ImageFormat::Png);
+  protocol::RenderRequest request =
+      tinyRender("cube", 256, protocol::OutputKind::Slices, protocol::ImageFormat::Png);
   request.width = 64;
   request.height = 48;
   client.send("doomed", request);

@@ -59,8 +59,8 @@ TEST(Lifecycle, ShutdownTimeoutBoundsALongFrame) {
 }
 
 TEST(Lifecycle, NonLoopbackBindNeedsCurveOrInsecure) {
-  for (const std::string endpoint : {"tcp://0.0.0.0:7999", "tcp://*:7999", "tcp://10.1.2.3:7999",
-                                     "tcp://eth0:7999"}) {
+  for (const std::string endpoint :
+       {"tcp://0.0.0.0:7999", "tcp://*:7999", "tcp://10.1.2.3:7999", "tcp://eth0:7999"}) {
     const CommandResult refused = runDaemon({"--bind", endpoint});
     EXPECT_EQ(refused.exitCode, 2) << endpoint;
     EXPECT_NE(refused.output.find("refusing to bind " + endpoint + " without CURVE"),
@@ -119,8 +119,9 @@ TEST(Lifecycle, ScenesAreEvictedLeastRecentlyUsedUnderTheBudget) {
   Daemon daemon{{.args = {"--gpu-budget", std::to_string(slow + cube + cube / 2)}}};
   Client client(daemon.endpoint());
   ASSERT_EQ(as<protocol::SceneLoadedReply>(client.call("1", slowScene())).scene.gpuBytes, slow);
-  ASSERT_EQ(as<protocol::SceneLoadedReply>(client.call("2", builtinLoad("a", "cube"))).scene.gpuBytes,
-            cube);
+  ASSERT_EQ(
+      as<protocol::SceneLoadedReply>(client.call("2", builtinLoad("a", "cube"))).scene.gpuBytes,
+      cube);
 
   // "a" is the least recently used, but a queued render needs it: "slow" goes instead.
   client.send("busy", slowRender(16));
@@ -146,8 +147,8 @@ TEST(Lifecycle, ScenesAreEvictedLeastRecentlyUsedUnderTheBudget) {
   const protocol::ErrorInfo tooBig = errorOf(client.call("6", builtinLoad("big", "atrium", 1)));
   EXPECT_EQ(tooBig.code, ErrorCode::TooLarge);
   EXPECT_NE(tooBig.message.find("bytes, limit"), std::string::npos) << tooBig.message;
-  EXPECT_EQ(as<protocol::ScenesReply>(client.call("7", protocol::ListScenesRequest{})).scenes.size(),
-            2u);
+  EXPECT_EQ(
+      as<protocol::ScenesReply>(client.call("7", protocol::ListScenesRequest{})).scenes.size(), 2u);
 }
 
 }  // namespace

@@ -11,7 +11,7 @@ using protocol::OutputKind;
 
 // Small limits, so that exceeding them costs nothing; --max-message above the protocol's frame
 // size so the decoder's own frame check can be reached (ZeroMQ's limit is tested on its own).
-const std::vector<std::string> kLimits = {"--max-views", "64", "--max-pixels", "200000",
+const std::vector<std::string> kLimits = {"--max-views",  "64",   "--max-pixels",  "200000",
                                           "--max-upload", "1MiB", "--max-message", "20MiB"};
 
 std::string renderHeader(const std::string& rail = R"({"views":4})",
@@ -81,8 +81,7 @@ TEST_F(Malformed, Headers) {
                  std::nullopt);
   expectRejected({"EPV1", R"({"type":"ping","id":"1","pad":")" + std::string(70000, 'x') + "\"}"},
                  ErrorCode::TooLarge, std::nullopt);
-  expectRejected({"EPV1", R"({"type":"explode","id":"9"})"}, ErrorCode::BadRequest, "9",
-                 "explode");
+  expectRejected({"EPV1", R"({"type":"explode","id":"9"})"}, ErrorCode::BadRequest, "9", "explode");
   expectRejected({"EPV1", R"({"type":"ping","id":"3","extra":true})"}, ErrorCode::BadRequest, "3",
                  "extra");
 }
@@ -97,8 +96,8 @@ TEST_F(Malformed, RenderFields) {
   expectRejected({"EPV1", renderHeader(R"({"views":-4})")}, ErrorCode::BadRequest, "r");
   expectRejected({"EPV1", renderHeader(R"({"views":4,"baseline":"NaN"})")}, ErrorCode::BadRequest,
                  "r", "baseline");
-  expectRejected({"EPV1", renderHeader(R"({"views":4,"fov_deg":-5})")}, ErrorCode::BadRequest,
-                 "r", "fov_deg");
+  expectRejected({"EPV1", renderHeader(R"({"views":4,"fov_deg":-5})")}, ErrorCode::BadRequest, "r",
+                 "fov_deg");
   expectRejected({"EPV1", renderHeader(R"({"views":4,"fov":40})")}, ErrorCode::BadRequest, "r",
                  "rail.fov");
   expectRejected({"EPV1", renderHeader(R"({"views":4,"center":[0,0,5]})")}, ErrorCode::BadRequest,
@@ -167,8 +166,8 @@ TEST_F(Malformed, PathsLeavingTheSceneRootAreForbidden) {
                  ErrorCode::Forbidden, "l");
   expectRejected({"EPV1", R"({"type":"load_scene","id":"l","name":"x","path":"/etc/passwd"})"},
                  ErrorCode::Forbidden, "l");
-  expectLoadRejected({"x", protocol::LoadSceneRequest::FromPath{"link.glb"}},
-                     ErrorCode::Forbidden, "leaves the scene root");
+  expectLoadRejected({"x", protocol::LoadSceneRequest::FromPath{"link.glb"}}, ErrorCode::Forbidden,
+                     "leaves the scene root");
   expectLoadRejected({"x", protocol::LoadSceneRequest::FromPath{"up/outside.glb"}},
                      ErrorCode::Forbidden, "leaves the scene root");
 }
@@ -194,8 +193,9 @@ TEST_F(Malformed, OversizedPayloads) {
   expectLoadRejected({"x", protocol::LoadSceneRequest::Glb{}}, ErrorCode::TooLarge,
                      "needed 1048577 bytes, limit 1048576 bytes", overUpload);
   // One frame over the protocol's 16 MiB (but under --max-message).
-  protocol::Frames frames = protocol::encodeRequest("big", protocol::LoadSceneRequest{"x", protocol::LoadSceneRequest::Glb{}},
-                                                    std::vector<std::uint8_t>(16, 0));
+  protocol::Frames frames = protocol::encodeRequest(
+      "big", protocol::LoadSceneRequest{"x", protocol::LoadSceneRequest::Glb{}},
+      std::vector<std::uint8_t>(16, 0));
   frames[2].assign((16u << 20) + 1, 0);
   client.sendFrames(frames);
   expectError(client.receive(), ErrorCode::TooLarge, "big", "");

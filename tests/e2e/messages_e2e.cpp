@@ -31,7 +31,8 @@ TEST_F(Messages, PingAnswersVersionRendererAndUptime) {
 }
 
 TEST_F(Messages, LoadListUnloadRoundTrip) {
-  const auto loaded = as<protocol::SceneLoadedReply>(client.call("1", builtinLoad("atrium", "atrium")));
+  const auto loaded =
+      as<protocol::SceneLoadedReply>(client.call("1", builtinLoad("atrium", "atrium")));
   EXPECT_EQ(loaded.scene.name, "atrium");
   EXPECT_GT(loaded.scene.triangles, 10000u);  // detail 0 is about 20k triangles
   EXPECT_GT(loaded.scene.gpuBytes, 0u);
@@ -50,8 +51,8 @@ TEST_F(Messages, LoadListUnloadRoundTrip) {
   as<protocol::SceneUnloadedReply>(client.call("5", protocol::UnloadSceneRequest{"atrium"}));
   EXPECT_EQ(errorOf(client.call("6", protocol::UnloadSceneRequest{"atrium"})).code,
             ErrorCode::NotFound);
-  EXPECT_EQ(as<protocol::ScenesReply>(client.call("7", protocol::ListScenesRequest{})).scenes.size(),
-            1u);
+  EXPECT_EQ(
+      as<protocol::ScenesReply>(client.call("7", protocol::ListScenesRequest{})).scenes.size(), 1u);
 }
 
 TEST_F(Messages, LoadsFromPathUnderTheRootAndFromUpload) {
@@ -61,8 +62,8 @@ TEST_F(Messages, LoadsFromPathUnderTheRootAndFromUpload) {
   const auto fromPath = as<protocol::SceneLoadedReply>(client.call(
       "1", protocol::LoadSceneRequest{"file", protocol::LoadSceneRequest::FromPath{"tri.glb"}}));
   EXPECT_EQ(fromPath.scene.triangles, 1u);
-  const auto uploaded = as<protocol::SceneLoadedReply>(
-      client.call("2", protocol::LoadSceneRequest{"upload", protocol::LoadSceneRequest::Glb{}}, glb));
+  const auto uploaded = as<protocol::SceneLoadedReply>(client.call(
+      "2", protocol::LoadSceneRequest{"upload", protocol::LoadSceneRequest::Glb{}}, glb));
   EXPECT_EQ(uploaded.scene.triangles, 1u);
   const RenderResult render = [&] {
     client.send("3", tinyRender("upload", 2));
@@ -115,8 +116,8 @@ TEST_F(Messages, QuiltIsOneImageOfTheGrid) {
   const auto& [quilt, payload] = *byDefault.quilt;
   EXPECT_GE(quilt.cols * quilt.rows, 6);
   EXPECT_DOUBLE_EQ(quilt.aspect, 32.0 / 24.0);
-  EXPECT_EQ(quilt.suffix, "_qs" + std::to_string(quilt.cols) + "x" + std::to_string(quilt.rows) +
-                              "a1.3333");
+  EXPECT_EQ(quilt.suffix,
+            "_qs" + std::to_string(quilt.cols) + "x" + std::to_string(quilt.rows) + "a1.3333");
   const Image8 image = decodePng(payload);
   EXPECT_EQ(image.width, quilt.cols * 32);
   EXPECT_EQ(image.height, quilt.rows * 24);

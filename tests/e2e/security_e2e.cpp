@@ -1,9 +1,8 @@
 // CURVE: keygen makes usable keys, an allowed client key is served, an unknown key, a plain
 // client and a wrong server key are refused with messages that say which, and key files are
 // checked before the daemon starts.
-#include <sys/stat.h>
-
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include "DaemonFixture.h"
 #include "epivol/protocol/CurveKeys.h"
@@ -31,9 +30,9 @@ class Curve : public ::testing::Test {
   Curve() {
     writeText(allowFile, "# the test client\n" + readText(client.pub));
     clientKeys = {server.pair.publicKey, client.pair.publicKey, client.pair.secretKey};
-    daemon.emplace(Daemon::Options{.args = {"--curve-secret", server.key.string(), "--allow",
-                                            allowFile.string()},
-                                   .keys = &clientKeys});
+    daemon.emplace(Daemon::Options{
+        .args = {"--curve-secret", server.key.string(), "--allow", allowFile.string()},
+        .keys = &clientKeys});
   }
 
   CommandResult runClient(std::vector<std::string> args) {
@@ -102,8 +101,8 @@ TEST_F(Curve, AnAllowedKeyIsServed) {
 }
 
 TEST_F(Curve, UnknownKeysPlainClientsAndWrongServerKeysAreRefused) {
-  const CommandResult unknown =
-      runClient({"--server-key", server.pub.string(), "--client-key", stranger.key.string(), "ping"});
+  const CommandResult unknown = runClient(
+      {"--server-key", server.pub.string(), "--client-key", stranger.key.string(), "ping"});
   EXPECT_EQ(unknown.exitCode, 2);
   EXPECT_NE(unknown.output.find("refused this client's CURVE key " + stranger.pair.publicKey),
             std::string::npos)
@@ -114,8 +113,8 @@ TEST_F(Curve, UnknownKeysPlainClientsAndWrongServerKeysAreRefused) {
   EXPECT_NE(plain.output.find("give --server-key and --client-key"), std::string::npos)
       << plain.output;
 
-  const CommandResult wrongServer =
-      runClient({"--server-key", stranger.pub.string(), "--client-key", client.key.string(), "ping"});
+  const CommandResult wrongServer = runClient(
+      {"--server-key", stranger.pub.string(), "--client-key", client.key.string(), "ping"});
   EXPECT_EQ(wrongServer.exitCode, 2);
   EXPECT_NE(wrongServer.output.find("--server-key"), std::string::npos) << wrongServer.output;
 
