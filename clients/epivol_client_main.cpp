@@ -425,6 +425,7 @@ int main(int argc, char** argv) {
       throw Error("--server-key and --client-key go together (CURVE needs both)");
     }
     if (!serverKeyArg.empty()) {
+      if (!zmq_has("curve")) throw Error("this libzmq was built without CURVE support");
       options.curve = CurveKeys{serverKey(serverKeyArg), clientKeys(clientKeyPath)};
     }
     if (!(timeoutS > 0)) throw Error("--timeout must be positive");
