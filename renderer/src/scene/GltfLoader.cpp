@@ -93,13 +93,19 @@ struct FileAccess {
   std::string baseDir;  // empty: external URIs refused
 };
 
+// A URI resolves only to a regular file inside the glTF's own folder once every "..", "." and
+// symlink is resolved: a string-prefix test would let "../" or a symlink read outside it (and
+// outside a daemon's scene root).
 bool fileExists(const std::string& path, void* user) {
   const std::string& dir = static_cast<const FileAccess*>(user)->baseDir;
-  // tinygltf joins with '/' unless the folder already ends in one.
-  const bool underBase = !dir.empty() && path.starts_with(dir) &&
-                         (dir.back() == '/' || path.compare(dir.size(), 1, "/") == 0);
+  if (dir.empty()) return false;
   std::error_code ec;
-  return underBase && std::filesystem::is_regular_file(path, ec);
+  const auto base = std::filesystem::weakly_canonical(dir, ec);
+  if (ec) return false;
+  const auto file = std::filesystem::weakly_canonical(path, ec);
+  if (ec) return false;
+  const auto [b, f] = std::mismatch(base.begin(), base.end(), file.begin(), file.end());
+  return b == base.end() && f != file.end() && std::filesystem::is_regular_file(file, ec);
 }
 
 std::string expandFilePath(const std::string& path, void*) { return path; }
