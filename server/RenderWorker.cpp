@@ -128,7 +128,8 @@ class JobRunner {
     const auto start = Clock::now();
     const ResidentScene scene = shared_.scenes.use(request.scene);
     const CameraRail rail(
-        railFor(request.rail, scene.bounds, static_cast<double>(request.width) / request.height));
+        railFor(request.rail, scene.bounds, static_cast<double>(request.width) / request.height,
+                scene.viewHint));
     RenderOptions options;
     options.pipeline = toRenderer(request.pipeline);
     options.width = request.width;

@@ -11,28 +11,13 @@ namespace {
 
 glm::dvec3 toGlm(const protocol::Vec3& v) { return {v[0], v[1], v[2]}; }
 
-// Near and far that bracket the bounds along the view direction d (the same for every camera of
-// the rail). The same rule as the offline CLI's rail flags (clients/common/CliOptions.cpp), so
-// both frame a scene alike; it belongs in CameraRail.h next to defaultRailFor.
-void bracketBounds(RailParams& rail, const Bounds& bounds) {
-  const glm::dvec3 d = glm::normalize(rail.target - rail.center);
-  double zmin = INFINITY, zmax = 0;
-  for (int corner = 0; corner < 8; ++corner) {
-    const glm::dvec3 c((corner & 1) ? bounds.max.x : bounds.min.x,
-                       (corner & 2) ? bounds.max.y : bounds.min.y,
-                       (corner & 4) ? bounds.max.z : bounds.min.z);
-    const double z = glm::dot(c - rail.center, d);
-    zmin = std::min(zmin, z);
-    zmax = std::max(zmax, z);
-  }
-  rail.farPlane = std::max(zmax * 1.05, 1e-3);
-  rail.nearPlane = std::max(zmin * 0.9, rail.farPlane * 1e-3);
-}
-
 }  // namespace
 
-RailParams railFor(const protocol::RailSpec& spec, const Bounds& bounds, double aspect) {
-  RailParams rail = defaultRailFor(bounds, spec.views, aspect);
+RailParams railFor(const protocol::RailSpec& spec, const Bounds& bounds, double aspect,
+                   const std::optional<ViewHint>& hint) {
+  // The same defaults as `epivol render` (clients/common/CliOptions.cpp), so one request
+  // gives the same views offline and through the daemon.
+  RailParams rail = defaultRailFor(bounds, spec.views, aspect, hint);
   rail.up = toGlm(spec.up);
   rail.fovDeg = spec.fovDeg;
   rail.focus = spec.focus;
@@ -43,9 +28,8 @@ RailParams railFor(const protocol::RailSpec& spec, const Bounds& bounds, double 
       throw RequestError(protocol::ErrorCode::BadRequest,
                          "rail.target must differ from rail.center");
     }
-    if (!bounds.empty) bracketBounds(rail, bounds);
-    // Same fraction of the viewing distance as defaultRailFor uses.
-    rail.baseline = 0.1 * glm::length(rail.target - rail.center);
+    bracketDepthRange(rail, bounds);
+    rail.baseline = defaultBaseline(rail);
   }
   if (spec.baseline) rail.baseline = *spec.baseline;
   if (spec.nearPlane) rail.nearPlane = *spec.nearPlane;

@@ -65,7 +65,7 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   const Renderer::SceneId id = renderer.makeResident(scene);
   const SceneStats stats = renderer.sceneStats(id);
   ResidentScene resident{
-      {name, stats.triangles, stats.gpuBytes}, id, stats.bounds, std::move(source), 0};
+      {name, stats.triangles, stats.gpuBytes}, id, stats.bounds, scene.viewHint, std::move(source), 0};
   std::lock_guard lock(mutex_);
   resident.lastUse = ++clock_;
   used_ += stats.gpuBytes;

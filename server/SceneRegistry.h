@@ -7,6 +7,7 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@ struct ResidentScene {
   protocol::SceneInfo info;
   Renderer::SceneId id = 0;
   Bounds bounds;
+  std::optional<ViewHint> viewHint;  // the scene's own default camera, when it has one
   std::string source;  // what it was loaded from, e.g. "builtin:atrium:1"
   std::uint64_t lastUse = 0;
 };
