@@ -56,9 +56,6 @@ struct Row {
   QualityReport quality;
 };
 
-void writeText(const fs::path& p, const std::string& text) {
-  writeFileAtomic(p, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
-}
 
 std::string today() {
   std::time_t t = std::time(nullptr);
@@ -201,7 +198,7 @@ int runBench(const BenchArgs& a) {
     if (r.hasQuality) j["quality"] = qualityJson(r.quality);
     results.push_back(j);
   }
-  writeText(fs::path(a.out) / "results.csv", csv);
+  writeFileAtomic(fs::path(a.out) / "results.csv", csv);
   json doc = {{"date", today()},
               {"gl_renderer", renderer.info().renderer},
               {"gl_version", renderer.info().version},
@@ -209,7 +206,7 @@ int runBench(const BenchArgs& a) {
               {"frames_per_round", a.frames},
               {"rounds", a.rounds},
               {"results", results}};
-  writeText(fs::path(a.out) / "results.json", doc.dump(1) + "\n");
+  writeFileAtomic(fs::path(a.out) / "results.json", doc.dump(1) + "\n");
 
   // Charts per scene and size: time and speed-up against views, the quality trace per view at
   // the largest view count; one speed-against-error scatter over every configuration.
@@ -255,7 +252,7 @@ int runBench(const BenchArgs& a) {
     if (!s.points.empty()) scatter.series.push_back(s);
   }
   charts.push_back(scatter);
-  writeText(fs::path(a.out) / "report.svg",
+  writeFileAtomic(fs::path(a.out) / "report.svg",
             renderReport("Epivol benchmark, " + today() + ", " + renderer.info().renderer, charts));
   const double minutes =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / 60.0;

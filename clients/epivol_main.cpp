@@ -218,7 +218,7 @@ int runRender(const RenderArgs& a) {
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
                     {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce}};
     const std::string text = r.dump(2) + "\n";
-    writeFileAtomic(a.report, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    writeFileAtomic(a.report, text);
   }
   return 0;
 }

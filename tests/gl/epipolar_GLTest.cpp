@@ -68,15 +68,7 @@ TEST_P(EpipolarBoth, MarkerLandsOnPredictedPixels) {
     test::addQuad(s, where, half, half);
     const auto id = renderer().makeResident(s);
     for (int views : {1, 2, 3, 8}) {
-      RailParams p;
-      p.center = {0.3, 0.2, 6.0};
-      p.target = {0.3, 0.2, 0.0};
-      p.views = views;
-      p.baseline = 1.2;
-      p.aspect = 64.0 / 48.0;
-      p.nearPlane = 0.5;
-      p.farPlane = 50;
-      p.focus = focus;
+      const RailParams p = test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus);
       const CameraRail rail(p);
       RenderOptions opt;
       opt.pipeline = GetParam();
@@ -203,14 +195,7 @@ TEST(EpipolarHardCases, OddSizesAndFewViews) {
   const auto id = renderer().makeResident(builtinScene("cube", 0));
   for (auto [w, h] : {std::pair{1, 1}, std::pair{333, 77}, std::pair{64, 48}})
     for (int views : {1, 2, 3}) {
-      RailParams p;
-      p.center = {0.4, 0.6, 4};
-      p.target = {0, 0, 0};
-      p.views = views;
-      p.baseline = 0.5;
-      p.aspect = double(w) / h;
-      p.nearPlane = 0.5;
-      p.farPlane = 20;
+      const RailParams p = test::testRail({0.4, 0.6, 4}, {0, 0, 0}, views, 0.5, double(w) / h, 0.5, 20);
       const CameraRail rail(p);
       for (Pipeline pipe : {Pipeline::Center, Pipeline::Dual}) {
         RenderOptions opt;
@@ -245,14 +230,7 @@ TEST(EpipolarHardCases, CurtainJustInFrontOfWall) {
   test::addQuad(s, {0, 0, 0}, 6, 4, 0);  // the wall fills every view
   for (int i = 0; i < 6; ++i) test::addQuad(s, {-2.5 + i, 0, 0.06}, 0.3, 1.5, 1);
   const auto id = renderer().makeResident(s);
-  RailParams p;
-  p.center = {0, 0, 6};
-  p.target = {0, 0, 0};
-  p.views = 8;
-  p.baseline = 0.6;
-  p.aspect = 96.0 / 64.0;
-  p.nearPlane = 1;
-  p.farPlane = 20;
+  const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 0.6, 96.0 / 64.0, 1, 20);
   RenderOptions opt;
   opt.pipeline = Pipeline::Dual;
   opt.width = 96;
@@ -277,14 +255,7 @@ TEST(EpipolarHardCases, WallParallelToViewDirection) {
   test::addQuad(s, {0, 0, -3}, 4, 3, 0);
   test::addBox(s, {0, 0, -1}, {0.001, 1.0, 2.0}, 1);  // a thin fin along the view axis
   const auto id = renderer().makeResident(s);
-  RailParams p;
-  p.center = {0, 0, 6};
-  p.target = {0, 0, 0};
-  p.views = 8;
-  p.baseline = 2.0;
-  p.aspect = 96.0 / 64.0;
-  p.nearPlane = 1;
-  p.farPlane = 20;
+  const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 2.0, 96.0 / 64.0, 1, 20);
   const auto center = compare(id, CameraRail(p), Pipeline::Center, 96, 64);
   const auto dual = compare(id, CameraRail(p), Pipeline::Dual, 96, 64);
   EXPECT_GE(dual.quality.perView.front().q.psnr_db, 40.0);
@@ -300,14 +271,7 @@ TEST(EpipolarHardCases, CameraInsideGeometry) {
   s.materials.push_back(test::flatMaterial({0.5f, 0.6f, 0.7f}));
   test::addBox(s, {0, 0, 0}, {3, 3, 3}, 0);
   const auto id = renderer().makeResident(s);
-  RailParams p;
-  p.center = {0, 0, 1};
-  p.target = {0, 0, -1};
-  p.views = 4;
-  p.baseline = 0.5;
-  p.aspect = 1.0;
-  p.nearPlane = 0.1;
-  p.farPlane = 20;
+  const RailParams p = test::testRail({0, 0, 1}, {0, 0, -1}, 4, 0.5, 1.0, 0.1, 20);
   const auto c = compare(id, CameraRail(p), Pipeline::Dual, 48, 48);
   EXPECT_GE(c.quality.psnr.min, 30.0);
   renderer().release(id);
@@ -323,14 +287,7 @@ TEST(EpipolarHardCases, ThinDenseGeometry) {
   test::addQuad(s, {0, 0, -2}, 4, 3, 0);
   for (int i = 0; i < 40; ++i) test::addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
   const auto id = renderer().makeResident(s);
-  RailParams p;
-  p.center = {0, 0, 6};
-  p.target = {0, 0, 0};
-  p.views = 8;
-  p.baseline = 1.0;
-  p.aspect = 96.0 / 64.0;
-  p.nearPlane = 1;
-  p.farPlane = 20;
+  const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20);
   const auto c = compare(id, CameraRail(p), Pipeline::Dual, 96, 64);
   EXPECT_GE(c.quality.perView.front().q.psnr_db, 38.0);
   EXPECT_LE(c.stats.counters.at("layers_source0"), 10);

@@ -19,17 +19,7 @@ Renderer& renderer() {
 }
 
 RailParams smallRail(int views, std::optional<double> focus = std::nullopt) {
-  RailParams p;
-  p.center = {0.3, 0.2, 6.0};
-  p.target = {0.3, 0.2, 0.0};
-  p.views = views;
-  p.baseline = 1.2;
-  p.fovDeg = 40;
-  p.aspect = 64.0 / 48.0;
-  p.nearPlane = 0.5;
-  p.farPlane = 50;
-  p.focus = focus;
-  return p;
+  return test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus);
 }
 
 SceneData markerScene(const glm::dvec3& where, double half) {

@@ -56,6 +56,22 @@ inline void addBox(SceneData& s, const glm::dvec3& center, const glm::dvec3& hal
   s.instances.push_back(inst);
 }
 
+// A rail for a test scene: `views` cameras around `center` looking at `target`.
+inline RailParams testRail(const glm::dvec3& center, const glm::dvec3& target, int views,
+                           double baseline, double aspect, double nearPlane, double farPlane,
+                           std::optional<double> focus = std::nullopt) {
+  RailParams p;
+  p.center = center;
+  p.target = target;
+  p.views = views;
+  p.baseline = baseline;
+  p.aspect = aspect;
+  p.nearPlane = nearPlane;
+  p.farPlane = farPlane;
+  p.focus = focus;
+  return p;
+}
+
 inline Material flatMaterial(const glm::vec3& colour) {
   Material m;
   m.baseColor = glm::vec4(colour, 1.0f);

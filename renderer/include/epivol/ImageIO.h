@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "epivol/Image.h"
@@ -29,6 +30,7 @@ ImageF decodeExr(std::span<const std::uint8_t> bytes);
 // Writes the whole file to a temporary next to `path`, then renames it over `path`, so a reader
 // never sees a partial file. Throws epivol::Error naming the path on failure.
 void writeFileAtomic(const std::filesystem::path& path, std::span<const std::uint8_t> bytes);
+void writeFileAtomic(const std::filesystem::path& path, std::string_view text);
 Bytes readFile(const std::filesystem::path& path);
 
 // Convenience: encode by extension (.png -> 8-bit sRGB, .exr -> half linear) and write atomically.

@@ -368,6 +368,10 @@ void writeFileAtomic(const std::filesystem::path& path, std::span<const std::uin
   }
 }
 
+void writeFileAtomic(const std::filesystem::path& path, std::string_view text) {
+  writeFileAtomic(path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+}
+
 Bytes readFile(const std::filesystem::path& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw Error(systemError("cannot open", path, errno));
