@@ -68,8 +68,8 @@ TEST_P(EpipolarBoth, MarkerLandsOnPredictedPixels) {
     test::addQuad(s, where, half, half);
     const auto id = renderer().makeResident(s);
     for (int views : {1, 2, 3, 8}) {
-      const RailParams p = test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus);
-      const CameraRail rail(p);
+      const CameraRail rail(
+          test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus));
       RenderOptions opt;
       opt.pipeline = GetParam();
       opt.width = 64;
@@ -78,20 +78,9 @@ TEST_P(EpipolarBoth, MarkerLandsOnPredictedPixels) {
       for (int v = 0; v < views; ++v) {
         const glm::dvec3 lo = rail.projectToPixel(where + glm::dvec3(-half, half, 0), v, 64, 48);
         const glm::dvec3 hi = rail.projectToPixel(where + glm::dvec3(half, -half, 0), v, 64, 48);
-        const ImageF img = renderer().readView(v);
-        int wrong = 0, inside = 0;
-        for (int y = 0; y < 48; ++y)
-          for (int x = 0; x < 64; ++x) {
-            const double cx = x + 0.5, cy = y + 0.5;
-            const double mx = std::min(std::abs(cx - lo.x), std::abs(cx - hi.x));
-            const double my = std::min(std::abs(cy - lo.y), std::abs(cy - hi.y));
-            if (mx < 1.0 || my < 0.02) continue;
-            const bool expect = cx > lo.x && cx < hi.x && cy > lo.y && cy < hi.y;
-            inside += expect;
-            wrong += expect != (img.pixel(x, y)[3] > 0.5f);
-          }
-        EXPECT_GT(inside, 10);
-        EXPECT_EQ(wrong, 0) << "views " << views << " view " << v << " focus " << focus.has_value();
+        const auto c = test::checkCoverage(renderer().readView(v), lo, hi, 1.0, 0.02);
+        EXPECT_GT(c.inside, 10);
+        EXPECT_EQ(c.wrong, 0) << "views " << views << " view " << v << " focus " << focus.has_value();
       }
     }
     renderer().release(id);

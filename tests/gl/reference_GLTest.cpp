@@ -55,20 +55,9 @@ void checkMarker(Pipeline pipeline, std::optional<double> focus, const glm::dvec
     for (int v = 0; v < views; ++v) {
       const glm::dvec3 lo = rail.projectToPixel(where + glm::dvec3(-half, half, 0), v, 64, 48);
       const glm::dvec3 hi = rail.projectToPixel(where + glm::dvec3(half, -half, 0), v, 64, 48);
-      const ImageF img = renderer().readView(v);
-      int wrong = 0, inside = 0;
-      for (int y = 0; y < 48; ++y)
-        for (int x = 0; x < 64; ++x) {
-          const double cx = x + 0.5, cy = y + 0.5;
-          const double margin = std::min({std::abs(cx - lo.x), std::abs(cx - hi.x),
-                                          std::abs(cy - lo.y), std::abs(cy - hi.y)});
-          if (margin < 0.02) continue;
-          const bool expect = cx > lo.x && cx < hi.x && cy > lo.y && cy < hi.y;
-          inside += expect;
-          wrong += expect != (img.pixel(x, y)[3] > 0.5f);
-        }
-      EXPECT_GT(inside, 4) << "marker must be visible: views " << views << " view " << v;
-      EXPECT_EQ(wrong, 0) << "views " << views << " view " << v << " rect x " << lo.x << ".."
+      const auto c = test::checkCoverage(renderer().readView(v), lo, hi, 0.02, 0.02);
+      EXPECT_GT(c.inside, 4) << "marker must be visible: views " << views << " view " << v;
+      EXPECT_EQ(c.wrong, 0) << "views " << views << " view " << v << " rect x " << lo.x << ".."
                           << hi.x << " y " << lo.y << ".." << hi.y;
     }
   }

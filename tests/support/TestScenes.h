@@ -1,6 +1,7 @@
 #pragma once
 // Small scenes built in code for GL tests: their geometry is known exactly, so a test can
 // predict where each piece must land in every view.
+#include <algorithm>
 #include <cmath>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -77,6 +78,29 @@ inline Material flatMaterial(const glm::vec3& colour) {
   m.baseColor = glm::vec4(colour, 1.0f);
   m.doubleSided = true;
   return m;
+}
+
+// Compares coverage (alpha > 0.5) against the axis-aligned pixel rectangle (lo, hi) a
+// fronto-parallel quad projects to. Pixel centres closer than marginX / marginY to an edge are
+// left out (there rasterisation may decide either way).
+struct CoverageCheck {
+  int inside = 0;  // centres inside the rectangle that were checked
+  int wrong = 0;   // checked centres whose coverage disagrees with the rectangle
+};
+inline CoverageCheck checkCoverage(const ImageF& img, const glm::dvec3& lo, const glm::dvec3& hi,
+                                   double marginX, double marginY) {
+  CoverageCheck r;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const double cx = x + 0.5, cy = y + 0.5;
+      if (std::min(std::abs(cx - lo.x), std::abs(cx - hi.x)) < marginX ||
+          std::min(std::abs(cy - lo.y), std::abs(cy - hi.y)) < marginY)
+        continue;
+      const bool expect = cx > lo.x && cx < hi.x && cy > lo.y && cy < hi.y;
+      r.inside += expect;
+      r.wrong += expect != (img.pixel(x, y)[3] > 0.5f);
+    }
+  return r;
 }
 
 // Centroid of pixels whose alpha is above 0.5 (coverage), or (-1, -1) when none.
