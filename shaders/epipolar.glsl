@@ -58,8 +58,8 @@ int joinKind(Sample l, Sample r, float ys) {
 // point's position in a view is linear in 1/z), and the fragment shader fetches each fragment's
 // colour from the layer at its source column. The chord test is O(1) per step: every interior
 // pixel k bounds the chord's slope to [(1/z_k - 1/z_s -+ tol) / (k - s)], and a new end is
-// accepted while its slope stays inside all those bounds. Runs end at least every uRunLimit
-// pixels (block boundaries), so finding one's own run is a short scan.
+// accepted while its slope stays inside all those bounds. Runs end at least at every block
+// boundary (every uRunLimit pixels), so capture scans each block on its own.
 uniform int uRunLimit;
 
 int runEnd(int s, int y) {
@@ -83,15 +83,4 @@ int runEnd(int s, int y) {
     ++e;
   }
   return e;
-}
-
-// The run starting at pixel x, or -1 when x lies inside a run that starts left of it: replays
-// the scan from x's block start, leader by leader.
-int runFrom(int x, int y) {
-  int i = (x / uRunLimit) * uRunLimit;
-  while (i < x) {
-    int e = runEnd(i, y);
-    i = e > i ? e : i + 1;
-  }
-  return i == x ? runEnd(x, y) : -1;
 }

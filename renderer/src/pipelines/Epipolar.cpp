@@ -181,7 +181,6 @@ class EpipolarInterpolator {
                                          {},
                                          {"tfPixel"}});
     capture.use();
-    capture.set("uWidth", w);
     setRailUniforms(capture, in, cam);
     bindLayer(layer);
     glEnable(GL_RASTERIZER_DISCARD);
@@ -190,7 +189,8 @@ class EpipolarInterpolator {
                       static_cast<GLsizeiptr>(capacity * 16));
     glBeginQuery(GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN, written_.id());
     glBeginTransformFeedback(GL_POINTS);
-    in.drawPoints(static_cast<GLsizei>(pixels));
+    const int runLimit = in.options.coalesce ? kRunLimit : 1;
+    in.drawPoints(static_cast<GLsizei>((w + runLimit - 1) / runLimit * h));
     glEndTransformFeedback();
     glEndQuery(GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN);
     glBindTransformFeedback(GL_TRANSFORM_FEEDBACK, 0);
@@ -262,7 +262,7 @@ class EpipolarInterpolator {
     prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
     prog.set("uViewStep", static_cast<float>(n > 1 ? rail.offset(1) - rail.offset(0) : 0.0));
     prog.set("uViews", n);
-    prog.set("uRunLimit", in.options.coalesce ? kRunLimit : 1);
+    prog.set("uRunLimit", in.options.coalesce ? kRunLimit : 1);  // <= capture's max_vertices
   }
 
   static void bindLayer(const LayerTextures& layer) {
