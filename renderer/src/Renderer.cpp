@@ -192,10 +192,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
 
 double Renderer::measureFillFloor(int width, int height, int views, int repeats) {
   Impl& im = *impl_;
-  gl::Texture target;
-  glBindTexture(GL_TEXTURE_2D_ARRAY, target.id());
-  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_RGBA16F, width, height, views);
-  glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+  const gl::Texture target = gl::makeTextureArray(GL_RGBA16F, width, height, views);
   gl::Framebuffer fbo;
   glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, target.id(), 0);

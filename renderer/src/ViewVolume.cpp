@@ -1,22 +1,8 @@
 #include "ViewVolume.h"
 
+#include "gl/Textures.h"
+
 namespace epivol {
-namespace {
-
-gl::Texture makeArray(GLenum format, int w, int h, int layers) {
-  gl::Texture t;
-  glBindTexture(GL_TEXTURE_2D_ARRAY, t.id());
-  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, format, w, h, layers);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-  glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
-  return t;
-}
-
-}  // namespace
-
 bool ViewVolume::ensure(Layout layout, int width, int height, int views, bool depth) {
   if (color_ && layout == layout_ && width == width_ && height == height_ && views == views_ &&
       depth == hasDepth_)
@@ -26,8 +12,8 @@ bool ViewVolume::ensure(Layout layout, int width, int height, int views, bool de
   height_ = height;
   views_ = views;
   hasDepth_ = depth;
-  color_ = makeArray(GL_RGBA16F, texWidth(), texHeight(), texLayers());
-  depth_ = depth ? makeArray(GL_R32F, texWidth(), texHeight(), texLayers()) : gl::Texture{gl::NoCreate};
+  color_ = gl::makeTextureArray(GL_RGBA16F, texWidth(), texHeight(), texLayers());
+  depth_ = depth ? gl::makeTextureArray(GL_R32F, texWidth(), texHeight(), texLayers()) : gl::Texture{gl::NoCreate};
   return true;
 }
 

@@ -139,10 +139,7 @@ class EpipolarInterpolator {
       zw_ = w;
       zh_ = rows;
       zl_ = layers;
-      zbuffer_ = gl::Texture();
-      glBindTexture(GL_TEXTURE_2D_ARRAY, zbuffer_.id());
-      glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, w, rows, layers);
-      glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+      zbuffer_ = gl::makeTextureArray(GL_DEPTH_COMPONENT32F, w, rows, layers);
     }
     glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
     glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, in.volume.color().id(), 0);

@@ -95,27 +95,20 @@ class MultiviewPipeline final : public PipelineImpl {
                          in.volume.depth().id(), GL_TEXTURE_2D_ARRAY, 0, 0, 0, first, w, h, count);
   }
 
-  static gl::Texture makeArray(GLenum format, int w, int h, int layers) {
-    gl::Texture t;
-    glBindTexture(GL_TEXTURE_2D_ARRAY, t.id());
-    glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, format, w, h, layers);
-    glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
-    return t;
-  }
 
   void ensureDepth(int w, int h, int layers) {
     if (w == w_ && h == h_ && layers == layers_) return;
     w_ = w;
     h_ = h;
     layers_ = layers;
-    depth_ = makeArray(GL_DEPTH_COMPONENT32F, w, h, layers);
+    depth_ = gl::makeTextureArray(GL_DEPTH_COMPONENT32F, w, h, layers);
     scratchColor_.reset();
     scratchDepth_.reset();
   }
 
   void ensureScratch(int w, int h, int layers, bool depthOut) {
-    if (!scratchColor_) scratchColor_ = makeArray(GL_RGBA16F, w, h, layers);
-    if (depthOut && !scratchDepth_) scratchDepth_ = makeArray(GL_R32F, w, h, layers);
+    if (!scratchColor_) scratchColor_ = gl::makeTextureArray(GL_RGBA16F, w, h, layers);
+    if (depthOut && !scratchDepth_) scratchDepth_ = gl::makeTextureArray(GL_R32F, w, h, layers);
   }
 
   ProgramCache& programs_;

@@ -12,6 +12,7 @@
 #include "gl/Context.h"
 #include "gl/Program.h"
 #include "gl/StageTimer.h"
+#include "gl/Textures.h"
 
 namespace epivol {
 
@@ -74,7 +75,7 @@ std::unique_ptr<PipelineImpl> makeMultiviewPipeline(ProgramCache& programs);
 std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, bool dual);
 
 // Small helpers shared by the pipelines.
-gl::Texture makeTexture2D(GLenum format, int width, int height);
+using gl::makeTexture2D;
 void checkFramebuffer(const char* what);
 
 }  // namespace epivol
