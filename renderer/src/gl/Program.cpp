@@ -1,5 +1,6 @@
 #include "gl/Program.h"
 
+#include <cctype>
 #include <sstream>
 
 #include <glm/gtc/type_ptr.hpp>
@@ -30,6 +31,19 @@ std::string expandIncludes(const std::string& file, int depth) {
 
 }  // namespace
 
+bool declaresUniform(const std::string& source, std::string_view name) {
+  auto ident = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; };
+  for (size_t at = source.find(name); at != std::string::npos; at = source.find(name, at + 1)) {
+    const size_t end = at + name.size();
+    if ((at > 0 && ident(source[at - 1])) || (end < source.size() && ident(source[end]))) continue;
+    const size_t line = source.rfind('\n', at);
+    const std::string_view head(source.data() + (line == std::string::npos ? 0 : line + 1),
+                                at - (line == std::string::npos ? 0 : line + 1));
+    if (head.find("uniform") != std::string_view::npos) return true;
+  }
+  return false;
+}
+
 std::string preprocessShader(const std::string& file, const std::vector<std::string>& defines) {
   std::string src = expandIncludes(file, 0);
   std::string prelude;
@@ -50,6 +64,7 @@ Program::Program(const ProgramDesc& desc) {
   for (const auto& stage : desc.stages) {
     names += (names.empty() ? "" : " + ") + stage.file;
     const std::string src = preprocessShader(stage.file, desc.defines);
+    source_ += src;
     GLuint s = glCreateShader(stage.type);
     shaders.push_back(s);
     const char* p = src.c_str();
@@ -73,6 +88,7 @@ Program::Program(const ProgramDesc& desc) {
     glTransformFeedbackVaryings(program_.id(), static_cast<GLsizei>(v.size()), v.data(),
                                 GL_INTERLEAVED_ATTRIBS);
   }
+  names_ = names;
   glLinkProgram(program_.id());
   cleanup();
   GLint ok = 0;
@@ -90,6 +106,8 @@ GLint Program::uniform(const char* name) const {
   auto it = uniforms_.find(name);
   if (it != uniforms_.end()) return it->second;
   const GLint loc = glGetUniformLocation(program_.id(), name);
+  if (loc < 0 && !declaresUniform(source_, name))
+    throw Error("program " + names_ + " has no uniform '" + name + "'");
   uniforms_.emplace(name, loc);
   return loc;
 }

@@ -2,6 +2,7 @@
 // Shader programs built from the embedded GLSL files. A variant is the same files with extra
 // #defines prepended; `#include "file.glsl"` lines are expanded from the same embedded set.
 #include <map>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -22,12 +23,18 @@ struct ProgramDesc {
   std::vector<std::string> feedbackVaryings;  // transform feedback outputs, interleaved
 };
 
+// Whether `source` declares a uniform called `name` (on a line with `uniform` before the name).
+bool declaresUniform(const std::string& source, std::string_view name);
+
 class Program {
  public:
   // Compiles and links; throws epivol::Error with the file names and the GL info log.
   explicit Program(const ProgramDesc& desc);
   void use() const { glUseProgram(program_.id()); }
-  GLint uniform(const char* name) const;  // -1 when absent (optimised away)
+  // -1 when declared but optimised away; throws epivol::Error when no stage declares the name,
+  // so a misspelt uniform fails at its first use instead of being set silently nowhere.
+  GLint uniform(const char* name) const;
+  bool declares(std::string_view name) const { return declaresUniform(source_, name); }
 
   void set(const char* name, int v) const;
   void set(const char* name, float v) const;
@@ -40,6 +47,8 @@ class Program {
 
  private:
   ProgramObject program_;
+  std::string names_;   // the stage files, for messages
+  std::string source_;  // every stage after preprocessing, to tell absent from optimised away
   mutable std::map<std::string, GLint, std::less<>> uniforms_;
 };
 

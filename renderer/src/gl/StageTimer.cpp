@@ -1,6 +1,7 @@
 #include "gl/StageTimer.h"
 
 #include <algorithm>
+#include <chrono>
 
 namespace epivol::gl {
 
@@ -9,30 +10,56 @@ Query& StageTimer::next() {
   return pool_[used_++];
 }
 
+namespace {
+double nowMs() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+}  // namespace
+
 void StageTimer::begin() {
   used_ = 0;
   names_.clear();
-  glQueryCounter(next().id(), GL_TIMESTAMP);
+  wallMs_.clear();
+  if (clock_ == Clock::WallAfterFinish) {
+    glFinish();
+    wallMs_.push_back(nowMs());
+  } else {
+    glQueryCounter(next().id(), GL_TIMESTAMP);
+  }
 }
 
 void StageTimer::mark(const std::string& stage) {
   names_.push_back(stage);
-  glQueryCounter(next().id(), GL_TIMESTAMP);
+  if (clock_ == Clock::WallAfterFinish) {
+    glFinish();
+    wallMs_.push_back(nowMs());
+  } else {
+    glQueryCounter(next().id(), GL_TIMESTAMP);
+  }
 }
 
 std::vector<std::pair<std::string, double>> StageTimer::resolve(double& totalMs) {
-  std::vector<GLuint64> t(used_, 0);
-  for (size_t i = 0; i < used_; ++i) glGetQueryObjectui64v(pool_[i].id(), GL_QUERY_RESULT, &t[i]);
+  std::vector<double> t;
+  if (clock_ == Clock::WallAfterFinish) {
+    t = wallMs_;
+  } else {
+    for (size_t i = 0; i < used_; ++i) {
+      GLuint64 v = 0;
+      glGetQueryObjectui64v(pool_[i].id(), GL_QUERY_RESULT, &v);
+      t.push_back(static_cast<double>(v) * 1e-6);
+    }
+  }
   std::vector<std::pair<std::string, double>> out;
-  for (size_t k = 0; k < names_.size(); ++k) {
-    const double ms = static_cast<double>(t[k + 1] - t[k]) * 1e-6;
+  for (size_t k = 0; k < names_.size() && k + 1 < t.size(); ++k) {
+    const double ms = t[k + 1] - t[k];
     auto it = std::find_if(out.begin(), out.end(), [&](auto& p) { return p.first == names_[k]; });
     if (it == out.end())
       out.emplace_back(names_[k], ms);
     else
       it->second += ms;
   }
-  totalMs = used_ > 1 ? static_cast<double>(t[used_ - 1] - t[0]) * 1e-6 : 0.0;
+  totalMs = t.size() > 1 ? t.back() - t.front() : 0.0;
   return out;
 }
 

@@ -1,7 +1,9 @@
 #pragma once
-// GPU time per stage from GL_TIMESTAMP queries: one timestamp at the start of the frame and one
-// at the end of each stage, so stages need not nest and their sum is the frame's GPU time.
-// Stages with the same name (e.g. one per view) accumulate.
+// Time per stage: one mark at the start of the frame and one at the end of each stage, so stages
+// need not nest and their sum is the frame's time. Stages with the same name accumulate.
+// Two clocks: GL_TIMESTAMP queries (a GPU's own clock, no stall), or the wall clock after
+// glFinish at every mark, for renderers whose timestamps do not see the work (llvmpipe defers
+// rasterization past the query: its timestamps read near zero for a whole volume's fill).
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,6 +14,9 @@ namespace epivol::gl {
 
 class StageTimer {
  public:
+  enum class Clock { GpuTimestamps, WallAfterFinish };
+  void setClock(Clock c) { clock_ = c; }
+  Clock clock() const { return clock_; }
   void begin();                       // first timestamp of the frame
   void mark(const std::string& stage);  // ends `stage` here
   // Waits for the queries; returns (stage, ms) in first-seen order and the total.
@@ -21,7 +26,9 @@ class StageTimer {
   Query& next();
   std::vector<Query> pool_;
   std::vector<std::string> names_;  // names_[k] ends at query k + 1
+  std::vector<double> wallMs_;      // WallAfterFinish: the marks' times
   size_t used_ = 0;
+  Clock clock_ = Clock::GpuTimestamps;
 };
 
 }  // namespace epivol::gl
