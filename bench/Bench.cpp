@@ -57,6 +57,36 @@ struct Row {
 };
 
 
+// A configuration is a pipeline with option words: `dual`, `dual/geometry`, `dual/compute`.
+struct Config {
+  std::string label;
+  Pipeline pipeline;
+  RenderOptions options;  // width and height are set per size
+};
+
+Config parseConfig(const std::string& spec) {
+  Config c;
+  c.label = spec;
+  size_t start = 0;
+  bool first = true;
+  while (start <= spec.size()) {
+    const size_t slash = spec.find('/', start);
+    const std::string word = spec.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
+    if (first) {
+      const auto p = parsePipeline(word);
+      if (!p) throw Error("--pipelines: unknown pipeline '" + word + "' in '" + spec + "'");
+      c.pipeline = *p;
+      c.options.pipeline = *p;
+      first = false;
+    } else if (!applyOptionWord(c.options, word)) {
+      throw Error("--pipelines: unknown option '" + word + "' in '" + spec + "'");
+    }
+    if (slash == std::string::npos) break;
+    start = slash + 1;
+  }
+  return c;
+}
+
 std::string today() {
   std::time_t t = std::time(nullptr);
   char b[32];
@@ -77,12 +107,8 @@ int runBench(const BenchArgs& a) {
       if (fs::exists(fs::path(a.sharedScenes) / rel))
         scenes.push_back(parseSceneSpec((fs::path(a.sharedScenes) / rel).string()));
   }
-  std::vector<Pipeline> pipelines;
-  for (const auto& p : a.pipelines) {
-    auto pp = parsePipeline(p);
-    if (!pp) throw Error("--pipelines: unknown pipeline '" + p + "'");
-    pipelines.push_back(*pp);
-  }
+  std::vector<Config> pipelines;
+  for (const auto& p : a.pipelines) pipelines.push_back(parseConfig(p));
   const auto ref = parsePipeline(a.reference);
   if (!ref || isEpipolar(*ref)) throw Error("--reference: must be deferred or multiview");
   if (a.frames < 1 || a.rounds < 1) throw Error("--frames and --rounds must be at least 1");
@@ -103,8 +129,7 @@ int runBench(const BenchArgs& a) {
         std::vector<Row> group(pipelines.size());
         for (int round = 0; round < a.rounds; ++round)
           for (size_t i = 0; i < pipelines.size(); ++i) {
-            RenderOptions opt;
-            opt.pipeline = pipelines[i];
+            RenderOptions opt = pipelines[i].options;
             opt.width = w;
             opt.height = h;
             timeFrames(renderer, id, rail, opt, a.frames, group[i].run);
@@ -120,15 +145,16 @@ int runBench(const BenchArgs& a) {
         for (size_t i = 0; i < pipelines.size(); ++i) {
           Row& r = group[i];
           r.scene = sc.label;
-          r.pipeline = std::string(pipelineName(pipelines[i]));
+          r.pipeline = pipelines[i].label;
           r.triangles = tris;
           r.width = w;
           r.height = h;
           r.views = n;
           r.f0Ms = f0;
-          if (pipelines[i] != *ref) {
-            RenderOptions opt = refOpt;
-            opt.pipeline = pipelines[i];
+          if (pipelines[i].label != a.reference) {
+            RenderOptions opt = pipelines[i].options;
+            opt.width = w;
+            opt.height = h;
             renderer.renderFrame(id, rail, opt);
             r.quality = evaluate(readViews8(renderer, n), refViews);
             r.hasQuality = true;

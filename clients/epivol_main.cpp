@@ -37,6 +37,7 @@ struct RenderArgs {
   cli::RailFlags rail;
   cli::ViewFlags view;
   std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on", coalesce = "on";
+  std::string interpolator = "compute";
   bool depth = false;
   int maxLayers = 10;
   std::string quilt, viewsOut, report;
@@ -80,6 +81,9 @@ int runRender(const RenderArgs& a) {
   opt.depthOffset = cli::parseOnOff("--depth-offset", a.depthOffset);
   opt.layerReduction = cli::parseOnOff("--layer-reduction", a.layerReduction);
   opt.coalesce = cli::parseOnOff("--coalesce", a.coalesce);
+  const auto interpolator = parseInterpolator(a.interpolator);
+  if (!interpolator) throw Error("--interpolator: unknown '" + a.interpolator + "' (compute, geometry)");
+  opt.interpolator = *interpolator;
   opt.depth = a.depth;
   opt.maxLayers = a.maxLayers;
 
@@ -216,7 +220,8 @@ int runRender(const RenderArgs& a) {
                  {"focus", p.focus ? json(*p.focus) : json(nullptr)}};
     r["options"] = {{"ssao", opt.ssao}, {"specular", opt.specular}, {"depth", opt.depth},
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
-                    {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce}};
+                    {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
+                    {"interpolator", interpolatorName(opt.interpolator)}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, text);
   }
@@ -263,6 +268,9 @@ int main(int argc, char** argv) {
   render->add_option("--depth-offset", ra.depthOffset, "Epipolar: extended depth offset on|off (default on)");
   render->add_option("--coalesce", ra.coalesce,
                      "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
+  render->add_option("--interpolator", ra.interpolator,
+                     "Epipolar: compute (default: one workgroup per epipolar plane resolves spans per "
+                     "view) or geometry (quads from a geometry shader, rasterized; the reference path)");
   render->add_option("--layer-reduction", ra.layerReduction,
                      "Epipolar: from the second frame of an unchanged request, peel only the layers the "
                      "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");

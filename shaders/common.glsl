@@ -12,11 +12,13 @@ uniform vec3 uLightDir;      // view space, towards the light
 uniform vec3 uLightColor;
 uniform float uAmbient;
 
+#ifndef COMPUTE  // discard exists only in fragment shaders
 vec4 materialAlbedo(vec2 uv) {
   vec4 c = uBaseColor * texture(uBaseColorTex, uv);
   if (uAlphaCutoff >= 0.0 && c.a < uAlphaCutoff) discard;
   return c;
 }
+#endif
 
 vec3 shadeDiffuse(vec3 albedo, vec3 n, float ao) {
   return albedo * (uAmbient * ao + uLightColor * max(dot(n, uLightDir), 0.0));

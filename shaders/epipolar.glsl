@@ -1,9 +1,10 @@
 // Shared by CaptureActivePixels and DrawDepthLayer: the source layer, the rail in the terms the
 // epipolar plane needs, and the one test of whether two neighbouring source pixels are joined,
 // so capture (which coalesces runs) and drawing (which emits them) always agree.
-layout(binding = 0) uniform sampler2D uLayerColor;
-layout(binding = 1) uniform sampler2D uLayerDepth;
-layout(binding = 2) uniform sampler2D uLayerNormal;
+// Bindings and limits come from the C++ contract (renderer/src/epipolar/VolumeContract.h).
+layout(binding = BIND_LAYER_COLOR) uniform sampler2D uLayerColor;
+layout(binding = BIND_LAYER_DEPTH) uniform sampler2D uLayerDepth;
+layout(binding = BIND_LAYER_NORMAL) uniform sampler2D uLayerNormal;
 
 uniform vec2 uSize;         // W, H of a view
 uniform float uP00, uP11;
@@ -23,6 +24,11 @@ vec3 sourcePosition(float xs, float ys, float z) {
   return vec3((ndcX - uSrcShift) * z / uP00, ndcY * z / uP11, -z);
 }
 
+#ifdef SEGMENT_SAMPLES
+// The including shader has the row in memory already (the compute interpolator's shared copy).
+Sample segmentSample(ivec2 p);
+Sample fetch(ivec2 p) { return segmentSample(p); }
+#else
 Sample fetch(ivec2 p) {
   Sample s;
   s.xs = float(p.x) + 0.5;
@@ -31,6 +37,7 @@ Sample fetch(ivec2 p) {
   s.normal = texelFetch(uLayerNormal, p, 0).xyz;
   return s;
 }
+#endif
 
 // Pixels of disparity change per unit of 1/z between the two virtual views.
 float disparityScale() { return 0.5 * uSize.x * uP00 * abs(uViewStep) * float(uViews + 1); }

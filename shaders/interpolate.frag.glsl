@@ -14,7 +14,7 @@ in Epi {
   flat ivec2 run;
 } ei;
 
-layout(binding = 0) uniform sampler2D uLayerColor;
+layout(binding = BIND_LAYER_COLOR) uniform sampler2D uLayerColor;
 
 // A coalesced run spans several source pixels: the colour at this fragment's source column is
 // the linear blend of the two nearest pixel centres, as per-pixel quads would have given.
@@ -41,7 +41,7 @@ layout(location = 1) out float oDepth;
 void main() {
   vec3 c = ei.run.y != 0 ? runColour() : ei.color.rgb;
   if (uSpecularOn != 0) {
-    float view = floor(gl_FragCoord.y) - 1.0;
+    float view = floor(gl_FragCoord.y) - float(EPI_VIRTUAL_VIEWS);
     float b = uViewOffset0 + view * uViewStep;
     vec3 pos = ei.posSrc + vec3(uSrcOffset - b, 0.0, 0.0);
     c += shadeSpecular(ei.specular, normalize(ei.normal), pos);

@@ -18,7 +18,7 @@ layout(triangle_strip, max_vertices = 12) out;
 #include "epipolar.glsl"
 
 #ifdef SPECULAR
-layout(binding = 3) uniform sampler2D uLayerSpecular;
+layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 #endif
 
 uniform float uInvFocus;    // 1 / D, or 0
@@ -59,7 +59,7 @@ float planeX(Sample s, float t) {
 void emit(Sample s, float ys, float t, int layer, float edge) {
   float b = uViewOffset0 + t * uViewStep;
   float x = planeX(s, t);
-  float rowY = t + 1.5;  // plane row centre of view t (row 0 is the first virtual view)
+  float rowY = t + float(EPI_VIRTUAL_VIEWS) + 0.5;  // plane row centre of view t (after the virtual view)
   // Depth bias growing with the distance from the source camera, so that where sources overlap
   // the nearer one wins (thesis 3.3.2). Its size is relative (uBias z) plus this pixel's depth
   // slope: a flat half-pixel quad, or z interpolated linearly in screen space, can otherwise be
@@ -75,7 +75,7 @@ void emit(Sample s, float ys, float t, int layer, float edge) {
   // a planar run (z itself does not, and a slanted run's interior would sink behind the surface
   // it is), and like reversed-Z it keeps float precision at every distance.
   float d = uNear / (s.z + clamp(bias, -0.5 * s.z, s.z));
-  gl_Position = vec4(x / uSize.x * 2.0 - 1.0, rowY / float(uViews + 2) * 2.0 - 1.0,
+  gl_Position = vec4(x / uSize.x * 2.0 - 1.0, rowY / float(uViews + 2 * EPI_VIRTUAL_VIEWS) * 2.0 - 1.0,
                      uZeroToOne != 0 ? d : d * 2.0 - 1.0, 1.0);
   gl_Layer = layer;
   eo.color = s.color;

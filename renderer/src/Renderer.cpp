@@ -4,6 +4,9 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+
+#include <sys/resource.h>
 #include <unordered_map>
 
 #include <spdlog/spdlog.h>
@@ -32,9 +35,42 @@ std::optional<Pipeline> parsePipeline(std::string_view name) {
   return std::nullopt;
 }
 
+std::string_view interpolatorName(Interpolator i) {
+  return i == Interpolator::Geometry ? "geometry" : "compute";
+}
+
+std::optional<Interpolator> parseInterpolator(std::string_view name) {
+  for (Interpolator i : {Interpolator::Geometry, Interpolator::Compute})
+    if (interpolatorName(i) == name) return i;
+  return std::nullopt;
+}
+
+bool applyOptionWord(RenderOptions& o, std::string_view word) {
+  if (auto i = parseInterpolator(word)) {
+    o.interpolator = *i;
+  } else if (word == "coalesce-off") {
+    o.coalesce = false;
+  } else if (word == "layer-reduction-off") {
+    o.layerReduction = false;
+  } else if (word == "specular") {
+    o.specular = true;
+  } else {
+    return false;
+  }
+  return true;
+}
+
 std::vector<std::string> pipelineNames() {
   return {"deferred", "multiview", "center", "dual"};
 }
+
+namespace {
+double processCpuMs() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return (u.ru_utime.tv_sec + u.ru_stime.tv_sec) * 1e3 + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-3;
+}
+}  // namespace
 
 struct Renderer::Impl {
   gl::Context context;
@@ -50,7 +86,15 @@ struct Renderer::Impl {
   int outW = 0, outH = 0;
   bool haveFrame = false;
 
-  explicit Impl(const Options& o) : context(o.debugOutput) {}
+  explicit Impl(const Options& o) : context(o.debugOutput) {
+    // A software rasterizer's timestamps do not see deferred work; time its stages by the wall.
+    const std::string& r = context.info().renderer;
+    const char* env = std::getenv("EPIVOL_STAGE_CLOCK");
+    const bool wall = env ? std::string(env) == "wall"
+                          : r.find("llvmpipe") != std::string::npos ||
+                                r.find("softpipe") != std::string::npos;
+    timer.setClock(wall ? gl::StageTimer::Clock::WallAfterFinish : gl::StageTimer::Clock::GpuTimestamps);
+  }
 
   PipelineImpl& pipeline(Pipeline p) {
     auto& slot = pipelines[p];
@@ -82,8 +126,12 @@ struct Renderer::Impl {
       outColor = makeTexture2D(GL_RGBA32F, w, h);
       outDepth = makeTexture2D(GL_R32F, w, h);
     }
+    const bool lines = volume.layout() == ViewVolume::Layout::Lines;
+    std::vector<std::string> defines;
+    if (lines) defines.push_back("VOLUME_LINES");
     const auto& prog = programs.get({{{GL_VERTEX_SHADER, "fullscreen.vert.glsl"},
-                                      {GL_FRAGMENT_SHADER, "output.frag.glsl"}}});
+                                      {GL_FRAGMENT_SHADER, "output.frag.glsl"}},
+                                     defines});
     glBindFramebuffer(GL_FRAMEBUFFER, outFbo.id());
     glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, outColor.id(), 0);
     glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, outDepth.id(), 0);
@@ -95,17 +143,25 @@ struct Renderer::Impl {
     glDisable(GL_CULL_FACE);
     prog.use();
     const bool epi = volume.layout() == ViewVolume::Layout::ByPlane;
-    prog.set("uEpipolar", epi ? 1 : 0);
-    prog.set("uViewRow0", ViewVolume::kVirtualViews);
+    if (!lines) {
+      prog.set("uEpipolar", epi ? 1 : 0);
+      prog.set("uViewRow0", volume.viewRow0());
+    }
     prog.set("uTile", glm::ivec2(volume.width(), volume.height()));
     prog.set("uCols", cols);
     prog.set("uViews", volume.views());
     prog.set("uFirstView", firstView);
     prog.set("uDepthOn", depth ? 1 : 0);
-    glActiveTexture(GL_TEXTURE0);
-    glBindTexture(GL_TEXTURE_2D_ARRAY, volume.color().id());
-    glActiveTexture(GL_TEXTURE1);
-    glBindTexture(GL_TEXTURE_2D_ARRAY, depth ? volume.depth().id() : volume.color().id());
+    if (lines) {
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kOutLineColor, volume.colorLines().id());
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kOutLineDepth,
+                       depth ? volume.depthLines().id() : volume.colorLines().id());
+    } else {
+      glActiveTexture(GL_TEXTURE0);
+      glBindTexture(GL_TEXTURE_2D_ARRAY, volume.color().id());
+      glActiveTexture(GL_TEXTURE1);
+      glBindTexture(GL_TEXTURE_2D_ARRAY, depth ? volume.depth().id() : volume.color().id());
+    }
     glBindVertexArray(emptyVao.id());
     glDrawArrays(GL_TRIANGLES, 0, 3);
 
@@ -154,6 +210,7 @@ SceneStats Renderer::sceneStats(SceneId id) const { return impl_->scene(id).stat
 FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
                                  const RenderOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = processCpuMs();
   Impl& im = *impl_;
   const ResidentScene& scene = im.scene(sceneId);
   const auto& caps = im.context.caps();
@@ -172,13 +229,17 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   FrameStats stats;
   DepthConvention depth{caps.clipControl};
   if (depth.reversed) glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
-  im.volume.ensure(pipeline.layout(), options.width, options.height, rail.views(), options.depth);
+  im.volume.ensure(pipeline.layout(options), options.width, options.height, rail.views(), options.depth);
   FrameInputs in{sceneId, scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
                  stats.memoryBytes, stats.counters, im.emptyVao};
   im.timer.begin();
   pipeline.render(in);
   glFinish();
   stats.stagesMs = im.timer.resolve(stats.gpuMs);
+  stats.counters["stage_clock_wall"] = im.timer.clock() == gl::StageTimer::Clock::WallAfterFinish;
+  // CPU time of the whole process over the frame: on a software rasterizer this is the frame's
+  // work in core-milliseconds, steady when other processes compete for the cores.
+  stats.counters["process_cpu_ms"] = processCpuMs() - cpu0;
   im.haveFrame = true;
   stats.memoryBytes["view_volume"] = im.volume.bytes();
   stats.memoryBytes["scene"] = scene.stats().gpuBytes;
@@ -207,14 +268,15 @@ double Renderer::measureFillFloor(int width, int height, int views, int repeats)
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);
   glBindVertexArray(im.emptyVao.id());
+  // Wall time with glFinish, like the frames: GPU timestamps on llvmpipe do not see the fill.
   std::vector<double> ms;
   for (int r = 0; r <= repeats; ++r) {  // the first run warms up
-    im.timer.begin();
+    glFinish();
+    const auto t0 = std::chrono::steady_clock::now();
     glDrawArraysInstanced(GL_TRIANGLES, 0, 3, views);
-    im.timer.mark("fill");
-    double total = 0;
-    im.timer.resolve(total);
-    if (r > 0) ms.push_back(total);
+    glFinish();
+    if (r > 0)
+      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   std::sort(ms.begin(), ms.end());

@@ -28,6 +28,14 @@ std::optional<Pipeline> parsePipeline(std::string_view name);
 std::vector<std::string> pipelineNames();
 inline bool isEpipolar(Pipeline p) { return p == Pipeline::Center || p == Pipeline::Dual; }
 
+// How an epipolar pipeline fills its volume from the source layers (DrawDepthLayer).
+enum class Interpolator {
+  Geometry,  // quads per active pixel from a geometry shader, rasterized into layered planes
+  Compute,   // one compute workgroup per epipolar plane, spans per view, no rasterizer
+};
+std::string_view interpolatorName(Interpolator i);
+std::optional<Interpolator> parseInterpolator(std::string_view name);
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
@@ -39,7 +47,13 @@ struct RenderOptions {
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
   bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
   bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
+  Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
 };
+
+// Sets one option from a word as bench configurations and tests name them: an interpolator
+// (`compute`, `geometry`), or `coalesce-off`, `layer-reduction-off`, `specular`. False when
+// the word is unknown.
+bool applyOptionWord(RenderOptions& options, std::string_view word);
 
 struct ContextInfo {
   std::string platform;  // "device" or "surfaceless"
@@ -94,7 +108,7 @@ class Renderer {
   ImageF readView(int view);
   ImageF readQuilt(const QuiltLayout& layout);
 
-  // The fill floor F0 (GPU ms, median of `repeats`): one trivial fragment per texel of a view
+  // The fill floor F0 (wall ms with glFinish, median of `repeats`): one trivial fragment per texel of a view
   // volume of views x width x height (RGBA16F, the volume's format), layered like multiview.
   // No pipeline can fill its output faster; benchmarks report pipeline time / F0.
   double measureFillFloor(int width, int height, int views, int repeats = 5);

@@ -25,6 +25,18 @@ struct LayerTextures {
       specular{gl::NoCreate};
 };
 
+// Binds a source layer to the texture units of the contract.
+void bindLayer(const LayerTextures& layer) {
+  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, &layer.color},
+                                                       {contract::kLayerDepth, &layer.depth},
+                                                       {contract::kLayerNormal, &layer.normal},
+                                                       {contract::kLayerSpecular, &layer.specular}};
+  for (const auto& [unit, tex] : units) {
+    glActiveTexture(GL_TEXTURE0 + unit);
+    glBindTexture(GL_TEXTURE_2D, *tex ? tex->id() : layer.color.id());
+  }
+}
+
 class DepthPeeler {
  public:
   explicit DepthPeeler(ProgramCache& programs) : programs_(programs) {}
@@ -245,7 +257,7 @@ class EpipolarInterpolator {
   std::uint64_t activePixels() const { return activePixels_; }
 
   // Pixels a coalesced run may span at most (thesis 3.4.3); 1 turns coalescing off.
-  static constexpr int kRunLimit = 16;
+  static constexpr int kRunLimit = contract::kRunLimit;
   std::uint64_t bufferBytes() const { return peakBytes_; }
 
  private:
@@ -262,14 +274,6 @@ class EpipolarInterpolator {
     prog.set("uRunLimit", in.options.coalesce ? kRunLimit : 1);  // <= capture's max_vertices
   }
 
-  static void bindLayer(const LayerTextures& layer) {
-    const gl::Texture* t[] = {&layer.color, &layer.depth, &layer.normal, &layer.specular};
-    for (int i = 0; i < 4; ++i) {
-      glActiveTexture(GL_TEXTURE0 + i);
-      glBindTexture(GL_TEXTURE_2D, *t[i] ? t[i]->id() : layer.color.id());
-    }
-  }
-
   ProgramCache& programs_;
   gl::Framebuffer fbo_;
   gl::VertexArray vao_;
@@ -281,12 +285,119 @@ class EpipolarInterpolator {
   std::uint64_t capacity_ = 0, peakBytes_ = 0, activePixels_ = 0;
 };
 
+// The compute interpolator (shaders/interpolate.comp.glsl): CaptureActivePixels and
+// DrawDepthLayer in one dispatch per layer, one workgroup per epipolar plane, the invocations of
+// a workgroup each owning whole view lines, so visibility needs neither a rasterizer nor atomics.
+// A float per volume texel holds the nearest depth key between the layers of a frame.
+class ComputeInterpolator {
+ public:
+  explicit ComputeInterpolator(ProgramCache& programs) : programs_(programs) {}
+
+  void beginFrame(FrameInputs& in) {
+    const std::uint64_t texels = in.volume.texels();
+    if (texels != keyTexels_) {
+      keyTexels_ = texels;
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, keys_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(texels * 4), nullptr, GL_DYNAMIC_COPY);
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, 4, nullptr, GL_DYNAMIC_READ);
+    }
+    // Empty texels: key 0 (nothing), colour 0, depth +inf.
+    auto clear = [](const gl::Buffer& b, GLuint pattern) {
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
+      glClearBufferData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &pattern);
+    };
+    clear(keys_, 0);
+    clear(counters_, 0);
+    clear(in.volume.colorLines(), 0);
+    if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    in.memory["epipolar_visibility"] = keyTexels_ * 4;
+  }
+
+  void interpolate(FrameInputs& in, const SourceCamera& cam, int sources, const LayerTextures& layer) {
+    const CameraRail& rail = in.rail;
+    const int n = rail.views();
+    // Invocations own view lines: as many as the views, in whole SIMD groups, at most 64.
+    const int local = std::min(64, std::max(8, (n + 7) / 8 * 8));
+    std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
+                                        "SEGMENT " + std::to_string(kSegment)};
+    if (in.options.specular) defines.push_back("SPECULAR");
+    if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
+    const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, defines});
+    prog.use();
+    in.setShading(prog);
+    const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
+    const double b0 = rail.offset(0);
+    const double reach = std::max(std::abs(b0 - step - cam.offset), std::abs(b0 + n * step - cam.offset));
+    prog.set("uSize", glm::vec2(in.options.width, in.options.height));
+    prog.set("uP00", static_cast<float>(rail.p00()));
+    prog.set("uP11", static_cast<float>(rail.p11()));
+    prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
+    prog.set("uViewStep", static_cast<float>(step));
+    prog.set("uViews", n);
+    prog.set("uRunLimit", in.options.coalesce ? EpipolarInterpolator::kRunLimit : 1);
+    prog.set("uInvFocus", static_cast<float>(rail.params().focus ? 1.0 / *rail.params().focus : 0.0));
+    prog.set("uSrcOffset", static_cast<float>(cam.offset));
+    prog.set("uViewOffset0", static_cast<float>(b0));
+    prog.set("uBias", 1e-3f);
+    prog.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
+    prog.set("uNear", static_cast<float>(rail.params().nearPlane));
+    prog.set("uWiden", 0.05f);
+    prog.set("uEdgeBias", sources > 1 ? 1.0f : 0.0f);
+    prog.set("uSpecularOn", in.options.specular ? 1 : 0);
+    // Views this source is nearest to; the other source (dual) covers the rest of the rail.
+    int first = 0, last = n - 1, otherView = -1;
+    double other = cam.offset;
+    if (sources > 1 && n > 1) {
+      const bool left = cam.row < 0.5 * (n - 1);
+      other = left ? rail.offset(n - 1) : rail.offset(0);
+      first = left ? 0 : n / 2;
+      last = left ? (n - 1) / 2 : n - 1;
+      otherView = left ? n - 1 : 0;
+    }
+    prog.set("uOtherView", otherView);
+    prog.set("uPrimaryFirst", first);
+    prog.set("uPrimaryLast", last);
+    prog.set("uHasOther", sources > 1 && n > 1 ? 1 : 0);
+    prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
+    prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
+    bindLayer(layer);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kKeys, keys_.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineColor, in.volume.colorLines().id());
+    if (in.volume.hasDepth())
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineDepth, in.volume.depthLines().id());
+    glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
+    // The next layer and the output pass read the same lines.
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
+    in.timer.mark("interpolation");
+  }
+
+  // Read once per frame, after the last layer.
+  std::uint64_t activePixels() const {
+    GLuint v = 0;
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, 4, &v);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    return v;
+  }
+
+ private:
+  static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
+  ProgramCache& programs_;
+  gl::Buffer keys_, counters_;
+  std::uint64_t keyTexels_ = 0;
+};
+
 class EpipolarPipeline final : public PipelineImpl {
  public:
   EpipolarPipeline(ProgramCache& programs, bool dual)
-      : dual_(dual), peeler_(programs), interpolator_(programs) {}
+      : dual_(dual), peeler_(programs), interpolator_(programs), compute_(programs) {}
 
-  ViewVolume::Layout layout() const override { return ViewVolume::Layout::ByPlane; }
+  ViewVolume::Layout layout(const RenderOptions& o) const override {
+    return o.interpolator == Interpolator::Compute ? ViewVolume::Layout::Lines : ViewVolume::Layout::ByPlane;
+  }
 
   void render(FrameInputs& in) override {
     const int n = in.rail.views();
@@ -297,7 +408,11 @@ class EpipolarPipeline final : public PipelineImpl {
       sources = {{0.0, 0.5 * (n - 1)}};
     }
     const std::uint64_t pixels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
-    interpolator_.beginFrame(in);
+    const bool compute = in.options.interpolator == Interpolator::Compute;
+    if (compute)
+      compute_.beginFrame(in);
+    else
+      interpolator_.beginFrame(in);
     // Dynamic layer reduction (thesis 3.4.4): when the last frame had the same scene, rail and
     // options, peel exactly the layers it found non-empty, with buffers sized from its counts,
     // and read this frame's occlusion queries only at the end (one frame late): no stall per
@@ -323,8 +438,11 @@ class EpipolarPipeline final : public PipelineImpl {
           counts[s].push_back(capacity);
           if (capacity == 0) break;
         }
-        interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()),
-                                  peeler_.current(), capacity);
+        if (compute)
+          compute_.interpolate(in, sources[s], static_cast<int>(sources.size()), peeler_.current());
+        else
+          interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()),
+                                    peeler_.current(), capacity);
         ++drawn;
       }
       if (planned) {
@@ -343,9 +461,10 @@ class EpipolarPipeline final : public PipelineImpl {
     in.counters["layer_reduction"] = planned ? 1 : 0;
     in.counters["layers"] = totalLayers;
     in.counters["source_views"] = static_cast<double>(sources.size());
-    in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
+    in.counters["active_pixels"] =
+        static_cast<double>(compute ? compute_.activePixels() : interpolator_.activePixels());
     in.memory["source_layers"] = peeler_.bytes();
-    in.memory["active_pixel_buffer"] = interpolator_.bufferBytes();
+    if (!compute) in.memory["active_pixel_buffer"] = interpolator_.bufferBytes();
   }
 
  private:
@@ -394,6 +513,7 @@ class EpipolarPipeline final : public PipelineImpl {
   bool dual_;
   DepthPeeler peeler_;
   EpipolarInterpolator interpolator_;
+  ComputeInterpolator compute_;
   LayerPlan plan_;
 };
 

@@ -1,5 +1,6 @@
 #include "pipelines/Pipeline.h"
 
+#include "epipolar/VolumeContract.h"
 #include "epivol/Error.h"
 
 namespace epivol {
@@ -17,7 +18,7 @@ void FrameInputs::setShading(const gl::Program& program) const {
   program.set("uLightDir", glm::vec3(glm::normalize(l)));
   program.set("uLightColor", lighting.color);
   program.set("uAmbient", lighting.ambient);
-  program.set("uProj", projection(0));
+  if (program.declares("uProj")) program.set("uProj", projection(0));  // scene passes only
 }
 
 void FrameInputs::drawFullscreen() const {
@@ -36,7 +37,11 @@ const gl::Program& ProgramCache::get(const gl::ProgramDesc& desc) {
   for (const auto& d : desc.defines) key += "#" + d;
   for (const auto& v : desc.feedbackVaryings) key += "@" + v;
   auto& slot = programs_[key];
-  if (!slot) slot = std::make_unique<gl::Program>(desc);
+  if (!slot) {
+    gl::ProgramDesc full = desc;
+    for (auto& d : contract::defines()) full.defines.push_back(std::move(d));
+    slot = std::make_unique<gl::Program>(full);
+  }
   return *slot;
 }
 

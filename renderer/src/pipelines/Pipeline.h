@@ -65,7 +65,7 @@ class ProgramCache {
 class PipelineImpl {
  public:
   virtual ~PipelineImpl() = default;
-  virtual ViewVolume::Layout layout() const { return ViewVolume::Layout::ByView; }
+  virtual ViewVolume::Layout layout(const RenderOptions&) const { return ViewVolume::Layout::ByView; }
   virtual void render(FrameInputs& in) = 0;
 };
 

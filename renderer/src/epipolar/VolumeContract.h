@@ -1,0 +1,34 @@
+#pragma once
+// The one contract between C++ and the epipolar shaders: how the volume is laid out, which
+// binding points carry what, and the run limit of coalescing. C++ uses these constants; every
+// program gets them as #defines (ProgramCache prepends contract::defines()), so no shader
+// repeats a binding number, `+ 1.5` or `uViews + 2` as a literal that could drift.
+#include <string>
+#include <vector>
+
+namespace epivol::contract {
+
+// ByPlane volumes (the geometry interpolator): one virtual view beyond each end of the rail, so
+// the rasterizer's edge rules never drop view 0 or view N-1 (thesis 3.3.2).
+inline constexpr int kVirtualViews = 1;
+// Pixels a coalesced run may span at most (thesis 3.4.3); capture's max_vertices bounds it.
+inline constexpr int kRunLimit = 16;
+
+// Texture units of a source layer, read by capture and both interpolators.
+inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
+// Storage buffers of the compute interpolator: depth keys, counters, the Lines volume.
+inline constexpr int kKeys = 0, kCounters = 1, kLineColor = 2, kLineDepth = 3;
+// Storage buffers the output pass reads a Lines volume from.
+inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
+
+inline std::vector<std::string> defines() {
+  auto d = [](const char* name, int v) { return std::string(name) + " " + std::to_string(v); };
+  return {d("EPI_VIRTUAL_VIEWS", kVirtualViews), d("EPI_RUN_LIMIT", kRunLimit),
+          d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
+          d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
+          d("BIND_KEYS", kKeys),                 d("BIND_COUNTERS", kCounters),
+          d("BIND_LINE_COLOR", kLineColor),      d("BIND_LINE_DEPTH", kLineDepth),
+          d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
+}
+
+}  // namespace epivol::contract

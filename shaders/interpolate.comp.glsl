@@ -1,0 +1,309 @@
+#version 430 core
+// The compute interpolator: DrawDepthLayer without the rasterizer. One workgroup owns one
+// epipolar plane (one source row y); within it each invocation owns whole view lines of that
+// plane, so visibility is resolved with plain loads and stores (no atomics, no other writer).
+//
+// Per segment of the source row (SEGMENT pixels):
+//   1. the segment's samples (depth, normal, colour) are copied once into shared memory;
+//   2. capture: invocations scan blocks of uRunLimit pixels (CaptureActivePixels, with the
+//      coalescing of epipolar.glsl) and build exactly the quads the geometry interpolator
+//      emits: a lone side (half a pixel plus uWiden), a join to the right neighbour, or a run;
+//   3. resolve: each invocation walks all quads for its views. A quad between samples a and b
+//      covers, in the view with offset b_v, the pixel centres in [x_a(v), x_b(v)), with
+//      x(v) = xs + (W/2) P00 (b_s - b_v) (1/z - 1/D): a 1-D span per view instead of a sliver
+//      triangle. Where x_b <= x_a the quad has turned its back to the view (the geometry path
+//      clips at the crossing; here the span is empty). The depth key near / (z + bias) is linear
+//      along the span and, like the geometry path's vertex rows, linear in the distance from
+//      the source camera; the nearest wins (GL_GREATER there).
+// The colour is the linear blend of the two nearest source pixel centres inside the quad's
+// pixel range at the fragment's source column (a join: its two ends; a run: its interior pixels;
+// a lone side: its one pixel).
+//
+// With several sources, each resolves fully only the views it is nearest to (its primary
+// views. In the others it adds only the quads the nearer source may lack: those outside its
+// frustum, surfaces it sees edge-on or from behind (a wall turning towards the middle views),
+// and samples hidden from it along the epipolar line (a 1-D occlusion test: moved into the
+// other source's row, a nearer sample crosses over them; a prefix maximum of the moved columns
+// finds them in one pass). The rest the nearer source holds as well, and its samples win there
+// anyway by the bias. Nor does it add anything to the other source's own view, which that
+// source's first layer is exactly. This halves the work of dual and makes its source views
+// exact (the geometry path's were 46-48 dB at 210x280 on the atrium).
+#define SEGMENT_SAMPLES
+#include "common.glsl"
+#include "epipolar.glsl"
+
+layout(local_size_x = LOCAL_SIZE) in;
+
+#ifdef SPECULAR
+layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
+#endif
+
+// The volume as lines, index (y * N + view) * W + x (ViewVolume::Layout::Lines).
+layout(std430, binding = BIND_KEYS) buffer Visibility { float key[]; };  // near / (z + bias), 0 = empty
+layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels; };
+layout(std430, binding = BIND_LINE_COLOR) writeonly buffer LineColor { uvec2 lineColor[]; };  // half4
+#ifdef DEPTH_OUT
+layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
+#endif
+
+uniform float uInvFocus;    // 1 / D, or 0
+uniform float uSrcOffset;   // b_s
+uniform float uViewOffset0; // b of view 0
+uniform float uBias;        // relative depth bias per unit of normalised distance
+uniform float uBiasNorm;    // 1 / (largest |b - b_s| over the rail)
+uniform float uNear;
+uniform float uEdgeBias;    // extra relative bias of lone sides (silhouettes)
+uniform int uSpecularOn;
+uniform int uPrimaryFirst, uPrimaryLast;  // the views this source is nearest to
+uniform float uOtherShift;  // (W/2) P00 (b_s - b_o): column shift into the nearer other source
+uniform int uHasOther;      // 0: one source, every view is primary
+uniform int uOtherView;     // the view the other source renders itself (-1: none)
+const float kFrustumMargin = 2.0;  // pixels: a lone side's splat reaches past its own pixel
+// Below this cosine towards the other source a surface is sampled too sparsely there (or not
+// at all): 0.2 is about 78 degrees from its normal.
+const float kGrazing = 0.2;
+uniform float uOtherOffset;  // b_o - b_s: the other source in this source's view space (x)
+const int kOutside = 1 << 30;      // quad flag: outside the other source's frustum
+
+// A block of EPI_RUN_LIMIT pixels makes at most two quads per pixel (a lone left side and one more).
+const int kBlockQuads = 2 * EPI_RUN_LIMIT;
+const int kBlocks = SEGMENT / EPI_RUN_LIMIT;
+const int kQuads = kBlocks * kBlockQuads;
+
+// Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D), the depth keys at the source camera and
+// their fall per unit of normalised distance (k_a, s_a, k_b, s_b), and its source pixel range.
+shared vec4 sQuadX[kQuads];
+shared vec4 sQuadK[kQuads];
+shared int sQuadPixels[kQuads];
+shared int sQuadCount[kBlocks];
+shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
+// The segment's samples, from one pixel left of it to one right of the next block's first.
+const int kSamples = SEGMENT + 3;
+shared float sDepth[kSamples];
+shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
+shared uvec2 sColour[kSamples];  // half4
+shared uint sActive;
+
+int gSeg0;  // first pixel of the current segment
+// Per sample of the segment: hidden from the other source by a nearer sample of this layer.
+shared int sHidden[kSamples];
+shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
+
+int sampleIndex(int x) { return x - gSeg0 + 1; }
+
+Sample segmentSample(ivec2 p) {
+  int i = sampleIndex(p.x);
+  Sample s;
+  s.xs = float(p.x) + 0.5;
+  s.z = sDepth[i];
+  s.color = vec4(unpackHalf2x16(sColour[i].x), unpackHalf2x16(sColour[i].y));
+  s.normal = sNormal[i].xyz;
+  return s;
+}
+
+int gBlock, gCount, gOutside;
+float gYs;  // the source row's centre
+uniform float uWiden;       // how much wider than half a pixel a lone side is
+
+void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
+  float kA = ((uBias + edge * uEdgeBias) * a.z + slope) * uBiasNorm;
+  float kB = ((uBias + edge * uEdgeBias) * b.z + slope) * uBiasNorm;
+  // The key at the farthest view (normalised distance 1), as the geometry path's end vertex.
+  float farA = uNear / (a.z + clamp(kA, -0.5 * a.z, a.z));
+  float farB = uNear / (b.z + clamp(kB, -0.5 * b.z, b.z));
+  int i = gBlock * kBlockQuads + gCount;
+  sQuadX[i] = vec4(a.xs, 1.0 / a.z - uInvFocus, b.xs, 1.0 / b.z - uInvFocus);
+  sQuadK[i] = vec4(uNear / a.z, uNear / a.z - farA, uNear / b.z, uNear / b.z - farB);
+  // Outside the other source's frustum: it cannot hold this part of the surface.
+  float oa = a.xs + uOtherShift * (1.0 / a.z - uInvFocus);
+  float ob = b.xs + uOtherShift * (1.0 / b.z - uInvFocus);
+  vec3 pa3 = sourcePosition(a.xs, gYs, a.z), pb3 = sourcePosition(b.xs, gYs, b.z);
+  vec3 toOther = vec3(uOtherOffset, 0.0, 0.0);
+  float facing = min(dot(a.normal, normalize(toOther - pa3)), dot(b.normal, normalize(toOther - pb3)));
+  bool hidden = false;
+  for (int x = pa; x <= pb; ++x) hidden = hidden || sHidden[sampleIndex(x)] != 0;
+  bool outside = uHasOther != 0 && (hidden || min(oa, ob) < kFrustumMargin ||
+                                    max(oa, ob) > uSize.x - kFrustumMargin || facing < kGrazing);
+  sQuadPixels[i] = pa | (pb << 15) | (outside ? kOutside : 0);
+  gOutside += outside ? 1 : 0;
+  ++gCount;
+}
+
+// The quads of the record starting at source pixel x (stride = pixels its run spans), as
+// interpolate.geom.glsl emits them.
+void buildQuads(int x, int y, int stride) {
+  int w = int(uSize.x);
+  float ys = float(y) + 0.5;
+  ivec2 p = ivec2(x, y);
+  Sample c = fetch(p);
+  Sample l = x > 0 ? fetch(p - ivec2(1, 0)) : c;
+  Sample r = x + 1 < w ? fetch(p + ivec2(1, 0)) : c;
+  int left = x > 0 ? joinKind(l, c, ys) : 0;
+  int right = x + 1 < w ? joinKind(c, r, ys) : 0;
+  bool joinLeft = left != 0, joinRight = right != 0;
+  float slope = max(joinLeft ? abs(c.z - l.z) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
+  Sample edge = c;
+  if (!joinLeft) {
+    edge.xs = c.xs - 0.5 - uWiden;
+    addQuad(edge, c, x, x, 1.0, slope);
+  }
+  if (stride > 0) {
+    addQuad(c, fetch(p + ivec2(stride, 0)), x, x + stride, 0.0, slope);
+  } else if (joinRight) {
+    addQuad(c, r, x, x + 1, right == 2 ? 1.0 : 0.0, slope);
+  } else {
+    edge.xs = c.xs + 0.5 + uWiden;
+    addQuad(c, edge, x, x, 1.0, slope);
+  }
+}
+
+// CaptureActivePixels for one block: the records of capture.geom.glsl, turned into quads.
+void captureBlock(int block, int x0, int y) {
+  int w = int(uSize.x);
+  gBlock = block;
+  gCount = 0;
+  gOutside = 0;
+  int i = x0, x1 = min(x0 + EPI_RUN_LIMIT, w);  // blocks are EPI_RUN_LIMIT wide; runs may be shorter
+  uint found = 0u;
+  while (i < x1) {
+    if (sDepth[sampleIndex(i)] <= 0.0) {
+      ++i;
+      continue;
+    }
+    int e = runEnd(i, y);
+    buildQuads(i, y, e - i);
+    ++found;
+    i = e > i ? e : i + 1;
+  }
+  sQuadCount[block] = gCount;
+  sBlockOutside[block] = gOutside;
+  if (found > 0u) atomicAdd(sActive, found);
+}
+
+vec3 colourAt(float xs, int pixels) {
+  int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
+  float fx = clamp(xs - 0.5, float(pa), float(pb));
+  int x = int(fx);
+  float t = fx - float(x);
+  uvec2 ca = sColour[sampleIndex(x)], cb = sColour[sampleIndex(min(x + 1, pb))];
+  vec3 a = vec3(unpackHalf2x16(ca.x), unpackHalf2x16(ca.y).x);
+  vec3 b = vec3(unpackHalf2x16(cb.x), unpackHalf2x16(cb.y).x);
+  return mix(a, b, t);
+}
+
+void main() {
+  int y = int(gl_WorkGroupID.x);
+  int lane = int(gl_LocalInvocationID.x);
+  int w = int(uSize.x);
+  float ys = float(y) + 0.5;
+  gYs = ys;
+  float halfW = 0.5 * uSize.x * uP00;
+  if (lane == 0) sActive = 0u;
+
+  // Segments go in the direction of the occlusion scan: with the other source to the left, the
+  // samples that can hide x from it lie left of x (they move right more, being nearer).
+  bool rightward = uOtherShift > 0.0;
+  int segments = (w + SEGMENT - 1) / SEGMENT;
+  if (lane == 0) sCrossing = rightward ? -3.0e38 : 3.0e38;
+  for (int segIndex = 0; segIndex < segments; ++segIndex) {
+    gSeg0 = (rightward ? segIndex : segments - 1 - segIndex) * SEGMENT;
+    int segW = min(SEGMENT, w - gSeg0);
+    int blocks = (segW + EPI_RUN_LIMIT - 1) / EPI_RUN_LIMIT;
+    barrier();  // the previous segment's quads and samples are no longer read
+    for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
+      int x = gSeg0 - 1 + i;
+      bool inside = x >= 0 && x < w;
+      ivec2 p = ivec2(clamp(x, 0, w - 1), y);
+      float z = inside ? texelFetch(uLayerDepth, p, 0).r : 0.0;
+      sDepth[i] = z;
+      if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
+        sNormal[i] = texelFetch(uLayerNormal, p, 0);
+        vec4 c = texelFetch(uLayerColor, p, 0);
+        sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
+      }
+    }
+    barrier();
+    if (lane == 0 && uHasOther != 0) {
+      // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
+      // other source to the left (shift > 0) a sample is hidden there when some sample left of
+      // it lands right of it, less two pixels (splats reach half a pixel past their centres; one
+      // pixel left one-pixel cracks at pillar edges of the atrium); mirrored otherwise.
+      float carry = sCrossing;
+      for (int k = 0; k < segW; ++k) {
+        int x = rightward ? gSeg0 + k : gSeg0 + segW - 1 - k;
+        int i = sampleIndex(x);
+        float z = sDepth[i];
+        if (z <= 0.0) {
+          sHidden[i] = 0;
+          continue;
+        }
+        float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
+        sHidden[i] = (rightward ? carry > o - 2.0 : carry < o + 2.0) ? 1 : 0;
+        carry = rightward ? max(carry, o) : min(carry, o);
+      }
+      sCrossing = carry;
+    }
+    barrier();
+    for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_RUN_LIMIT, y);
+    barrier();
+
+    for (int v = lane; v < uViews; v += LOCAL_SIZE) {
+      float bv = uViewOffset0 + float(v) * uViewStep;
+      float shift = halfW * (uSrcOffset - bv);
+      float dist = abs(bv - uSrcOffset) * uBiasNorm;
+      int line = (y * uViews + v) * w;
+      bool primary = v >= uPrimaryFirst && v <= uPrimaryLast;
+      // The other source's own view is its first layer exactly: nothing of this one belongs there.
+      if (!primary && v == uOtherView) continue;
+      for (int b = 0; b < blocks; ++b) {
+        if (!primary && sBlockOutside[b] == 0) continue;
+        int first = b * kBlockQuads, last = first + sQuadCount[b];
+        for (int k = first; k < last; ++k) {
+          int pixels = sQuadPixels[k];
+          if (!primary && (pixels & kOutside) == 0) continue;
+          vec4 qx = sQuadX[k];
+          float xa = qx.x + shift * qx.y;
+          float xb = qx.z + shift * qx.w;
+          int p0 = max(int(ceil(xa - 0.5)), 0);
+          int p1 = min(int(ceil(xb - 0.5)) - 1, w - 1);
+          if (p0 > p1) continue;  // empty, or turned its back to this view (xb <= xa)
+          vec4 qk = sQuadK[k];
+          // Joins and lone sides blend their two ends: read them once per quad (the same for
+          // every invocation), not per fragment; only runs read their interior pixels.
+          int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
+          bool run = pb - pa > 1;
+          uvec2 ca = sColour[sampleIndex(pa)], cb = sColour[sampleIndex(pb)];
+          vec3 colourA = vec3(unpackHalf2x16(ca.x), unpackHalf2x16(ca.y).x);
+          vec3 colourB = vec3(unpackHalf2x16(cb.x), unpackHalf2x16(cb.y).x);
+          float kA = qk.x - qk.y * dist, kB = qk.z - qk.w * dist;
+          float inv = 1.0 / (xb - xa);
+          float dk = (kB - kA) * inv;
+          float d = kA + (float(p0) + 0.5 - xa) * dk;
+          for (int px = p0; px <= p1; ++px, d += dk) {
+            if (d <= key[line + px]) continue;
+            key[line + px] = d;
+            float u = (float(px) + 0.5 - xa) * inv;
+            float xs = mix(qx.x, qx.z, u);
+            vec3 colour = run ? colourAt(xs, pixels) : mix(colourA, colourB, clamp(xs - 0.5 - float(pa), 0.0, 1.0));
+            float invZ = mix(qx.y, qx.w, u) + uInvFocus;
+#ifdef SPECULAR
+            if (uSpecularOn != 0) {
+              int sx = clamp(int(xs), pixels & 0x7FFF, (pixels >> 15) & 0x7FFF);
+              vec4 nrm = sNormal[sampleIndex(sx)];
+              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(sx, y), 0).rgb, nrm.w);
+              vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
+              colour += shadeSpecular(spec, normalize(nrm.xyz), pos);
+            }
+#endif
+            lineColor[line + px] = uvec2(packHalf2x16(colour.rg), packHalf2x16(vec2(colour.b, 1.0)));
+#ifdef DEPTH_OUT
+            lineDepth[line + px] = 1.0 / invZ;
+#endif
+          }
+        }
+      }
+    }
+  }
+  barrier();
+  if (lane == 0) atomicAdd(activePixels, sActive);
+}

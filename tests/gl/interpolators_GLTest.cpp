@@ -1,0 +1,104 @@
+// The compute interpolator against the geometry interpolator (the reference path): the same
+// frames through both must agree, and each must keep the semantics the geometry path has
+// (joins without cracks, silhouettes with precedence, exact source views, 1/z depth).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+
+#include "Evaluation.h"
+#include "epivol/Renderer.h"
+#include "support/TestScenes.h"
+
+using namespace epivol;
+
+namespace {
+
+Renderer& renderer() {
+  static Renderer r;
+  return r;
+}
+
+struct Frame {
+  std::vector<Image8> views;
+  FrameStats stats;
+};
+
+Frame render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt, Interpolator i) {
+  opt.interpolator = i;
+  Frame f;
+  f.stats = renderer().renderFrame(id, rail, opt);
+  f.views = bench::readViews8(renderer(), rail.views());
+  return f;
+}
+
+RenderOptions options(Pipeline p, int w, int h) {
+  RenderOptions o;
+  o.pipeline = p;
+  o.width = w;
+  o.height = h;
+  return o;
+}
+
+// With one source (center) both interpolators resolve the same quads; they differ only where a
+// pixel centre lies within float rounding of a quad edge (the rasterizer's fixed-point edge
+// functions against the compute path's float spans) and in the depth between quad vertices.
+// So nearly all pixels agree within 2 of 255 and the rest sit at silhouettes: measured 54.5-55.8
+// dB between the two and 99.2-99.5 % of channels within 2 levels, bounded at 42 dB and 98 %.
+TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  for (bool coalesce : {true, false})
+    for (std::optional<double> focus : {std::optional<double>{}, std::optional<double>{6.0}}) {
+      RailParams p = defaultRailFor(atrium.worldBounds(), 12, 96.0 / 72.0);
+      p.focus = focus;
+      const CameraRail rail(p);
+      RenderOptions o = options(Pipeline::Center, 96, 72);
+      o.coalesce = coalesce;
+      const Frame g = render(id, rail, o, Interpolator::Geometry);
+      const Frame c = render(id, rail, o, Interpolator::Compute);
+      const auto q = bench::evaluate(c.views, g.views);
+      SCOPED_TRACE(std::string(coalesce ? "coalesced" : "per pixel") + (focus ? " off-axis" : " parallel"));
+      EXPECT_GE(q.psnr.mean, 42.0);
+      EXPECT_LT(q.holes.max, 0.002);
+      size_t close = 0, total = 0;
+      for (size_t v = 0; v < c.views.size(); ++v)
+        for (size_t k = 0; k < c.views[v].rgba.size(); ++k, ++total)
+          close += std::abs(int(c.views[v].rgba[k]) - int(g.views[v].rgba[k])) <= 2;
+      EXPECT_GE(static_cast<double>(close) / total, 0.98);
+      EXPECT_EQ(c.stats.counters.at("active_pixels"), g.stats.counters.at("active_pixels"))
+          << "both capture the same records";
+    }
+  renderer().release(id);
+}
+
+// With two sources the compute interpolator resolves each view from its nearer source and adds
+// from the other only what the nearer one may lack (frustum borders, surfaces facing away,
+// samples hidden along the epipolar line), and nothing at the other source's own view. Against
+// the brute-force reference it must be as good as the geometry path, which draws both sources
+// everywhere: mean PSNR within 0.3 dB or better, holes at most 0.1 % of pixels more in any view,
+// and source views exact (>= 60 dB; measured 72-74 dB, the geometry path 46-48 at 210x280).
+TEST(Interpolators, DualComputeIsAsGoodAsGeometry) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  for (bool offAxis : {false, true}) {
+    RailParams p = defaultRailFor(atrium.worldBounds(), 8, 210.0 / 280.0);
+    if (offAxis) p.focus = glm::length(p.target - p.center);  // zero parallax at the target
+    const CameraRail rail(p);
+    renderer().renderFrame(id, rail, options(Pipeline::Deferred, 210, 280));
+    const auto reference = bench::readViews8(renderer(), rail.views());
+    const auto g = bench::evaluate(render(id, rail, options(Pipeline::Dual, 210, 280), Interpolator::Geometry).views, reference);
+    const auto c = bench::evaluate(render(id, rail, options(Pipeline::Dual, 210, 280), Interpolator::Compute).views, reference);
+    SCOPED_TRACE(offAxis ? "off-axis" : "parallel");
+    EXPECT_GE(c.psnr.mean, g.psnr.mean - 0.3);
+    EXPECT_GE(c.ssim.mean, g.ssim.mean - 0.002);
+    for (size_t v = 0; v < c.perView.size(); ++v)
+      EXPECT_LE(c.perView[v].holeFraction, g.perView[v].holeFraction + 0.001) << "view " << v;
+    EXPECT_GE(c.perView.front().q.psnr_db, 60.0);
+    EXPECT_GE(c.perView.back().q.psnr_db, 60.0);
+  }
+  renderer().release(id);
+}
+
+}  // namespace
