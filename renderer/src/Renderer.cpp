@@ -195,6 +195,7 @@ Renderer::Renderer(const Options& options) : impl_(std::make_unique<Impl>(option
 Renderer::~Renderer() = default;
 
 const ContextInfo& Renderer::info() const { return impl_->context.info(); }
+std::uint64_t Renderer::glErrors() const { return impl_->context.errors(); }
 
 Renderer::SceneId Renderer::makeResident(const SceneData& scene) {
   auto resident = std::make_unique<ResidentScene>(scene);

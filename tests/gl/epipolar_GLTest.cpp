@@ -10,6 +10,7 @@
 #include "Evaluation.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Renderer.h"
+#include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
 using namespace epivol;
@@ -20,6 +21,7 @@ Renderer& renderer() {
   static Renderer r;
   return r;
 }
+EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
 
 struct Comparison {
   bench::QualityReport quality;

@@ -9,6 +9,7 @@
 
 #include "Evaluation.h"
 #include "epivol/Renderer.h"
+#include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
 using namespace epivol;
@@ -19,6 +20,7 @@ Renderer& renderer() {
   static Renderer r;
   return r;
 }
+EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
 
 struct Frame {
   std::vector<Image8> views;

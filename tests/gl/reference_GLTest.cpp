@@ -7,6 +7,7 @@
 #include "epivol/Metrics.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Renderer.h"
+#include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
 using namespace epivol;
@@ -17,6 +18,7 @@ Renderer& renderer() {
   static Renderer r;
   return r;
 }
+EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
 
 RailParams smallRail(int views, std::optional<double> focus = std::nullopt) {
   return test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus);
@@ -155,6 +157,16 @@ TEST(ReferenceAgreement, DeferredMatchesMultiview) {
     }
   }
   renderer().release(id);
+}
+
+// The fill floor is wall time with glFinish: it must grow with the texels filled. 16x the texels
+// (measured 7-12x the time on llvmpipe; fixed costs keep it under 16x) must cost at least 4x;
+// GPU timestamps on llvmpipe read the same near-zero time for both.
+TEST(FillFloor, GrowsWithTexels) {
+  const double small = renderer().measureFillFloor(128, 128, 8);
+  const double large = renderer().measureFillFloor(512, 512, 8);
+  EXPECT_GT(small, 0.0);
+  EXPECT_GT(large, 4.0 * small) << small << " ms vs " << large << " ms";
 }
 
 }  // namespace

@@ -91,6 +91,8 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   const ContextInfo& info() const;
+  // GL errors raised so far on this renderer's context (tests assert none).
+  std::uint64_t glErrors() const;
 
   using SceneId = std::uint64_t;
   // Uploads the scene; it stays resident until release(). Throws epivol::Error when it cannot.

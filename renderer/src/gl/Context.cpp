@@ -9,6 +9,9 @@
 #include "epivol/Error.h"
 
 namespace epivol::gl {
+
+std::atomic<std::uint64_t> Context::debugErrors{0};
+
 namespace {
 
 void APIENTRY debugCallback(GLenum /*source*/, GLenum type, GLuint id, GLenum severity,
@@ -16,6 +19,7 @@ void APIENTRY debugCallback(GLenum /*source*/, GLenum type, GLuint id, GLenum se
   if (severity == GL_DEBUG_SEVERITY_NOTIFICATION) {
     spdlog::trace("GL [{}] {}", id, message);
   } else if (type == GL_DEBUG_TYPE_ERROR || severity == GL_DEBUG_SEVERITY_HIGH) {
+    if (type == GL_DEBUG_TYPE_ERROR) ++Context::debugErrors;
     spdlog::error("GL [{}] {}", id, message);
   } else {
     spdlog::debug("GL [{}] {}", id, message);
@@ -159,6 +163,12 @@ Context::~Context() {
     if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
     eglTerminate(display_);
   }
+}
+
+std::uint64_t Context::errors() const {
+  std::uint64_t flags = 0;
+  while (glGetError() != GL_NO_ERROR) ++flags;
+  return debugErrors.load() + flags;
 }
 
 }  // namespace epivol::gl

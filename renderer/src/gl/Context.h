@@ -1,6 +1,8 @@
 #pragma once
 // A headless OpenGL 4.3+ core context: EGL's device platform first (every GPU and Mesa's
 // software device), EGL_MESA_platform_surfaceless as the fallback. No window, no surface.
+#include <atomic>
+#include <cstdint>
 #include <string>
 
 #include "epivol/Renderer.h"
@@ -25,6 +27,10 @@ class Context {
 
   const ContextInfo& info() const { return info_; }
   const Capabilities& caps() const { return caps_; }
+  // GL errors so far: KHR_debug error messages (with debug output on) plus glGetError's flags,
+  // which this call drains.
+  std::uint64_t errors() const;
+  static std::atomic<std::uint64_t> debugErrors;
 
  private:
   bool tryDisplay(EGLDisplay display, const std::string& platform, std::string& why);
