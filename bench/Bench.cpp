@@ -86,6 +86,8 @@ int runBench(const BenchArgs& a) {
   const auto ref = parsePipeline(a.reference);
   if (!ref || isEpipolar(*ref)) throw Error("--reference: must be deferred or multiview");
   if (a.frames < 1 || a.rounds < 1) throw Error("--frames and --rounds must be at least 1");
+  const auto acquisition = parseAcquisition(a.acquisition);
+  if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (peel, single-pass)");
 
   Renderer renderer;
   std::vector<Row> rows;
@@ -105,6 +107,7 @@ int runBench(const BenchArgs& a) {
           for (size_t i = 0; i < pipelines.size(); ++i) {
             RenderOptions opt;
             opt.pipeline = pipelines[i];
+            opt.acquisition = *acquisition;
             opt.width = w;
             opt.height = h;
             timeFrames(renderer, id, rail, opt, a.frames, group[i].run);
@@ -112,6 +115,7 @@ int runBench(const BenchArgs& a) {
         // Quality: every pipeline against the reference, views read back as 8-bit sRGB.
         RenderOptions refOpt;
         refOpt.pipeline = *ref;
+        refOpt.acquisition = *acquisition;  // only the epipolar pipelines below read it
         refOpt.width = w;
         refOpt.height = h;
         renderer.renderFrame(id, rail, refOpt);

@@ -34,6 +34,8 @@ struct RenderArgs {
   std::string scene = "builtin:atrium";
   int detail = 1;
   std::string pipeline = "dual";
+  std::string acquisition = "peel";
+  double fragmentBudgetMiB = 256;
   cli::RailFlags rail;
   cli::ViewFlags view;
   std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on", coalesce = "on";
@@ -82,6 +84,11 @@ int runRender(const RenderArgs& a) {
   opt.coalesce = cli::parseOnOff("--coalesce", a.coalesce);
   opt.depth = a.depth;
   opt.maxLayers = a.maxLayers;
+  const auto acquisition = parseAcquisition(a.acquisition);
+  if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (peel, single-pass)");
+  opt.acquisition = *acquisition;
+  if (!(a.fragmentBudgetMiB >= 0)) throw Error("--fragment-budget: must be >= 0 MiB");
+  opt.fragmentBudget = static_cast<std::uint64_t>(a.fragmentBudgetMiB * 1048576.0);
 
   const auto tLoad = std::chrono::steady_clock::now();
   SceneData scene = loadSceneSpec(a.scene, a.detail);
@@ -216,7 +223,8 @@ int runRender(const RenderArgs& a) {
                  {"focus", p.focus ? json(*p.focus) : json(nullptr)}};
     r["options"] = {{"ssao", opt.ssao}, {"specular", opt.specular}, {"depth", opt.depth},
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
-                    {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce}};
+                    {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
+                    {"acquisition", a.acquisition}, {"fragment_budget_bytes", opt.fragmentBudget}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, text);
   }
@@ -260,6 +268,12 @@ int main(int argc, char** argv) {
   render->add_option("--specular", ra.specular, "Blinn-Phong specular term on|off (default off)");
   render->add_flag("--depth", ra.depth, "Add a Z channel to EXR output");
   render->add_option("--max-layers", ra.maxLayers, "Epipolar: depth-peeling layers per source camera (default 10)");
+  render->add_option("--acquisition", ra.acquisition,
+                     "Epipolar: source layers by depth peeling (peel, default: one geometry pass per "
+                     "layer) or single-pass (one pass into per-pixel fragment lists, then a resolve)");
+  render->add_option("--fragment-budget", ra.fragmentBudgetMiB,
+                     "Epipolar single-pass: most MiB for fragment nodes; a source that needs more is "
+                     "peeled for that frame (default 256)");
   render->add_option("--depth-offset", ra.depthOffset, "Epipolar: extended depth offset on|off (default on)");
   render->add_option("--coalesce", ra.coalesce,
                      "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
@@ -291,6 +305,8 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--pipelines", ba.pipelines, "Pipelines (default deferred multiview center dual)");
   benchCmd->add_option("--views", ba.views, "View counts (default 2 10 25 50 75 100)");
   benchCmd->add_option("--sizes", ba.sizes, "View sizes WxH (default 256x256)");
+  benchCmd->add_option("--acquisition", ba.acquisition,
+                       "Epipolar source acquisition for every epipolar pipeline: peel (default) or single-pass");
   benchCmd->add_option("--reference", ba.reference, "Reference pipeline for speed-up and quality (default deferred)");
   benchCmd->add_option("--shared-scenes", ba.sharedScenes,
                        "Folder of the real scenes, added when present (default ../shared/scenes)");

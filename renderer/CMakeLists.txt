@@ -14,7 +14,7 @@ target_include_directories(epivol_scene PUBLIC include PRIVATE src /usr/include/
 target_link_libraries(epivol_scene PUBLIC epivol_core PRIVATE TinyGLTF::TinyGLTF tinygltf PkgConfig::STB
                       nlohmann_json::nlohmann_json)
 
-file(GLOB GL_SOURCES CONFIGURE_DEPENDS src/gl/*.cpp src/pipelines/*.cpp src/*.cpp)
+file(GLOB GL_SOURCES CONFIGURE_DEPENDS src/gl/*.cpp src/pipelines/*.cpp src/epipolar/*.cpp src/*.cpp)
 add_library(epivol_renderer STATIC ${GL_SOURCES})
 target_include_directories(epivol_renderer PUBLIC include PRIVATE src)
 target_link_libraries(epivol_renderer PUBLIC epivol_scene epivol_core

@@ -36,6 +36,22 @@ std::vector<std::string> pipelineNames() {
   return {"deferred", "multiview", "center", "dual"};
 }
 
+std::string_view acquisitionName(Acquisition a) {
+  switch (a) {
+    case Acquisition::Peel: return "peel";
+    case Acquisition::SinglePass: return "single-pass";
+  }
+  return "?";
+}
+
+std::optional<Acquisition> parseAcquisition(std::string_view name) {
+  for (Acquisition a : {Acquisition::Peel, Acquisition::SinglePass})
+    if (acquisitionName(a) == name) return a;
+  return std::nullopt;
+}
+
+std::vector<std::string> acquisitionNames() { return {"peel", "single-pass"}; }
+
 struct Renderer::Impl {
   gl::Context context;
   ProgramCache programs;
@@ -188,6 +204,13 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   stats.cpuMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return stats;
+}
+
+std::vector<unsigned> Renderer::glErrors() {
+  std::vector<unsigned> errors;
+  for (GLenum e = glGetError(); e != GL_NO_ERROR && errors.size() < 64; e = glGetError())
+    errors.push_back(e);
+  return errors;
 }
 
 double Renderer::measureFillFloor(int width, int height, int views, int repeats) {

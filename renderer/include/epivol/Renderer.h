@@ -28,6 +28,15 @@ std::optional<Pipeline> parsePipeline(std::string_view name);
 std::vector<std::string> pipelineNames();
 inline bool isEpipolar(Pipeline p) { return p == Pipeline::Center || p == Pipeline::Dual; }
 
+// How the epipolar pipelines acquire the depth layers of a source camera.
+enum class Acquisition {
+  Peel,        // depth peeling: one geometry pass per layer (thesis 3.3.1)
+  SinglePass,  // one geometry pass into per-pixel fragment lists, layers formed by a resolve
+};
+std::string_view acquisitionName(Acquisition a);  // "peel", "single-pass"
+std::optional<Acquisition> parseAcquisition(std::string_view name);
+std::vector<std::string> acquisitionNames();
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
@@ -39,6 +48,10 @@ struct RenderOptions {
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
   bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
   bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
+  Acquisition acquisition = Acquisition::Peel;  // epipolar: how source layers are acquired
+  // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
+  // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
+  std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
 };
 
 struct ContextInfo {
@@ -98,6 +111,10 @@ class Renderer {
   // volume of views x width x height (RGBA16F, the volume's format), layered like multiview.
   // No pipeline can fill its output faster; benchmarks report pipeline time / F0.
   double measureFillFloor(int width, int height, int views, int repeats = 5);
+
+  // Drains glGetError: the GL error codes raised since the last call, none when all is well.
+  // For tests that assert the GL work raised no error.
+  std::vector<unsigned> glErrors();
 
  private:
   struct Impl;

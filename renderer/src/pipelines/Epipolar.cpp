@@ -1,6 +1,7 @@
 // The thesis's two-stage epipolar pipeline (chapter 3).
-//   Stage 1, SourceAcquisition: depth peeling from the source cameras (centre, or both ends),
-//     stopping when an occlusion query counts no fragment or at the layer limit.
+//   Stage 1, SourceAcquisition (epipolar/SourceLayers.h): depth peeling from the source cameras
+//     (centre, or both ends), stopping when an occlusion query counts no fragment or at the
+//     layer limit; or single pass: fragment lists resolved into all layers at once.
 //   Stage 2, EpipolarInterpolator: CaptureActivePixels (transform feedback of the non-empty
 //     pixels of a layer) then DrawDepthLayer (quads in each row's epipolar plane, layered).
 // Layers are interleaved with interpolation (peel k, capture k, draw k, peel k + 1, ...), so
@@ -9,119 +10,12 @@
 #include <array>
 #include <cmath>
 
+#include "epipolar/DepthPeeler.h"
+#include "epipolar/SinglePassAcquisition.h"
 #include "pipelines/Pipeline.h"
 
 namespace epivol {
 namespace {
-
-struct SourceCamera {
-  double offset;  // b_s along the rail
-  double row;     // its position in view units (view index, may be fractional)
-};
-
-// One depth layer as the interpolator reads it.
-struct LayerTextures {
-  gl::Texture color{gl::NoCreate}, depth{gl::NoCreate}, normal{gl::NoCreate},
-      specular{gl::NoCreate};
-};
-
-class DepthPeeler {
- public:
-  explicit DepthPeeler(ProgramCache& programs) : programs_(programs) {}
-
-  // Renders layer k from `cam` into the next ping-pong slot, counting its samples in occlusion
-  // query `query` (read with samples()). The layer is then current().
-  void peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query) {
-    const int w = in.options.width, h = in.options.height;
-    const bool specular = in.options.specular;
-    ensure(w, h, specular);
-    slot_ = k == 0 ? 0 : 1 - slot_;
-    LayerTextures& cur = layers_[slot_];
-    const LayerTextures& prev = layers_[1 - slot_];
-
-    std::vector<std::string> defines;
-    if (specular) defines.push_back("SPECULAR");
-    const auto& prog = programs_.get({{{GL_VERTEX_SHADER, "scene.vert.glsl"},
-                                       {GL_FRAGMENT_SHADER, "peel.frag.glsl"}},
-                                      defines});
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, cur.color.id(), 0);
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, cur.depth.id(), 0);
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, cur.normal.id(), 0);
-    if (specular) glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT3, cur.specular.id(), 0);
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, zbuffer_.id(), 0);
-    const GLenum bufs[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
-                           GL_COLOR_ATTACHMENT3};
-    glDrawBuffers(specular ? 4 : 3, bufs);
-    checkFramebuffer("depth peeling layer");
-    const float zero[4] = {0, 0, 0, 0};
-    for (int i = 0; i < (specular ? 4 : 3); ++i) glClearBufferfv(GL_COLOR, i, zero);
-    glClearBufferfv(GL_DEPTH, 0, std::array<float, 1>{in.depth.clear()}.data());
-    glViewport(0, 0, w, h);
-    glEnable(GL_DEPTH_TEST);
-    glDepthFunc(in.depth.func());
-    glDepthMask(GL_TRUE);
-
-    prog.use();
-    in.setShading(prog);
-    prog.set("uView", glm::vec2(static_cast<float>(cam.offset),
-                                static_cast<float>(in.rail.params().focus
-                                                       ? in.rail.p00() * cam.offset / *in.rail.params().focus
-                                                       : 0.0)));
-    prog.set("uPeel", k);
-    prog.set("uDepthOffset", in.options.depthOffset ? 1 : 0);
-    // s = twice the pixel footprint at depth d: 2 * (2 / (P00 W)) * d (thesis 3.4.1).
-    prog.set("uPixelScale", static_cast<float>(4.0 / (in.rail.p00() * w)));
-    prog.set("uRailLength", static_cast<float>(in.rail.params().baseline));
-    glActiveTexture(GL_TEXTURE1);
-    glBindTexture(GL_TEXTURE_2D, prev.depth ? prev.depth.id() : cur.depth.id());
-
-    while (queries_.size() <= query) queries_.emplace_back();
-    glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());
-    in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1);
-    glEndQuery(GL_SAMPLES_PASSED);
-    glDisable(GL_DEPTH_TEST);
-    glDisable(GL_CULL_FACE);
-    in.timer.mark("acquisition");
-  }
-
-  // Waits for query `query`: read at once, this is the stall the thesis notes.
-  std::uint64_t samples(size_t query) const {
-    GLuint64 n = 0;
-    glGetQueryObjectui64v(queries_[query].id(), GL_QUERY_RESULT, &n);
-    return n;
-  }
-
-  const LayerTextures& current() const { return layers_[slot_]; }
-  std::uint64_t bytes() const { return bytes_; }
-
- private:
-  void ensure(int w, int h, bool specular) {
-    if (w != w_ || h != h_) {
-      w_ = w;
-      h_ = h;
-      for (auto& l : layers_) {
-        l.color = makeTexture2D(GL_RGBA16F, w, h);
-        l.depth = makeTexture2D(GL_R32F, w, h);
-        l.normal = makeTexture2D(GL_RGBA16F, w, h);
-        l.specular.reset();
-      }
-      zbuffer_ = makeTexture2D(GL_DEPTH_COMPONENT32F, w, h);
-    }
-    if (specular && !layers_[0].specular)
-      for (auto& l : layers_) l.specular = makeTexture2D(GL_RGBA8, w, h);
-    const std::uint64_t px = static_cast<std::uint64_t>(w) * h;
-    bytes_ = 2 * px * (8 + 4 + 8 + (layers_[0].specular ? 4 : 0)) + px * 4;
-  }
-
-  ProgramCache& programs_;
-  int w_ = 0, h_ = 0, slot_ = 0;
-  std::array<LayerTextures, 2> layers_;
-  gl::Texture zbuffer_{gl::NoCreate};
-  gl::Framebuffer fbo_;
-  std::vector<gl::Query> queries_;
-  std::uint64_t bytes_ = 0;
-};
 
 class EpipolarInterpolator {
  public:
@@ -180,6 +74,9 @@ class EpipolarInterpolator {
     capture.use();
     setRailUniforms(capture, in, cam);
     bindLayer(layer);
+    // Draws need a complete framebuffer even with rasterizer discard; the default one of a
+    // surfaceless context is not, and single-pass acquisition binds none between layers.
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
     glEnable(GL_RASTERIZER_DISCARD);
     glBindTransformFeedback(GL_TRANSFORM_FEEDBACK, tfo_.id());
     glBindBufferRange(GL_TRANSFORM_FEEDBACK_BUFFER, 0, pixels_.id(), 0,
@@ -284,7 +181,7 @@ class EpipolarInterpolator {
 class EpipolarPipeline final : public PipelineImpl {
  public:
   EpipolarPipeline(ProgramCache& programs, bool dual)
-      : dual_(dual), peeler_(programs), interpolator_(programs) {}
+      : dual_(dual), peeler_(programs), singlePass_(programs, peeler_), interpolator_(programs) {}
 
   ViewVolume::Layout layout() const override { return ViewVolume::Layout::ByPlane; }
 
@@ -303,37 +200,47 @@ class EpipolarPipeline final : public PipelineImpl {
     // and read this frame's occlusion queries only at the end (one frame late): no stall per
     // layer and no geometry pass that only proves a layer empty. Otherwise probe: peel until a
     // query counts zero, waiting for each.
-    const bool planned = in.options.layerReduction && plan_.matches(in);
+    SourceAcquisition& acquisition =
+        in.options.acquisition == Acquisition::SinglePass ? static_cast<SourceAcquisition&>(singlePass_)
+                                                          : peeler_;
+    // Single pass knows every layer's exact count once a source is acquired: it needs no plan.
+    const bool planned = in.options.layerReduction && in.options.acquisition == Acquisition::Peel &&
+                         plan_.matches(in);
     const int maxLayers = in.options.maxLayers;
     std::vector<std::vector<std::uint64_t>> counts(sources.size());
     int totalLayers = 0;
     bool overflow = false;
     for (size_t s = 0; s < sources.size(); ++s) {
-      const int layers = planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers;
+      const int layers = acquisition.acquire(in, sources[s], static_cast<int>(s),
+                                             planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers);
+      const bool late = planned && !acquisition.countsExact();
       int drawn = 0;
       for (int k = 0; k < layers; ++k) {
-        const size_t q = s * static_cast<size_t>(maxLayers) + static_cast<size_t>(k);
-        peeler_.peel(in, sources[s], k, q);
+        const LayerTextures& layer = acquisition.layer(in, k);
         std::uint64_t capacity;
-        if (planned) {
+        if (late) {
           // Room for the scene to change a little before the frame after notices.
           capacity = plan_.counts[s][k] + plan_.counts[s][k] / 4 + 1024;
         } else {
-          capacity = peeler_.samples(q);
+          capacity = acquisition.nonEmpty(k);
           counts[s].push_back(capacity);
           if (capacity == 0) break;
         }
-        interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()),
-                                  peeler_.current(), capacity);
+        interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()), layer, capacity);
         ++drawn;
       }
-      if (planned) {
+      if (late) {
         for (int k = 0; k < layers; ++k) {
-          const std::uint64_t c = peeler_.samples(s * static_cast<size_t>(maxLayers) + k);
+          const std::uint64_t c = acquisition.nonEmpty(k);
           overflow |= std::min(c, pixels) > plan_.counts[s][k] + plan_.counts[s][k] / 4 + 1024;
           counts[s].push_back(c);
         }
       }
+      // Per layer: exact non-empty pixels (single pass) or occlusion-query samples (peeling).
+      const std::string unit = acquisition.countsExact() ? "_pixels" : "_samples";
+      for (size_t k = 0; k < counts[s].size(); ++k)
+        in.counters["source" + std::to_string(s) + "_layer" + std::to_string(k) + unit] =
+            static_cast<double>(counts[s][k]);
       in.counters["layers_source" + std::to_string(s)] = drawn;
       totalLayers += drawn;
     }
@@ -344,7 +251,7 @@ class EpipolarPipeline final : public PipelineImpl {
     in.counters["layers"] = totalLayers;
     in.counters["source_views"] = static_cast<double>(sources.size());
     in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
-    in.memory["source_layers"] = peeler_.bytes();
+    acquisition.report(in);
     in.memory["active_pixel_buffer"] = interpolator_.bufferBytes();
   }
 
@@ -393,6 +300,7 @@ class EpipolarPipeline final : public PipelineImpl {
 
   bool dual_;
   DepthPeeler peeler_;
+  SinglePassAcquisition singlePass_;
   EpipolarInterpolator interpolator_;
   LayerPlan plan_;
 };

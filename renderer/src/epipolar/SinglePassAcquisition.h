@@ -1,0 +1,83 @@
+#pragma once
+// Single-pass source acquisition (beyond the thesis; its 7.4 names per-pixel lists as the way
+// past depth peeling): ONE geometry pass per source camera appends every fragment, shaded as
+// peeling shades it, to a per-pixel linked list (r32ui head-pointer image + node buffer taken
+// from an atomic counter; shaders/fraglist.frag.glsl), then a compute resolve
+// (shaders/fraglist_resolve.comp.glsl) forms the layers exactly as DepthPeeler would (nearest by
+// window depth, then each next layer behind the last by the extended depth offset), truncated to
+// options.maxLayers, into 2-D array textures read through one texture view per layer, and counts
+// each layer's non-empty pixels (exact capacities for the interpolator, no occlusion queries).
+//
+// Memory: the node buffer is bounded by options.fragmentBudget and sized from the scene: the
+// first frame guesses kInitialNodesPerPixel, later frames keep what the largest source needed
+// (plus a quarter). Overflow (the node counter passes the capacity) is always detected: the
+// source is re-rendered with a buffer that fits when the budget allows, else this source falls
+// back to depth peeling for this frame; both are counted (acquisition_regrows,
+// acquisition_fallbacks), so a result is never silently truncated.
+#include <vector>
+
+#include "epipolar/DepthPeeler.h"
+#include "epipolar/SourceLayers.h"
+
+namespace epivol {
+
+class SinglePassAcquisition final : public SourceAcquisition {
+ public:
+  SinglePassAcquisition(ProgramCache& programs, DepthPeeler& fallback);
+
+  int acquire(FrameInputs& in, const SourceCamera& cam, int source, int layers) override;
+  const LayerTextures& layer(FrameInputs& in, int k) override;
+  std::uint64_t nonEmpty(int k) override;
+  bool countsExact() const override { return !peeling_; }
+  void report(FrameInputs& in) const override;
+
+  // Bytes per fragment node (shaders/fraglist.glsl).
+  static std::uint64_t nodeBytes(bool specular) { return specular ? 32 : 28; }
+  static constexpr std::uint64_t kInitialNodesPerPixel = 4;
+  static constexpr int kMaxLayers = 64;  // MAX_LAYERS of the resolve; RenderOptions allows 64
+
+ private:
+  struct Readback {
+    std::uint64_t nodes = 0;
+    int layers = 0;
+  };
+  void ensureTargets(int w, int h);
+  void ensureNodes(std::uint64_t nodes, std::uint64_t bytesPerNode);
+  void ensureLayers(int w, int h, bool specular, int layers);
+  void renderLists(FrameInputs& in, const SourceCamera& cam);
+  void resolve(FrameInputs& in);
+  Readback readCounters(int maxLayers);
+  // Once per context: how the framebuffer converts float to half (see shaders/fraglist.glsl).
+  void probeHalfRounding(FrameInputs& in);
+
+  ProgramCache& programs_;
+  DepthPeeler& fallback_;
+  std::uint64_t maxBlockBytes_ = 0;  // GL_MAX_SHADER_STORAGE_BLOCK_SIZE
+  enum class HalfRounding { Unprobed, Nearest, TowardZero, Unknown } halfRounding_ = HalfRounding::Unprobed;
+
+  int w_ = 0, h_ = 0;
+  gl::Texture heads_{gl::NoCreate};
+  gl::Framebuffer fbo_;  // no attachments: the list pass writes only images and buffers
+  gl::Buffer nodes_, counters_;
+  std::uint64_t capacity_ = 0;  // nodes
+  std::uint64_t nodeBytes_ = 0;
+
+  // Layers as array textures, one view per layer for the interpolator's sampler2D.
+  int lw_ = 0, lh_ = 0, stored_ = 0;
+  bool lspec_ = false;
+  gl::Texture colorArray_{gl::NoCreate}, depthArray_{gl::NoCreate}, normalArray_{gl::NoCreate},
+      specularArray_{gl::NoCreate};
+  std::vector<LayerTextures> views_;
+
+  // The source acquired last.
+  bool peeling_ = false;
+  std::vector<std::uint64_t> pixels_;  // non-empty pixels per layer
+
+  // This frame.
+  struct FrameCounts {
+    std::vector<double> fragments;  // per source, 0 where it fell back
+    int overflows = 0, regrows = 0, fallbacks = 0, layerRegrows = 0;
+  } frame_;
+};
+
+}  // namespace epivol

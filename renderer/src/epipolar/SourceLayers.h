@@ -1,0 +1,63 @@
+#pragma once
+// Stage 1 of the epipolar pipeline (thesis 3.3.1): source acquisition. A strategy turns one
+// source camera into depth layers (layer 0 the nearest surface, layer k + 1 the nearest surface
+// behind layer k by the extended depth offset, 3.4.1) that the interpolator reads as sampler2D
+// at bindings 0-3. Two strategies share this interface:
+//   DepthPeeler            one geometry pass per layer (epipolar/DepthPeeler.h)
+//   SinglePassAcquisition  one geometry pass per source into per-pixel fragment lists, then a
+//                          resolve that forms every layer (epipolar/SinglePassAcquisition.h)
+// The pipeline calls, per source: acquire(), then for k = 0, 1, ... layer(k) and nonEmpty(k),
+// interpolating each layer before asking for the next.
+#include <cstdint>
+
+#include "pipelines/Pipeline.h"
+
+namespace epivol {
+
+struct SourceCamera {
+  double offset;  // b_s along the rail
+  double row;     // its position in view units (view index, may be fractional)
+};
+
+// One depth layer as the interpolator reads it: color RGBA16F (albedo * (ambient + Lambert),
+// alpha 1), depth R32F (linear view depth, 0 = empty), normal RGBA16F (view-space normal, w the
+// specular exponent), specular RGBA8 (only with options.specular).
+struct LayerTextures {
+  gl::Texture color{gl::NoCreate}, depth{gl::NoCreate}, normal{gl::NoCreate},
+      specular{gl::NoCreate};
+};
+
+class SourceAcquisition {
+ public:
+  virtual ~SourceAcquisition() = default;
+
+  // Starts source camera `cam`, index `source` of this frame's sources, asking for at most
+  // `layers` layers. Returns how many layers the caller may ask for: peeling returns `layers`
+  // (it learns that a layer is empty only by rendering it, see nonEmpty); single pass renders
+  // and resolves all of them here and returns the exact number of non-empty layers.
+  virtual int acquire(FrameInputs& in, const SourceCamera& cam, int source, int layers) = 0;
+
+  // Layer k of the source acquired last, asked for in order k = 0, 1, ... (peeling renders it
+  // now). Valid until the next layer() or acquire().
+  virtual const LayerTextures& layer(FrameInputs& in, int k) = 0;
+
+  // Bounds layer k's non-empty pixels (the interpolator's active-pixel capacity); 0 means the
+  // layer is empty. Single pass: exact. Peeling: its occlusion query's samples (>= pixels, as
+  // overdraw counts), waited for here.
+  virtual std::uint64_t nonEmpty(int k) = 0;
+
+  // True when nonEmpty() of the source acquired last is exact and costs no wait, so the
+  // pipeline needs no one-frame-late layer plan.
+  virtual bool countsExact() const = 0;
+
+  // This frame's GPU bytes (in.memory) and counters (in.counters).
+  virtual void report(FrameInputs& in) const = 0;
+};
+
+// The uniforms of shaders/depth_offset.glsl (the extended depth offset, shared by peeling and
+// the single-pass resolve) for a source of width `width`.
+void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in);
+// uView of shaders/scene.vert.glsl for a source camera: (offset b, NDC shift of the focus plane).
+void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam);
+
+}  // namespace epivol

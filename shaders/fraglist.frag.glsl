@@ -1,0 +1,31 @@
+#version 430 core
+// Single-pass source acquisition, pass 1 (beyond the thesis, its 7.4): every fragment of one
+// geometry pass, shaded exactly as depth peeling shades it (source_sample.glsl), is appended to
+// its pixel's list: a node taken from an atomic counter, linked in front of the pixel's head
+// pointer. No depth test: fraglist_resolve.comp.glsl forms the layers. A node index at or past
+// uCapacity is counted but not stored (overflow; the counter tells the host).
+#include "source_sample.glsl"
+#include "fraglist.glsl"
+
+layout(binding = 0, offset = 0) uniform atomic_uint uNodeCount;
+layout(binding = 0, r32ui) uniform coherent uimage2D uHeads;
+layout(std430, binding = 0) writeonly buffer Nodes { uint uNodes[]; };
+uniform int uCapacity;  // nodes the buffer holds
+
+void main() {
+  SourceSample s = shadeSourceSample();  // may discard (alpha mask) before anything is stored
+  uint i = atomicCounterIncrement(uNodeCount);
+  if (i >= uint(uCapacity)) return;
+  uint next = imageAtomicExchange(uHeads, ivec2(gl_FragCoord.xy), i);
+  uint b = i * NODE_UINTS;
+  uNodes[b + NODE_NEXT] = next;
+  uNodes[b + NODE_DEPTH] = floatBitsToUint(s.depth);
+  uNodes[b + NODE_WINDOW_Z] = floatBitsToUint(gl_FragCoord.z);
+  uNodes[b + NODE_COLOR] = packHalfLikeTarget(s.color.rg);
+  uNodes[b + NODE_COLOR + 1] = packHalfLikeTarget(s.color.ba);
+  uNodes[b + NODE_NORMAL] = packHalfLikeTarget(s.normal.xy);
+  uNodes[b + NODE_NORMAL + 1] = packHalfLikeTarget(s.normal.zw);
+#ifdef SPECULAR
+  uNodes[b + NODE_SPECULAR] = packUnorm4x8(s.specular);
+#endif
+}

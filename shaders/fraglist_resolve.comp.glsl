@@ -1,0 +1,134 @@
+#version 430 core
+// Single-pass source acquisition, pass 2: one invocation per source pixel forms the pixel's depth
+// layers from its fragment list exactly as depth peeling would (DepthPeeler, peel.frag.glsl):
+//   layer 0     the fragment peeling's depth test keeps: least window depth (in the depth
+//               convention), the first drawn (lowest node index) among equals, and only if it
+//               passes against the cleared depth buffer;
+//   layer k+1   the same among the fragments behind layer k by the extended depth offset
+//               (depth_offset.glsl), which is what peel k+1's discard leaves.
+// This is a selection sort run for as many layers as the pixel has (at most uMaxLayers). Lists
+// of up to CACHE nodes are read once into registers; longer ones are walked once per layer.
+// Layers below uStoredLayers are written into the array textures (empty ones as zeros, depth 0
+// = empty); per workgroup a histogram of layer counts gives each layer's non-empty pixels.
+#include "fraglist.glsl"
+#include "depth_offset.glsl"
+
+#ifndef MAX_LAYERS
+#define MAX_LAYERS 64
+#endif
+#define CACHE 32
+
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(binding = 0, r32ui) uniform readonly uimage2D uHeads;
+layout(std430, binding = 0) readonly buffer Nodes { uint uNodes[]; };
+// Counters: [0] nodes allocated (the fragment pass's atomic counter), [1] most layers any pixel
+// has, [2 + k] pixels with a non-empty layer k.
+layout(std430, binding = 1) buffer Counters { uint cNodes; uint cLayers; uint cLayerPixels[]; };
+layout(binding = 1, rgba16f) uniform writeonly image2DArray uColor;
+layout(binding = 2, r32f) uniform writeonly image2DArray uDepth;
+layout(binding = 3, rgba16f) uniform writeonly image2DArray uNormal;
+#ifdef SPECULAR
+layout(binding = 4, rgba8) uniform writeonly image2DArray uSpecularOut;
+#endif
+uniform ivec2 uSize;
+uniform int uMaxLayers;     // layers peeling would take at most (options.maxLayers)
+uniform int uStoredLayers;  // layers the array textures hold
+uniform int uReversed;      // reversed-Z: greater window depth is nearer, cleared to 0
+
+shared uint sHist[MAX_LAYERS + 1];  // pixels of this workgroup by their number of layers
+
+void storeLayer(ivec2 p, int k, uint node) {
+  uint b = node * NODE_UINTS;
+  imageStore(uColor, ivec3(p, k), vec4(unpackHalf2x16(uNodes[b + NODE_COLOR]),
+                                       unpackHalf2x16(uNodes[b + NODE_COLOR + 1u])));
+  imageStore(uDepth, ivec3(p, k), vec4(uintBitsToFloat(uNodes[b + NODE_DEPTH]), 0.0, 0.0, 0.0));
+  imageStore(uNormal, ivec3(p, k), vec4(unpackHalf2x16(uNodes[b + NODE_NORMAL]),
+                                        unpackHalf2x16(uNodes[b + NODE_NORMAL + 1u])));
+#ifdef SPECULAR
+  imageStore(uSpecularOut, ivec3(p, k), unpackUnorm4x8(uNodes[b + NODE_SPECULAR]));
+#endif
+}
+
+void storeEmpty(ivec2 p, int k) {
+  imageStore(uColor, ivec3(p, k), vec4(0.0));
+  imageStore(uDepth, ivec3(p, k), vec4(0.0));
+  imageStore(uNormal, ivec3(p, k), vec4(0.0));
+#ifdef SPECULAR
+  imageStore(uSpecularOut, ivec3(p, k), vec4(0.0));
+#endif
+}
+
+// Peeling's depth test as an order: key a before key b when a < b (keys are window depths,
+// negated under reversed-Z); ties go to the node drawn first.
+float sortKey(uint node) {
+  float wz = uintBitsToFloat(uNodes[node * NODE_UINTS + NODE_WINDOW_Z]);
+  return uReversed != 0 ? -wz : wz;
+}
+
+void main() {
+  for (uint i = gl_LocalInvocationIndex; i <= uint(MAX_LAYERS); i += 64u) sHist[i] = 0u;
+  barrier();
+
+  ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+  int layers = 0;
+  if (all(lessThan(p, uSize))) {
+    float clearKey = uReversed != 0 ? -0.0 : 1.0;  // the depth buffer's clear value
+    float cKey[CACHE], cZ[CACHE];
+    uint cNode[CACHE];
+    uint head = imageLoad(uHeads, p).r;
+    int n = 0;
+    uint node = head;
+    for (; node != NODE_END && n < CACHE; ++n) {
+      cNode[n] = node;
+      cKey[n] = sortKey(node);
+      cZ[n] = uintBitsToFloat(uNodes[node * NODE_UINTS + NODE_DEPTH]);
+      node = uNodes[node * NODE_UINTS + NODE_NEXT];
+    }
+    bool cached = node == NODE_END;
+
+    float prev = 0.0;
+    for (int k = 0; k < uMaxLayers; ++k) {
+      uint best = NODE_END;
+      float bestKey = 0.0, bestZ = 0.0;
+      int m = cached ? n : 0;
+      for (int j = 0; j < m; ++j) {
+        float key = cKey[j];
+        if (key < clearKey && (k == 0 || behindLayer(cZ[j], prev)) &&
+            (best == NODE_END || key < bestKey || (key == bestKey && cNode[j] < best))) {
+          best = cNode[j];
+          bestKey = key;
+          bestZ = cZ[j];
+        }
+      }
+      if (!cached) {
+        for (uint i = head; i != NODE_END; i = uNodes[i * NODE_UINTS + NODE_NEXT]) {
+          float key = sortKey(i);
+          float z = uintBitsToFloat(uNodes[i * NODE_UINTS + NODE_DEPTH]);
+          if (key < clearKey && (k == 0 || behindLayer(z, prev)) &&
+              (best == NODE_END || key < bestKey || (key == bestKey && i < best))) {
+            best = i;
+            bestKey = key;
+            bestZ = z;
+          }
+        }
+      }
+      if (best == NODE_END) break;
+      if (k < uStoredLayers) storeLayer(p, k, best);
+      prev = bestZ;
+      ++layers;
+    }
+    for (int k = layers; k < uStoredLayers; ++k) storeEmpty(p, k);
+    atomicAdd(sHist[layers], 1u);
+  }
+  barrier();
+
+  // Thread k adds this workgroup's pixels that have more than k layers to layer k's count.
+  for (uint k = gl_LocalInvocationIndex; k < uint(uMaxLayers); k += 64u) {
+    uint pixels = 0u;
+    for (uint j = k + 1u; j <= uint(uMaxLayers); ++j) pixels += sHist[j];
+    if (pixels != 0u) {
+      atomicAdd(cLayerPixels[k], pixels);
+      atomicMax(cLayers, k + 1u);
+    }
+  }
+}

@@ -1,0 +1,238 @@
+// Single-pass acquisition (fragment lists + resolve) against depth peeling on llvmpipe. Both
+// shade with the same GLSL (shaders/source_sample.glsl) and form layers with the same depth
+// offset (shaders/depth_offset.glsl); the resolve picks, per layer, the fragment that peeling's
+// depth test would keep (least window depth, first drawn on ties), so layers and hence every
+// interpolated view are expected bit-identical, not merely close.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "epivol/Renderer.h"
+#include "support/TestScenes.h"
+
+using namespace epivol;
+
+namespace {
+
+Renderer& renderer() {
+  static Renderer r;
+  return r;
+}
+
+struct Frame {
+  FrameStats stats;
+  std::vector<ImageF> views;
+};
+
+Frame render(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
+  Frame f;
+  f.stats = renderer().renderFrame(id, rail, opt);
+  for (int v = 0; v < rail.views(); ++v) f.views.push_back(renderer().readView(v));
+  return f;
+}
+
+struct Difference {
+  double maxAbs = 0;
+  long pixels = 0;  // pixels with any channel different
+};
+
+Difference difference(const Frame& a, const Frame& b) {
+  Difference d;
+  for (size_t v = 0; v < a.views.size(); ++v) {
+    const auto& x = a.views[v].rgba;
+    const auto& y = b.views[v].rgba;
+    EXPECT_EQ(x.size(), y.size());
+    for (size_t i = 0; i + 3 < x.size() && i + 3 < y.size(); i += 4) {
+      double m = 0;
+      for (size_t c = 0; c < 4; ++c) m = std::max(m, static_cast<double>(std::abs(x[i + c] - y[i + c])));
+      d.maxAbs = std::max(d.maxAbs, m);
+      d.pixels += m > 0;
+    }
+  }
+  return d;
+}
+
+double counter(const FrameStats& s, const std::string& name) {
+  auto it = s.counters.find(name);
+  EXPECT_NE(it, s.counters.end()) << "no counter " << name;
+  return it == s.counters.end() ? -1.0 : it->second;
+}
+
+void expectNoGlError() {
+  const auto errors = renderer().glErrors();
+  EXPECT_TRUE(errors.empty()) << "GL error 0x" << std::hex << (errors.empty() ? 0u : errors[0]);
+}
+
+RailParams atriumRail(int views, double aspect) {
+  return defaultRailFor(builtinScene("atrium", 0).worldBounds(), views, aspect);
+}
+
+// Three fronto-parallel squares, nearest first (one material, so drawn in this order: no
+// overdraw passes peeling's depth test and its sample counts equal non-empty pixels), 2 units
+// apart: more than the extended depth offset at this distance and rail (delta about 1), so
+// the small square's pixels have exactly three layers, the middle one's two, the rest one.
+SceneData nestedSquares() {
+  SceneData s;
+  s.name = "nested";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.5f, 0.3f}));
+  test::addQuad(s, {0.2, 0.1, 1.0}, 0.5, 0.4);
+  test::addQuad(s, {0.0, 0.0, -1.0}, 1.2, 1.0);
+  test::addQuad(s, {0.0, 0.0, -3.0}, 4.0, 3.0);
+  return s;
+}
+
+// Acquisition must not change a single output value: atrium (railings, stairs, columns: several
+// layers once the rail is 3x the default, whose extended depth offset leaves one or two at this
+// size), both source sets, with and without specular and the extended depth offset.
+TEST(SinglePassAcquisition, ViewsEqualPeeling) {
+  const auto id = renderer().makeResident(builtinScene("atrium", 0));
+  RailParams p = atriumRail(8, 64.0 / 48.0);
+  p.baseline *= 3;
+  const CameraRail rail(p);
+  for (Pipeline pipe : {Pipeline::Center, Pipeline::Dual})
+    for (bool specular : {false, true})
+      for (bool depthOffset : {true, false}) {
+        RenderOptions opt;
+        opt.pipeline = pipe;
+        opt.width = 64;
+        opt.height = 48;
+        opt.specular = specular;
+        opt.depthOffset = depthOffset;
+        opt.layerReduction = false;
+        const Frame peel = render(id, rail, opt);
+        opt.acquisition = Acquisition::SinglePass;
+        const Frame single = render(id, rail, opt);
+        expectNoGlError();
+        const std::string what = std::string(pipelineName(pipe)) + (specular ? " specular" : "") +
+                                 (depthOffset ? "" : " no depth offset");
+        const Difference d = difference(peel, single);
+        EXPECT_EQ(d.pixels, 0) << what << ": max |difference| " << d.maxAbs;
+        const int sources = pipe == Pipeline::Dual ? 2 : 1;
+        for (int s = 0; s < sources; ++s) {
+          const std::string ls = "layers_source" + std::to_string(s);
+          EXPECT_EQ(counter(peel.stats, ls), counter(single.stats, ls)) << what;
+          EXPECT_GE(counter(single.stats, ls), 2) << what;
+        }
+        EXPECT_EQ(counter(peel.stats, "active_pixels"), counter(single.stats, "active_pixels")) << what;
+        EXPECT_EQ(counter(single.stats, "acquisition_fallbacks"), 0) << what;
+        // The probe recognised the framebuffer's half rounding (llvmpipe: toward zero).
+        EXPECT_GE(counter(single.stats, "acquisition_half_rounding"), 0) << what;
+        EXPECT_GT(single.stats.memoryBytes.at("fragment_nodes"), 0u);
+      }
+  renderer().release(id);
+}
+
+// On a scene with known layers the exact non-empty counts of single pass equal peeling's
+// occlusion-query counts layer by layer (no overdraw, see nestedSquares), and both find the
+// three layers; the layer past the last is empty for peeling and never formed by single pass.
+TEST(SinglePassAcquisition, LayerPixelsMatchOcclusionQueries) {
+  const auto id = renderer().makeResident(nestedSquares());
+  const CameraRail rail(test::testRail({0, 0, 8}, {0, 0, 0}, 8, 2.0, 64.0 / 48.0, 1, 30));
+  for (bool depthOffset : {true, false}) {
+    RenderOptions opt;
+    opt.pipeline = Pipeline::Dual;
+    opt.width = 64;
+    opt.height = 48;
+    opt.depthOffset = depthOffset;
+    opt.layerReduction = false;
+    const Frame peel = render(id, rail, opt);
+    opt.acquisition = Acquisition::SinglePass;
+    const Frame single = render(id, rail, opt);
+    expectNoGlError();
+    for (int s = 0; s < 2; ++s) {
+      const std::string src = "source" + std::to_string(s);
+      EXPECT_EQ(counter(single.stats, "layers_" + src), 3);
+      EXPECT_EQ(counter(peel.stats, "layers_" + src), 3);
+      for (int k = 0; k < 3; ++k) {
+        const std::string l = src + "_layer" + std::to_string(k);
+        EXPECT_EQ(counter(single.stats, l + "_pixels"), counter(peel.stats, l + "_samples")) << l;
+        EXPECT_GT(counter(single.stats, l + "_pixels"), 0) << l;
+      }
+      EXPECT_EQ(counter(peel.stats, src + "_layer3_samples"), 0);
+      EXPECT_EQ(single.stats.counters.count(src + "_layer3_pixels"), 0u);
+      // Layer k's pixels are those of the k-th square from the back, smaller in turn.
+      EXPECT_GT(counter(single.stats, src + "_layer0_pixels"), counter(single.stats, src + "_layer1_pixels"));
+      EXPECT_GT(counter(single.stats, src + "_layer1_pixels"), counter(single.stats, src + "_layer2_pixels"));
+      // Three squares, each drawn whole: the lists hold every fragment.
+      EXPECT_EQ(counter(single.stats, "fragments_" + src),
+                counter(single.stats, src + "_layer0_pixels") + counter(single.stats, src + "_layer1_pixels") +
+                    counter(single.stats, src + "_layer2_pixels"));
+    }
+    EXPECT_EQ(difference(peel, single).pixels, 0);
+  }
+  renderer().release(id);
+}
+
+// A budget too small for the fragments of one source: the overflow is detected, every source
+// falls back to depth peeling for the frame, the counters say so, and the views are peeling's.
+TEST(SinglePassAcquisition, OverBudgetFallsBackToPeeling) {
+  const auto id = renderer().makeResident(builtinScene("atrium", 0));
+  const CameraRail rail(atriumRail(8, 64.0 / 48.0));
+  RenderOptions opt;
+  opt.pipeline = Pipeline::Dual;
+  opt.width = 64;
+  opt.height = 48;
+  opt.layerReduction = false;
+  const Frame peel = render(id, rail, opt);
+  opt.acquisition = Acquisition::SinglePass;
+  opt.fragmentBudget = 4096;  // 146 nodes for 3072 pixels
+  for (int frame = 0; frame < 2; ++frame) {
+    const Frame single = render(id, rail, opt);
+    expectNoGlError();
+    EXPECT_EQ(counter(single.stats, "acquisition_overflows"), 2);
+    EXPECT_EQ(counter(single.stats, "acquisition_fallbacks"), 2);
+    EXPECT_EQ(counter(single.stats, "acquisition_regrows"), 0);
+    EXPECT_LE(single.stats.memoryBytes.at("fragment_nodes"), 4096u);
+    EXPECT_EQ(difference(peel, single).pixels, 0);
+    EXPECT_EQ(counter(single.stats, "layers_source0"), counter(peel.stats, "layers_source0"));
+  }
+  renderer().release(id);
+}
+
+// Twelve full-view planes: 12 fragments per pixel, three times the first frame's guess (4 per
+// pixel), so the first frame overflows and re-renders with a buffer that fits (within budget),
+// and the arrays grow past their first 4 layers; layers stop at max layers (10) exactly as
+// peeling stops. The next frame fits at once.
+TEST(SinglePassAcquisition, GrowsWithinBudgetAndTruncatesToMaxLayers) {
+  SceneData s;
+  s.name = "planes";
+  s.materials.push_back(test::flatMaterial({0.4f, 0.6f, 0.8f}));
+  for (int i = 0; i < 12; ++i) test::addQuad(s, {0, 0, -0.5 * i}, 30, 30);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 0.5, 64.0 / 48.0, 1, 40));
+  RenderOptions opt;
+  opt.pipeline = Pipeline::Center;
+  opt.width = 64;
+  opt.height = 48;
+  opt.depthOffset = false;  // every plane is a layer
+  opt.layerReduction = false;
+  const Frame peel = render(id, rail, opt);
+  EXPECT_EQ(counter(peel.stats, "layers_source0"), 10);
+  opt.acquisition = Acquisition::SinglePass;
+  const Frame first = render(id, rail, opt);
+  expectNoGlError();
+  EXPECT_EQ(counter(first.stats, "acquisition_overflows"), 1);
+  EXPECT_EQ(counter(first.stats, "acquisition_regrows"), 1);
+  EXPECT_EQ(counter(first.stats, "acquisition_fallbacks"), 0);
+  EXPECT_EQ(counter(first.stats, "acquisition_layer_regrows"), 1);
+  EXPECT_EQ(counter(first.stats, "fragments_source0"), 12.0 * 64 * 48);
+  EXPECT_EQ(counter(first.stats, "layers_source0"), 10);
+  EXPECT_EQ(difference(peel, first).pixels, 0);
+  const Frame second = render(id, rail, opt);
+  expectNoGlError();
+  EXPECT_EQ(counter(second.stats, "acquisition_overflows"), 0);
+  EXPECT_EQ(counter(second.stats, "acquisition_layer_regrows"), 0);
+  EXPECT_GE(second.stats.memoryBytes.at("fragment_nodes"), 12u * 64 * 48 * 28);
+  EXPECT_EQ(difference(peel, second).pixels, 0);
+  renderer().release(id);
+}
+
+TEST(SinglePassAcquisition, NamesParse) {
+  EXPECT_EQ(parseAcquisition("peel"), Acquisition::Peel);
+  EXPECT_EQ(parseAcquisition("single-pass"), Acquisition::SinglePass);
+  EXPECT_FALSE(parseAcquisition("kbuffer").has_value());
+  for (const auto& n : acquisitionNames()) EXPECT_EQ(acquisitionName(*parseAcquisition(n)), n);
+}
+
+}  // namespace
