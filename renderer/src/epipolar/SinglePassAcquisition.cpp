@@ -224,7 +224,7 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   setDepthOffsetUniforms(prog, in);
   prog.set("uSize", glm::ivec2(in.options.width, in.options.height));
   prog.set("uMaxLayers", in.options.maxLayers);
-  prog.set("uStoredLayers", stored_);
+  prog.set("uStoredLayers", std::min(stored_, in.options.maxLayers));
   prog.set("uReversed", in.depth.reversed ? 1 : 0);
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
