@@ -99,6 +99,21 @@ TEST(Cli, ReferenceReportsQualityPerView) {
   fs::remove_all(dir);
 }
 
+// --acquisition single-pass renders through fragment lists and says so in the report.
+TEST(Cli, SinglePassAcquisitionIsReported) {
+  const fs::path dir = tempDir("single_pass");
+  const Result r = run("render --scene builtin:atrium --detail 0 --views 4 --size 64x48 "
+                       "--pipeline dual --acquisition single-pass --report r.json --quiet", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "r.json");
+  const auto report = nlohmann::json::parse(in);
+  EXPECT_EQ(report["options"]["acquisition"], "single-pass");
+  EXPECT_GT(report["counters"]["fragments_source1"].get<double>(), 0);
+  EXPECT_EQ(report["counters"]["acquisition_fallbacks"].get<double>(), 0);
+  EXPECT_GT(report["memory_bytes"]["fragment_nodes"].get<double>(), 0);
+  fs::remove_all(dir);
+}
+
 // Bad arguments: a non-zero exit and a message naming the problem, never a crash.
 TEST(Cli, BadArgumentsAreNamed) {
   const fs::path dir = tempDir("bad");
@@ -116,6 +131,8 @@ TEST(Cli, BadArgumentsAreNamed) {
       {"render --scene /nonexistent.gltf", "nonexistent"},
       {"render --scene builtin:nope", "nope"},
       {"render --ssao maybe", "--ssao"},
+      {"render --acquisition kbuffer", "--acquisition"},
+      {"render --fragment-budget -1", "--fragment-budget"},
   };
   for (const auto& [args, needle] : cases) {
     const Result r = run(args, dir);

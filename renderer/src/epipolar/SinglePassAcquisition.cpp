@@ -43,7 +43,11 @@ SinglePassAcquisition::SinglePassAcquisition(ProgramCache& programs, DepthPeeler
 }
 
 int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int source, int layers) {
-  if (source == 0) frame_ = {};
+  if (source == 0) {
+    lastFrameNodes_ = 0;
+    for (double f : frame_.fragments) lastFrameNodes_ = std::max(lastFrameNodes_, static_cast<std::uint64_t>(f));
+    frame_ = {};
+  }
   peeling_ = false;
   const int w = in.options.width, h = in.options.height;
   const bool specular = in.options.specular;
@@ -56,6 +60,10 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   if (capacity_ == 0 || nodeBytes_ != bytesPerNode || capacity_ > budgetNodes)
     ensureNodes(std::min(budgetNodes, std::max<std::uint64_t>(capacity_, pixels * kInitialNodesPerPixel)),
                 bytesPerNode);
+  // Sized from the scene: what the largest source needed last frame and a quarter more (the
+  // first frame's guess, or a scene that lost depth, would otherwise hold memory for nothing).
+  const std::uint64_t fit = std::min(budgetNodes, lastFrameNodes_ + lastFrameNodes_ / 4 + 4096);
+  if (lastFrameNodes_ > 0 && capacity_ > fit + fit / 2) ensureNodes(fit, bytesPerNode);
   if (stored_ == 0 || lw_ != w || lh_ != h || lspec_ != specular)
     ensureLayers(w, h, specular, std::min(in.options.maxLayers, std::max(stored_, 4)));
 

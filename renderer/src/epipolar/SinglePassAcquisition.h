@@ -9,8 +9,8 @@
 // each layer's non-empty pixels (exact capacities for the interpolator, no occlusion queries).
 //
 // Memory: the node buffer is bounded by options.fragmentBudget and sized from the scene: the
-// first frame guesses kInitialNodesPerPixel, later frames keep what the largest source needed
-// (plus a quarter). Overflow (the node counter passes the capacity) is always detected: the
+// first frame guesses kInitialNodesPerPixel, later frames what the largest source needed last
+// frame plus a quarter (shrinking when the buffer is over 1.5 times that). Overflow (the node counter passes the capacity) is always detected: the
 // source is re-rendered with a buffer that fits when the budget allows, else this source falls
 // back to depth peeling for this frame; both are counted (acquisition_regrows,
 // acquisition_fallbacks), so a result is never silently truncated.
@@ -61,6 +61,7 @@ class SinglePassAcquisition final : public SourceAcquisition {
   gl::Buffer nodes_, counters_;
   std::uint64_t capacity_ = 0;  // nodes
   std::uint64_t nodeBytes_ = 0;
+  std::uint64_t lastFrameNodes_ = 0;  // most nodes a source needed last frame (0: none known)
 
   // Layers as array textures, one view per layer for the interpolator's sampler2D.
   int lw_ = 0, lh_ = 0, stored_ = 0;
