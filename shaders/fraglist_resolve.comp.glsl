@@ -6,17 +6,19 @@
 //               passes against the cleared depth buffer;
 //   layer k+1   the same among the fragments behind layer k by the extended depth offset
 //               (depth_offset.glsl), which is what peel k+1's discard leaves.
-// This is a selection sort run for as many layers as the pixel has (at most uMaxLayers). Lists
-// of up to CACHE nodes are read once into registers; longer ones are walked once per layer.
-// Layers below uStoredLayers are written into the array textures (empty ones as zeros, depth 0
-// = empty); per workgroup a histogram of layer counts gives each layer's non-empty pixels.
+// This is a selection sort run for as many layers as the pixel has (at most uMaxLayers): the
+// list is walked once per layer. (Reading lists of up to 32 nodes into private arrays first
+// made the resolve about 2x slower on llvmpipe, measured on a loaded 2-core machine: dynamically
+// indexed private arrays live in memory per SIMD lane. Atrium pixels have 1.6 fragments each.)
+// Layers below uStoredLayers are written into the array textures, which the host has cleared to
+// zero (depth 0 = empty; clearing is a fill, much cheaper than storing zeros here); per
+// workgroup a histogram of layer counts gives each layer's non-empty pixels.
 #include "fraglist.glsl"
 #include "depth_offset.glsl"
 
 #ifndef MAX_LAYERS
 #define MAX_LAYERS 64
 #endif
-#define CACHE 32
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, r32ui) uniform readonly uimage2D uHeads;
@@ -49,15 +51,6 @@ void storeLayer(ivec2 p, int k, uint node) {
 #endif
 }
 
-void storeEmpty(ivec2 p, int k) {
-  imageStore(uColor, ivec3(p, k), vec4(0.0));
-  imageStore(uDepth, ivec3(p, k), vec4(0.0));
-  imageStore(uNormal, ivec3(p, k), vec4(0.0));
-#ifdef SPECULAR
-  imageStore(uSpecularOut, ivec3(p, k), vec4(0.0));
-#endif
-}
-
 // Peeling's depth test as an order: key a before key b when a < b (keys are window depths,
 // negated under reversed-Z); ties go to the node drawn first.
 float sortKey(uint node) {
@@ -73,43 +66,20 @@ void main() {
   int layers = 0;
   if (all(lessThan(p, uSize))) {
     float clearKey = uReversed != 0 ? -0.0 : 1.0;  // the depth buffer's clear value
-    float cKey[CACHE], cZ[CACHE];
-    uint cNode[CACHE];
     uint head = imageLoad(uHeads, p).r;
-    int n = 0;
-    uint node = head;
-    for (; node != NODE_END && n < CACHE; ++n) {
-      cNode[n] = node;
-      cKey[n] = sortKey(node);
-      cZ[n] = uintBitsToFloat(uNodes[node * NODE_UINTS + NODE_DEPTH]);
-      node = uNodes[node * NODE_UINTS + NODE_NEXT];
-    }
-    bool cached = node == NODE_END;
 
     float prev = 0.0;
     for (int k = 0; k < uMaxLayers; ++k) {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
-      int m = cached ? n : 0;
-      for (int j = 0; j < m; ++j) {
-        float key = cKey[j];
-        if (key < clearKey && (k == 0 || behindLayer(cZ[j], prev)) &&
-            (best == NODE_END || key < bestKey || (key == bestKey && cNode[j] < best))) {
-          best = cNode[j];
+      for (uint i = head; i != NODE_END; i = uNodes[i * NODE_UINTS + NODE_NEXT]) {
+        float key = sortKey(i);
+        float z = uintBitsToFloat(uNodes[i * NODE_UINTS + NODE_DEPTH]);
+        if (key < clearKey && (k == 0 || behindLayer(z, prev)) &&
+            (best == NODE_END || key < bestKey || (key == bestKey && i < best))) {
+          best = i;
           bestKey = key;
-          bestZ = cZ[j];
-        }
-      }
-      if (!cached) {
-        for (uint i = head; i != NODE_END; i = uNodes[i * NODE_UINTS + NODE_NEXT]) {
-          float key = sortKey(i);
-          float z = uintBitsToFloat(uNodes[i * NODE_UINTS + NODE_DEPTH]);
-          if (key < clearKey && (k == 0 || behindLayer(z, prev)) &&
-              (best == NODE_END || key < bestKey || (key == bestKey && i < best))) {
-            best = i;
-            bestKey = key;
-            bestZ = z;
-          }
+          bestZ = z;
         }
       }
       if (best == NODE_END) break;
@@ -117,7 +87,6 @@ void main() {
       prev = bestZ;
       ++layers;
     }
-    for (int k = layers; k < uStoredLayers; ++k) storeEmpty(p, k);
     atomicAdd(sHist[layers], 1u);
   }
   barrier();

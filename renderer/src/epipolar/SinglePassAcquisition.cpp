@@ -228,11 +228,17 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   glClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, 4, (kCounterHeader - 1 + kMaxLayers) * 4,
                        GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  // Empty layer texels must read as zero (depth 0 = empty): clear what the resolve may write.
+  const int stored = std::min(stored_, in.options.maxLayers);
+  for (const gl::Texture* t : {&colorArray_, &depthArray_, &normalArray_, &specularArray_})
+    if (*t)
+      glClearTexSubImage(t->id(), 0, 0, 0, 0, in.options.width, in.options.height, stored,
+                         t == &depthArray_ ? GL_RED : GL_RGBA, GL_FLOAT, nullptr);
   prog.use();
   setDepthOffsetUniforms(prog, in);
   prog.set("uSize", glm::ivec2(in.options.width, in.options.height));
   prog.set("uMaxLayers", in.options.maxLayers);
-  prog.set("uStoredLayers", std::min(stored_, in.options.maxLayers));
+  prog.set("uStoredLayers", stored);
   prog.set("uReversed", in.depth.reversed ? 1 : 0);
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
