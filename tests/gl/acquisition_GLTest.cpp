@@ -228,6 +228,31 @@ TEST(SinglePassAcquisition, GrowsWithinBudgetAndTruncatesToMaxLayers) {
   renderer().release(id);
 }
 
+// Dynamic layer reduction stays with peeling (its plan from last frame's queries); single pass
+// needs none, as every layer's count is exact once a source is resolved. From the second frame
+// of an unchanged request both give the same views.
+TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
+  const auto id = renderer().makeResident(builtinScene("atrium", 0));
+  RailParams p = atriumRail(8, 64.0 / 48.0);
+  p.baseline *= 3;
+  const CameraRail rail(p);
+  RenderOptions opt;
+  opt.pipeline = Pipeline::Dual;
+  opt.width = 64;
+  opt.height = 48;
+  render(id, rail, opt);
+  const Frame peel = render(id, rail, opt);
+  EXPECT_EQ(counter(peel.stats, "layer_reduction"), 1);
+  opt.acquisition = Acquisition::SinglePass;
+  render(id, rail, opt);
+  const Frame single = render(id, rail, opt);
+  expectNoGlError();
+  EXPECT_EQ(counter(single.stats, "layer_reduction"), 0);
+  EXPECT_EQ(counter(single.stats, "layers"), counter(peel.stats, "layers"));
+  EXPECT_EQ(difference(peel, single).pixels, 0);
+  renderer().release(id);
+}
+
 TEST(SinglePassAcquisition, NamesParse) {
   EXPECT_EQ(parseAcquisition("peel"), Acquisition::Peel);
   EXPECT_EQ(parseAcquisition("single-pass"), Acquisition::SinglePass);
