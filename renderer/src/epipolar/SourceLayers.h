@@ -55,7 +55,7 @@ class SourceAcquisition {
 };
 
 // The uniforms of shaders/depth_offset.glsl (the extended depth offset, shared by peeling and
-// the single-pass resolve) for a source of width `width`.
+// the single-pass resolve) for this frame (source width, rail length, --depth-offset).
 void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in);
 // uView of shaders/scene.vert.glsl for a source camera: (offset b, NDC shift of the focus plane).
 void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam);
