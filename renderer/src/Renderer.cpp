@@ -64,6 +64,22 @@ std::vector<std::string> pipelineNames() {
   return {"deferred", "multiview", "center", "dual"};
 }
 
+std::string_view acquisitionName(Acquisition a) {
+  switch (a) {
+    case Acquisition::Peel: return "peel";
+    case Acquisition::SinglePass: return "single-pass";
+  }
+  return "?";
+}
+
+std::optional<Acquisition> parseAcquisition(std::string_view name) {
+  for (Acquisition a : {Acquisition::Peel, Acquisition::SinglePass})
+    if (acquisitionName(a) == name) return a;
+  return std::nullopt;
+}
+
+std::vector<std::string> acquisitionNames() { return {"peel", "single-pass"}; }
+
 namespace {
 double processCpuMs() {
   rusage u{};

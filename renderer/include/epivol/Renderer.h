@@ -36,6 +36,15 @@ enum class Interpolator {
 std::string_view interpolatorName(Interpolator i);
 std::optional<Interpolator> parseInterpolator(std::string_view name);
 
+// How the epipolar pipelines acquire the depth layers of a source camera.
+enum class Acquisition {
+  Peel,        // depth peeling: one geometry pass per layer (thesis 3.3.1)
+  SinglePass,  // one geometry pass into per-pixel fragment lists, layers formed by a resolve
+};
+std::string_view acquisitionName(Acquisition a);  // "peel", "single-pass"
+std::optional<Acquisition> parseAcquisition(std::string_view name);
+std::vector<std::string> acquisitionNames();
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
@@ -48,6 +57,11 @@ struct RenderOptions {
   bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
   bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
   Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
+
+  Acquisition acquisition = Acquisition::Peel;  // epipolar: how source layers are acquired
+  // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
+  // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
+  std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
 };
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
