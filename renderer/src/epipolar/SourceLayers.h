@@ -10,6 +10,7 @@
 // interpolating each layer before asking for the next.
 #include <cstdint>
 
+#include "epipolar/VolumeContract.h"
 #include "pipelines/Pipeline.h"
 
 namespace epivol {
@@ -26,6 +27,18 @@ struct LayerTextures {
   gl::Texture color{gl::NoCreate}, depth{gl::NoCreate}, normal{gl::NoCreate},
       specular{gl::NoCreate};
 };
+
+// Binds a source layer to the texture units of the contract.
+inline void bindLayer(const LayerTextures& layer) {
+  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, &layer.color},
+                                                       {contract::kLayerDepth, &layer.depth},
+                                                       {contract::kLayerNormal, &layer.normal},
+                                                       {contract::kLayerSpecular, &layer.specular}};
+  for (const auto& [unit, tex] : units) {
+    glActiveTexture(GL_TEXTURE0 + unit);
+    glBindTexture(GL_TEXTURE_2D, *tex ? tex->id() : layer.color.id());
+  }
+}
 
 class SourceAcquisition {
  public:

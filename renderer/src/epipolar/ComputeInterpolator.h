@@ -1,0 +1,112 @@
+#pragma once
+#include <algorithm>
+#include <cmath>
+
+#include "epipolar/SourceLayers.h"
+#include "epipolar/SourceSet.h"
+#include "epipolar/VolumeContract.h"
+
+namespace epivol {
+
+// The compute interpolator (shaders/interpolate.comp.glsl): CaptureActivePixels and
+// DrawDepthLayer in one dispatch per layer, one workgroup per epipolar plane, the invocations of
+// a workgroup each owning whole view lines, so visibility needs neither a rasterizer nor atomics.
+// A float per volume texel holds the nearest depth key between the layers of a frame.
+class ComputeInterpolator {
+ public:
+  explicit ComputeInterpolator(ProgramCache& programs) : programs_(programs) {}
+
+  void beginFrame(FrameInputs& in) {
+    const std::uint64_t texels = in.volume.texels();
+    if (texels != keyTexels_) {
+      keyTexels_ = texels;
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, keys_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(texels * 4), nullptr, GL_DYNAMIC_COPY);
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, 4, nullptr, GL_DYNAMIC_READ);
+    }
+    // Empty texels: key 0 (nothing), colour 0, depth +inf.
+    auto clear = [](const gl::Buffer& b, GLuint pattern) {
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
+      glClearBufferData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &pattern);
+    };
+    clear(keys_, 0);
+    clear(counters_, 0);
+    clear(in.volume.colorLines(), 0);
+    if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    in.memory["epipolar_visibility"] = keyTexels_ * 4;
+  }
+
+  // Layer `layer` of source `source` of `sources`.
+  void interpolate(FrameInputs& in, const std::vector<SourceCamera>& sources, size_t source,
+                   const LayerTextures& layer) {
+    const SourceCamera& cam = sources[source];
+    const CameraRail& rail = in.rail;
+    const int n = rail.views();
+    // Invocations own view lines: as many as the views, in whole SIMD groups, at most 64.
+    const int local = std::min(64, std::max(8, (n + 7) / 8 * 8));
+    std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
+                                        "SEGMENT " + std::to_string(kSegment)};
+    if (in.options.specular) defines.push_back("SPECULAR");
+    if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
+    const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, defines});
+    prog.use();
+    in.setShading(prog);
+    const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
+    const double b0 = rail.offset(0);
+    const double reach = std::max(std::abs(b0 - step - cam.offset), std::abs(b0 + n * step - cam.offset));
+    prog.set("uSize", glm::vec2(in.options.width, in.options.height));
+    prog.set("uP00", static_cast<float>(rail.p00()));
+    prog.set("uP11", static_cast<float>(rail.p11()));
+    prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
+    prog.set("uViewStep", static_cast<float>(step));
+    prog.set("uViews", n);
+    prog.set("uRunLimit", in.options.coalesce ? contract::kRunLimit : 1);
+    prog.set("uInvFocus", static_cast<float>(rail.params().focus ? 1.0 / *rail.params().focus : 0.0));
+    prog.set("uSrcOffset", static_cast<float>(cam.offset));
+    prog.set("uViewOffset0", static_cast<float>(b0));
+    prog.set("uBias", 1e-3f);
+    prog.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
+    prog.set("uNear", static_cast<float>(rail.params().nearPlane));
+    prog.set("uWiden", 0.05f);
+    prog.set("uEdgeBias", sources.size() > 1 ? 1.0f : 0.0f);
+    prog.set("uSpecularOn", in.options.specular ? 1 : 0);
+    // Views this source is nearest to; the other source (dual) covers the rest of the rail.
+    const ServedViews served = servedViews(sources, source, rail);
+    const double other = served.hasOther ? served.otherOffset : cam.offset;
+    prog.set("uOtherView", served.otherView);
+    prog.set("uPrimaryFirst", served.first);
+    prog.set("uPrimaryLast", served.last);
+    prog.set("uHasOther", served.hasOther ? 1 : 0);
+    prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
+    prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
+    bindLayer(layer);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kKeys, keys_.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineColor, in.volume.colorLines().id());
+    if (in.volume.hasDepth())
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineDepth, in.volume.depthLines().id());
+    glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
+    // The next layer and the output pass read the same lines.
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
+    in.timer.mark("interpolation");
+  }
+
+  // Read once per frame, after the last layer.
+  std::uint64_t activePixels() const {
+    GLuint v = 0;
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, 4, &v);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    return v;
+  }
+
+ private:
+  static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
+  ProgramCache& programs_;
+  gl::Buffer keys_, counters_;
+  std::uint64_t keyTexels_ = 0;
+};
+
+}  // namespace epivol
