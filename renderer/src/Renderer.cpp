@@ -263,6 +263,9 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   std::uint64_t total = 0;
   for (const auto& [k, v] : stats.memoryBytes) total += v;
   stats.memoryBytes["total"] = total;
+  // All GPU bytes of the frame (scene included) per pixel of output (N views of W x H).
+  stats.counters["memory_bytes_per_output_pixel"] =
+      static_cast<double>(total) / (static_cast<double>(options.width) * options.height * rail.views());
   stats.cpuMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return stats;
