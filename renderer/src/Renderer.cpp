@@ -36,6 +36,113 @@ std::vector<std::string> pipelineNames() {
   return {"deferred", "multiview", "center", "dual"};
 }
 
+namespace {
+
+constexpr std::uint64_t kOutputTexelBytes = 16 + 4;  // RGBA32F colour + R32F depth target
+
+std::string str(std::uint64_t v) { return std::to_string(v); }
+
+// A quilt is assembled in one draw when its float target is small and within the texture limit;
+// otherwise view by view.
+bool quiltInOnePass(const RenderLimits& limits, const QuiltLayout& layout,
+                    std::uint64_t pieceBytes) {
+  return layout.width <= limits.maxTextureSize && layout.height <= limits.maxTextureSize &&
+         static_cast<std::uint64_t>(layout.width) * layout.height * kOutputTexelBytes <=
+             4 * pieceBytes;
+}
+
+// "<what> too large: needed <N> <unit>, limit <M> <unit> (<why>)", the protocol's TOO_LARGE form.
+void checkAtMost(const char* what, std::uint64_t value, std::uint64_t limit, const char* unit,
+                 const char* why) {
+  if (value > limit)
+    throw Error(std::string(what) + " too large: needed " + str(value) + " " + unit + ", limit " +
+                    str(limit) + " " + unit + " (" + why + ")",
+                ErrorKind::TooLarge);
+}
+
+}  // namespace
+
+FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options, int views,
+                        const std::optional<QuiltLayout>& quilt, std::uint64_t pieceBytes) {
+  const int w = options.width, h = options.height;
+  if (w < 1 || h < 1)
+    throw Error("view size " + std::to_string(w) + "x" + std::to_string(h) +
+                    " must be at least 1x1",
+                ErrorKind::BadInput);
+  if (views < 1)
+    throw Error("views must be at least 1, got " + std::to_string(views), ErrorKind::BadInput);
+  if (options.maxLayers < 1 || options.maxLayers > 64)
+    throw Error("max layers must be in 1..64 (got " + std::to_string(options.maxLayers) + ")",
+                ErrorKind::BadInput);
+  const std::uint64_t maxTex = static_cast<std::uint64_t>(std::max(limits.maxTextureSize, 0));
+  const std::uint64_t maxLayers = static_cast<std::uint64_t>(std::max(limits.maxArrayLayers, 0));
+  checkAtMost("view width", w, maxTex, "pixels", "GL_MAX_TEXTURE_SIZE");
+  checkAtMost("view height", h, maxTex, "pixels", "GL_MAX_TEXTURE_SIZE");
+  const std::uint64_t px = static_cast<std::uint64_t>(w) * h;
+  const std::uint64_t n = static_cast<std::uint64_t>(views);
+  const std::uint64_t volumeTexelBytes = 8 + (options.depth ? 4 : 0);
+
+  FrameCost cost;
+  switch (options.pipeline) {
+    case Pipeline::Deferred:
+      checkAtMost("views", n, maxLayers, "views",
+                  "GL_MAX_ARRAY_TEXTURE_LAYERS: the view volume has one layer per view");
+      cost.volumeBytes = px * n * volumeTexelBytes;
+      // G-buffer: albedo RGBA16F, position RGBA32F, normal RGBA16F, specular RGBA8, depth 32F.
+      cost.gpuBytes = px * (8 + 16 + 8 + 4 + 4) + (options.ssao ? px * 4 : 0);
+      break;
+    case Pipeline::Multiview: {
+      checkAtMost("views", n, maxLayers, "views",
+                  "GL_MAX_ARRAY_TEXTURE_LAYERS: the view volume has one layer per view");
+      cost.volumeBytes = px * n * volumeTexelBytes;
+      // The layered depth buffer is batched under 512 MiB (Multiview.cpp); with more than one
+      // batch, scratch colour (and depth) layers of the batch's size.
+      const std::uint64_t fbLayers =
+          static_cast<std::uint64_t>(std::max(limits.maxFramebufferLayers, 1));
+      const std::uint64_t batch =
+          std::clamp<std::uint64_t>((512ull << 20) / (px * 4), 1, std::min(n, fbLayers));
+      cost.gpuBytes = px * batch * 4 + (batch < n ? px * batch * volumeTexelBytes : 0);
+      break;
+    }
+    case Pipeline::Center:
+    case Pipeline::Dual: {
+      // By epipolar plane: one layer per image row, each W x (views + 2 virtual views).
+      checkAtMost("view height", h, maxLayers, "pixels",
+                  "GL_MAX_ARRAY_TEXTURE_LAYERS: the epipolar volume has one layer per row");
+      checkAtMost("views + 2", n + 2, maxTex, "texels",
+                  "GL_MAX_TEXTURE_SIZE: an epipolar plane is views + 2 texels tall");
+      const std::uint64_t texels = px * (n + 2);
+      cost.volumeBytes = texels * volumeTexelBytes;
+      // Its depth buffer, two peeling layers (colour, depth, normal, specular) + a z-buffer,
+      // and the transform-feedback buffer of active pixels (16 bytes each).
+      cost.gpuBytes = texels * 4 + 2 * px * (8 + 4 + 8 + 4) + px * 4 + px * 16;
+      break;
+    }
+  }
+  cost.gpuBytes += cost.volumeBytes;
+  const std::uint64_t viewImageBytes = px * (16 + (options.depth ? 4 : 0));
+  cost.hostBytes = viewImageBytes;
+  std::uint64_t targetBytes = px * kOutputTexelBytes;
+  if (quilt) {
+    if (quilt->tileWidth != w || quilt->tileHeight != h)
+      throw Error("quilt tiles " + std::to_string(quilt->tileWidth) + "x" +
+                      std::to_string(quilt->tileHeight) + " must match the view size " +
+                      std::to_string(w) + "x" + std::to_string(h),
+                  ErrorKind::BadInput);
+    if (quilt->cols < 1 || quilt->rows < 1 ||
+        static_cast<std::uint64_t>(quilt->cols) * quilt->rows < n)
+      throw Error("quilt grid " + std::to_string(quilt->cols) + "x" + std::to_string(quilt->rows) +
+                      " cannot hold " + std::to_string(views) + " views",
+                  ErrorKind::BadInput);
+    const std::uint64_t qpx = static_cast<std::uint64_t>(quilt->cols) * w *
+                              static_cast<std::uint64_t>(quilt->rows) * h;
+    cost.hostBytes = qpx * (16 + (options.depth ? 4 : 0));
+    if (quiltInOnePass(limits, *quilt, pieceBytes)) targetBytes = qpx * kOutputTexelBytes;
+  }
+  cost.gpuBytes += targetBytes;
+  return cost;
+}
+
 struct Renderer::Impl {
   gl::Context context;
   ProgramCache programs;
@@ -50,7 +157,11 @@ struct Renderer::Impl {
   int outW = 0, outH = 0;
   bool haveFrame = false;
 
-  explicit Impl(const Options& o) : context(o.debugOutput) {}
+  explicit Impl(const Options& o)
+      : context(o.debugOutput), readbackPieceBytes(std::max<std::uint64_t>(o.readbackPieceBytes, 1)) {
+    const auto& caps = context.caps();
+    limits = {caps.maxTextureSize, caps.maxArrayLayers, caps.maxFramebufferLayers};
+  }
 
   PipelineImpl& pipeline(Pipeline p) {
     auto& slot = pipelines[p];
@@ -71,12 +182,13 @@ struct Renderer::Impl {
     return *it->second;
   }
 
-  // Renders tiles of the volume into an RGBA16F (+ R32F depth) target of w x h and reads it
-  // back top-down. grid cols x rows starting at firstView; one view is a 1 x 1 grid.
-  ImageF extract(int w, int h, int cols, int firstView) {
+  // Renders tiles of the volume into an RGBA32F (+ R32F depth) target of w x h: a grid of
+  // cols tiles per row starting at firstView (one view is a 1 x 1 grid). Then copies it into
+  // `img` with its top-left corner at (x, y), flipped to top-down, in bounded pieces.
+  void extractInto(ImageF& img, int x, int y, int w, int h, int cols, int firstView) {
     if (!haveFrame) throw Error("no frame has been rendered yet");
     const bool depth = volume.hasDepth();
-    if (w != outW || h != outH || (depth && !outDepth)) {
+    if (w != outW || h != outH || !outColor) {
       outW = w;
       outH = h;
       outColor = makeTexture2D(GL_RGBA32F, w, h);
@@ -109,30 +221,47 @@ struct Renderer::Impl {
     glBindVertexArray(emptyVao.id());
     glDrawArrays(GL_TRIANGLES, 0, 3);
 
+    const std::size_t offset = static_cast<std::size_t>(y) * img.width + x;
+    readTopDown(GL_COLOR_ATTACHMENT0, GL_RGBA, 4, w, h, img.rgba.data() + offset * 4,
+                static_cast<std::size_t>(img.width) * 4);
+    if (depth)
+      readTopDown(GL_COLOR_ATTACHMENT1, GL_RED, 1, w, h, img.depth.data() + offset,
+                  static_cast<std::size_t>(img.width));
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  }
+
+  // glReadPixels of rows [0, h) of an attachment in pieces of at most readbackPieceBytes (GL is
+  // bottom-up, images top-down): one transfer of a whole 16384 x 8192 float quilt (2 GiB)
+  // crashed Mesa's memcpy.
+  void readTopDown(GLenum attachment, GLenum format, int channels, int w, int h, float* dst,
+                   std::size_t dstStride) {
+    const std::size_t rowFloats = static_cast<std::size_t>(w) * channels;
+    const std::uint64_t rowBytes = rowFloats * sizeof(float);
+    const int rowsPerPiece =
+        static_cast<int>(std::clamp<std::uint64_t>(readbackPieceBytes / rowBytes, 1, h));
+    std::vector<float> piece(rowFloats * rowsPerPiece);
+    glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glReadBuffer(attachment);
+    for (int y0 = 0; y0 < h; y0 += rowsPerPiece) {
+      const int n = std::min(rowsPerPiece, h - y0);
+      glReadPixels(0, y0, w, n, format, GL_FLOAT, piece.data());
+      for (int r = 0; r < n; ++r)
+        std::copy_n(piece.data() + static_cast<std::size_t>(r) * rowFloats, rowFloats,
+                    dst + static_cast<std::size_t>(h - 1 - y0 - r) * dstStride);
+    }
+  }
+
+  ImageF blankImage(int w, int h) const {
     ImageF img;
     img.width = w;
     img.height = h;
-    img.rgba.resize(static_cast<size_t>(w) * h * 4);
-    std::vector<float> rows(img.rgba.size());
-    glPixelStorei(GL_PACK_ALIGNMENT, 4);
-    glReadBuffer(GL_COLOR_ATTACHMENT0);
-    glReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, rows.data());
-    const size_t stride = static_cast<size_t>(w) * 4;
-    for (int y = 0; y < h; ++y)  // GL is bottom-up; images are top-down
-      std::copy_n(rows.data() + static_cast<size_t>(h - 1 - y) * stride, stride,
-                  img.rgba.data() + static_cast<size_t>(y) * stride);
-    if (depth) {
-      std::vector<float> d(static_cast<size_t>(w) * h);
-      glReadBuffer(GL_COLOR_ATTACHMENT1);
-      glReadPixels(0, 0, w, h, GL_RED, GL_FLOAT, d.data());
-      img.depth.resize(d.size());
-      for (int y = 0; y < h; ++y)
-        std::copy_n(d.data() + static_cast<size_t>(h - 1 - y) * w, w,
-                    img.depth.data() + static_cast<size_t>(y) * w);
-    }
-    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    img.rgba.assign(static_cast<std::size_t>(w) * h * 4, 0.0f);
+    if (volume.hasDepth()) img.depth.assign(static_cast<std::size_t>(w) * h, INFINITY);
     return img;
   }
+
+  std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes;
+  RenderLimits limits;
 };
 
 Renderer::Renderer(const Options& options) : impl_(std::make_unique<Impl>(options)) {}
@@ -157,16 +286,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   Impl& im = *impl_;
   const ResidentScene& scene = im.scene(sceneId);
   const auto& caps = im.context.caps();
-  if (options.width < 1 || options.height < 1 || options.width > caps.maxTextureSize ||
-      options.height > caps.maxTextureSize)
-    throw Error("view size " + std::to_string(options.width) + "x" +
-                std::to_string(options.height) + " is outside 1.." +
-                std::to_string(caps.maxTextureSize));
-  if (rail.views() > caps.maxArrayLayers)
-    throw Error("views " + std::to_string(rail.views()) + " exceed the GL limit of " +
-                std::to_string(caps.maxArrayLayers) + " array layers");
-  if (options.maxLayers < 1 || options.maxLayers > 64)
-    throw Error("max layers must be in 1..64 (got " + std::to_string(options.maxLayers) + ")");
+  estimateFrame(im.limits, options, rail.views(), std::nullopt, im.readbackPieceBytes);
 
   PipelineImpl& pipeline = im.pipeline(options.pipeline);
   FrameStats stats;
@@ -222,16 +342,57 @@ double Renderer::measureFillFloor(int width, int height, int views, int repeats)
 }
 
 ImageF Renderer::readView(int view) {
-  if (view < 0 || view >= impl_->volume.views())
+  Impl& im = *impl_;
+  if (view < 0 || view >= im.volume.views())
     throw Error("view " + std::to_string(view) + " is outside 0.." +
-                std::to_string(impl_->volume.views() - 1));
-  return impl_->extract(impl_->volume.width(), impl_->volume.height(), 1, view);
+                    std::to_string(im.volume.views() - 1),
+                ErrorKind::BadInput);
+  ImageF img = im.blankImage(im.volume.width(), im.volume.height());
+  im.extractInto(img, 0, 0, img.width, img.height, 1, view);
+  return img;
 }
 
 ImageF Renderer::readQuilt(const QuiltLayout& layout) {
-  if (layout.tileWidth != impl_->volume.width() || layout.tileHeight != impl_->volume.height())
-    throw Error("quilt tiles must match the view size");
-  return impl_->extract(layout.width, layout.height, layout.cols, 0);
+  Impl& im = *impl_;
+  if (!im.haveFrame) throw Error("no frame has been rendered yet");
+  estimateFrame(im.limits, RenderOptions{.width = im.volume.width(), .height = im.volume.height()},
+                im.volume.views(), layout, im.readbackPieceBytes);
+  ImageF img = im.blankImage(layout.width, layout.height);
+  if (quiltInOnePass(im.limits, layout, im.readbackPieceBytes)) {
+    im.extractInto(img, 0, 0, layout.width, layout.height, layout.cols, 0);
+  } else {
+    // View by view into its tile: each target and transfer is one view's size. Tiles beyond
+    // the last view stay transparent black (depth +inf), as the one-pass shader writes them.
+    for (int v = 0; v < std::min(layout.views, im.volume.views()); ++v)
+      im.extractInto(img, layout.tileX(v), layout.tileY(v), layout.tileWidth, layout.tileHeight, 1,
+                     v);
+  }
+  // A quilt-sized target is not worth keeping for the next request.
+  if (static_cast<std::uint64_t>(im.outW) * im.outH * 20 > im.readbackPieceBytes) {
+    im.outColor = gl::Texture{gl::NoCreate};
+    im.outDepth = gl::Texture{gl::NoCreate};
+  }
+  return img;
+}
+
+const RenderLimits& Renderer::limits() const { return impl_->limits; }
+
+void Renderer::releaseFrameMemory() {
+  Impl& im = *impl_;
+  im.pipelines.clear();
+  // The driver's bound state (sampler views, the last draw's framebuffer) may keep deleted
+  // textures alive until a draw binds others, so one 1 x 1 readback rebinds those slots.
+  // Measured on llvmpipe (Mesa 22.3) this frees the readback target, but not the volume of a
+  // multiview frame: that stays until a later deferred frame (see server/README.md, Memory).
+  im.volume = ViewVolume{};
+  im.volume.ensure(ViewVolume::Layout::ByView, 1, 1, 1, false);
+  im.outColor = gl::Texture{gl::NoCreate};
+  im.outDepth = gl::Texture{gl::NoCreate};
+  im.haveFrame = true;
+  ImageF tiny = im.blankImage(1, 1);
+  im.extractInto(tiny, 0, 0, 1, 1, 1, 0);
+  im.haveFrame = false;
+  glFinish();
 }
 
 }  // namespace epivol

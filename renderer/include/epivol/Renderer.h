@@ -46,6 +46,32 @@ struct ContextInfo {
   std::string vendor, renderer, version;
 };
 
+// What the GL context allows, read once when it is created.
+struct RenderLimits {
+  int maxTextureSize = 0;        // GL_MAX_TEXTURE_SIZE: width and height of any texture
+  int maxArrayLayers = 0;        // GL_MAX_ARRAY_TEXTURE_LAYERS
+  int maxFramebufferLayers = 0;  // GL_MAX_FRAMEBUFFER_LAYERS
+};
+
+// What one frame and its readback cost, from the request alone (no GL call): the daemon checks
+// it before it accepts a request, and renderFrame checks it before it allocates.
+struct FrameCost {
+  std::uint64_t gpuBytes = 0;   // view volume + pipeline targets + one readback target
+  std::uint64_t hostBytes = 0;  // the images readView/readQuilt return: one view, or the quilt
+  std::uint64_t volumeBytes = 0;
+};
+
+// Readback moves at most this many bytes per glReadPixels, and a quilt whose float target would
+// be larger is assembled view by view (drivers fault on single transfers near 2 GiB).
+inline constexpr std::uint64_t kDefaultReadbackPieceBytes = 64ull << 20;
+
+// Checks a frame's shape against the context's limits and returns its cost. Throws
+// epivol::Error with kind BadInput (a size below 1, a quilt that does not match the views) or
+// TooLarge (beyond a GL limit), naming the value and the limit.
+FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options, int views,
+                        const std::optional<QuiltLayout>& quilt = std::nullopt,
+                        std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes);
+
 struct SceneStats {
   std::string name;
   std::uint64_t triangles = 0;
@@ -67,6 +93,7 @@ class Renderer {
  public:
   struct Options {
     bool debugOutput = true;  // route KHR_debug messages to the log
+    std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes;  // see the constant
   };
   // Creates the headless context: EGL device platform first, EGL_MESA_platform_surfaceless as
   // fallback; requires OpenGL 4.3 core. Throws epivol::Error naming what is missing.
@@ -77,6 +104,7 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   const ContextInfo& info() const;
+  const RenderLimits& limits() const;
 
   using SceneId = std::uint64_t;
   // Uploads the scene; it stays resident until release(). Throws epivol::Error when it cannot.
@@ -93,6 +121,11 @@ class Renderer {
   // when options.depth was set; or the whole quilt, assembled on the GPU from the volume.
   ImageF readView(int view);
   ImageF readQuilt(const QuiltLayout& layout);
+
+  // Frees the view volume, the pipelines' targets and the readback target (the next frame
+  // allocates them again), so a daemon returns to its idle footprint after a large request.
+  // Resident scenes and compiled programs stay.
+  void releaseFrameMemory();
 
   // The fill floor F0 (GPU ms, median of `repeats`): one trivial fragment per texel of a view
   // volume of views x width x height (RGBA16F, the volume's format), layered like multiview.

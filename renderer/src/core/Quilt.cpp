@@ -14,7 +14,7 @@ namespace epivol {
 namespace {
 
 void require(bool ok, const char* function, const std::string& what) {
-  if (!ok) throw Error(std::string(function) + ": " + what);
+  if (!ok) throw Error(std::string(function) + ": " + what, ErrorKind::BadInput);
 }
 
 // Looking Glass's own presets; 45 and 72 are portrait grids (cols < rows).
