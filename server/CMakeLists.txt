@@ -4,7 +4,9 @@ add_executable(epivold
   main.cpp
   Config.cpp
   Outbox.cpp
+  RenderPlan.cpp
   RenderWorker.cpp
+  OutputStage.cpp
   ReplyChannel.cpp
   RequestLog.cpp
   RequestQueue.cpp

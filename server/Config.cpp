@@ -96,8 +96,12 @@ std::optional<int> parseCommandLine(int argc, char** argv, Config& config) {
                  "The only folder load_scene paths may name (default: loads by path refused)")
       ->check(CLI::ExistingDirectory);
   app.add_option("--gpu-budget", config.gpuBudgetBytes,
-                 "GPU bytes for resident scenes; least recently used ones are evicted to fit "
-                 "(default 4GiB; suffixes KiB, MiB, GiB)")
+                 "GPU bytes for resident scenes (least recently used ones are evicted to fit), "
+                 "and for one render's frame (default 4GiB; suffixes KiB, MiB, GiB)")
+      ->transform(CLI::AsSizeValue(false));
+  app.add_option("--host-budget", config.hostBudgetBytes,
+                 "Host bytes one render may use for readback and encoding; larger requests are "
+                 "refused TOO_LARGE before they are accepted (default 4GiB)")
       ->transform(CLI::AsSizeValue(false));
   app.add_option("--max-queue", config.maxQueue,
                  "Requests waiting behind the running one; more are answered BUSY (default 16)");

@@ -15,18 +15,19 @@
 
 namespace epivol::server {
 
-// ZMTP heartbeats on the ROUTER: a client that stops answering for kHeartbeatTimeout is dropped
-// even when its TCP connection never closes (a pulled cable, a suspended laptop), so its work is
-// cancelled instead of waiting forever. The TTL tells the client how long to wait for us.
+// ZMTP heartbeats on the ROUTER: a client that sends nothing for kHeartbeatTimeout after a
+// heartbeat is dropped even when its TCP connection never closes (a pulled cable, a suspended
+// laptop). The timeout is long because a live client that stops reading looks the same from
+// here (our heartbeat waits behind the replies it does not read): its work is not blocked
+// meanwhile (see OutputStage), it only keeps its bounded reply queue. A closed connection is
+// noticed at once. TCP keepalive probes (see Server.cpp) find dead peers of idle connections.
 inline constexpr std::chrono::milliseconds kHeartbeatInterval{1000};
-inline constexpr std::chrono::milliseconds kHeartbeatTimeout{5000};
-inline constexpr std::chrono::milliseconds kHeartbeatTtl{10000};
+inline constexpr std::chrono::milliseconds kHeartbeatTimeout{120000};
 
-// Reply bytes of one client that may wait between the render thread and ZeroMQ before the render
-// thread pauses (see SendWindow), and how long it waits for a client that reads nothing before
-// giving up on its request.
-inline constexpr std::uint64_t kSendWindowBytes = 32ull << 20;
-inline constexpr std::chrono::seconds kStallTimeout{30};
+// Encoded reply bytes one client may have waiting between the encoder and ZeroMQ, and all
+// clients together; a slice or quilt that does not fit ends its request (see SendWindow).
+inline constexpr std::uint64_t kSendWindowBytes = 64ull << 20;
+inline constexpr std::uint64_t kSendWindowTotalBytes = 512ull << 20;
 
 // ZAP domain of the ROUTER when CURVE is on; the ZAP handler admits nothing else.
 inline constexpr std::string_view kZapDomain = "epivol";
@@ -39,7 +40,8 @@ struct CurveConfig {
 struct Config {
   std::vector<std::string> endpoints{"tcp://127.0.0.1:7878"};
   std::optional<std::filesystem::path> sceneRoot;  // canonical; none: loads by path are refused
-  std::uint64_t gpuBudgetBytes = 4ull << 30;
+  std::uint64_t gpuBudgetBytes = 4ull << 30;   // resident scenes; and one render's frame
+  std::uint64_t hostBudgetBytes = 4ull << 30;  // one render's readback and encoding buffers
   std::size_t maxQueue = 16;  // requests waiting, the running one excluded
   protocol::Limits limits;    // views, pixels, upload bytes
   std::uint64_t maxMessageBytes = protocol::kMaxFrameBytes;  // per frame (ZMQ_MAXMSGSIZE)

@@ -1,8 +1,12 @@
 #include "RenderWorker.h"
 
+#include <malloc.h>
+
 #include <chrono>
 #include <optional>
 
+#include "OutputStage.h"
+#include "RenderPlan.h"
 #include "ReplyChannel.h"
 #include "RequestError.h"
 #include "RequestLog.h"
@@ -21,32 +25,11 @@ double msSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
-// The protocol's pipeline names are a stable wire vocabulary; the renderer's enum may change.
-Pipeline toRenderer(protocol::Pipeline pipeline) {
-  switch (pipeline) {
-    case protocol::Pipeline::Deferred:
-      return Pipeline::Deferred;
-    case protocol::Pipeline::Multiview:
-      return Pipeline::Multiview;
-    case protocol::Pipeline::Center:
-      return Pipeline::Center;
-    case protocol::Pipeline::Dual:
-      return Pipeline::Dual;
-  }
-  throw RequestError(ErrorCode::Internal, "unmapped pipeline");
-}
-
-Bytes encodeImage(const ImageF& image, protocol::ImageFormat format) {
-  switch (format) {
-    case protocol::ImageFormat::Png:
-      return encodePng(toSrgb8(image));
-    case protocol::ImageFormat::Exr:
-      return encodeExr(image, false);
-    case protocol::ImageFormat::Rgba8:
-      return toSrgb8(image).rgba;
-  }
-  throw RequestError(ErrorCode::Internal, "unmapped image format");
-}
+// A frame whose buffers are larger than this is not kept for the next request: the daemon
+// returns to its idle footprint instead of holding a 4096^2 x 8 volume for ever.
+constexpr std::uint64_t kKeepFrameBytes = 256ull << 20;
+// Float images that may wait for the encoder before the render thread waits for it.
+constexpr std::uint64_t kEncoderBudgetBytes = 256ull << 20;
 
 void throwIfStopped(const Job& job) {
   if (const StopReason reason = job.stop->load(); reason != StopReason::None) {
@@ -57,9 +40,9 @@ void throwIfStopped(const Job& job) {
 // Runs jobs on the render thread; one instance lives as long as the thread.
 class JobRunner {
  public:
-  JobRunner(Renderer& renderer, ReplyChannel& channel, const Config& config,
+  JobRunner(Renderer& renderer, OutputStage& output, const Config& config,
             RenderWorker::Shared shared)
-      : renderer_(renderer), channel_(channel), config_(config), shared_(shared) {}
+      : renderer_(renderer), output_(output), config_(config), shared_(shared) {}
 
   void run(Job& job) {
     std::string detail;
@@ -71,6 +54,8 @@ class JobRunner {
           job.request);
     } catch (const RequestError& e) {
       error = e.info();
+    } catch (const Error& e) {
+      error = rendererError(e);
     } catch (const std::bad_alloc&) {
       error = protocol::makeError(ErrorCode::Internal, "out of memory");
     } catch (const std::exception& e) {
@@ -78,9 +63,25 @@ class JobRunner {
     }
     if (error) reply = protocol::encodeError(job.id, *error);
     shared_.queue.finishRunning();
-    channel_.send(job.peer, error ? ReplyKind::FinalError : ReplyKind::Final, std::move(reply));
-    logRequest(protocol::messageType(job.request), job.id, job.peer, job.received,
-               error ? &*error : nullptr, detail);
+    OutputItem final;
+    final.peer = job.peer;
+    final.id = job.id;
+    final.stop = job.stop;
+    final.kind = error ? ReplyKind::FinalError : ReplyKind::Final;
+    final.frames = std::move(reply);
+    final.type = std::string(protocol::messageType(job.request));
+    final.detail = std::move(detail);
+    final.received = job.received;
+    final.error = error;
+    if (const auto* render = std::get_if<protocol::RenderRequest>(&job.request)) {
+      final.messages = render->output.kind == protocol::OutputKind::Quilt ? 1 : render->rail.views;
+    }
+    output_.push(std::move(final));
+    if (releaseAfter_) {
+      releaseAfter_ = false;
+      renderer_.releaseFrameMemory();
+      malloc_trim(0);
+    }
   }
 
  private:
@@ -126,36 +127,35 @@ class JobRunner {
 
   protocol::Reply execute(Job& job, const protocol::RenderRequest& request, std::string& detail) {
     const auto start = Clock::now();
+    const RenderPlan plan = planRender(request, config_, renderer_.limits());
     const ResidentScene scene = shared_.scenes.use(request.scene);
     const CameraRail rail(
         railFor(request.rail, scene.bounds, static_cast<double>(request.width) / request.height,
                 scene.viewHint));
-    RenderOptions options;
-    options.pipeline = toRenderer(request.pipeline);
-    options.width = request.width;
-    options.height = request.height;
-    const std::optional<QuiltLayout> quilt = quiltLayout(request);
     throwIfStopped(job);
 
-    const FrameStats frame = renderer_.renderFrame(scene.id, rail, options);
+    releaseAfter_ = plan.frame.gpuBytes > kKeepFrameBytes || plan.hostBytes > kKeepFrameBytes;
+    const FrameStats frame = renderer_.renderFrame(scene.id, rail, plan.options);
     const auto outputStart = Clock::now();
     const protocol::ImageFormat format = request.output.format;
-    if (quilt) {
+    const int messages = plan.quilt ? 1 : rail.views();
+    if (plan.quilt) {
       throwIfStopped(job);
-      sendProgress(
-          job,
-          protocol::QuiltReply{quilt->cols, quilt->rows, quilt->aspect, format, quilt->suffix()},
-          encodeImage(renderer_.readQuilt(*quilt), format));
+      const QuiltLayout& quilt = *plan.quilt;
+      sendProgress(job,
+                   protocol::QuiltReply{quilt.cols, quilt.rows, quilt.aspect, format, quilt.suffix()},
+                   renderer_.readQuilt(quilt), format, messages);
     } else {
       for (int view = 0; view < rail.views(); ++view) {
         throwIfStopped(job);
         sendProgress(job, protocol::SliceReply{view, request.width, request.height, format},
-                     encodeImage(renderer_.readView(view), format));
+                     renderer_.readView(view), format, messages);
       }
     }
+    throwIfStopped(job);
     protocol::DoneReply done{rail.views(), msSince(start), frame.stagesMs};
-    // Readback and encoding are server time the client waits for too; the renderer never names
-    // a stage "output", so the name stays unique as the protocol requires.
+    // Readback (encoding runs beside it, on the encoder thread) is server time the client waits
+    // for too; the renderer never names a stage "output", so the name stays unique.
     done.stagesMs.emplace_back("output", msSince(outputStart));
     detail = std::to_string(rail.views()) + " views " + std::to_string(request.width) + "x" +
              std::to_string(request.height) + " " + std::string(wireName(request.pipeline)) + " " +
@@ -163,41 +163,24 @@ class JobRunner {
     return done;
   }
 
-  // The quilt's layout; the decoder checked an explicit grid against the pixel limit, the
-  // default grid (which may hold a few more tiles than views) is checked here.
-  std::optional<QuiltLayout> quiltLayout(const protocol::RenderRequest& request) const {
-    if (request.output.kind != protocol::OutputKind::Quilt) return std::nullopt;
-    const int views = request.rail.views;
-    const QuiltGrid grid = request.output.grid
-                               ? QuiltGrid{request.output.grid->cols, request.output.grid->rows}
-                               : defaultQuiltGrid(views);
-    const std::uint64_t pixels =
-        static_cast<std::uint64_t>(grid.cols) * grid.rows * request.width * request.height;
-    if (pixels > config_.limits.maxVolumePixels) {
-      throw RequestError(
-          protocol::tooLargeError("quilt", pixels, config_.limits.maxVolumePixels, "pixels"));
-    }
-    return makeQuiltLayout(views, request.width, request.height, grid);
-  }
-
-  // Slices and quilts wait for room in the client's send window (see SendWindow.h).
-  void sendProgress(Job& job, const protocol::Reply& reply, const Bytes& payload) {
-    protocol::Frames frames = protocol::encodeReply(job.id, reply, payload);
-    switch (shared_.window.acquire(job.peer, frameBytes(frames), *job.stop, kStallTimeout)) {
-      case SendWindow::Wait::Granted:
-        break;
-      case SendWindow::Wait::Stopped:
-        throwIfStopped(job);
-        break;
-      case SendWindow::Wait::Stalled:
-        throw RequestError(ErrorCode::Cancelled, "cancelled: the client read nothing for " +
-                                                     std::to_string(kStallTimeout.count()) + " s");
-    }
-    channel_.send(job.peer, ReplyKind::Progress, std::move(frames));
+  // Slices and quilts go to the encoder; the render thread goes on with the next view.
+  void sendProgress(Job& job, const protocol::Reply& reply, ImageF image,
+                    protocol::ImageFormat format, int messages) {
+    OutputItem item;
+    item.peer = job.peer;
+    item.id = job.id;
+    item.stop = job.stop;
+    item.kind = ReplyKind::Progress;
+    item.header = reply;
+    item.image = std::move(image);
+    item.format = format;
+    item.messages = messages;
+    output_.push(std::move(item));
   }
 
   Renderer& renderer_;
-  ReplyChannel& channel_;
+  OutputStage& output_;
+  bool releaseAfter_ = false;
   const Config& config_;
   RenderWorker::Shared shared_;
 };
@@ -206,12 +189,14 @@ class JobRunner {
 
 RenderWorker::RenderWorker(zmq::context_t& context, const Config& config, Shared shared)
     : queue_(shared.queue) {
-  std::promise<ContextInfo> ready;
-  std::future<ContextInfo> info = ready.get_future();
+  std::promise<Ready> ready;
+  std::future<Ready> info = ready.get_future();
   thread_ = std::thread(&RenderWorker::run, this, std::ref(context), std::cref(config), shared,
                         std::move(ready));
   try {
-    gl_ = info.get();
+    const Ready got = info.get();
+    gl_ = got.info;
+    limits_ = got.limits;
   } catch (...) {
     thread_.join();
     throw;
@@ -224,7 +209,7 @@ RenderWorker::~RenderWorker() {
 }
 
 void RenderWorker::run(zmq::context_t& context, const Config& config, Shared shared,
-                       std::promise<ContextInfo> ready) {
+                       std::promise<Ready> ready) {
   std::optional<Renderer> renderer;
   try {
     renderer.emplace();
@@ -232,12 +217,13 @@ void RenderWorker::run(zmq::context_t& context, const Config& config, Shared sha
     ready.set_exception(std::current_exception());
     return;
   }
-  ready.set_value(renderer->info());
-  ReplyChannel channel(context);
-  JobRunner runner(*renderer, channel, config, shared);
+  ready.set_value({renderer->info(), renderer->limits()});
+  OutputStage output(context, shared.window, shared.queue, kEncoderBudgetBytes);
+  JobRunner runner(*renderer, output, config, shared);
   while (std::optional<Job> job = shared.queue.pop()) runner.run(*job);
   shared.scenes.clear(*renderer);
-  channel.send({}, ReplyKind::WorkerStopped, {});
+  // The encoder sends it after everything queued before it.
+  output.push(OutputItem{.kind = ReplyKind::WorkerStopped});
 }
 
 }  // namespace epivol::server

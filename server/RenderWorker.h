@@ -1,8 +1,9 @@
 #pragma once
 // The render thread: the only thread with a GL context (it owns the Renderer). It takes jobs
 // from the RequestQueue one at a time, runs them, encodes images and pushes every reply through
-// a ReplyChannel; it never touches the ROUTER. Stop checks sit between views and messages, so
-// a cancel, a vanished client or shutdown takes effect after the frame being rendered.
+// the OutputStage (whose encoder thread encodes them and passes them on); it never touches the
+// ROUTER and never waits for a client. Stop checks sit between views and messages, so a cancel,
+// a vanished client, a full reply queue or shutdown takes effect after the frame being rendered.
 #include <future>
 #include <thread>
 
@@ -35,13 +36,20 @@ class RenderWorker {
   RenderWorker& operator=(const RenderWorker&) = delete;
 
   const ContextInfo& gl() const { return gl_; }
+  // The context's limits, read once at start: the I/O thread plans renders with them.
+  const RenderLimits& limits() const { return limits_; }
 
  private:
+  struct Ready {
+    ContextInfo info;
+    RenderLimits limits;
+  };
   void run(zmq::context_t& context, const Config& config, Shared shared,
-           std::promise<ContextInfo> ready);
+           std::promise<Ready> ready);
 
   RequestQueue& queue_;
   ContextInfo gl_;
+  RenderLimits limits_;
   std::thread thread_;
 };
 

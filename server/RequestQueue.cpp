@@ -14,6 +14,11 @@ protocol::ErrorInfo stopError(StopReason reason) {
       return protocol::makeError(ErrorCode::Cancelled, "cancelled: the client disconnected");
     case StopReason::ShuttingDown:
       return protocol::makeError(ErrorCode::ShuttingDown, "epivold is shutting down");
+    case StopReason::ReplyQueueFull:
+      return protocol::makeError(ErrorCode::Cancelled,
+                                 "cancelled: the client's reply queue was full");
+    case StopReason::OutputFailed:
+      return protocol::makeError(ErrorCode::Internal, "encoding the reply failed");
     case StopReason::None:
       break;
   }
@@ -25,12 +30,9 @@ RequestQueue::PushResult RequestQueue::push(Job& job) {
     std::lock_guard lock(mutex_);
     if (closed_) return PushResult::Closed;
     // Ids must stay unique while in flight, or a cancel could not say which request it means.
-    const bool idInUse = (running_ && running_->peer == job.peer && running_->id == job.id) ||
-                         std::any_of(jobs_.begin(), jobs_.end(), [&](const Job& queued) {
-                           return queued.peer == job.peer && queued.id == job.id;
-                         });
-    if (idInUse) return PushResult::IdInUse;
+    if (inFlight_.count({job.peer, job.id}) != 0) return PushResult::IdInUse;
     if (jobs_.size() >= capacity_) return PushResult::Full;
+    inFlight_.emplace(job.peer, job.id);
     jobs_.push_back(std::move(job));
   }
   ready_.notify_one();
@@ -46,6 +48,16 @@ std::optional<Job> RequestQueue::pop() {
   const auto* load = std::get_if<protocol::LoadSceneRequest>(&job.request);
   running_ = Running{job.peer, job.id, job.stop, load ? load->name : std::string()};
   return job;
+}
+
+bool RequestQueue::idInFlight(const std::string& peer, const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  return inFlight_.count({peer, id}) != 0;
+}
+
+void RequestQueue::releaseId(const std::string& peer, const std::string& id) {
+  std::lock_guard lock(mutex_);
+  inFlight_.erase({peer, id});
 }
 
 void RequestQueue::finishRunning() {
@@ -68,6 +80,7 @@ RequestQueue::CancelResult RequestQueue::cancel(const std::string& peer,
   if (it == jobs_.end()) return {};
   CancelResult result{CancelOutcome::Dequeued, std::move(*it)};
   jobs_.erase(it);
+  inFlight_.erase({peer, target});
   return result;
 }
 
@@ -77,6 +90,7 @@ std::vector<Job> RequestQueue::dropPeer(const std::string& peer) {
   std::vector<Job> dropped;
   for (auto it = jobs_.begin(); it != jobs_.end();) {
     if (it->peer == peer) {
+      inFlight_.erase({it->peer, it->id});
       dropped.push_back(std::move(*it));
       it = jobs_.erase(it);
     } else {
@@ -92,6 +106,7 @@ std::vector<Job> RequestQueue::close() {
     std::lock_guard lock(mutex_);
     closed_ = true;
     if (running_) running_->stop->store(StopReason::ShuttingDown);
+    for (const Job& job : jobs_) inFlight_.erase({job.peer, job.id});
     queued.assign(std::make_move_iterator(jobs_.begin()), std::make_move_iterator(jobs_.end()));
     jobs_.clear();
   }

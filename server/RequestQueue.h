@@ -24,7 +24,14 @@ namespace epivol::server {
 
 // Why a running job should stop. The I/O thread sets it; the render thread checks it between
 // views and messages (a frame that is being rendered is never interrupted).
-enum class StopReason { None, Cancelled, ClientGone, ShuttingDown };
+enum class StopReason {
+  None,
+  Cancelled,
+  ClientGone,
+  ShuttingDown,
+  ReplyQueueFull,  // the client's window overflowed; the OutputStage writes its final reply
+  OutputFailed,    // encoding failed; the OutputStage writes its final reply
+};
 using StopFlag = std::atomic<StopReason>;
 
 // The final reply of a request ended for `reason` (not None), the same whichever thread ends it.
@@ -49,6 +56,12 @@ class RequestQueue {
 
   // Blocks until a job is queued (it becomes the running one) or close() was called.
   std::optional<Job> pop();
+  // Whether the connection has a request with this id in flight: queued, running, or finished
+  // but with its final reply not yet handed on (releaseId).
+  bool idInFlight(const std::string& peer, const std::string& id) const;
+  // The final reply of a job that was popped is on its way: the id may be used again.
+  void releaseId(const std::string& peer, const std::string& id);
+
   // The render thread is done with the running job (called before its final reply is sent, so a
   // client that reads the reply and asks for stats sees the job gone).
   void finishRunning();
@@ -89,6 +102,7 @@ class RequestQueue {
   std::condition_variable ready_;
   std::deque<Job> jobs_;
   std::optional<Running> running_;
+  std::set<std::pair<std::string, std::string>> inFlight_;  // (peer, id) of every job pushed
   std::size_t capacity_;
   bool closed_ = false;
 };

@@ -1,37 +1,33 @@
 #include "SendWindow.h"
 
+#include <algorithm>
+
 namespace epivol::server {
 
-SendWindow::Wait SendWindow::acquire(const std::string& peer, std::uint64_t bytes,
-                                     const StopFlag& stop, std::chrono::milliseconds stallTimeout) {
-  // The stop flag is set without notifying this condition variable, hence the short waits.
-  constexpr std::chrono::milliseconds kPoll{20};
-  std::unique_lock lock(mutex_);
-  const auto start = std::chrono::steady_clock::now();
-  while (true) {
-    const auto it = peers_.find(peer);
-    if (it == peers_.end() || it->second.pending + bytes <= capacity_) break;
-    if (stop.load() != StopReason::None) return Wait::Stopped;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - std::max(start, it->second.lastRelease) > stallTimeout) return Wait::Stalled;
-    released_.wait_for(lock, kPoll);
-  }
-  Peer& entry = peers_[peer];
-  if (entry.pending == 0) entry.lastRelease = std::chrono::steady_clock::now();
-  entry.pending += bytes;
-  return Wait::Granted;
+std::optional<std::uint64_t> SendWindow::tryAcquire(const std::string& peer, std::uint64_t bytes) {
+  std::lock_guard lock(mutex_);
+  const auto it = peers_.find(peer);
+  const std::uint64_t pending = it == peers_.end() ? 0 : it->second;
+  if (pending > 0 && (pending + bytes > capacity_ || used_ + bytes > total_)) return pending;
+  peers_[peer] = pending + bytes;
+  used_ += bytes;
+  return std::nullopt;
 }
 
 void SendWindow::release(const std::string& peer, std::uint64_t bytes) {
-  {
-    std::lock_guard lock(mutex_);
-    const auto it = peers_.find(peer);
-    if (it == peers_.end()) return;
-    it->second.pending -= std::min(bytes, it->second.pending);
-    it->second.lastRelease = std::chrono::steady_clock::now();
-    if (it->second.pending == 0) peers_.erase(it);
-  }
-  released_.notify_all();
+  std::lock_guard lock(mutex_);
+  const auto it = peers_.find(peer);
+  if (it == peers_.end()) return;
+  const std::uint64_t freed = std::min(bytes, it->second);
+  it->second -= freed;
+  used_ -= std::min(freed, used_);
+  if (it->second == 0) peers_.erase(it);
+}
+
+std::uint64_t SendWindow::pending(const std::string& peer) const {
+  std::lock_guard lock(mutex_);
+  const auto it = peers_.find(peer);
+  return it == peers_.end() ? 0 : it->second;
 }
 
 }  // namespace epivol::server

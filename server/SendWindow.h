@@ -1,42 +1,38 @@
 #pragma once
-// Flow control between the render thread and the I/O thread, per client connection: the bytes
-// of slices and quilts produced for a client but not yet handed to ZeroMQ. The render thread
-// waits while a client's window is full, so a client that reads slowly slows its own render
-// instead of filling the daemon's memory; other clients' windows are unaffected.
-#include <chrono>
-#include <condition_variable>
+// Flow control per client connection: the bytes of slices and quilts encoded for a client but
+// not yet handed to ZeroMQ (they wait in the Outbox backlog while the client does not read).
+// The encoder asks before it passes a message on and never waits: a message that does not fit
+// ends its request (see OutputStage), so a client that reads slowly or not at all only loses
+// its own request, and the daemon's memory for unread replies stays bounded by the windows.
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <string>
-
-#include "RequestQueue.h"
 
 namespace epivol::server {
 
 class SendWindow {
  public:
-  explicit SendWindow(std::uint64_t capacityBytes) : capacity_(capacityBytes) {}
+  // capacityBytes per client; totalBytes over all clients.
+  SendWindow(std::uint64_t capacityBytes, std::uint64_t totalBytes)
+      : capacity_(capacityBytes), total_(totalBytes) {}
 
-  enum class Wait { Granted, Stopped, Stalled };
-  // Render thread: waits until `bytes` fit the peer's window (a message larger than the window
-  // is let through when the window is empty), the job's stop flag is set, or the peer took
-  // nothing for stallTimeout.
-  Wait acquire(const std::string& peer, std::uint64_t bytes, const StopFlag& stop,
-               std::chrono::milliseconds stallTimeout);
+  // Encoder: takes `bytes` in the peer's window, or returns the bytes already waiting for it
+  // when they do not fit (its window, or the total, would overflow). A message larger than the
+  // window is let through when the peer has nothing waiting.
+  std::optional<std::uint64_t> tryAcquire(const std::string& peer, std::uint64_t bytes);
   // I/O thread: bytes handed to ZeroMQ, or dropped because the peer is gone.
   void release(const std::string& peer, std::uint64_t bytes);
 
- private:
-  struct Peer {
-    std::uint64_t pending = 0;
-    std::chrono::steady_clock::time_point lastRelease;
-  };
+  std::uint64_t capacity() const { return capacity_; }
+  std::uint64_t pending(const std::string& peer) const;
 
-  std::mutex mutex_;
-  std::condition_variable released_;
-  std::map<std::string, Peer> peers_;  // only peers with pending bytes
-  std::uint64_t capacity_;
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::string, std::uint64_t> peers_;  // only peers with pending bytes
+  std::uint64_t used_ = 0;
+  const std::uint64_t capacity_, total_;
 };
 
 }  // namespace epivol::server

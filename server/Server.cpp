@@ -16,6 +16,8 @@
 #include <zmq_addon.hpp>
 
 #include "Outbox.h"
+#include "RenderPlan.h"
+#include "RequestError.h"
 #include "RenderWorker.h"
 #include "ReplyChannel.h"
 #include "RequestLog.h"
@@ -95,6 +97,8 @@ struct Server::Impl {
   void answerError(const std::string& peer, const std::optional<std::string>& id,
                    std::string_view type, const protocol::ErrorInfo& error,
                    Clock::time_point received);
+  void answerDuplicate(const std::string& peer, const std::string& id, std::string_view type,
+                       Clock::time_point received);
   double uptimeS() const { return std::chrono::duration<double>(Clock::now() - started).count(); }
 
   const Config config;
@@ -102,7 +106,7 @@ struct Server::Impl {
   zmq::context_t context;
   RequestQueue queue{config.maxQueue};
   SceneRegistry scenes{config.gpuBudgetBytes};
-  SendWindow window{kSendWindowBytes};
+  SendWindow window{kSendWindowBytes, kSendWindowTotalBytes};
   zmq::socket_t replies{context, zmq::socket_type::pull};
   zmq::socket_t control{context, zmq::socket_type::pair};
   zmq::socket_t controlSender{context, zmq::socket_type::pair};
@@ -145,7 +149,12 @@ Server::Impl::Impl(const Config& configIn) : config(configIn) {
   router.set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(config.maxMessageBytes));
   router.set(zmq::sockopt::heartbeat_ivl, static_cast<int>(kHeartbeatInterval.count()));
   router.set(zmq::sockopt::heartbeat_timeout, static_cast<int>(kHeartbeatTimeout.count()));
-  router.set(zmq::sockopt::heartbeat_ttl, static_cast<int>(kHeartbeatTtl.count()));
+  // No heartbeat TTL: with one, a client whose libzmq stops reading (its receive queue full)
+  // drops the connection itself, and loses the final reply waiting for it.
+  router.set(zmq::sockopt::tcp_keepalive, 1);
+  router.set(zmq::sockopt::tcp_keepalive_idle, 10);
+  router.set(zmq::sockopt::tcp_keepalive_intvl, 2);
+  router.set(zmq::sockopt::tcp_keepalive_cnt, 5);
   // Replies beyond this wait in the Outbox backlog (retried, bounded by the SendWindow) rather
   // than in ZeroMQ's queue, where a few large slices per client could pile up unseen.
   router.set(zmq::sockopt::sndhwm, 32);
@@ -321,6 +330,8 @@ void Server::Impl::onRequest(std::vector<zmq::message_t>& parts) {
   if (stopping) {
     return answerError(peer, id, type, stopError(StopReason::ShuttingDown), received);
   }
+  // Whatever its type: a reply carrying the id would read as the running request's reply.
+  if (queue.idInFlight(peer, id)) return answerDuplicate(peer, id, type, received);
   std::visit(
       Overloaded{
           [&](const protocol::PingRequest&) {
@@ -344,6 +355,12 @@ void Server::Impl::onRequest(std::vector<zmq::message_t>& parts) {
                   protocol::makeError(ErrorCode::NotFound,
                                       "no scene named \"" + request.scene + "\" is loaded"),
                   received);
+            }
+            // Everything that can be known before `accepted` is checked before it.
+            try {
+              planRender(request, config, worker->limits());
+            } catch (const RequestError& e) {
+              return answerError(peer, id, type, e.info(), received);
             }
             enqueue(peer, id, request, {}, received);
           },
@@ -378,12 +395,7 @@ void Server::Impl::enqueue(const std::string& peer, const std::string& id,
     case RequestQueue::PushResult::Closed:
       return answerError(peer, id, type, stopError(StopReason::ShuttingDown), received);
     case RequestQueue::PushResult::IdInUse:
-      return answerError(peer, id, type,
-                         protocol::makeError(ErrorCode::BadRequest,
-                                             "id \"" + id +
-                                                 "\" is already used by a request in flight on "
-                                                 "this connection"),
-                         received);
+      return answerDuplicate(peer, id, type, received);
   }
 }
 
@@ -419,6 +431,18 @@ void Server::Impl::answerError(const std::string& peer, const std::optional<std:
                                std::string_view type, const protocol::ErrorInfo& error,
                                Clock::time_point received) {
   outbox.send(peer, ReplyKind::FinalError, toMessages(protocol::encodeError(id, error)), 0);
+  logRequest(type, id, peer, received, &error);
+}
+
+void Server::Impl::answerDuplicate(const std::string& peer, const std::string& id,
+                                   std::string_view type, Clock::time_point received) {
+  protocol::ErrorInfo error = protocol::makeError(
+      ErrorCode::DuplicateId, "id \"" + id +
+                                  "\" is in use by a request of this connection still in flight; "
+                                  "this " + std::string(type) + " was not run");
+  error.duplicateId = id;
+  outbox.send(peer, ReplyKind::FinalError,
+              toMessages(protocol::encodeError(std::nullopt, error)), 0);
   logRequest(type, id, peer, received, &error);
 }
 

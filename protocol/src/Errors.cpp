@@ -7,7 +7,7 @@ namespace epivol::protocol {
 namespace {
 
 // In enum order, so errorEntry() is an index; a unit test checks order and completeness.
-constexpr std::array<ErrorEntry, 9> kTable{{
+constexpr std::array<ErrorEntry, 10> kTable{{
     {ErrorCode::BadRequest, "BAD_REQUEST", false,
      "the message is malformed or a field is invalid; the message names the field"},
     {ErrorCode::UnsupportedVersion, "UNSUPPORTED_VERSION", false,
@@ -24,6 +24,9 @@ constexpr std::array<ErrorEntry, 9> kTable{{
      "the server is stopping; retry once it is back"},
     {ErrorCode::Internal, "INTERNAL", false,
      "the server failed (a bug or a GPU failure); the message says what"},
+    {ErrorCode::DuplicateId, "DUPLICATE_ID", false,
+     "the request reused the id of a request of this connection still in flight; it was not "
+     "run; the reply's id is null and duplicate_id names the id"},
 }};
 
 }  // namespace

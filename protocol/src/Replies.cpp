@@ -130,6 +130,9 @@ ErrorReply read(ObjectReader& header, std::type_identity<ErrorReply>) {
   // Cut like the encoder does, so a long message from another implementation still reads.
   out.error.message = clipUtf8(asString(header.value("message")), kMaxErrorMessageBytes);
   out.error.retryable = asBool(header.value("retryable"));
+  if (const auto duplicate = header.find("duplicate_id")) {
+    out.error.duplicateId = clipUtf8(asString(*duplicate), 256);
+  }
   return out;
 }
 
@@ -197,6 +200,7 @@ void write(Json& header, const ErrorReply& reply) {
   header["code"] = errorCodeName(reply.error.code);
   header["message"] = clipUtf8(reply.error.message, kMaxErrorMessageBytes);
   header["retryable"] = reply.error.retryable;
+  if (reply.error.duplicateId) header["duplicate_id"] = *reply.error.duplicateId;
 }
 
 std::optional<std::string> payloadProblem(const Reply& reply, bool present, std::size_t bytes) {

@@ -211,25 +211,42 @@ TEST_F(Malformed, FrameOverMaxMessageDropsOnlyThatConnection) {
   EXPECT_NO_THROW(as<protocol::PongReply>(fresh.call("alive", protocol::PingRequest{})));
 }
 
+// A request reusing an in-flight id, of any type, is refused with an error that has no id (so no
+// client can take it for the running request's final reply) and names the id in duplicate_id;
+// the running request goes on untouched. Before: a second render got `error` with the id, then
+// the first one's slices and done followed under it; a ping got `pong` with it.
 TEST_F(Malformed, IdsInFlightMustBeUnique) {
   protocol::RenderRequest slow = tinyRender("cube", 64);
   slow.pipeline = protocol::Pipeline::Deferred;
   client.send("same", slow);
   client.send("same", slow);
-  int accepted = 0, done = 0, refused = 0;
-  while (done + refused < 2) {
+  client.send("same", protocol::PingRequest{});
+  client.send("same", protocol::StatsRequest{});
+  client.send("same", protocol::CancelRequest{"same"});  // not run: the render is not cancelled
+  client.send("same", protocol::ListScenesRequest{});
+  int accepted = 0, slices = 0, done = 0, duplicates = 0;
+  while (done < 1 || duplicates < 5) {
     const protocol::DecodedReply reply = client.receive();
+    if (const auto* error = std::get_if<protocol::ErrorReply>(&*reply.message)) {
+      EXPECT_EQ(error->error.code, ErrorCode::DuplicateId) << error->error.message;
+      EXPECT_EQ(reply.id, std::nullopt);
+      EXPECT_EQ(error->error.duplicateId, "same");
+      if (error->error.code != ErrorCode::DuplicateId) break;
+      ++duplicates;
+      continue;
+    }
     EXPECT_EQ(reply.id, "same");
     if (std::holds_alternative<protocol::AcceptedReply>(*reply.message)) ++accepted;
+    if (std::holds_alternative<protocol::SliceReply>(*reply.message)) ++slices;
     if (std::holds_alternative<protocol::DoneReply>(*reply.message)) ++done;
-    if (const auto* error = std::get_if<protocol::ErrorReply>(&*reply.message)) {
-      EXPECT_EQ(error->error.code, ErrorCode::BadRequest) << error->error.message;
-      ++refused;
-    }
+    if (std::holds_alternative<protocol::PongReply>(*reply.message)) ADD_FAILURE() << "pong";
   }
   EXPECT_EQ(accepted, 1);
+  EXPECT_EQ(slices, 64);
   EXPECT_EQ(done, 1);
-  EXPECT_EQ(refused, 1);
+  EXPECT_EQ(duplicates, 5);
+  // Once the final reply is out the id is free again.
+  EXPECT_NO_THROW(as<protocol::PongReply>(client.call("same", protocol::PingRequest{})));
 }
 
 }  // namespace

@@ -77,7 +77,8 @@ TEST(ProtocolErrorTable, EveryCodeHasAUniqueNameThatParsesBack) {
   const std::vector<ErrorCode> all = {
       ErrorCode::BadRequest, ErrorCode::UnsupportedVersion, ErrorCode::NotFound,
       ErrorCode::Forbidden,  ErrorCode::TooLarge,           ErrorCode::Busy,
-      ErrorCode::Cancelled,  ErrorCode::ShuttingDown,       ErrorCode::Internal};
+      ErrorCode::Cancelled,  ErrorCode::ShuttingDown,       ErrorCode::Internal,
+      ErrorCode::DuplicateId};
   ASSERT_EQ(errorTable().size(), all.size());
   std::set<std::string_view> names;
   for (std::size_t i = 0; i < all.size(); ++i) {

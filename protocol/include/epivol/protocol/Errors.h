@@ -20,6 +20,8 @@ enum class ErrorCode {
   Cancelled,           // ended by a cancel request
   ShuttingDown,        // the server is stopping
   Internal,            // the server failed (bug, GPU failure)
+  DuplicateId,         // the id is in use by a request in flight; sent with id null and the
+                       // offending id in duplicate_id, so it cannot end the running request
 };
 
 struct ErrorEntry {
@@ -33,6 +35,8 @@ struct ErrorInfo {
   ErrorCode code = ErrorCode::Internal;
   std::string message;
   bool retryable = false;
+  // DUPLICATE_ID only: the id the refused request carried (the reply's own id is null).
+  std::optional<std::string> duplicateId;
   bool operator==(const ErrorInfo&) const = default;
 };
 

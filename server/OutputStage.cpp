@@ -1,0 +1,164 @@
+#include "OutputStage.h"
+
+#include <spdlog/spdlog.h>
+
+#include <zmq.hpp>
+
+#include "RequestLog.h"
+#include "epivol/ImageIO.h"
+
+namespace epivol::server {
+namespace {
+
+Bytes encodeImage(const ImageF& image, protocol::ImageFormat format) {
+  switch (format) {
+    case protocol::ImageFormat::Png:
+      return encodePng(toSrgb8(image));
+    case protocol::ImageFormat::Exr:
+      return encodeExr(image, false);
+    case protocol::ImageFormat::Rgba8:
+      return toSrgb8(image).rgba;
+  }
+  throw std::logic_error("unmapped image format");
+}
+
+std::string mib(std::uint64_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f MiB", static_cast<double>(bytes) / (1 << 20));
+  return text;
+}
+
+}  // namespace
+
+OutputStage::OutputStage(zmq::context_t& context, SendWindow& window, RequestQueue& queue,
+                         std::uint64_t budgetBytes)
+    : context_(context), window_(window), queue_(queue), budget_(budgetBytes) {
+  thread_ = std::thread(&OutputStage::run, this);
+}
+
+OutputStage::~OutputStage() {
+  {
+    std::lock_guard lock(mutex_);
+    closing_ = true;
+  }
+  changed_.notify_all();
+  thread_.join();
+}
+
+std::uint64_t OutputStage::imageBytes(const OutputItem& item) const {
+  if (!item.image) return 0;
+  return (item.image->rgba.size() + item.image->depth.size()) * sizeof(float);
+}
+
+void OutputStage::push(OutputItem item) {
+  const std::uint64_t bytes = imageBytes(item);
+  {
+    std::unique_lock lock(mutex_);
+    // The stop flag is set without notifying, hence the bounded waits.
+    while (!items_.empty() && queuedBytes_ + bytes > budget_ &&
+           !(item.stop && item.stop->load() != StopReason::None)) {
+      changed_.wait_for(lock, std::chrono::milliseconds(20));
+    }
+    queuedBytes_ += bytes;
+    items_.push_back(std::move(item));
+  }
+  changed_.notify_all();
+}
+
+void OutputStage::run() {
+  ReplyChannel channel(context_);
+  while (true) {
+    OutputItem item;
+    {
+      std::unique_lock lock(mutex_);
+      changed_.wait(lock, [&] { return closing_ || !items_.empty(); });
+      if (items_.empty()) break;  // closing, and everything is sent
+      item = std::move(items_.front());
+      items_.pop_front();
+    }
+    const std::uint64_t bytes = imageBytes(item);
+    bool send = false;
+    try {
+      send = handle(item);
+    } catch (const std::exception& e) {
+      // An image that cannot be encoded (out of memory): the request ends INTERNAL.
+      spdlog::error("output of request id=\"{}\" client={} failed: {}", item.id,
+                    peerName(item.peer), e.what());
+      overflowed_[{item.peer, item.id}] = Overflow{-1, 0, e.what()};
+      if (item.stop) {
+        StopReason none = StopReason::None;
+        item.stop->compare_exchange_strong(none, StopReason::OutputFailed);
+      }
+    }
+    {
+      std::lock_guard lock(mutex_);
+      queuedBytes_ -= bytes;
+    }
+    changed_.notify_all();
+    if (item.kind == ReplyKind::WorkerStopped) {
+      channel.send({}, ReplyKind::WorkerStopped, {});
+      continue;
+    }
+    if (!send) continue;
+    if (item.kind == ReplyKind::Progress) {
+      channel.send(item.peer, item.kind, std::move(item.frames));
+      continue;
+    }
+    channel.send(item.peer, item.kind, std::move(item.frames));
+    // From here the client may reuse the id: the final reply is on its way, in order.
+    queue_.releaseId(item.peer, item.id);
+    logRequest(item.type, item.id, item.peer, item.received, item.error ? &*item.error : nullptr,
+               item.detail);
+  }
+}
+
+bool OutputStage::handle(OutputItem& item) {
+  const auto key = std::make_pair(item.peer, item.id);
+  if (item.kind == ReplyKind::WorkerStopped) return false;
+  if (item.kind != ReplyKind::Progress) {
+    // The final reply: replaced when the client's window overflowed, so it says what was lost.
+    if (const auto it = overflowed_.find(key); it != overflowed_.end()) {
+      const Overflow& o = it->second;
+      if (o.sent < 0) {
+        item.error = protocol::makeError(protocol::ErrorCode::Internal,
+                                         "encoding the reply failed: " + o.failure);
+      } else {
+        item.error = protocol::makeError(
+          protocol::ErrorCode::Cancelled,
+          "cancelled: the client's reply queue was full (" + mib(o.unread) +
+              " unread, limit " + mib(window_.capacity()) + "); " + std::to_string(o.sent) +
+              " of " + std::to_string(item.messages) +
+              " slice/quilt messages were sent, the rest were dropped");
+      }
+      item.kind = ReplyKind::FinalError;
+      item.frames = protocol::encodeError(item.id, *item.error);
+      overflowed_.erase(it);
+    }
+    sent_.erase(key);
+    return true;
+  }
+  if (overflowed_.count(key) != 0) return false;
+  // A stopped job ends with its stop error; encoding more for it is wasted.
+  if (item.stop && item.stop->load() != StopReason::None) return false;
+  protocol::Frames frames =
+      item.header ? protocol::encodeReply(item.id, *item.header, encodeImage(*item.image, item.format))
+                  : std::move(item.frames);
+  item.image.reset();
+  const std::uint64_t bytes = frameBytes(frames);
+  const std::optional<std::uint64_t> refused = window_.tryAcquire(item.peer, bytes);
+  if (refused) {
+    overflowed_[key] = Overflow{sent_[key], *refused};
+    if (item.stop) {
+      StopReason none = StopReason::None;
+      item.stop->compare_exchange_strong(none, StopReason::ReplyQueueFull);
+    }
+    spdlog::info("client={} reads too slowly: {} unread; ending request id=\"{}\"",
+                 peerName(item.peer), mib(*refused), item.id);
+    return false;
+  }
+  ++sent_[key];
+  item.frames = std::move(frames);
+  return true;
+}
+
+}  // namespace epivol::server

@@ -1,0 +1,95 @@
+#pragma once
+// Encoding and hand-off, off the GL thread. The render thread pushes every reply of the jobs it
+// runs, in order: slices and quilts as float pixels, final replies already encoded. One encoder
+// thread takes them in the same order, encodes (PNG/EXR/rgba8), and passes them to the I/O
+// thread through a ReplyChannel. So the render thread only ever waits for the encoder (when the
+// images waiting for it exceed its budget), never for a client.
+//
+// Each client's replies that the I/O thread could not hand to ZeroMQ yet are counted in the
+// SendWindow. The encoder never waits for a client: when a slice or quilt does not fit the
+// client's window, that request is over. Its remaining slices are dropped, its render is
+// stopped (StopReason::ReplyQueueFull), and its final reply becomes a CANCELLED error that says
+// how much was sent and why; that error waits in the client's backlog like any reply, so a
+// client that reads late still gets exactly one final reply.
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+
+#include "ReplyChannel.h"
+#include "RequestQueue.h"
+#include "SendWindow.h"
+#include "epivol/Image.h"
+#include "epivol/protocol/Codec.h"
+
+namespace zmq {
+class context_t;
+}
+
+namespace epivol::server {
+
+struct OutputItem {
+  std::string peer, id;
+  std::shared_ptr<StopFlag> stop;
+  ReplyKind kind = ReplyKind::Progress;
+  // A slice or quilt: its header and the pixels to encode into its payload.
+  std::optional<protocol::Reply> header;
+  std::optional<ImageF> image;
+  protocol::ImageFormat format = protocol::ImageFormat::Png;
+  int messages = 0;  // progress messages the request sends in all (for the overflow message)
+  // A final reply: encoded, with what its log line needs.
+  protocol::Frames frames;
+  std::string type, detail;
+  std::chrono::steady_clock::time_point received;
+  std::optional<protocol::ErrorInfo> error;
+};
+
+class OutputStage {
+ public:
+  // budgetBytes: image bytes that may wait for the encoder before push() waits.
+  OutputStage(zmq::context_t& context, SendWindow& window, RequestQueue& queue,
+              std::uint64_t budgetBytes);
+  // Sends what is queued, then WorkerStopped, and joins the thread.
+  ~OutputStage();
+  OutputStage(const OutputStage&) = delete;
+  OutputStage& operator=(const OutputStage&) = delete;
+
+  // Render thread. Waits while the images queued exceed the budget (unless the queue is empty)
+  // and the item's job is not stopped.
+  void push(OutputItem item);
+
+ private:
+  void run();
+  // Encodes a slice or quilt, or rewrites a final reply; false when nothing is to be sent.
+  bool handle(OutputItem& item);
+  std::uint64_t imageBytes(const OutputItem& item) const;
+
+  struct Overflow {
+    int sent = 0;              // progress messages handed on before the window was full; -1:
+                               // encoding failed (`failure` says why)
+    std::uint64_t unread = 0;  // the client's bytes waiting when it was
+    std::string failure;
+  };
+
+  zmq::context_t& context_;
+  SendWindow& window_;
+  RequestQueue& queue_;
+  const std::uint64_t budget_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<OutputItem> items_;
+  std::uint64_t queuedBytes_ = 0;
+  bool closing_ = false;
+  // Encoder thread only.
+  std::map<std::pair<std::string, std::string>, int> sent_;  // progress sent per running request
+  std::map<std::pair<std::string, std::string>, Overflow> overflowed_;
+  std::thread thread_;
+};
+
+}  // namespace epivol::server
