@@ -103,6 +103,10 @@ std::optional<int> parseCommandLine(int argc, char** argv, Config& config) {
                  "Host bytes one render may use for readback and encoding; larger requests are "
                  "refused TOO_LARGE before they are accepted (default 4GiB)")
       ->transform(CLI::AsSizeValue(false));
+  app.add_option("--client-window", config.clientWindowBytes,
+                 "Encoded reply bytes one client may leave unread beyond ZeroMQ's queue; a render "
+                 "that would exceed it ends CANCELLED (default 64MiB)")
+      ->transform(CLI::AsSizeValue(false));
   app.add_option("--max-queue", config.maxQueue,
                  "Requests waiting behind the running one; more are answered BUSY (default 16)");
   app.add_option("--max-views", config.limits.maxViews, "Views per render (default 2048)");

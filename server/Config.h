@@ -24,9 +24,9 @@ namespace epivol::server {
 inline constexpr std::chrono::milliseconds kHeartbeatInterval{1000};
 inline constexpr std::chrono::milliseconds kHeartbeatTimeout{120000};
 
-// Encoded reply bytes one client may have waiting between the encoder and ZeroMQ, and all
-// clients together; a slice or quilt that does not fit ends its request (see SendWindow).
-inline constexpr std::uint64_t kSendWindowBytes = 64ull << 20;
+// Encoded reply bytes all clients together may have waiting between the encoder and ZeroMQ
+// (each client's share is --client-window); a slice or quilt that does not fit ends its
+// request (see SendWindow).
 inline constexpr std::uint64_t kSendWindowTotalBytes = 512ull << 20;
 
 // ZAP domain of the ROUTER when CURVE is on; the ZAP handler admits nothing else.
@@ -42,6 +42,7 @@ struct Config {
   std::optional<std::filesystem::path> sceneRoot;  // canonical; none: loads by path are refused
   std::uint64_t gpuBudgetBytes = 4ull << 30;   // resident scenes; and one render's frame
   std::uint64_t hostBudgetBytes = 4ull << 30;  // one render's readback and encoding buffers
+  std::uint64_t clientWindowBytes = 64ull << 20;  // replies one client may leave unread
   std::size_t maxQueue = 16;  // requests waiting, the running one excluded
   protocol::Limits limits;    // views, pixels, upload bytes
   std::uint64_t maxMessageBytes = protocol::kMaxFrameBytes;  // per frame (ZMQ_MAXMSGSIZE)

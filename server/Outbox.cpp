@@ -96,14 +96,20 @@ void Outbox::forget(const std::string& peer, Pending* also) {
 void Outbox::drain(std::map<std::string, Backlog>::iterator it) {
   const std::string peer = it->first;
   Backlog& backlog = it->second;
+  bool progressed = false;
   while (!backlog.messages.empty()) {
     switch (attempt(peer, backlog.messages.front())) {
       case Attempt::Sent:
         handedOver(peer, backlog.messages.front());
         backlog.messages.pop_front();
+        // The client reads: retry soon. Backing off only while nothing moves keeps a stuck
+        // client cheap without slowing a busy one (2000 pings, 64 in flight: 5.3 s with the
+        // backoff growing across successes, as fast as 32 in flight without).
+        backlog.backoff = std::chrono::milliseconds(1);
+        progressed = true;
         break;
       case Attempt::WouldBlock:
-        backlog.backoff = std::min(backlog.backoff * 2, kMaxBackoff);
+        if (!progressed) backlog.backoff = std::min(backlog.backoff * 2, kMaxBackoff);
         backlog.nextTry = Clock::now() + backlog.backoff;
         return;
       case Attempt::Unreachable:
@@ -133,6 +139,11 @@ std::optional<std::chrono::milliseconds> Outbox::untilNextRetry() const {
   if (!next) return std::nullopt;
   return std::max(std::chrono::milliseconds(0),
                   std::chrono::ceil<std::chrono::milliseconds>(*next - Clock::now()));
+}
+
+std::size_t Outbox::waiting(const std::string& peer) const {
+  const auto it = backlogs_.find(peer);
+  return it == backlogs_.end() ? 0 : it->second.messages.size();
 }
 
 std::size_t Outbox::waiting() const {

@@ -37,6 +37,7 @@ class Outbox {
   // Time until the earliest retry, for the poll timeout; nothing when no backlog waits.
   std::optional<std::chrono::milliseconds> untilNextRetry() const;
   std::size_t waiting() const;  // messages in all backlogs
+  std::size_t waiting(const std::string& peer) const;  // messages in the peer's backlog
 
  private:
   struct Pending {

@@ -5,6 +5,7 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
@@ -42,6 +43,8 @@ constexpr const char* kControlEndpoint = "inproc://epivold-control";
 // Messages taken from one socket before the loop looks at the others, so a flood of requests
 // cannot starve the replies of the render thread (or the other way round).
 constexpr int kBatch = 64;
+// Replies waiting for one client (beyond ZeroMQ's 32) past which its new requests are BUSY.
+constexpr std::size_t kBusyBacklog = 1000;
 // What the I/O thread leaves of the stop deadline for closing sockets and the context.
 constexpr std::chrono::milliseconds kCloseReserve{250};
 
@@ -106,7 +109,8 @@ struct Server::Impl {
   zmq::context_t context;
   RequestQueue queue{config.maxQueue};
   SceneRegistry scenes{config.gpuBudgetBytes};
-  SendWindow window{kSendWindowBytes, kSendWindowTotalBytes};
+  SendWindow window{config.clientWindowBytes,
+                    std::max(kSendWindowTotalBytes, config.clientWindowBytes)};
   zmq::socket_t replies{context, zmq::socket_type::pull};
   zmq::socket_t control{context, zmq::socket_type::pair};
   zmq::socket_t controlSender{context, zmq::socket_type::pair};
@@ -332,6 +336,15 @@ void Server::Impl::onRequest(std::vector<zmq::message_t>& parts) {
   }
   // Whatever its type: a reply carrying the id would read as the running request's reply.
   if (queue.idInFlight(peer, id)) return answerDuplicate(peer, id, type, received);
+  // A client that sends faster than it reads is told so instead of growing its backlog.
+  if (outbox.waiting(peer) >= kBusyBacklog) {
+    return answerError(peer, id, type,
+                       protocol::makeError(ErrorCode::Busy,
+                                           "this connection has " +
+                                               std::to_string(outbox.waiting(peer)) +
+                                               " replies it has not read; read them first"),
+                       received);
+  }
   std::visit(
       Overloaded{
           [&](const protocol::PingRequest&) {

@@ -1,0 +1,180 @@
+// Delivery under slow, stuck, late and greedy clients: the render thread never waits for a
+// client, a client that reads late still gets exactly one final reply, duplicate ids are refused
+// without an id, and many small requests in flight keep their throughput.
+#include <gtest/gtest.h>
+
+#include "DaemonFixture.h"
+
+namespace epivol::e2e {
+namespace {
+
+// A DEALER that takes (almost) nothing from the network until told to: its libzmq queue holds
+// one message and its kernel buffer 4 KiB, as a packer busy with the previous frame would.
+class StuckClient {
+ public:
+  explicit StuckClient(const std::string& endpoint) : socket_(context(), zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.set(zmq::sockopt::rcvhwm, 1);
+    socket_.set(zmq::sockopt::rcvbuf, 4096);
+    socket_.connect(endpoint);
+  }
+  void send(const std::string& id, const protocol::Request& request) {
+    const protocol::Frames frames = protocol::encodeRequest(id, request);
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      socket_.send(zmq::buffer(frames[i]),
+                   i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  }
+  std::optional<protocol::DecodedReply> receive(std::chrono::milliseconds timeout) {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    if (zmq::poll(&item, 1, timeout) == 0) return std::nullopt;
+    std::vector<zmq::message_t> parts;
+    if (!zmq::recv_multipart(socket_, std::back_inserter(parts))) return std::nullopt;
+    protocol::Frames frames;
+    for (const auto& part : parts)
+      frames.emplace_back(part.data<std::uint8_t>(), part.data<std::uint8_t>() + part.size());
+    return protocol::decodeReply(frames);
+  }
+
+ private:
+  zmq::socket_t socket_;
+};
+
+// What a late reader got for one render: progress messages, then the final reply.
+struct LateRead {
+  int accepted = 0, slices = 0, afterFinal = 0;
+  std::optional<protocol::DecodedReply> final;
+};
+
+LateRead readAll(StuckClient& client, const std::string& id) {
+  LateRead read;
+  while (!read.final) {
+    std::optional<protocol::DecodedReply> reply = client.receive(kReplyTimeout);
+    if (!reply) throw std::runtime_error("the late reader got no final reply");
+    if (!reply->ok()) throw std::runtime_error("undecodable reply: " + reply->error.message);
+    if (reply->id != id) throw std::runtime_error("a reply for id " + reply->id.value_or("null"));
+    if (std::holds_alternative<protocol::AcceptedReply>(*reply->message)) ++read.accepted;
+    if (std::holds_alternative<protocol::SliceReply>(*reply->message)) ++read.slices;
+    if (protocol::isFinal(*reply->message)) read.final = std::move(*reply);
+  }
+  while (client.receive(200ms)) ++read.afterFinal;
+  return read;
+}
+
+// 128 raw 256 x 256 slices are 32 MiB: far more than ZeroMQ's 32-message queue, the TCP
+// buffers and a 1 MiB window together hold (34 slices got out when measured), so a client that
+// does not read overflows. (Over ipc:// the kernel buffers took all 32 MiB, hence tcp.)
+protocol::RenderRequest bigStream() {
+  protocol::RenderRequest request = tinyRender("cube", 128);
+  request.width = 256;
+  request.height = 256;
+  return request;
+}
+
+// Before: the render thread waited for each stuck client until heartbeats dropped it (about
+// 10 s each; three delayed another client's render by 30.6 s) and their final replies were
+// lost. Now each stuck render ends as soon as its window is full, the other client is served,
+// and each stuck client, once it reads, finds its accepted, the slices that fit, and one final
+// CANCELLED saying why.
+TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
+  Daemon daemon{{.args = {"--client-window", "1MiB"}, .tcp = true}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  std::vector<std::unique_ptr<StuckClient>> stuck;
+  for (int i = 0; i < 3; ++i) {
+    stuck.push_back(std::make_unique<StuckClient>(daemon.endpoint()));
+    stuck.back()->send("big", bigStream());
+  }
+  const auto start = Clock::now();
+  client.send("small", tinyRender("cube", 4));
+  const RenderResult result = collectRender(client, "small", 30s);
+  const auto waited = Clock::now() - start;
+  ASSERT_EQ(result.error(), nullptr) << result.error()->message;
+  EXPECT_EQ(result.slices.size(), 4u);
+  // Three 128-view frames of the cube take well under a second each on llvmpipe; waiting for
+  // the stuck clients took 10 s each.
+  EXPECT_LT(waited, 8s) << std::chrono::duration<double>(waited).count() << " s";
+
+  for (auto& late : stuck) {
+    const LateRead read = readAll(*late, "big");
+    EXPECT_EQ(read.accepted, 1);
+    EXPECT_LT(read.slices, 128);
+    EXPECT_EQ(read.afterFinal, 0);
+    ASSERT_TRUE(read.final);
+    const auto* error = std::get_if<protocol::ErrorReply>(&*read.final->message);
+    ASSERT_NE(error, nullptr) << protocol::messageType(*read.final->message);
+    EXPECT_EQ(error->error.code, ErrorCode::Cancelled);
+    EXPECT_NE(error->error.message.find("reply queue was full"), std::string::npos)
+        << error->error.message;
+    EXPECT_NE(error->error.message.find(std::to_string(read.slices) + " of 128"),
+              std::string::npos)
+        << error->error.message;
+  }
+  EXPECT_NO_THROW(as<protocol::PongReply>(client.call("alive", protocol::PingRequest{})));
+}
+
+// Before: ZMTP heartbeats (5 s timeout, 10 s TTL) dropped a live client whose libzmq stopped
+// reading, and its replies with it. A stream that fits the buffers must arrive whole however
+// late the client reads.
+TEST(Delivery, LateReaderGetsEverything) {
+  Daemon daemon{{.tcp = true}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  StuckClient late(daemon.endpoint());
+  late.send("late", tinyRender("cube", 16));
+  std::this_thread::sleep_for(7s);
+  const LateRead read = readAll(late, "late");
+  EXPECT_EQ(read.accepted, 1);
+  EXPECT_EQ(read.slices, 16);
+  ASSERT_TRUE(read.final);
+  EXPECT_NO_THROW(as<protocol::DoneReply>(*read.final));
+  EXPECT_EQ(read.afterFinal, 0);
+}
+
+double secondsFor2000Pings(Client& client, int inFlight, const std::string& prefix) {
+  const auto start = Clock::now();
+  int sent = 0, received = 0;
+  while (received < 2000) {
+    while (sent < 2000 && sent - received < inFlight)
+      client.send(prefix + std::to_string(sent++), protocol::PingRequest{});
+    as<protocol::PongReply>(client.receive(5s));
+    ++received;
+  }
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// Before: 120 ms with 32 in flight, 5.7 s with 64 (the Outbox's retry backoff kept doubling
+// while replies flowed).
+TEST(Delivery, ManyPingsInFlightKeepTheirThroughput) {
+  Daemon daemon;
+  Client client(daemon.endpoint());
+  const double t32 = secondsFor2000Pings(client, 32, "a");
+  const double t64 = secondsFor2000Pings(client, 64, "b");
+  const double t256 = secondsFor2000Pings(client, 256, "c");
+  // 3x plus a margin for a loaded 2-core machine; the cliff was 48x.
+  EXPECT_LT(t64, 3 * t32 + 0.2) << t32 << " s vs " << t64 << " s";
+  EXPECT_LT(t256, 3 * t32 + 0.2) << t32 << " s vs " << t256 << " s";
+}
+
+// A client that sends and never reads is told BUSY past 1000 unread replies instead of growing
+// the daemon's memory; it still gets a reply for every request once it reads.
+TEST(Delivery, AFloodWithoutReadingIsAnsweredBusy) {
+  Daemon daemon;
+  StuckClient greedy(daemon.endpoint());
+  for (int i = 0; i < 3000; ++i) greedy.send("p" + std::to_string(i), protocol::PingRequest{});
+  std::this_thread::sleep_for(500ms);
+  int pongs = 0, busy = 0;
+  while (pongs + busy < 3000) {
+    std::optional<protocol::DecodedReply> reply = greedy.receive(5s);
+    ASSERT_TRUE(reply) << pongs << " pongs, " << busy << " busy";
+    if (std::holds_alternative<protocol::PongReply>(*reply->message)) ++pongs;
+    if (const auto* error = std::get_if<protocol::ErrorReply>(&*reply->message)) {
+      EXPECT_EQ(error->error.code, ErrorCode::Busy) << error->error.message;
+      ++busy;
+    }
+  }
+  EXPECT_GT(busy, 0);
+  EXPECT_GE(pongs, 1000);
+}
+
+}  // namespace
+}  // namespace epivol::e2e
