@@ -42,6 +42,7 @@ struct RenderArgs {
   std::string quilt, viewsOut, report;
   std::string reference, errorMaps;
   int frames = 1;
+  std::uint64_t memoryBudget = 8ull << 30;
   bool quiet = false;
 };
 
@@ -101,6 +102,16 @@ int runRender(const RenderArgs& a) {
   }
 
   Renderer renderer;
+  // Checked before anything is allocated for the frame: the context's limits (the renderer's
+  // cost model throws TooLarge naming the limit), then the memory the frame and its readback
+  // need; with llvmpipe both live in host memory.
+  const FrameCost cost = estimateFrame(renderer.limits(), opt, n,
+                                       quiltPath.empty() ? std::nullopt
+                                                         : std::optional<QuiltLayout>(layout));
+  if (cost.gpuBytes + cost.hostBytes > a.memoryBudget)
+    throw Error("render memory too large: needed " + std::to_string(cost.gpuBytes + cost.hostBytes) +
+                    " bytes, limit " + std::to_string(a.memoryBudget) + " bytes (--memory-budget)",
+                ErrorKind::TooLarge);
   const auto sceneId = renderer.makeResident(scene);
   const SceneStats sstats = renderer.sceneStats(sceneId);
   const double setupMs =
@@ -276,6 +287,10 @@ int main(int argc, char** argv) {
                      "Also render with this brute-force pipeline (deferred or multiview) and report "
                      "PSNR, SSIM, PSNR-HVS-M and MSE per view against it");
   render->add_option("--error-maps", ra.errorMaps, "With --reference: write |test - reference| x4 per view here");
+  render->add_option("--memory-budget", ra.memoryBudget,
+                     "Bytes the frame and its readback may need (GPU + host); larger renders are "
+                     "refused before they start (default 8GiB)")
+      ->transform(CLI::AsSizeValue(false));
   render->add_flag("--quiet", ra.quiet, "Print only the timing line");
 
   std::string infoScene = "builtin:atrium";

@@ -14,14 +14,24 @@ namespace fs = std::filesystem;
 using protocol::ErrorCode;
 using protocol::LoadSceneRequest;
 
-// Every loader failure is the scene's fault here: the source itself was checked already.
+// Every loader failure is the scene's fault here: the source itself was checked already. The
+// loader names files by absolute path; the client only knows paths under the scene root, and
+// has no business learning where that root is, so the root is cut from the message.
 template <class Load>
-std::function<SceneData()> badRequestOnError(Load load) {
-  return [load = std::move(load)] {
+std::function<SceneData()> badRequestOnError(Load load, std::string root = {}) {
+  return [load = std::move(load), root = std::move(root)] {
     try {
       return load();
     } catch (const Error& e) {
-      throw RequestError(ErrorCode::BadRequest, e.what());
+      std::string message = e.what();
+      if (!root.empty()) {
+        const std::string prefix = root.back() == '/' ? root : root + "/";
+        for (std::size_t at; (at = message.find(prefix)) != std::string::npos;)
+          message.erase(at, prefix.size());
+        for (std::size_t at; (at = message.find(root)) != std::string::npos;)
+          message.replace(at, root.size(), "<scene root>");
+      }
+      throw RequestError(ErrorCode::BadRequest, message);
     }
   };
 }
@@ -61,7 +71,8 @@ SceneSource resolveSceneSource(const LoadSceneRequest& request,
     }
     fs::path path = resolveUnderRoot(*sceneRoot, file->path);
     std::string key = "path:" + path.string();
-    return {std::move(key), badRequestOnError([path = std::move(path)] { return loadGltf(path); })};
+    return {std::move(key), badRequestOnError([path = std::move(path)] { return loadGltf(path); },
+                                              sceneRoot->string())};
   }
   if (const auto* builtin = std::get_if<LoadSceneRequest::Builtin>(&request.source)) {
     const auto names = builtinSceneNames();

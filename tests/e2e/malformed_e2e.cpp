@@ -46,6 +46,9 @@ class Malformed : public ::testing::Test {
     const protocol::ErrorInfo& error = errorOf(reply);
     EXPECT_EQ(error.code, code) << error.message;
     EXPECT_NE(error.message.find(mentions), std::string::npos) << error.message;
+    // Paths are the client's, relative to the scene root; where the root is stays private.
+    EXPECT_EQ(error.message.find(fs::canonical(daemon.sceneRoot()).string()), std::string::npos)
+        << error.message;
     EXPECT_NO_THROW(as<protocol::PongReply>(client.call("alive", protocol::PingRequest{})));
   }
 

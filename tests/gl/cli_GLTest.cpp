@@ -126,6 +126,31 @@ TEST(Cli, BadArgumentsAreNamed) {
   fs::remove_all(dir);
 }
 
+// Frames beyond the context's limits or the memory budget are refused before anything is
+// allocated, with the limit named; 8 views of 4096 x 4096 (a 2 GiB float quilt, inside the
+// daemon's default limits) used to crash in Mesa's memcpy. Rendering it takes about a minute
+// on llvmpipe here, so the test refuses it with a small --memory-budget instead.
+TEST(Cli, OversizeFramesAreRefusedNotCrashed) {
+  const fs::path dir = tempDir("oversize");
+  const std::pair<const char*, const char*> cases[] = {
+      {"render --scene builtin:cube --pipeline multiview --views 8 --size 4096x4096 "
+       "--memory-budget 1GiB",
+       "--memory-budget"},
+      {"render --scene builtin:cube --pipeline multiview --views 64 --size 4096x4096",
+       "render memory too large"},
+      {"render --scene builtin:cube --pipeline dual --views 8 --size 4096x4096",
+       "GL_MAX_ARRAY_TEXTURE_LAYERS"},
+      {"render --scene builtin:cube --pipeline deferred --views 2 --size 32768x2",
+       "GL_MAX_TEXTURE_SIZE"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const Result r = run(args, dir);
+    EXPECT_EQ(r.code, 1) << args << ": " << r.output;
+    EXPECT_NE(r.output.find(needle), std::string::npos) << args << ": " << r.output;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Cli, BenchWritesCsvJsonAndSvg) {
   const fs::path dir = tempDir("bench");
   const Result r = run("bench --scenes builtin:cube@0 --views 2 4 --sizes 32x24 --frames 1 "

@@ -1,0 +1,67 @@
+// Requests inside the protocol's limits that the renderer cannot do, or the memory budgets do
+// not allow, are refused before `accepted` with TOO_LARGE or BAD_REQUEST naming the limit,
+// never INTERNAL after it (before: INTERNAL after `accepted`, and 8 views of 4096 x 4096 crashed
+// the daemon in Mesa's memcpy).
+#include <gtest/gtest.h>
+
+#include "DaemonFixture.h"
+
+namespace epivol::e2e {
+namespace {
+
+struct Case {
+  const char* what;
+  protocol::RenderRequest request;
+  const char* mentions;
+};
+
+protocol::RenderRequest sized(protocol::Pipeline pipeline, int w, int h, int views,
+                              protocol::OutputKind kind = protocol::OutputKind::Slices) {
+  protocol::RenderRequest request = tinyRender("cube", views, kind);
+  request.pipeline = pipeline;
+  request.width = w;
+  request.height = h;
+  return request;
+}
+
+TEST(Limits, RendererLimitsAreRefusedBeforeAccepted) {
+  // 1 GiB of host memory for a render: 8 views of 4096 x 4096 as a quilt need about 3.5 GiB
+  // (a 2 GiB float quilt, its 8-bit copy and the frames); rendering one takes about a minute on
+  // llvmpipe, so the over-2-GiB case is checked as a clean refusal here (see the README).
+  Daemon daemon{{.args = {"--host-budget", "1GiB"}}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  protocol::RenderRequest hugeGrid = sized(protocol::Pipeline::Multiview, 64, 48, 8,
+                                           protocol::OutputKind::Quilt);
+  hugeGrid.output.grid = protocol::Grid{100000, 1};
+  const Case cases[] = {
+      {"a view wider than GL_MAX_TEXTURE_SIZE",
+       sized(protocol::Pipeline::Deferred, 16777216, 1, 1), "GL_MAX_TEXTURE_SIZE"},
+      {"an epipolar volume with more rows than array layers",
+       sized(protocol::Pipeline::Dual, 4096, 4096, 8), "GL_MAX_ARRAY_TEXTURE_LAYERS"},
+      {"a 100000 x 1 quilt grid", hugeGrid, "render host memory too large"},
+      {"a 2 GiB quilt over --host-budget",
+       sized(protocol::Pipeline::Multiview, 4096, 4096, 8, protocol::OutputKind::Quilt),
+       "limit 1073741824 bytes"},
+      {"64 views of 4096 x 4096 over --gpu-budget",
+       sized(protocol::Pipeline::Multiview, 4096, 4096, 64), "render GPU memory too large"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    client.send("big", c.request);
+    const protocol::DecodedReply reply = client.receive();
+    EXPECT_EQ(reply.id, "big");
+    const protocol::ErrorInfo& error = errorOf(reply);  // the first reply: no `accepted`
+    EXPECT_EQ(error.code, ErrorCode::TooLarge) << error.message;
+    EXPECT_NE(error.message.find(c.mentions), std::string::npos) << error.message;
+  }
+  const auto stats = as<protocol::StatsReply>(client.call("stats", protocol::StatsRequest{}));
+  EXPECT_EQ(stats.errors, 5u);
+  EXPECT_EQ(daemon.log().find("INTERNAL"), std::string::npos) << daemon.log();
+  // Still serving.
+  client.send("small", tinyRender("cube", 2));
+  EXPECT_EQ(collectRender(client, "small").error(), nullptr);
+}
+
+}  // namespace
+}  // namespace epivol::e2e
