@@ -1,6 +1,7 @@
 #include "Config.h"
 
 #include <arpa/inet.h>
+#include <sys/stat.h>
 #include <zmq.h>
 
 #include <CLI/CLI.hpp>
@@ -26,12 +27,28 @@ protocol::CurveKeyPair loadServerKeys(const std::string& path) {
   if (zmq_curve_public(derived, keys.secretKey.c_str()) != 0 || keys.publicKey != derived) {
     throw std::invalid_argument(path + ": public-key does not belong to secret-key");
   }
+  // Anybody who can read the secret can impersonate the server (ssh refuses such keys too).
+  struct stat info {};
+  if (stat(path.c_str(), &info) == 0 && (info.st_mode & 077) != 0) {
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(info.st_mode & 07777));
+    throw std::invalid_argument(path + ": the secret key is readable by other users (mode " +
+                                mode + "); chmod 600 it");
+  }
   return keys;
 }
 
 void finishConfig(Config& config, const std::string& sceneRoot, const std::string& curveSecret,
                   const std::string& allowFile, bool insecure, double shutdownSeconds) {
   if (!sceneRoot.empty()) config.sceneRoot = std::filesystem::canonical(sceneRoot);
+  // libzmq binds a tcp:// host by interface name or address, so "localhost" failed with "No
+  // such device"; it is the loopback address the README promises.
+  for (std::string& endpoint : config.endpoints) {
+    constexpr std::string_view kLocalhost = "tcp://localhost:";
+    if (endpoint.starts_with(kLocalhost)) {
+      endpoint = "tcp://127.0.0.1:" + endpoint.substr(kLocalhost.size());
+    }
+  }
   const std::uint64_t maxViews = std::numeric_limits<std::int32_t>::max();
   if (config.limits.maxViews < 1 || config.limits.maxViews > maxViews) {
     throw std::invalid_argument("--max-views must be in 1.." + std::to_string(maxViews));

@@ -73,6 +73,14 @@ TEST(Lifecycle, NonLoopbackBindNeedsCurveOrInsecure) {
   EXPECT_NO_THROW(as<protocol::PongReply>(client.call("p", protocol::PingRequest{})));
 }
 
+// The README allows --bind tcp://localhost:PORT; before, libzmq read "localhost" as an
+// interface name and the daemon exited with "No such device".
+TEST(Lifecycle, BindsLocalhostByName) {
+  Daemon daemon{{.tcp = true, .tcpBindHost = "localhost"}};
+  Client client(daemon.endpoint());
+  EXPECT_NO_THROW(as<protocol::PongReply>(client.call("p", protocol::PingRequest{})));
+}
+
 TEST(Lifecycle, ServesLoopbackTcp) {
   Daemon daemon{{.tcp = true}};
   const CommandResult ping = daemon.client({"ping"});

@@ -142,6 +142,10 @@ TEST_F(Curve, BadKeyFilesStopTheDaemonAtStartup) {
   // A .key whose public key belongs to another secret.
   writeText(dir.path() / "mixed.key",
             protocol::formatKeyPairFile({client.pair.publicKey, server.pair.secretKey}));
+  // A good key pair that other users can read (before: accepted silently).
+  fs::copy_file(server.key, dir.path() / "open.key");
+  fs::permissions(dir.path() / "open.key", fs::perms::owner_read | fs::perms::owner_write |
+                                               fs::perms::group_read | fs::perms::others_read);
   const std::string daemonBin = (binDir() / "epivold").string();
   const std::string bind = "ipc://" + (dir.path() / "s").string();
   const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
@@ -154,6 +158,8 @@ TEST_F(Curve, BadKeyFilesStopTheDaemonAtStartup) {
       {{"--curve-secret", server.key.string(), "--allow", server.key.string()},
        "expected a 40-character Z85 CURVE key"},
       {{"--curve-secret", server.key.string()}, "go together"},
+      {{"--curve-secret", (dir.path() / "open.key").string(), "--allow", allowFile.string()},
+       "readable by other users (mode 0644)"},
   };
   for (const auto& [args, mentions] : cases) {
     std::vector<std::string> argv = {daemonBin, "--bind", bind};
