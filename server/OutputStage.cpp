@@ -104,9 +104,12 @@ void OutputStage::run() {
       channel.send(item.peer, item.kind, std::move(item.frames));
       continue;
     }
-    channel.send(item.peer, item.kind, std::move(item.frames));
-    // From here the client may reuse the id: the final reply is on its way, in order.
+    // Released before the send: a client may reuse the id as soon as it reads the final reply,
+    // and its next request can reach the I/O thread before this thread runs again (seen under
+    // load as a spurious DUPLICATE_ID). Only a client that reuses an id before its final reply
+    // arrived could slip in between, and such a client breaks the protocol anyway.
     queue_.releaseId(item.peer, item.id);
+    channel.send(item.peer, item.kind, std::move(item.frames));
     logRequest(item.type, item.id, item.peer, item.received, item.error ? &*item.error : nullptr,
                item.detail);
   }

@@ -521,6 +521,10 @@ TEST(SceneData, LoadSceneSpecDispatches) {
 const std::map<std::string, std::string> kMalformed{
     {"accessor_out_of_range.gltf", "exceeds bufferView"},
     {"accessor_overflow.gltf", "overflow"},
+    {"asset_version_3.gltf", "asset.version \"3.0\" is not glTF 2.x"},
+    {"misaligned_accessor.gltf", "misaligned"},
+    {"negative_byte_offset.gltf", "accessors[0].byteOffset must not be negative, got -4"},
+    {"negative_indices.gltf", "meshes[0].primitives[0].indices must not be negative, got -1"},
     {"attribute_count_mismatch.gltf", "mismatch"},
     {"bad_accessor_type.gltf", "wrong type"},
     {"bad_alpha_mode.gltf", "alphaMode"},

@@ -10,8 +10,12 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <functional>
 #include <optional>
+#include <set>
 #include <string_view>
+
+#include <nlohmann/json.hpp>
 
 #include <stb_image.h>
 #include <tiny_gltf.h>
@@ -427,6 +431,14 @@ class Loader {
       fail_(who + " elements (" + std::to_string(elementSize) + " bytes) overlap: byteStride " +
             std::to_string(stride));
     }
+    // glTF 2.0 3.6.2.4: offsets and strides are multiples of the component size.
+    const std::uint64_t component = componentSize(a.componentType);
+    if ((std::uint64_t(a.byteOffset) + bv.byteOffset) % component != 0 || stride % component != 0) {
+      fail_(who + " is misaligned: byteOffset " + std::to_string(a.byteOffset) +
+            " in bufferView " + std::to_string(a.bufferView) + " (at " +
+            std::to_string(bv.byteOffset) + "), stride " + std::to_string(stride) +
+            ", not multiples of its " + std::to_string(component) + "-byte components");
+    }
     std::uint64_t end = 0;
     if (a.count > 0) {
       std::uint64_t span;
@@ -770,6 +782,39 @@ std::string oneLine(const std::string& text) {
   return out;
 }
 
+// What tinygltf reads without a word: a negative index or offset (an index of -1 means "none"
+// to it, an offset of -4 wraps or reads as 0) and a major version other than 2.
+void checkRawJson(std::string_view text, const FileErrors& fail) {
+  const nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) return;  // tinygltf names the parse error
+  if (const auto asset = doc.find("asset"); asset != doc.end() && asset->is_object()) {
+    if (const auto version = asset->find("version");
+        version != asset->end() && version->is_string()) {
+      const std::string v = version->get<std::string>();
+      if (!v.starts_with("2.")) fail("asset.version \"" + v + "\" is not glTF 2.x");
+    }
+  }
+  static const std::set<std::string_view> kNonNegative{
+      "byteOffset", "byteLength", "byteStride", "count",  "indices", "material",
+      "bufferView", "buffer",     "mesh",       "source", "sampler", "index",
+      "scene",      "texCoord",   "camera",     "skin"};
+  std::function<void(const nlohmann::json&, const std::string&)> walk =
+      [&](const nlohmann::json& node, const std::string& path) {
+        if (node.is_object()) {
+          for (const auto& [key, value] : node.items()) {
+            const std::string at = path.empty() ? key : path + "." + key;
+            if (kNonNegative.count(key) && value.is_number() && value.get<double>() < 0)
+              fail(at + " must not be negative, got " + value.dump());
+            walk(value, at);
+          }
+        } else if (node.is_array()) {
+          for (std::size_t i = 0; i < node.size(); ++i)
+            walk(node[i], path + "[" + std::to_string(i) + "]");
+        }
+      };
+  walk(doc, "");
+}
+
 SceneData parse(std::span<const std::uint8_t> bytes, const FileErrors& fail,
                 const std::filesystem::path& baseDir) {
   if (bytes.empty()) fail("empty file");
@@ -777,6 +822,12 @@ SceneData parse(std::span<const std::uint8_t> bytes, const FileErrors& fail,
   const bool glb = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
   if (!glb && fail.file().ends_with(".glb")) fail("not a GLB file: bad magic (expected 'glTF')");
   if (glb) checkGlbLayout(bytes, fail);
+  if (glb) {
+    const std::uint32_t jsonLength = readU32(bytes, 12);  // checkGlbLayout checked the chunk
+    checkRawJson({reinterpret_cast<const char*>(bytes.data()) + 20, jsonLength}, fail);
+  } else {
+    checkRawJson({reinterpret_cast<const char*>(bytes.data()), bytes.size()}, fail);
+  }
 
   FileAccess access{baseDir.empty() ? std::string() : baseDir.string()};
   EncodedImages images;
