@@ -392,6 +392,7 @@ class Daemon {
     std::string ipcPath;                    // instead of one in the temporary folder
     bool waitReady = true;
     const ClientKeys* keys = nullptr;  // for the readiness ping when CURVE is on
+    std::vector<std::string> environment;  // "NAME=value" added to the daemon's environment
   };
 
   Daemon() : Daemon(Options{}) {}
@@ -415,7 +416,7 @@ class Daemon {
                                      "--log-level",
                                      options.logLevel};
     argv.insert(argv.end(), options.args.begin(), options.args.end());
-    process_.emplace(argv, logPath());
+    process_.emplace(argv, logPath(), options.environment);
     if (options.waitReady) waitReady(options.keys);
   }
 

@@ -4,6 +4,8 @@
 // the daemon in Mesa's memcpy).
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "DaemonFixture.h"
 
 namespace epivol::e2e {
@@ -61,6 +63,52 @@ TEST(Limits, RendererLimitsAreRefusedBeforeAccepted) {
   // Still serving.
   client.send("small", tinyRender("cube", 2));
   EXPECT_EQ(collectRender(client, "small").error(), nullptr);
+}
+
+}  // namespace
+}  // namespace epivol::e2e
+
+namespace epivol::e2e {
+namespace {
+
+std::uint64_t rssBytes(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.starts_with("VmRSS:")) return std::stoull(line.substr(6)) * 1024;
+  throw std::runtime_error("no VmRSS for pid " + std::to_string(pid));
+}
+
+// After a large render the daemon frees the frame's buffers (volume, pipeline targets, readback
+// target) and trims the heap, so it returns near its footprint after a small render of the same
+// pipeline. Before: RSS stayed at 3.3 GiB after 4096^2 x 8 until another size was rendered.
+// llvmpipe's rasterizer threads keep deleted textures' memory until later frames (measured;
+// server/README.md, Memory), so this runs llvmpipe without them: it checks what the daemon
+// frees, not the driver's caching. 8 views of 1536 x 1536 need about 290 MiB (over the 256 MiB
+// past which a frame is freed).
+TEST(Memory, FootprintReturnsAfterALargeRender) {
+  Daemon daemon{{.environment = {"LP_NUM_THREADS=0"}}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  protocol::RenderRequest request = tinyRender("cube", 8);
+  request.pipeline = protocol::Pipeline::Deferred;
+  client.send("warm", request);
+  ASSERT_EQ(collectRender(client, "warm").error(), nullptr);
+  const std::uint64_t idle = rssBytes(daemon.process().pid());
+  request.width = request.height = 1536;
+  client.send("big", request);
+  const RenderResult big = collectRender(client, "big", 120s);
+  ASSERT_EQ(big.error(), nullptr) << big.error()->message;
+  ASSERT_EQ(big.slices.size(), 8u);
+  // The encoder may still hold the last image for a moment after `done`.
+  std::uint64_t after = 0;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    after = rssBytes(daemon.process().pid());
+    if (after < idle * 3 / 2) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_LT(after, idle * 3 / 2) << "idle " << (idle >> 20) << " MiB, after " << (after >> 20)
+                                 << " MiB";
 }
 
 }  // namespace
