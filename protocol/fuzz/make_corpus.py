@@ -112,6 +112,9 @@ SEEDS = {
                       "message": "cancelled by c1", "retryable": False}),
     "rep_error_null_id": msg({"type": "error", "id": None, "code": "BAD_REQUEST",
                               "message": "header is not valid JSON", "retryable": False}),
+    "rep_error_duplicate_id": msg({"type": "error", "id": None, "code": "DUPLICATE_ID",
+                                   "message": "id in use", "retryable": False,
+                                   "duplicate_id": "r1"}),
     # Replies, malformed.
     "bad_rep_rgba8_size": msg({"type": "slice", "id": "r1", "view": 0, "width": 2, "height": 2,
                                "format": "rgba8"}, b"short"),

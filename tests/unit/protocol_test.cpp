@@ -228,6 +228,22 @@ TEST(ProtocolRoundTrip, ErrorWithNullIdForUnparsedHeader) {
   EXPECT_EQ(*decoded.message, Reply(ErrorReply{bad.error}));
 }
 
+// DUPLICATE_ID travels without an id and names the offending one in duplicate_id.
+TEST(ProtocolRoundTrip, DuplicateIdErrorHasNoIdAndNamesTheId) {
+  ErrorInfo error = makeError(ErrorCode::DuplicateId, "id \"7\" is in use");
+  error.duplicateId = "7";
+  const Frames frames = encodeError(std::nullopt, error);
+  EXPECT_TRUE(headerOf(frames)["id"].is_null());
+  EXPECT_EQ(headerOf(frames)["code"], "DUPLICATE_ID");
+  EXPECT_EQ(headerOf(frames)["duplicate_id"], "7");
+  const DecodedReply decoded = decodeReply(frames);
+  ASSERT_TRUE(decoded.ok()) << decoded.error.message;
+  EXPECT_FALSE(decoded.id);
+  EXPECT_EQ(*decoded.message, Reply(ErrorReply{error}));
+  // Other errors carry no such field.
+  EXPECT_FALSE(headerOf(encodeError("1", makeError(ErrorCode::Busy, "x"))).contains("duplicate_id"));
+}
+
 TEST(ProtocolRoundTrip, WireNamesOfEnums) {
   for (auto p : {Pipeline::Deferred, Pipeline::Multiview, Pipeline::Center, Pipeline::Dual}) {
     EXPECT_EQ(parsePipeline(wireName(p)), p);
