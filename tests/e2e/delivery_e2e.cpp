@@ -130,6 +130,46 @@ TEST(Delivery, LateReaderGetsEverything) {
   EXPECT_EQ(read.afterFinal, 0);
 }
 
+// A client that reads, but slowly (one message per 30 ms, its socket buffers tiny), gets its
+// whole stream, in order, when its unread replies fit its window, and another client's render
+// queued behind it is done before the slow client has finished reading (it waits for the
+// stream's frame, not for its reader).
+TEST(Delivery, SlowReaderGetsEverythingAndDelaysNobody) {
+  Daemon daemon{{.tcp = true}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  StuckClient slow(daemon.endpoint());
+  protocol::RenderRequest stream = tinyRender("cube", 80);  // 80 x 940 KB raw slices
+  stream.pipeline = protocol::Pipeline::Multiview;
+  stream.width = 420;
+  stream.height = 560;
+  slow.send("stream", stream);
+  std::this_thread::sleep_for(100ms);  // the stream is queued first
+  const auto start = Clock::now();
+  client.send("small", tinyRender("cube", 4));
+  const RenderResult small = collectRender(client, "small", 30s);
+  const auto waited = Clock::now() - start;
+  ASSERT_EQ(small.error(), nullptr) << small.error()->message;
+  int slices = 0;
+  std::optional<protocol::DecodedReply> final;
+  while (!final) {
+    std::optional<protocol::DecodedReply> reply = slow.receive(kReplyTimeout);
+    ASSERT_TRUE(reply) << "after " << slices << " slices";
+    ASSERT_EQ(reply->id, "stream");
+    if (const auto* slice = std::get_if<protocol::SliceReply>(&*reply->message)) {
+      EXPECT_EQ(slice->view, slices);
+      ++slices;
+    }
+    if (protocol::isFinal(*reply->message)) final = std::move(*reply);
+    std::this_thread::sleep_for(30ms);
+  }
+  const auto slowTook = Clock::now() - start;
+  EXPECT_EQ(slices, 80);
+  EXPECT_NO_THROW(as<protocol::DoneReply>(*final));
+  EXPECT_LT(waited, slowTook) << std::chrono::duration<double>(waited).count() << " s vs "
+                              << std::chrono::duration<double>(slowTook).count() << " s";
+}
+
 double secondsFor2000Pings(Client& client, int inFlight, const std::string& prefix) {
   const auto start = Clock::now();
   int sent = 0, received = 0;
