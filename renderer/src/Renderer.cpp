@@ -355,8 +355,14 @@ ImageF Renderer::readView(int view) {
 ImageF Renderer::readQuilt(const QuiltLayout& layout) {
   Impl& im = *impl_;
   if (!im.haveFrame) throw Error("no frame has been rendered yet");
-  estimateFrame(im.limits, RenderOptions{.width = im.volume.width(), .height = im.volume.height()},
-                im.volume.views(), layout, im.readbackPieceBytes);
+  // The quilt's own checks (tiles match the views, the grid holds them); the frame passed its
+  // checks when it was rendered, so the pipeline only has to have the volume's layout.
+  RenderOptions shape;
+  shape.pipeline = im.volume.layout() == ViewVolume::Layout::ByPlane ? Pipeline::Center
+                                                                      : Pipeline::Multiview;
+  shape.width = im.volume.width();
+  shape.height = im.volume.height();
+  estimateFrame(im.limits, shape, im.volume.views(), layout, im.readbackPieceBytes);
   ImageF img = im.blankImage(layout.width, layout.height);
   if (quiltInOnePass(im.limits, layout, im.readbackPieceBytes)) {
     im.extractInto(img, 0, 0, layout.width, layout.height, layout.cols, 0);
