@@ -77,7 +77,8 @@ TEST(ProtocolErrorTable, EveryCodeHasAUniqueNameThatParsesBack) {
   const std::vector<ErrorCode> all = {
       ErrorCode::BadRequest, ErrorCode::UnsupportedVersion, ErrorCode::NotFound,
       ErrorCode::Forbidden,  ErrorCode::TooLarge,           ErrorCode::Busy,
-      ErrorCode::Cancelled,  ErrorCode::ShuttingDown,       ErrorCode::Internal};
+      ErrorCode::Cancelled,  ErrorCode::ShuttingDown,       ErrorCode::Internal,
+      ErrorCode::DuplicateId};
   ASSERT_EQ(errorTable().size(), all.size());
   std::set<std::string_view> names;
   for (std::size_t i = 0; i < all.size(); ++i) {
@@ -225,6 +226,22 @@ TEST(ProtocolRoundTrip, ErrorWithNullIdForUnparsedHeader) {
   ASSERT_TRUE(decoded.ok()) << decoded.error.message;
   EXPECT_FALSE(decoded.id);
   EXPECT_EQ(*decoded.message, Reply(ErrorReply{bad.error}));
+}
+
+// DUPLICATE_ID travels without an id and names the offending one in duplicate_id.
+TEST(ProtocolRoundTrip, DuplicateIdErrorHasNoIdAndNamesTheId) {
+  ErrorInfo error = makeError(ErrorCode::DuplicateId, "id \"7\" is in use");
+  error.duplicateId = "7";
+  const Frames frames = encodeError(std::nullopt, error);
+  EXPECT_TRUE(headerOf(frames)["id"].is_null());
+  EXPECT_EQ(headerOf(frames)["code"], "DUPLICATE_ID");
+  EXPECT_EQ(headerOf(frames)["duplicate_id"], "7");
+  const DecodedReply decoded = decodeReply(frames);
+  ASSERT_TRUE(decoded.ok()) << decoded.error.message;
+  EXPECT_FALSE(decoded.id);
+  EXPECT_EQ(*decoded.message, Reply(ErrorReply{error}));
+  // Other errors carry no such field.
+  EXPECT_FALSE(headerOf(encodeError("1", makeError(ErrorCode::Busy, "x"))).contains("duplicate_id"));
 }
 
 TEST(ProtocolRoundTrip, WireNamesOfEnums) {

@@ -1,6 +1,7 @@
 #include "gl/Context.h"
 
 #include <cstdlib>
+#include <algorithm>
 #include <string>
 #include <vector>
 
@@ -153,6 +154,11 @@ Context::Context(bool debugOutput) {
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &caps_.maxArrayLayers);
   glGetIntegerv(GL_MAX_FRAMEBUFFER_LAYERS, &caps_.maxFramebufferLayers);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &caps_.maxTextureSize);
+  GLint64 ssbo = 0;
+  glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &ssbo);
+  caps_.maxStorageBlockBytes = static_cast<std::uint64_t>(std::max<GLint64>(ssbo, 0));
+  spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
+                caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,
                info_.version, info_.vendor);
 }

@@ -16,6 +16,7 @@ struct Capabilities {
   int maxArrayLayers = 0;
   int maxFramebufferLayers = 0;
   int maxTextureSize = 0;
+  std::uint64_t maxStorageBlockBytes = 0;
 };
 
 class Context {
