@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 
 namespace epivol {
 
@@ -71,6 +72,40 @@ struct ViewHint {
   glm::dvec3 target{0, 0, -1};
 };
 
+// The node hierarchy behind the instances, kept so animations can re-pose them. Nodes are in
+// depth-first order from the scene roots, so a parent always comes before its children.
+struct SceneNode {
+  int parent = -1;             // index into SceneData::nodes, -1 for a root
+  int gltfNode = -1;           // the node's index in the file (for messages)
+  bool hasMatrix = false;      // a node given by "matrix" is not animatable (glTF 2.0 spec)
+  glm::dmat4 matrix{1.0};      // used when hasMatrix
+  glm::dvec3 translation{0.0};
+  glm::dquat rotation{1.0, 0.0, 0.0, 0.0};  // unit, w first (glm order)
+  glm::dvec3 scale{1.0};
+  std::vector<int> instances;  // indices into SceneData::instances this node places
+  glm::dmat4 local() const;
+};
+
+enum class AnimationPath { Translation, Rotation, Scale };
+enum class AnimationInterpolation { Linear, Step, CubicSpline };
+
+// One glTF animation channel with its sampler: key times (seconds, strictly increasing) and
+// values (xyz, or the quaternion as x, y, z, w as in the file; CUBICSPLINE stores in-tangent,
+// value, out-tangent per key).
+struct AnimationChannel {
+  int node = 0;  // index into SceneData::nodes
+  AnimationPath path = AnimationPath::Translation;
+  AnimationInterpolation interpolation = AnimationInterpolation::Linear;
+  std::vector<double> times;
+  std::vector<glm::dvec4> values;
+};
+
+struct Animation {
+  std::string name;  // "" when the file gives none
+  std::vector<AnimationChannel> channels;
+  double start = 0, end = 0;  // first and last key time over all channels
+};
+
 struct SceneData {
   std::string name;
   std::optional<ViewHint> viewHint;  // set by procedural scenes; none for files
@@ -78,11 +113,22 @@ struct SceneData {
   std::vector<Instance> instances;
   std::vector<Material> materials;  // at least one (a default grey one when the file has none)
   std::vector<Texture> textures;
+  std::vector<SceneNode> nodes;        // glTF files only; empty for procedural scenes
+  std::vector<Animation> animations;   // glTF node animations (translation, rotation, scale)
 
   std::uint64_t triangleCount() const;  // over instances
   Bounds worldBounds() const;           // over instances, in double
   std::uint64_t estimatedGpuBytes() const;  // vertex + index + texture bytes once resident
 };
+
+// Every instance's world transform with `animation` evaluated at `seconds` (clamped to the
+// animation's key range; LINEAR lerps, rotations slerp, STEP holds, CUBICSPLINE is Hermite), in
+// the order of SceneData::instances. Nodes no channel targets keep their rest transform.
+std::vector<glm::dmat4> poseInstances(const SceneData& scene, const Animation& animation,
+                                      double seconds);
+// The animation called `name`, or the first one when `name` is empty; throws epivol::Error
+// listing the names the scene has.
+const Animation& findAnimation(const SceneData& scene, const std::string& name);
 
 // Loads a .gltf (with its external or data-URI buffers and images) or .glb file. Throws
 // epivol::Error naming the file and the problem for anything malformed: bad JSON or wrong JSON

@@ -2,8 +2,9 @@
 // hands back (indices, counts, byte ranges, numbers) is treated as untrusted and checked here
 // before use, with 64-bit arithmetic, so a malformed file fails with an epivol::Error that names
 // the file and the problem instead of crashing or reading out of bounds.
-// Not read: skins, morph targets, animations, cameras, sparse accessors (refused), texture
-// transforms, and every texture but base colour.
+// Node animations (translation, rotation, scale) are read and checked like geometry; posing
+// happens in Scene.cpp. Not read: skins, morph targets (weights channels are skipped), cameras,
+// sparse accessors (refused), texture transforms, and every texture but base colour.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -151,12 +152,14 @@ int componentSize(int componentType) {
 
 // Which component types an attribute may use (glTF 2.0 spec, "Meshes", without
 // KHR_mesh_quantization).
-enum class Semantic { Position, Normal, TexCoord, Index };
+enum class Semantic { Position, Normal, TexCoord, Index, AnimationInput, AnimationOutput };
 
 bool allowedComponent(Semantic s, int type, bool normalized) {
   switch (s) {
     case Semantic::Position:
     case Semantic::Normal:
+    case Semantic::AnimationInput:
+    case Semantic::AnimationOutput:  // normalized integer rotations are not supported
       return type == TINYGLTF_COMPONENT_TYPE_FLOAT;
     case Semantic::TexCoord:
       return type == TINYGLTF_COMPONENT_TYPE_FLOAT ||
@@ -226,6 +229,10 @@ const char* semanticName(Semantic s) {
       return "TEXCOORD_0";
     case Semantic::Index:
       return "indices";
+    case Semantic::AnimationInput:
+      return "sampler input";
+    case Semantic::AnimationOutput:
+      return "sampler output";
   }
   return "";
 }
@@ -249,6 +256,7 @@ class Loader {
     out_.name = std::filesystem::path(fail_.file()).stem().string();
     checkRequiredExtensions();
     flattenNodes();
+    readAnimations();
     if (out_.triangleCount() == 0) {
       fail_(
           "no triangles: the scene has no triangle primitives (only points or lines, or no "
@@ -309,13 +317,23 @@ class Loader {
             " is its own ancestor or descends from a cycle");
     }
 
-    std::vector<std::pair<int, glm::dmat4>> todo;
-    for (int root : sceneRoots(parent)) todo.emplace_back(root, glm::dmat4(1.0));
+    // (glTF node, parent's world, parent's index in out_.nodes)
+    struct Todo {
+      int index;
+      glm::dmat4 parentWorld;
+      int parentNode;
+    };
+    std::vector<Todo> todo;
+    for (int root : sceneRoots(parent)) todo.push_back({root, glm::dmat4(1.0), -1});
+    nodeIndex_.assign(n, -1);
     while (!todo.empty()) {
-      const auto [index, parentWorld] = todo.back();
+      const auto [index, parentWorld, parentNode] = todo.back();
       todo.pop_back();
       const tinygltf::Node& node = m_.nodes[index];
-      const glm::dmat4 world = parentWorld * localTransform(node, index);
+      SceneNode sn = localTransform(node, index);
+      sn.parent = parentNode;
+      sn.gltfNode = index;
+      const glm::dmat4 world = parentWorld * sn.local();
       for (int c = 0; c < 4; ++c) {
         for (int r = 0; r < 4; ++r) {
           if (!std::isfinite(world[c][r])) {
@@ -325,10 +343,14 @@ class Loader {
       }
       if (node.mesh != -1) {
         for (int prim : meshPrimitives(node.mesh, "node " + std::to_string(index))) {
+          sn.instances.push_back(static_cast<int>(out_.instances.size()));
           out_.instances.push_back({prim, world});
         }
       }
-      for (int child : node.children) todo.emplace_back(child, world);
+      const int self = static_cast<int>(out_.nodes.size());
+      nodeIndex_[index] = self;
+      out_.nodes.push_back(std::move(sn));
+      for (int child : node.children) todo.push_back({child, world, self});
     }
   }
 
@@ -356,7 +378,7 @@ class Loader {
     return roots;
   }
 
-  glm::dmat4 localTransform(const tinygltf::Node& node, int index) const {
+  SceneNode localTransform(const tinygltf::Node& node, int index) const {
     const std::string who = "node " + std::to_string(index);
     auto numbers = [&](const std::vector<double>& v, std::size_t want, const char* what) {
       if (!v.empty() && v.size() != want) {
@@ -368,21 +390,90 @@ class Loader {
       }
       return !v.empty();
     };
-    if (numbers(node.matrix, 16, "matrix")) return glm::make_mat4(node.matrix.data());
-    glm::dmat4 m(1.0);
-    if (numbers(node.translation, 3, "translation")) {
-      m = glm::translate(m, glm::make_vec3(node.translation.data()));
+    SceneNode sn;
+    if (numbers(node.matrix, 16, "matrix")) {
+      sn.hasMatrix = true;
+      sn.matrix = glm::make_mat4(node.matrix.data());
+      return sn;
     }
+    if (numbers(node.translation, 3, "translation")) sn.translation = glm::make_vec3(node.translation.data());
     if (numbers(node.rotation, 4, "rotation")) {
       const auto& q = node.rotation;  // glTF order is x, y, z, w
       const glm::dquat rotation(q[3], q[0], q[1], q[2]);
       const double length = glm::length(rotation);
       if (!(length > 1e-12) || !std::isfinite(length))
         fail_(who + " rotation quaternion has zero length");
-      m *= glm::mat4_cast(rotation / length);
+      sn.rotation = rotation / length;
     }
-    if (numbers(node.scale, 3, "scale")) m = glm::scale(m, glm::make_vec3(node.scale.data()));
-    return m;
+    if (numbers(node.scale, 3, "scale")) sn.scale = glm::make_vec3(node.scale.data());
+    return sn;
+  }
+
+  // --- animations -------------------------------------------------------------------------
+
+  // Channels that target nodes outside the default scene, or morph weights, are skipped: they
+  // cannot move anything we draw.
+  void readAnimations() {
+    for (std::size_t a = 0; a < m_.animations.size(); ++a) {
+      const tinygltf::Animation& ga = m_.animations[a];
+      const std::string who = "animation " + std::to_string(a);
+      Animation anim;
+      anim.name = ga.name;
+      bool first = true;
+      for (std::size_t c = 0; c < ga.channels.size(); ++c) {
+        const tinygltf::AnimationChannel& gc = ga.channels[c];
+        const std::string where = who + " channel " + std::to_string(c);
+        if (gc.target_path == "weights") continue;
+        AnimationChannel ch;
+        if (gc.target_path == "translation") ch.path = AnimationPath::Translation;
+        else if (gc.target_path == "rotation") ch.path = AnimationPath::Rotation;
+        else if (gc.target_path == "scale") ch.path = AnimationPath::Scale;
+        else fail_(where + " has an unknown target path '" + gc.target_path + "'");
+        checked(m_.nodes, gc.target_node, "node", where);
+        const int node = nodeIndex_[static_cast<std::size_t>(gc.target_node)];
+        if (node < 0) continue;
+        if (out_.nodes[node].hasMatrix)
+          fail_(where + " animates node " + std::to_string(gc.target_node) +
+                ", which has a matrix (the glTF spec forbids animating it)");
+        ch.node = node;
+        const tinygltf::AnimationSampler& gs = checked(ga.samplers, gc.sampler, "sampler", where);
+        if (gs.interpolation == "LINEAR" || gs.interpolation.empty())
+          ch.interpolation = AnimationInterpolation::Linear;
+        else if (gs.interpolation == "STEP") ch.interpolation = AnimationInterpolation::Step;
+        else if (gs.interpolation == "CUBICSPLINE") ch.interpolation = AnimationInterpolation::CubicSpline;
+        else fail_(where + " has an unknown interpolation '" + gs.interpolation + "'");
+
+        const AccessorView in = accessor(gs.input, Semantic::AnimationInput, TINYGLTF_TYPE_SCALAR, where);
+        const int components = ch.path == AnimationPath::Rotation ? 4 : 3;
+        const AccessorView out = accessor(gs.output, Semantic::AnimationOutput,
+                                          components == 4 ? TINYGLTF_TYPE_VEC4 : TINYGLTF_TYPE_VEC3, where);
+        if (in.count == 0) fail_(where + " sampler has no keys");
+        const std::size_t perKey = ch.interpolation == AnimationInterpolation::CubicSpline ? 3 : 1;
+        if (out.count != in.count * perKey)
+          fail_(where + " sampler has " + std::to_string(in.count) + " key times but " +
+                std::to_string(out.count) + " values (expected " + std::to_string(in.count * perKey) + ")");
+        for (std::size_t i = 0; i < in.count; ++i) {
+          const double t = in.component(i, 0);
+          if (!std::isfinite(t)) fail_(where + " key time " + std::to_string(i) + " is not finite");
+          if (!ch.times.empty() && !(t > ch.times.back()))
+            fail_(where + " key times are not strictly increasing at key " + std::to_string(i));
+          ch.times.push_back(t);
+        }
+        for (std::size_t i = 0; i < out.count; ++i) {
+          glm::dvec4 v(0.0);
+          for (int k = 0; k < components; ++k) {
+            v[k] = out.component(i, k);
+            if (!std::isfinite(v[k])) fail_(where + " value " + std::to_string(i) + " is not finite");
+          }
+          ch.values.push_back(v);
+        }
+        anim.start = first ? ch.times.front() : std::min(anim.start, ch.times.front());
+        anim.end = first ? ch.times.back() : std::max(anim.end, ch.times.back());
+        first = false;
+        anim.channels.push_back(std::move(ch));
+      }
+      if (!anim.channels.empty()) out_.animations.push_back(std::move(anim));
+    }
   }
 
   // --- meshes -----------------------------------------------------------------------------
@@ -747,6 +838,7 @@ class Loader {
   const EncodedImages& encodedImages_;
   SceneData out_;
   std::map<int, std::vector<int>> meshes_;  // glTF mesh -> out_.primitives
+  std::vector<int> nodeIndex_;  // glTF node -> index into out_.nodes, -1 when not in the scene
   std::map<int, int> materials_;            // glTF material -> out_.materials
   std::map<int, int> textures_;             // glTF image -> out_.textures
   int defaultMaterial_ = -1;
