@@ -41,6 +41,9 @@ struct Renderer::Impl {
   ProgramCache programs;
   std::unordered_map<SceneId, std::unique_ptr<ResidentScene>> scenes;
   SceneId nextId = 1;
+  // What pipelines see as the scene's identity: a new value whenever the scene is re-posed, so
+  // per-scene state carried between frames (the epipolar layer plan) never outlives a pose.
+  std::unordered_map<SceneId, std::uint64_t> stateKey;
   std::map<Pipeline, std::unique_ptr<PipelineImpl>> pipelines;
   ViewVolume volume;
   gl::StageTimer timer;
@@ -65,6 +68,11 @@ struct Renderer::Impl {
     return *slot;
   }
 
+  ResidentScene& scene(SceneId id) {
+    auto it = scenes.find(id);
+    if (it == scenes.end()) throw Error("no resident scene with id " + std::to_string(id));
+    return *it->second;
+  }
   const ResidentScene& scene(SceneId id) const {
     auto it = scenes.find(id);
     if (it == scenes.end()) throw Error("no resident scene with id " + std::to_string(id));
@@ -144,10 +152,19 @@ Renderer::SceneId Renderer::makeResident(const SceneData& scene) {
   auto resident = std::make_unique<ResidentScene>(scene);
   const SceneId id = impl_->nextId++;
   impl_->scenes.emplace(id, std::move(resident));
+  impl_->stateKey[id] = id;
   return id;
 }
 
-void Renderer::release(SceneId id) { impl_->scenes.erase(id); }
+void Renderer::setInstanceTransforms(SceneId id, std::span<const glm::dmat4> worlds) {
+  Impl& im = *impl_;
+  if (im.scene(id).setWorld(worlds)) im.stateKey[id] = im.nextId++;
+}
+
+void Renderer::release(SceneId id) {
+  impl_->scenes.erase(id);
+  impl_->stateKey.erase(id);
+}
 bool Renderer::isResident(SceneId id) const { return impl_->scenes.count(id) != 0; }
 SceneStats Renderer::sceneStats(SceneId id) const { return impl_->scene(id).stats(); }
 
@@ -173,7 +190,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   DepthConvention depth{caps.clipControl};
   if (depth.reversed) glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
   im.volume.ensure(pipeline.layout(), options.width, options.height, rail.views(), options.depth);
-  FrameInputs in{sceneId, scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
+  FrameInputs in{im.stateKey.at(sceneId), scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
                  stats.memoryBytes, stats.counters, im.emptyVao};
   im.timer.begin();
   pipeline.render(in);

@@ -1,6 +1,7 @@
 #include "ResidentScene.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <string>
 
@@ -79,7 +80,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     draws_.push_back({static_cast<GLsizei>(p.indices.size()), firstIndex[inst.primitive],
                       baseVertex[inst.primitive],
                       std::clamp(p.material, 0, static_cast<int>(materials_.size()) - 1),
-                      inst.world});
+                      inst.world, static_cast<int>(draws_.size())});
   }
   // Group draws by material so state changes stay few.
   std::stable_sort(draws_.begin(), draws_.end(),
@@ -91,6 +92,25 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
   stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes;
+}
+
+bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
+  if (worlds.size() != draws_.size())
+    throw Error("instance transforms: got " + std::to_string(worlds.size()) + " for a scene of " +
+                std::to_string(draws_.size()) + " instances");
+  for (const glm::dmat4& m : worlds)
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 4; ++r)
+        if (!std::isfinite(m[c][r])) throw Error("instance transforms: not finite (NaN/Inf)");
+  bool changed = false;
+  for (Draw& d : draws_) {
+    const glm::dmat4& m = worlds[static_cast<std::size_t>(d.instance)];
+    if (d.world != m) {
+      d.world = m;
+      changed = true;
+    }
+  }
+  return changed;
 }
 
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,

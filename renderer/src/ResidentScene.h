@@ -3,6 +3,7 @@
 // textures with mipmaps, and the draw list. World transforms stay in double on the CPU; each
 // frame turns them into camera-relative float model-view matrices.
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -19,6 +20,11 @@ class ResidentScene {
   explicit ResidentScene(const SceneData& scene);
 
   const SceneStats& stats() const { return stats_; }
+  int instances() const { return static_cast<int>(draws_.size()); }
+
+  // New world transforms, one per SceneData::instances entry in that order (an animation's
+  // pose). Returns whether any changed. Throws epivol::Error on a count mismatch or NaN/Inf.
+  bool setWorld(std::span<const glm::dmat4> worlds);
 
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
@@ -33,6 +39,7 @@ class ResidentScene {
     GLint baseVertex;
     int material;
     glm::dmat4 world;
+    int instance;  // index into SceneData::instances (draws are sorted by material)
   };
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -81,6 +82,11 @@ class Renderer {
   using SceneId = std::uint64_t;
   // Uploads the scene; it stays resident until release(). Throws epivol::Error when it cannot.
   SceneId makeResident(const SceneData& scene);
+  // Re-poses a resident scene: one world transform per SceneData::instances entry, in that
+  // order (see poseInstances). Nothing is uploaded again; state the pipelines carry between
+  // frames of an unchanged scene is dropped when a transform changes. Throws epivol::Error on a
+  // count mismatch or a non-finite matrix.
+  void setInstanceTransforms(SceneId id, std::span<const glm::dmat4> worlds);
   void release(SceneId id);
   bool isResident(SceneId id) const;
   SceneStats sceneStats(SceneId id) const;

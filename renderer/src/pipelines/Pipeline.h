@@ -33,7 +33,7 @@ struct Lighting {
 };
 
 struct FrameInputs {
-  std::uint64_t sceneId;  // unique for the renderer's lifetime (addresses are reused)
+  std::uint64_t sceneId;  // unique per scene and pose for the renderer's lifetime (addresses are reused)
   const ResidentScene& scene;
   const CameraRail& rail;
   const RenderOptions& options;
