@@ -4,8 +4,15 @@ add_library(epivol_cli_common STATIC common/CliOptions.cpp)
 target_include_directories(epivol_cli_common PUBLIC common)
 target_link_libraries(epivol_cli_common PUBLIC epivol_core epivol_scene CLI11::CLI11)
 
+# The offline CLI's sequence, assembly and render-farm logic (no GL, no sockets), a library so
+# unit tests reach it.
+add_library(epivol_offline STATIC offline/Sequence.cpp offline/Assemble.cpp offline/Farm.cpp)
+target_include_directories(epivol_offline PUBLIC offline)
+target_link_libraries(epivol_offline PUBLIC epivol_cli_common epivol_core epivol_scene
+                      nlohmann_json::nlohmann_json PRIVATE spdlog::spdlog)
+
 add_executable(epivol epivol_main.cpp)
-target_link_libraries(epivol PRIVATE epivol_cli_common epivol_renderer epivol_core epivol_scene
+target_link_libraries(epivol PRIVATE epivol_offline epivol_cli_common epivol_renderer epivol_core epivol_scene
                       nlohmann_json::nlohmann_json spdlog::spdlog)
 target_link_libraries(epivol PRIVATE epivol_bench)
 

@@ -14,9 +14,12 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include "Assemble.h"
 #include "Bench.h"
 #include "CliOptions.h"
 #include "Evaluation.h"
+#include "Farm.h"
+#include "Sequence.h"
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Metrics.h"
@@ -43,6 +46,7 @@ struct RenderArgs {
   std::string reference, errorMaps;
   int frames = 1;
   bool quiet = false;
+  seq::SequenceFlags seq;
 };
 
 // A one-line progress bar on stderr, only when stderr is a terminal.
@@ -66,6 +70,179 @@ class Progress {
   bool enabled_;
 };
 
+double msSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+
+// --view-range checked against the rail's N views; nullopt when not given.
+std::optional<seq::Range> viewRangeFor(const RenderArgs& a, int n) {
+  if (a.seq.viewRange.empty()) return std::nullopt;
+  const seq::Range r = seq::parseRange("--view-range", a.seq.viewRange);
+  if (r.last >= n)
+    throw Error("--view-range: '" + a.seq.viewRange + "' goes past the last view (" +
+                std::to_string(n - 1) + ") of the " + std::to_string(n) + "-view rail");
+  if (!a.quilt.empty())
+    throw Error("--view-range writes views, not a quilt: give --views-out DIR instead of --quilt "
+                "and join the folders with `epivol assemble`");
+  if (a.viewsOut.empty()) throw Error("--view-range needs --views-out DIR");
+  return r;
+}
+
+void removeStaleTemps(const fs::path& output) {
+  std::error_code ec;
+  const fs::path dir = output.parent_path().empty() ? fs::path(".") : output.parent_path();
+  if (!fs::is_directory(dir, ec)) return;
+  const std::string prefix = output.filename().string() + ".tmp-";
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.path().filename().string().starts_with(prefix)) fs::remove(e.path(), ec);
+}
+
+// Bounds of the scene over every frame of the whole sequence (not only --frame-range), so the
+// default rail and near/far are the same whichever process renders a frame. Posed frames use
+// the corners of each primitive's local box: cheap, and only a little loose.
+Bounds sequenceBounds(const SceneData& scene, const Animation* anim, const seq::Range& frames,
+                      double fps) {
+  Bounds b = scene.worldBounds();
+  if (!anim) return b;
+  for (int f = frames.first; f <= frames.last; ++f) {
+    const std::vector<glm::dmat4> worlds = poseInstances(scene, *anim, f / fps);
+    for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+      const Primitive& p = scene.primitives[static_cast<std::size_t>(scene.instances[i].primitive)];
+      for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 corner((c & 1) ? p.boundsMax.x : p.boundsMin.x,
+                                (c & 2) ? p.boundsMax.y : p.boundsMin.y,
+                                (c & 4) ? p.boundsMax.z : p.boundsMin.z);
+        b.extend(glm::dvec3(worlds[i] * glm::dvec4(corner, 1.0)));
+      }
+    }
+  }
+  return b;
+}
+
+// A camera path and/or a glTF animation, one frame after another with the scene resident the
+// whole time: per frame only the pose, the rail, the render and the writes.
+int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const seq::SequenceFlags& sf = a.seq;
+  if (a.frames != 1)
+    throw Error("--frames repeats one rail for timing; a sequence renders each frame once (leave --frames out)");
+  if (!a.reference.empty() || !a.errorMaps.empty())
+    throw Error("--reference and --error-maps compare single frames; leave them out of a sequence");
+  std::optional<seq::CameraPath> path;
+  if (!sf.sequence.empty()) path = seq::loadCameraPath(sf.sequence);
+  SceneData scene = loadSceneSpec(a.scene, a.detail);
+  const Animation* anim = sf.animated() ? &findAnimation(scene, sf.animation) : nullptr;
+  const seq::Range all = seq::sequenceFrames(path, anim, sf.fps);
+  seq::Range frames = all;
+  if (!sf.frameRange.empty()) {
+    frames = seq::parseRange("--frame-range", sf.frameRange);
+    if (!all.contains(frames.first) || !all.contains(frames.last))
+      throw Error("--frame-range: '" + sf.frameRange + "' is outside the sequence's frames " +
+                  std::to_string(all.first) + ":" + std::to_string(all.last));
+  }
+  const Bounds bounds = sequenceBounds(scene, anim, all, sf.fps);
+  const double aspect = static_cast<double>(size.x) / size.y;
+  const auto railAt = [&](int f) {
+    if (!path) return CameraRail(cli::railFromFlags(a.rail, bounds, aspect, scene.viewHint));
+    const seq::CameraPose pose = seq::poseAt(*path, f);
+    return CameraRail(cli::railAtPose(a.rail, bounds, aspect, pose.camera, pose.target, pose.focus, pose.baseline));
+  };
+  // Every frame's rail is checked before the first render, so a bad keyframe fails at once.
+  for (int f = frames.first; f <= frames.last; ++f) railAt(f);
+  const int n = railAt(frames.first).views();
+  const std::optional<seq::Range> viewRange = viewRangeFor(a, n);
+  const seq::Range views = viewRange.value_or(seq::Range{0, n - 1});
+
+  std::string quiltPath = a.quilt;
+  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = scene.name + ".png";
+  QuiltLayout layout;
+  if (!quiltPath.empty()) {
+    const QuiltGrid grid =
+        a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
+    layout = makeQuiltLayout(n, size.x, size.y, grid);
+    const auto ext = fs::path(quiltPath).extension().string();
+    if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
+    if (const auto dir = fs::path(quiltPath).parent_path(); !dir.empty()) fs::create_directories(dir);
+  }
+  const auto outputsOf = [&](int f) {
+    std::vector<fs::path> out;
+    if (!quiltPath.empty()) out.push_back(seq::numberedQuiltPath(quiltPath, f, layout));
+    if (!a.viewsOut.empty())
+      for (int v = views.first; v <= views.last; ++v) out.push_back(seq::viewPath(a.viewsOut, f, v));
+    return out;
+  };
+
+  Renderer renderer;
+  const auto sceneId = renderer.makeResident(scene);
+  const double setupMs = msSince(t0);
+  if (!a.quiet)
+    spdlog::info("{}: frames {}..{} of {}..{}{}, {} views of {}x{}, pipeline {}, on {}", scene.name,
+                 frames.first, frames.last, all.first, all.last,
+                 anim ? fmt::format(", animation '{}' at {} fps", anim->name, sf.fps) : "", n,
+                 size.x, size.y, a.pipeline, renderer.info().renderer);
+
+  seq::FrameProgress progress(frames.count(), !a.quiet);
+  std::vector<double> frameMs, renderMs, writeMs;
+  int skipped = 0;
+  for (int f = frames.first; f <= frames.last; ++f) {
+    const auto tf = std::chrono::steady_clock::now();
+    const std::vector<fs::path> outputs = outputsOf(f);
+    if (sf.resume && std::all_of(outputs.begin(), outputs.end(), seq::outputComplete)) {
+      ++skipped;
+      progress.step(f, false);
+      continue;
+    }
+    // A run killed mid-write leaves its temp file (writeFileAtomic's path.tmp-PID-N) behind.
+    if (sf.resume)
+      for (const fs::path& o : outputs) removeStaleTemps(o);
+    if (anim) renderer.setInstanceTransforms(sceneId, poseInstances(scene, *anim, f / sf.fps));
+    const FrameStats st = renderer.renderFrame(sceneId, railAt(f), opt);
+    const auto tw = std::chrono::steady_clock::now();
+    std::size_t next = 0;
+    if (!quiltPath.empty()) writeImage(outputs[next++], renderer.readQuilt(layout), a.depth);
+    if (!a.viewsOut.empty()) {
+      fs::create_directories(outputs[next].parent_path());
+      for (int v = views.first; v <= views.last; ++v) writeImage(outputs[next++], renderer.readView(v));
+    }
+    writeMs.push_back(msSince(tw));
+    renderMs.push_back(st.cpuMs);
+    frameMs.push_back(msSince(tf));
+    progress.step(f, true);
+  }
+  const double wallMs = msSince(t0);
+  const int rendered = static_cast<int>(frameMs.size());
+  const double frameMedian = rendered ? bench::median(frameMs) : 0.0;
+  // The sequence's overhead: wall time over rendered frames x one steady frame (render, read
+  // back, encode, write), all measured in this run; scene load, context and shader compilation
+  // are what makes it exceed 1.
+  const double overhead = rendered ? wallMs / (rendered * frameMedian) : 0.0;
+  std::printf("sequence: %d frames (%d rendered, %d skipped) in %.2f s; %.2f ms per frame (median; "
+              "render %.2f, write %.2f), %.3f frames/s; wall / (rendered x frame) = %.3f\n",
+              frames.count(), rendered, skipped, wallMs / 1000.0, frameMedian,
+              rendered ? bench::median(renderMs) : 0.0, rendered ? bench::median(writeMs) : 0.0,
+              progress.framesPerSecond(), overhead);
+  if (!a.report.empty()) {
+    json r;
+    r["scene"] = {{"name", scene.name}, {"spec", a.scene}};
+    r["views"] = n;
+    r["view_range"] = {views.first, views.last};
+    r["width"] = size.x;
+    r["height"] = size.y;
+    r["pipeline"] = a.pipeline;
+    r["gl_renderer"] = renderer.info().renderer;
+    r["frames"] = {{"first", frames.first}, {"last", frames.last}, {"rendered", rendered}, {"skipped", skipped}};
+    if (anim) r["animation"] = {{"name", anim->name}, {"fps", sf.fps}};
+    r["setup_ms"] = setupMs;
+    r["wall_ms"] = wallMs;
+    r["frame_ms"] = bench::statsJson(frameMs);
+    r["render_ms"] = bench::statsJson(renderMs);
+    r["write_ms"] = bench::statsJson(writeMs);
+    r["wall_over_frames"] = overhead;
+    writeFileAtomic(a.report, r.dump(2) + "\n");
+  }
+  return 0;
+}
+
 int runRender(const RenderArgs& a) {
   const glm::ivec2 size = cli::parseSize("--size", a.view.size);
   const auto pipeline = parsePipeline(a.pipeline);
@@ -82,12 +259,17 @@ int runRender(const RenderArgs& a) {
   opt.coalesce = cli::parseOnOff("--coalesce", a.coalesce);
   opt.depth = a.depth;
   opt.maxLayers = a.maxLayers;
+  if (a.seq.isSequence()) return runSequence(a, opt, size);
+  if (!a.seq.frameRange.empty()) throw Error("--frame-range needs --sequence or --animation");
+  if (a.seq.resume) throw Error("--resume needs --sequence or --animation");
 
   const auto tLoad = std::chrono::steady_clock::now();
   SceneData scene = loadSceneSpec(a.scene, a.detail);
   const double aspect = static_cast<double>(size.x) / size.y;
   const CameraRail rail(cli::railFromFlags(a.rail, scene.worldBounds(), aspect, scene.viewHint));
   const int n = rail.views();
+  const std::optional<seq::Range> viewRange = viewRangeFor(a, n);
+  const seq::Range written = viewRange.value_or(seq::Range{0, n - 1});
 
   std::string quiltPath = a.quilt;
   if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = scene.name + ".png";
@@ -137,14 +319,12 @@ int runRender(const RenderArgs& a) {
   }
   if (!a.viewsOut.empty()) {
     fs::create_directories(a.viewsOut);
-    Progress vp("writing", n, !a.quiet && n > 8);
-    for (int v = 0; v < n; ++v) {
-      char name[32];
-      std::snprintf(name, sizeof name, "view_%03d.png", v);
-      writeImage(fs::path(a.viewsOut) / name, renderer.readView(v));
-      vp.step(v + 1);
+    Progress vp("writing", written.count(), !a.quiet && written.count() > 8);
+    for (int v = written.first; v <= written.last; ++v) {
+      writeImage(seq::viewPath(a.viewsOut, std::nullopt, v), renderer.readView(v));
+      vp.step(v - written.first + 1);
     }
-    if (!a.quiet) spdlog::info("wrote {} views to {}", n, a.viewsOut);
+    if (!a.quiet) spdlog::info("wrote views {}..{} of {} to {}", written.first, written.last, n, a.viewsOut);
   }
 
   // The reference renders after every output of the pipeline under test has been read back.
@@ -277,6 +457,35 @@ int main(int argc, char** argv) {
                      "PSNR, SSIM, PSNR-HVS-M and MSE per view against it");
   render->add_option("--error-maps", ra.errorMaps, "With --reference: write |test - reference| x4 per view here");
   render->add_flag("--quiet", ra.quiet, "Print only the timing line");
+  seq::addSequenceFlags(*render, ra.seq);
+
+  assemble::Args aa;
+  auto* assembleCmd = app.add_subcommand(
+      "assemble", "Join folders of view_NNN.png/.exr (full-rail indices) into one quilt, checking none is missing or twice");
+  assembleCmd->add_option("dirs", aa.dirs, "Folders of view files")->required();
+  assembleCmd->add_option("--quilt", aa.quilt, "Quilt file (.png or .exr); _qs{C}x{R}a{aspect} is appended when absent")->required();
+  assembleCmd->add_option("--quilt-grid", aa.quiltGrid, "Quilt grid CxR (default from N)");
+  assembleCmd->add_option("--views", aa.views, "Expected view count N (default: highest index + 1)");
+  assembleCmd->add_option("--frame", aa.frame, "Number the quilt as this frame of a sequence (seq_0012_qs...)");
+  assembleCmd->add_flag("--depth", aa.depth, "EXR quilt: keep Z when every view has it");
+  assembleCmd->add_flag("--quiet", aa.quiet, "No summary line");
+
+  farm::SlurmArgs fa;
+  auto* farmCmd = app.add_subcommand("farm", "Write render-farm jobs for a render")->require_subcommand(1);
+  auto* slurm = farmCmd->add_subcommand(
+      "slurm", "Write a Slurm job array (each task a frame or view range, --resume) and a collect job, and print the sbatch lines");
+  slurm->add_option("--out", fa.out, "Job folder for render.sbatch, assemble.sbatch, submit.sh and logs/")->required();
+  slurm->add_option("--tasks", fa.tasks, "Array tasks (default 4)");
+  slurm->add_option("--split", fa.split, "frames (a sequence's frame ranges) or views (view ranges, then assemble) (default frames)");
+  slurm->add_option("--gpus", fa.gpus, "GPUs per task: --gres=gpu:N (default 0: none asked)");
+  slurm->add_option("--cpus-per-task", fa.cpusPerTask, "--cpus-per-task of each render task");
+  slurm->add_option("--partition", fa.partition, "Slurm partition");
+  slurm->add_option("--account", fa.account, "Slurm account");
+  slurm->add_option("--time", fa.time, "Time limit per task, e.g. 02:00:00");
+  slurm->add_option("--mem", fa.mem, "Memory per task, e.g. 16G");
+  slurm->add_option("--epivol", fa.epivol, "epivol binary on the nodes (default: this one)");
+  slurm->add_option("--name", fa.name, "Job name (default epivol)");
+  slurm->add_option("render_args", fa.renderArgs, "After --: the `epivol render` arguments");
 
   std::string infoScene = "builtin:atrium";
   int infoDetail = 1;
@@ -311,6 +520,14 @@ int main(int argc, char** argv) {
     spdlog::set_level(spdlog::level::from_str(logLevel));
     if (info->parsed()) return runInfo(infoScene, infoDetail);
     if (benchCmd->parsed()) return bench::runBench(ba);
+    if (assembleCmd->parsed()) {
+      assemble::run(aa);
+      return 0;
+    }
+    if (slurm->parsed()) {
+      for (const std::string& line : farm::writeSlurmJob(fa)) std::printf("%s\n", line.c_str());
+      return 0;
+    }
     return runRender(ra);  // no subcommand: render with every default
   } catch (const std::exception& e) {
     std::fprintf(stderr, "epivol: error: %s\n", e.what());

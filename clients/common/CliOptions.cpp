@@ -118,4 +118,28 @@ RailParams railFromFlags(const RailFlags& f, const Bounds& bounds, double aspect
   return p;
 }
 
+RailParams railAtPose(const RailFlags& flags, const Bounds& bounds, double aspect,
+                      const glm::dvec3& camera, const glm::dvec3& target,
+                      std::optional<double> focus, std::optional<double> baseline) {
+  RailFlags f = flags;
+  f.camera.clear();
+  f.target.clear();
+  if (focus) f.focus = focus;
+  if (baseline) {
+    f.baseline = baseline;
+    f.viewCone.reset();
+  }
+  RailParams p = railFromFlags(f, bounds, aspect);
+  p.center = camera;
+  p.target = target;
+  bracketDepthRange(p, bounds);
+  p.baseline = defaultBaseline(p);
+  if (f.nearPlane) p.nearPlane = *f.nearPlane;
+  if (f.farPlane) p.farPlane = *f.farPlane;
+  if (f.baseline) p.baseline = *f.baseline;
+  if (f.viewCone) p.baseline = baselineFromViewCone(*f.focus, *f.viewCone);
+  validateRail(p);
+  return p;
+}
+
 }  // namespace epivol::cli

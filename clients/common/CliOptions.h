@@ -37,4 +37,11 @@ bool parseOnOff(const std::string& flag, const std::string& text);
 RailParams railFromFlags(const RailFlags& flags, const Bounds& bounds, double aspect,
                          const std::optional<ViewHint>& hint = std::nullopt);
 
+// The rail of one frame of a camera path: the flags' rail with its centre and target moved to
+// the pose's, near/far and default baseline bracketed again for that camera, and the pose's
+// focus and baseline, when it has them, in place of --focus and --baseline/--view-cone.
+RailParams railAtPose(const RailFlags& flags, const Bounds& bounds, double aspect,
+                      const glm::dvec3& camera, const glm::dvec3& target,
+                      std::optional<double> focus, std::optional<double> baseline);
+
 }  // namespace epivol::cli
