@@ -25,6 +25,9 @@ target_link_libraries(epivol_test_deps INTERFACE epivol_bench epivol_renderer ep
 if(TARGET epivol_protocol)
   target_link_libraries(epivol_test_deps INTERFACE epivol_protocol)
 endif()
+if(TARGET epivol_offline)
+  target_link_libraries(epivol_test_deps INTERFACE epivol_offline)
+endif()
 
 epivol_add_test_dir(unit "*_test.cpp" unit)
 epivol_add_test_dir(gl "*_GLTest.cpp" gl)
@@ -39,4 +42,19 @@ if(TARGET epivold AND TARGET epivol-client)
     target_link_libraries(${name} PRIVATE PkgConfig::ZMQ)
     add_dependencies(${name} epivold epivol-client)
   endforeach()
+endif()
+
+# A real single-node Slurm on localhost runs the job `epivol farm slurm` writes (4-task array +
+# assemble) and the assembled quilt must equal a single-process one; it skips (exit 77) only
+# where slurm-wlm/munge are not installed or the test does not run as root.
+if(TARGET epivol)
+  add_test(NAME slurm_e2e COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_e2e.sh $<TARGET_FILE:epivol>)
+  set_tests_properties(slurm_e2e PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
+endif()
+
+# deploy/kubernetes/ checked without a cluster (YAML, object shapes, the Indexed Job's ranges).
+find_program(EPIVOL_PYTHON3 python3)
+if(EPIVOL_PYTHON3)
+  add_test(NAME k8s_manifests COMMAND ${EPIVOL_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_manifests_test.py)
+  set_tests_properties(k8s_manifests PROPERTIES LABELS unit SKIP_RETURN_CODE 77 TIMEOUT 60)
 endif()
