@@ -261,7 +261,6 @@ int runRender(const RenderArgs& a) {
   opt.maxLayers = a.maxLayers;
   if (a.seq.isSequence()) return runSequence(a, opt, size);
   if (!a.seq.frameRange.empty()) throw Error("--frame-range needs --sequence or --animation");
-  if (a.seq.resume) throw Error("--resume needs --sequence or --animation");
 
   const auto tLoad = std::chrono::steady_clock::now();
   SceneData scene = loadSceneSpec(a.scene, a.detail);
@@ -280,6 +279,19 @@ int runRender(const RenderArgs& a) {
     layout = makeQuiltLayout(n, size.x, size.y, grid);
     const auto ext = fs::path(quiltPath).extension().string();
     if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
+  }
+
+  // --resume on one frame (a farm task's view range, say): nothing to do when every output is whole.
+  if (a.seq.resume) {
+    if (!a.reference.empty() || !a.report.empty())
+      throw Error("--resume skips the render, so it cannot go with --reference or --report");
+    bool whole = quiltPath.empty() || seq::outputComplete(withQuiltSuffix(quiltPath, layout));
+    for (int v = written.first; v <= written.last && whole && !a.viewsOut.empty(); ++v)
+      whole = seq::outputComplete(seq::viewPath(a.viewsOut, std::nullopt, v));
+    if (whole) {
+      std::printf("resume: every output is already there; nothing rendered\n");
+      return 0;
+    }
   }
 
   Renderer renderer;

@@ -11,6 +11,7 @@ packages=(
   libgtest-dev googletest
   clang-14 libclang-rt-14-dev
   python3
+  slurm-wlm munge python3-yaml
 )
 missing=()
 for p in "${packages[@]}"; do

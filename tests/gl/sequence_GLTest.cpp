@@ -228,7 +228,7 @@ TEST(Sequence, BadFlagsAreNamed) {
   };
   for (const Case& c : std::vector<Case>{
            {"--frame-range 0:3", "--frame-range needs --sequence"},
-           {"--resume", "--resume needs --sequence"},
+           {"--resume --report r.json --quilt q.png", "cannot go with --reference or --report"},
            {"--sequence path.json --frame-range 2:9", "outside the sequence's frames 0:3"},
            {"--sequence path.json --frame-range 3:1", "B is less than A"},
            {"--sequence nothere.json", "cannot read 'nothere.json'"},
