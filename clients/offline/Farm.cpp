@@ -31,6 +31,30 @@ std::optional<std::string> argValue(const std::vector<std::string>& args, const 
   return value;
 }
 
+int intArg(const std::vector<std::string>& args, const std::string& flag, int fallback) {
+  const auto v = argValue(args, flag);
+  if (!v) return fallback;
+  try {
+    std::size_t used = 0;
+    const int i = std::stoi(*v, &used);
+    if (used == v->size()) return i;
+  } catch (const std::exception&) {
+  }
+  throw Error(flag + ": '" + *v + "' is not an integer");
+}
+
+double doubleArg(const std::vector<std::string>& args, const std::string& flag, double fallback) {
+  const auto v = argValue(args, flag);
+  if (!v) return fallback;
+  try {
+    std::size_t used = 0;
+    const double d = std::stod(*v, &used);
+    if (used == v->size()) return d;
+  } catch (const std::exception&) {
+  }
+  throw Error(flag + ": '" + *v + "' is not a number");
+}
+
 // The arguments without `--flag V` / `--flag=V`.
 std::vector<std::string> withoutArg(const std::vector<std::string>& args, const std::string& flag) {
   std::vector<std::string> out;
@@ -112,13 +136,8 @@ std::vector<std::string> writeSlurmJob(const SlurmArgs& a) {
   if (!quilt && !viewsOut)
     throw Error("farm slurm: the render arguments need --quilt FILE or --views-out DIR (where the tasks write)");
 
-  const std::string viewsText = argValue(r, "--views").value_or("48");
-  int views = 0;
-  try {
-    views = std::stoi(viewsText);
-  } catch (const std::exception&) {
-  }
-  if (views < 1) throw Error("--views: '" + viewsText + "' is not a positive view count");
+  const int views = intArg(r, "--views", 48);
+  if (views < 1) throw Error("--views: must be at least 1 (got " + std::to_string(views) + ")");
   const glm::ivec2 size = cli::parseSize("--size", argValue(r, "--size").value_or("420x560"));
   const auto gridText = argValue(r, "--quilt-grid");
   const QuiltGrid grid = gridText ? cli::parseGrid("--quilt-grid", *gridText) : defaultQuiltGrid(views);
@@ -134,11 +153,10 @@ std::vector<std::string> writeSlurmJob(const SlurmArgs& a) {
     std::optional<SceneData> scene;
     const Animation* anim = nullptr;
     if (animation) {
-      scene = loadSceneSpec(argValue(r, "--scene").value_or("builtin:atrium"),
-                            std::stoi(argValue(r, "--detail").value_or("1")));
+      scene = loadSceneSpec(argValue(r, "--scene").value_or("builtin:atrium"), intArg(r, "--detail", 1));
       anim = &findAnimation(*scene, *animation);
     }
-    frames = seq::sequenceFrames(path, anim, std::stod(argValue(r, "--fps").value_or("30")));
+    frames = seq::sequenceFrames(path, anim, doubleArg(r, "--fps", 30));
   }
 
   const fs::path dir = absolute(a.out);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -248,6 +249,69 @@ TEST(Assemble, MissingAndDuplicateViewsAreNamed) {
   EXPECT_EQ(q.pixel(4, 3)[0], 10);  // view 1: bottom-right
   EXPECT_EQ(q.pixel(0, 0)[0], 20);  // view 2: top-left
   EXPECT_EQ(q.pixel(4, 0)[0], 30);  // view 3: top-right
+  fs::remove_all(dir);
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+TEST(FarmSlurm, WritesTheArrayTheCollectJobAndTheSbatchLines) {
+  const fs::path dir = fs::temp_directory_path() / ("epivol-farm-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "path.json") << R"({"keyframes": [{"frame": 0, "camera": [0,0,5], "target": [0,0,0]},
+                                                        {"frame": 9, "camera": [1,0,5], "target": [0,0,0]}]})";
+  farm::SlurmArgs a;
+  a.out = (dir / "job").string();
+  a.tasks = 4;
+  a.split = "views";
+  a.gpus = 1;
+  a.epivol = "/opt/epivol";
+  a.renderArgs = {"--views", "8", "--size", "64x48", "--sequence", (dir / "path.json").string(),
+                  "--quilt", (dir / "out/q.png").string()};
+  const auto lines = farm::writeSlurmJob(a);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[1].find("--dependency=afterok:"), std::string::npos);
+  const std::string render = slurp(dir / "job/render.sbatch");
+  EXPECT_NE(render.find("#SBATCH --array=0-3"), std::string::npos) << render;
+  EXPECT_NE(render.find("#SBATCH --gres=gpu:1"), std::string::npos);
+  EXPECT_NE(render.find("#SBATCH --requeue"), std::string::npos);
+  EXPECT_NE(render.find("ranges=( 0:1 2:3 4:5 6:7 )"), std::string::npos) << render;
+  EXPECT_NE(render.find("--view-range \"$range\" --resume"), std::string::npos);
+  EXPECT_EQ(render.find("'--quilt'"), std::string::npos);  // the tasks write views; assemble writes the quilt
+  const std::string collect = slurp(dir / "job/assemble.sbatch");
+  EXPECT_EQ(collect.find("--gres"), std::string::npos);  // collecting needs no GPU
+  EXPECT_NE(collect.find("$(seq 0 9)"), std::string::npos) << collect;
+  EXPECT_NE(collect.find("assemble"), std::string::npos);
+
+  // A frame split of the same sequence: 10 frames over 4 tasks, every output listed.
+  a.split = "frames";
+  a.gpus = 0;
+  farm::writeSlurmJob(a);
+  const std::string render2 = slurp(dir / "job/render.sbatch");
+  EXPECT_NE(render2.find("ranges=( 0:2 3:5 6:7 8:9 )"), std::string::npos) << render2;
+  EXPECT_EQ(render2.find("--gres"), std::string::npos);
+  const std::string expected = slurp(dir / "job/expected.txt");
+  EXPECT_EQ(std::count(expected.begin(), expected.end(), '\n'), 10);
+  EXPECT_NE(expected.find("q_0009_qs4x2a1.3333.png"), std::string::npos) << expected;
+
+  auto refused = [&](std::vector<std::string> args, const std::string& split, const std::string& why) {
+    farm::SlurmArgs b = a;
+    b.renderArgs = std::move(args);
+    b.split = split;
+    try {
+      farm::writeSlurmJob(b);
+      ADD_FAILURE() << why;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  refused({"--views", "8"}, "frames", "need --quilt FILE or --views-out DIR");
+  refused({"--quilt", "q.png"}, "frames", "--split frames needs a sequence");
+  refused({"--quilt", "q.png", "--resume"}, "views", "leave --resume out");
+  refused({"--quilt", "q.exr"}, "views", "must be .png");
+  refused({"--quilt", "q.png", "--views", "many"}, "views", "--views: 'many' is not an integer");
   fs::remove_all(dir);
 }
 
