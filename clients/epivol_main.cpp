@@ -325,6 +325,7 @@ int runRender(const RenderArgs& a) {
 
   if (!quiltPath.empty()) {
     const fs::path out = withQuiltSuffix(quiltPath, layout);
+    if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
     writeImage(out, renderer.readQuilt(layout), a.depth);
     if (!a.quiet) spdlog::info("wrote quilt {} ({}x{}, {}x{} tiles)", out.string(), layout.width,
                                layout.height, layout.cols, layout.rows);
