@@ -92,6 +92,12 @@ TEST(Sequence, NumberedQuiltsAndViewFolders) {
   EXPECT_EQ(listFiles(dir / "part").size(), 2u);
   EXPECT_TRUE(sameBytes(dir / "part/seq_0002_qs4x2a1.3333.png", dir / "out/seq_0002_qs4x2a1.3333.png"));
   EXPECT_TRUE(sameBytes(dir / "part/seq_0003_qs4x2a1.3333.png", dir / "out/seq_0003_qs4x2a1.3333.png"));
+  // Frame 0 is byte for byte a single render from keyframe 0's camera, target and focus: the
+  // sequence adds nothing of its own to a frame's rail.
+  const Result one = run("render --scene builtin:atrium --detail 0 --views 8 --size 64x48 --quiet "
+                         "--camera -1.5,2,6 --target 0,1.5,0 --focus 6 --quilt one/q.png", dir);
+  ASSERT_EQ(one.code, 0) << one.output;
+  EXPECT_TRUE(sameBytes(dir / "one/q_qs4x2a1.3333.png", dir / "out/seq_0000_qs4x2a1.3333.png"));
   fs::remove_all(dir);
 }
 
