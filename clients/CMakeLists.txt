@@ -6,10 +6,11 @@ target_link_libraries(epivol_cli_common PUBLIC epivol_core epivol_scene CLI11::C
 
 # The offline CLI's sequence, assembly and render-farm logic (no GL, no sockets), a library so
 # unit tests reach it.
-add_library(epivol_offline STATIC offline/Sequence.cpp offline/Assemble.cpp offline/Farm.cpp)
+add_library(epivol_offline STATIC offline/Sequence.cpp offline/Assemble.cpp offline/Farm.cpp
+            offline/FrameWriter.cpp)
 target_include_directories(epivol_offline PUBLIC offline)
 target_link_libraries(epivol_offline PUBLIC epivol_cli_common epivol_core epivol_scene
-                      nlohmann_json::nlohmann_json PRIVATE spdlog::spdlog)
+                      nlohmann_json::nlohmann_json Threads::Threads PRIVATE spdlog::spdlog)
 
 add_executable(epivol epivol_main.cpp)
 target_link_libraries(epivol PRIVATE epivol_offline epivol_cli_common epivol_renderer epivol_core epivol_scene

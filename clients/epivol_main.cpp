@@ -19,6 +19,7 @@
 #include "CliOptions.h"
 #include "Evaluation.h"
 #include "Farm.h"
+#include "FrameWriter.h"
 #include "Sequence.h"
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
@@ -182,8 +183,11 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
                  size.x, size.y, a.pipeline, renderer.info().renderer);
 
   seq::FrameProgress progress(frames.count(), !a.quiet);
-  std::vector<double> frameMs, renderMs, writeMs;
+  std::vector<double> frameMs, renderMs, readMs;
   int skipped = 0;
+  // Frame f is encoded and written while frame f + 1 renders; progress counts a frame once it is
+  // read back and handed to the writer.
+  seq::FrameWriter writer;
   for (int f = frames.first; f <= frames.last; ++f) {
     const auto tf = std::chrono::steady_clock::now();
     const std::vector<fs::path> outputs = outputsOf(f);
@@ -198,29 +202,35 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
     if (anim) renderer.setInstanceTransforms(sceneId, poseInstances(scene, *anim, f / sf.fps));
     const FrameStats st = renderer.renderFrame(sceneId, railAt(f), opt);
     const auto tw = std::chrono::steady_clock::now();
+    std::vector<seq::FrameWriter::Item> items;
     std::size_t next = 0;
-    if (!quiltPath.empty()) writeImage(outputs[next++], renderer.readQuilt(layout), a.depth);
+    if (!quiltPath.empty()) items.push_back({outputs[next++], renderer.readQuilt(layout), a.depth});
     if (!a.viewsOut.empty()) {
       fs::create_directories(outputs[next].parent_path());
-      for (int v = views.first; v <= views.last; ++v) writeImage(outputs[next++], renderer.readView(v));
+      for (int v = views.first; v <= views.last; ++v) items.push_back({outputs[next++], renderer.readView(v), false});
     }
-    writeMs.push_back(msSince(tw));
+    readMs.push_back(msSince(tw));
+    writer.submit(std::move(items));
     renderMs.push_back(st.cpuMs);
     frameMs.push_back(msSince(tf));
     progress.step(f, true);
   }
+  writer.finish();
+  const std::vector<double> writeMs = writer.writeMs();
   const double wallMs = msSince(t0);
   const int rendered = static_cast<int>(frameMs.size());
   const double frameMedian = rendered ? bench::median(frameMs) : 0.0;
-  // The sequence's overhead: wall time over rendered frames x one steady frame (render, read
-  // back, encode, write), all measured in this run; scene load, context and shader compilation
-  // are what makes it exceed 1.
+  // The sequence's overhead: wall time over rendered frames x one steady frame (render and read
+  // back, overlapped with the previous frame's encode and write), all measured in this run;
+  // scene load, context, shader compilation and the last frame's write make it exceed 1.
   const double overhead = rendered ? wallMs / (rendered * frameMedian) : 0.0;
   std::printf("sequence: %d frames (%d rendered, %d skipped) in %.2f s; %.2f ms per frame (median; "
-              "render %.2f, write %.2f), %.3f frames/s; wall / (rendered x frame) = %.3f\n",
+              "render %.2f, read back %.2f, encode + write %.2f beside the next render), %.3f frames/s; "
+              "wall / (rendered x frame) = %.3f\n",
               frames.count(), rendered, skipped, wallMs / 1000.0, frameMedian,
-              rendered ? bench::median(renderMs) : 0.0, rendered ? bench::median(writeMs) : 0.0,
-              progress.framesPerSecond(), overhead);
+              rendered ? bench::median(renderMs) : 0.0, rendered ? bench::median(readMs) : 0.0,
+              writeMs.empty() ? 0.0 : bench::median(writeMs), rendered ? rendered * 1000.0 / wallMs : 0.0,
+              overhead);
   if (!a.report.empty()) {
     json r;
     r["scene"] = {{"name", scene.name}, {"spec", a.scene}};
@@ -236,6 +246,7 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
     r["wall_ms"] = wallMs;
     r["frame_ms"] = bench::statsJson(frameMs);
     r["render_ms"] = bench::statsJson(renderMs);
+    r["read_ms"] = bench::statsJson(readMs);
     r["write_ms"] = bench::statsJson(writeMs);
     r["wall_over_frames"] = overhead;
     writeFileAtomic(a.report, r.dump(2) + "\n");
