@@ -94,12 +94,20 @@ TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
   // the stuck clients took 10 s each.
   EXPECT_LT(waited, 8s) << std::chrono::duration<double>(waited).count() << " s";
 
+  // Which stuck client overflows depends on how much ZeroMQ and the kernel buffered before the
+  // window filled (34 slices when measured alone; under a loaded machine's timing a stream was
+  // seen to go through whole). Each must end with exactly one final reply that says what it got:
+  // done after all 128, or CANCELLED naming the queue and the count; at least one overflows.
+  int overflowed = 0;
   for (auto& late : stuck) {
     const LateRead read = readAll(*late, "big");
     EXPECT_EQ(read.accepted, 1);
-    EXPECT_LT(read.slices, 128);
+    EXPECT_LE(read.slices, 128);
     EXPECT_EQ(read.afterFinal, 0);
     ASSERT_TRUE(read.final);
+    if (read.slices == 128 && std::holds_alternative<protocol::DoneReply>(*read.final->message)) continue;
+    ++overflowed;
+    EXPECT_LT(read.slices, 128);
     const auto* error = std::get_if<protocol::ErrorReply>(&*read.final->message);
     ASSERT_NE(error, nullptr) << protocol::messageType(*read.final->message);
     EXPECT_EQ(error->error.code, ErrorCode::Cancelled);
@@ -109,6 +117,7 @@ TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
               std::string::npos)
         << error->error.message;
   }
+  EXPECT_GE(overflowed, 1);
   EXPECT_NO_THROW(as<protocol::PongReply>(client.call("alive", protocol::PingRequest{})));
 }
 
