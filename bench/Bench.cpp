@@ -64,8 +64,9 @@ struct Config {
   RenderOptions options;  // width and height are set per size
 };
 
-Config parseConfig(const std::string& spec) {
+Config parseConfig(const std::string& spec, const RenderOptions& base) {
   Config c;
+  c.options = base;
   c.label = spec;
   size_t start = 0;
   bool first = true;
@@ -107,13 +108,16 @@ int runBench(const BenchArgs& a) {
       if (fs::exists(fs::path(a.sharedScenes) / rel))
         scenes.push_back(parseSceneSpec((fs::path(a.sharedScenes) / rel).string()));
   }
-  std::vector<Config> pipelines;
-  for (const auto& p : a.pipelines) pipelines.push_back(parseConfig(p));
+
   const auto ref = parsePipeline(a.reference);
   if (!ref || isEpipolar(*ref)) throw Error("--reference: must be deferred or multiview");
   if (a.frames < 1 || a.rounds < 1) throw Error("--frames and --rounds must be at least 1");
   const auto acquisition = parseAcquisition(a.acquisition);
   if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (peel, single-pass)");
+  RenderOptions base;  // the words of a configuration apply on top of --acquisition
+  base.acquisition = *acquisition;
+  std::vector<Config> pipelines;
+  for (const auto& p : a.pipelines) pipelines.push_back(parseConfig(p, base));
 
   Renderer renderer;
   std::vector<Row> rows;

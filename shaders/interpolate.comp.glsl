@@ -284,7 +284,11 @@ void main() {
             key[line + px] = d;
             float u = (float(px) + 0.5 - xa) * inv;
             float xs = mix(qx.x, qx.z, u);
-            vec3 colour = run ? colourAt(xs, pixels) : mix(colourA, colourB, clamp(xs - 0.5 - float(pa), 0.0, 1.0));
+            vec3 colour;
+            if (run)  // the same for every invocation: a branch, not both sides selected
+              colour = colourAt(xs, pixels);
+            else
+              colour = mix(colourA, colourB, clamp(xs - 0.5 - float(pa), 0.0, 1.0));
             float invZ = mix(qx.y, qx.w, u) + uInvFocus;
 #ifdef SPECULAR
             if (uSpecularOn != 0) {

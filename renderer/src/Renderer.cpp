@@ -48,6 +48,8 @@ std::optional<Interpolator> parseInterpolator(std::string_view name) {
 bool applyOptionWord(RenderOptions& o, std::string_view word) {
   if (auto i = parseInterpolator(word)) {
     o.interpolator = *i;
+  } else if (auto acq = parseAcquisition(word)) {
+    o.acquisition = *acq;
   } else if (word == "coalesce-off") {
     o.coalesce = false;
   } else if (word == "layer-reduction-off") {

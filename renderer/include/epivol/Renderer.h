@@ -66,7 +66,7 @@ struct RenderOptions {
 };
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
-// (`compute`, `geometry`), or `coalesce-off`, `layer-reduction-off`, `specular`. False when
+// (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), or `coalesce-off`, `layer-reduction-off`, `specular`. False when
 // the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 
