@@ -126,6 +126,22 @@ Bounds sequenceBounds(const SceneData& scene, const Animation* anim, const seq::
 
 // A camera path and/or a glTF animation, one frame after another with the scene resident the
 // whole time: per frame only the pose, the rail, the render and the writes.
+// The quilt output of a render: its path (default <scene>.png when no other output is given,
+// empty for none), extension checked and folder created, and its layout for n views.
+QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int n, glm::ivec2 size,
+                         std::string& quiltPath) {
+  quiltPath = a.quilt;
+  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = sceneName + ".png";
+  if (quiltPath.empty()) return {};
+  const QuiltGrid grid =
+      a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
+  const QuiltLayout layout = makeQuiltLayout(n, size.x, size.y, grid);
+  const auto ext = fs::path(quiltPath).extension().string();
+  if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
+  if (const auto dir = fs::path(quiltPath).parent_path(); !dir.empty()) fs::create_directories(dir);
+  return layout;
+}
+
 int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) {
   const auto t0 = std::chrono::steady_clock::now();
   const seq::SequenceFlags& sf = a.seq;
@@ -158,17 +174,8 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
   const std::optional<seq::Range> viewRange = viewRangeFor(a, n);
   const seq::Range views = viewRange.value_or(seq::Range{0, n - 1});
 
-  std::string quiltPath = a.quilt;
-  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = scene.name + ".png";
-  QuiltLayout layout;
-  if (!quiltPath.empty()) {
-    const QuiltGrid grid =
-        a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
-    layout = makeQuiltLayout(n, size.x, size.y, grid);
-    const auto ext = fs::path(quiltPath).extension().string();
-    if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
-    if (const auto dir = fs::path(quiltPath).parent_path(); !dir.empty()) fs::create_directories(dir);
-  }
+  std::string quiltPath;
+  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, quiltPath);
   const auto outputsOf = [&](int f) {
     std::vector<fs::path> out;
     if (!quiltPath.empty()) out.push_back(seq::numberedQuiltPath(quiltPath, f, layout));
@@ -293,16 +300,8 @@ int runRender(const RenderArgs& a) {
   const std::optional<seq::Range> viewRange = viewRangeFor(a, n);
   const seq::Range written = viewRange.value_or(seq::Range{0, n - 1});
 
-  std::string quiltPath = a.quilt;
-  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = scene.name + ".png";
-  QuiltLayout layout;
-  if (!quiltPath.empty()) {
-    const QuiltGrid grid =
-        a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
-    layout = makeQuiltLayout(n, size.x, size.y, grid);
-    const auto ext = fs::path(quiltPath).extension().string();
-    if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
-  }
+  std::string quiltPath;
+  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, quiltPath);
 
   // --resume on one frame (a farm task's view range, say): nothing to do when every output is whole.
   if (a.seq.resume) {
