@@ -16,37 +16,19 @@
 #include <thread>
 
 #include "epivol/ImageIO.h"
+#include "support/RunCli.h"
 #include "support/AnimatedGltf.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string output;
-};
+using epivol::test::Result;
+using epivol::test::run;
 
 const std::string kEpivol = EPIVOL_BIN_DIR "/epivol";
 
-Result run(const std::string& args, const fs::path& cwd) {
-  const std::string cmd = "cd '" + cwd.string() + "' && '" + kEpivol + "' " + args + " 2>&1";
-  Result r{-1, {}};
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof buf, p)) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-fs::path tempDir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("epivol_seq_" + name + "_" + std::to_string(getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path tempDir(const std::string& name) { return epivol::test::tempDir("seq", name); }
 
 void writeText(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
 

@@ -1,7 +1,6 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 
 #include "epipolar/SourceLayers.h"
 #include "epipolar/SourceSet.h"
@@ -46,8 +45,7 @@ class ComputeInterpolator {
     const CameraRail& rail = in.rail;
     const int n = rail.views();
     // Invocations own view lines: as many as the views, in whole SIMD groups, at most 64.
-    static const int forced = std::getenv("EPIVOL_CS_LOCAL") ? std::atoi(std::getenv("EPIVOL_CS_LOCAL")) : 0;
-    const int local = forced ? forced : std::min(64, std::max(8, (n + 7) / 8 * 8));
+    const int local = std::min(64, std::max(8, (n + 7) / 8 * 8));
     std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
                                         "SEGMENT " + std::to_string(kSegment)};
     if (in.options.specular) defines.push_back("SPECULAR");
