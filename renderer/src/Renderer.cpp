@@ -435,11 +435,7 @@ double Renderer::measureFillFloor(int width, int height, int views, int repeats)
   Impl& im = *impl_;
   const gl::Texture target = gl::makeTextureArray(GL_RGBA16F, width, height, views);
   gl::Framebuffer fbo;
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
-  glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, target.id(), 0);
-  const GLenum buf = GL_COLOR_ATTACHMENT0;
-  glDrawBuffers(1, &buf);
-  checkFramebuffer("fill floor");
+  gl::bindSingleTarget(fbo, target, "fill floor");
   const auto& prog = im.programs.get({{{GL_VERTEX_SHADER, "fill.vert.glsl"},
                                        {GL_GEOMETRY_SHADER, "fill.geom.glsl"},
                                        {GL_FRAGMENT_SHADER, "fill.frag.glsl"}}});

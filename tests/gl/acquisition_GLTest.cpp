@@ -9,16 +9,14 @@
 #include <string>
 
 #include "epivol/Renderer.h"
+#include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
 using namespace epivol;
 
 namespace {
 
-Renderer& renderer() {
-  static Renderer r;
-  return r;
-}
+using epivol::test::renderer;
 
 struct Frame {
   FrameStats stats;

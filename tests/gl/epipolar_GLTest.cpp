@@ -17,11 +17,7 @@ using namespace epivol;
 
 namespace {
 
-Renderer& renderer() {
-  static Renderer r;
-  return r;
-}
-EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
+using epivol::test::renderer;
 
 struct Comparison {
   bench::QualityReport quality;

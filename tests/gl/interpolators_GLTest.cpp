@@ -16,11 +16,7 @@ using namespace epivol;
 
 namespace {
 
-Renderer& renderer() {
-  static Renderer r;
-  return r;
-}
-EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
+using epivol::test::renderer;
 
 struct Frame {
   std::vector<Image8> views;

@@ -14,11 +14,7 @@ using namespace epivol;
 
 namespace {
 
-Renderer& renderer() {
-  static Renderer r;
-  return r;
-}
-EPIVOL_EXPECT_NO_GL_ERRORS(renderer);
+using epivol::test::renderer;
 
 RailParams smallRail(int views, std::optional<double> focus = std::nullopt) {
   return test::testRail({0.3, 0.2, 6.0}, {0.3, 0.2, 0.0}, views, 1.2, 64.0 / 48.0, 0.5, 50, focus);

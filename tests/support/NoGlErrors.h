@@ -1,24 +1,24 @@
 #pragma once
-// After every GL test process (each ctest entry runs one test), the renderer must have raised no
-// GL error: KHR_debug errors and glGetError flags both count. Registered once per test file with
-// EPIVOL_EXPECT_NO_GL_ERRORS(renderer), where renderer() returns the file's shared Renderer.
+// The one Renderer a GL test process shares, and the check after every GL test process (each
+// ctest entry runs one test) that it raised no GL error: KHR_debug errors and glGetError flags
+// both count. Including this header is enough; tests call renderer().
 #include <gtest/gtest.h>
 
 #include "epivol/Renderer.h"
 
 namespace epivol::test {
 
+inline Renderer& renderer() {
+  static Renderer r;
+  return r;
+}
+
 class NoGlErrors : public ::testing::Environment {
  public:
-  explicit NoGlErrors(epivol::Renderer& (*renderer)()) : renderer_(renderer) {}
-  void TearDown() override { EXPECT_EQ(renderer_().glErrors(), 0u) << "GL errors were raised"; }
-
- private:
-  epivol::Renderer& (*renderer_)();
+  void TearDown() override { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }
 };
 
-}  // namespace epivol::test
+inline ::testing::Environment* const kNoGlErrors =
+    ::testing::AddGlobalTestEnvironment(new NoGlErrors);
 
-#define EPIVOL_EXPECT_NO_GL_ERRORS(renderer)                                 \
-  [[maybe_unused]] static ::testing::Environment* const epivolNoGlErrors = \
-      ::testing::AddGlobalTestEnvironment(new ::epivol::test::NoGlErrors(&renderer))
+}  // namespace epivol::test

@@ -166,17 +166,7 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
   if (specular) specularArray_ = gl::makeTextureArray(GL_RGBA8, w, h, layers);
   views_.clear();
   views_.resize(static_cast<size_t>(layers));
-  auto view = [](const gl::Texture& array, GLenum format, int k) {
-    gl::Texture t;
-    glTextureView(t.id(), GL_TEXTURE_2D, array.id(), format, 0, 1, static_cast<GLuint>(k), 1);
-    glBindTexture(GL_TEXTURE_2D, t.id());
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glBindTexture(GL_TEXTURE_2D, 0);
-    return t;
-  };
+  const auto view = gl::makeLayerView;
   for (int k = 0; k < layers; ++k) {
     LayerTextures& l = views_[static_cast<size_t>(k)];
     l.color = view(colorArray_, GL_RGBA16F, k);
@@ -264,11 +254,7 @@ void SinglePassAcquisition::probeHalfRounding(FrameInputs& in) {
                                        0.999f, 0.7071067f, 37.3f, 1e-3f};
   const gl::Texture target = makeTexture2D(GL_RGBA16F, 4, 1);
   gl::Framebuffer fbo;
-  glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
-  glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, target.id(), 0);
-  const GLenum buf = GL_COLOR_ATTACHMENT0;
-  glDrawBuffers(1, &buf);
-  checkFramebuffer("half rounding probe");
+  gl::bindSingleTarget(fbo, target, "half rounding probe");
   glViewport(0, 0, 4, 1);
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_BLEND);

@@ -7,5 +7,9 @@ namespace epivol::gl {
 
 Texture makeTexture2D(GLenum format, int width, int height);
 Texture makeTextureArray(GLenum format, int width, int height, int layers);
+// Layer `layer` of a 2-D array texture as a 2-D texture (glTextureView), sampled like the rest.
+Texture makeLayerView(const Texture& array, GLenum format, int layer);
+// Attaches `texture` as the only colour target of `fbo` (bound afterwards) and checks it.
+void bindSingleTarget(const Framebuffer& fbo, const Texture& texture, const char* what);
 
 }  // namespace epivol::gl
