@@ -38,10 +38,19 @@ layout(local_size_x = LOCAL_SIZE) in;
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 #endif
 
-// The volume as lines, index (y * N + view) * W + x (ViewVolume::Layout::Lines).
-layout(std430, binding = BIND_KEYS) buffer Visibility { float key[]; };  // near / (z + bias), 0 = empty
+// The volume as lines, index (y * N + view) * W + x (ViewVolume::Layout::Lines), one texel of
+// four 16-bit words each: the depth key quantised (0 = empty) and the colour as three halves.
+// Key and colour land in one store, which is what a win costs. Images, not storage buffers: on
+// llvmpipe an image load is one gather where a buffer load is a loop over the lanes.
+// The key near / (z + bias) lies in [uKeyLow, 1]; quantised over that range it resolves depth to
+// (far / near) / 65534 relative at the far plane. Where that is coarser than the bias resolves
+// (deep rails, see ComputeInterpolator), WIDE_KEYS keeps a float key per texel beside it.
+layout(binding = BIND_IMAGE_LINES, rgba16ui) uniform coherent uimageBuffer uLines;
+#ifdef WIDE_KEYS
+layout(binding = BIND_IMAGE_KEYS, r32f) uniform coherent imageBuffer uKeys;
+#endif
+uniform float uKeyLow;
 layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels; };
-layout(std430, binding = BIND_LINE_COLOR) writeonly buffer LineColor { uvec2 lineColor[]; };  // half4
 #ifdef DEPTH_OUT
 layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
 #endif
@@ -90,6 +99,16 @@ shared int sHidden[kSamples];
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
 int sampleIndex(int x) { return x - gSeg0 + 1; }
+shared float sChunkMax[LOCAL_SIZE];
+// Scan position k of the segment moved into the other source's row, negated when the scan runs
+// leftward, so that a nearer sample crossing over is always a larger value; empty: -3e38.
+float movedColumn(bool rightward, int k, int segW) {
+  int x = rightward ? gSeg0 + k : gSeg0 + segW - 1 - k;
+  float z = sDepth[sampleIndex(x)];
+  if (z <= 0.0) return -3.0e38;
+  float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
+  return rightward ? o : -o;
+}
 
 Sample segmentSample(ivec2 p) {
   int i = sampleIndex(p.x);
@@ -204,7 +223,7 @@ void main() {
   // samples that can hide x from it lie left of x (they move right more, being nearer).
   bool rightward = uOtherShift > 0.0;
   int segments = (w + SEGMENT - 1) / SEGMENT;
-  if (lane == 0) sCrossing = rightward ? -3.0e38 : 3.0e38;
+  if (lane == 0) sCrossing = -3.0e38;
   for (int segIndex = 0; segIndex < segments; ++segIndex) {
     gSeg0 = (rightward ? segIndex : segments - 1 - segIndex) * SEGMENT;
     int segW = min(SEGMENT, w - gSeg0);
@@ -223,25 +242,37 @@ void main() {
       }
     }
     barrier();
-    if (lane == 0 && uHasOther != 0) {
+    if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
       // other source to the left (shift > 0) a sample is hidden there when some sample left of
       // it lands right of it, less two pixels (splats reach half a pixel past their centres; one
-      // pixel left one-pixel cracks at pillar edges of the atrium); mirrored otherwise.
-      float carry = sCrossing;
-      for (int k = 0; k < segW; ++k) {
-        int x = rightward ? gSeg0 + k : gSeg0 + segW - 1 - k;
-        int i = sampleIndex(x);
-        float z = sDepth[i];
-        if (z <= 0.0) {
-          sHidden[i] = 0;
-          continue;
+      // pixel left cracks at pillar edges of the atrium and 1 % holes in the small-image tests,
+      // though it flags a sixth of the samples where two flag nearly all); mirrored otherwise
+      // (m = -o). A prefix maximum of m in scan order, in three steps: each lane's chunk, the
+      // chunks' carries, the chunks again.
+      int chunk = (segW + LOCAL_SIZE - 1) / LOCAL_SIZE;
+      int k0 = lane * chunk, k1 = min(k0 + chunk, segW);
+      float local = -3.0e38;
+      for (int k = k0; k < k1; ++k) local = max(local, movedColumn(rightward, k, segW));
+      sChunkMax[lane] = local;
+      barrier();
+      if (lane == 0) {
+        float running = sCrossing;
+        for (int c = 0; c < LOCAL_SIZE; ++c) {
+          float t = sChunkMax[c];
+          sChunkMax[c] = running;
+          running = max(running, t);
         }
-        float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
-        sHidden[i] = (rightward ? carry > o - 2.0 : carry < o + 2.0) ? 1 : 0;
-        carry = rightward ? max(carry, o) : min(carry, o);
+        sCrossing = running;
       }
-      sCrossing = carry;
+      barrier();
+      float carry = sChunkMax[lane];
+      for (int k = k0; k < k1; ++k) {
+        int i = sampleIndex(rightward ? gSeg0 + k : gSeg0 + segW - 1 - k);
+        float m = movedColumn(rightward, k, segW);
+        sHidden[i] = m > -1.0e38 && carry > m - 2.0 ? 1 : 0;
+        carry = max(carry, m);
+      }
     }
     barrier();
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_RUN_LIMIT, y);
@@ -280,8 +311,14 @@ void main() {
           float dk = (kB - kA) * inv;
           float d = kA + (float(p0) + 0.5 - xa) * dk;
           for (int px = p0; px <= p1; ++px, d += dk) {
-            if (d <= key[line + px]) continue;
-            key[line + px] = d;
+#ifdef WIDE_KEYS
+            if (d <= imageLoad(uKeys, line + px).r) continue;
+            imageStore(uKeys, line + px, vec4(d));
+            uint dq = 1u;  // only marks the texel covered
+#else
+            uint dq = 1u + uint(clamp((d - uKeyLow) / (1.0 - uKeyLow), 0.0, 1.0) * 65534.0 + 0.5);
+            if (dq <= imageLoad(uLines, line + px).x) continue;
+#endif
             float u = (float(px) + 0.5 - xa) * inv;
             float xs = mix(qx.x, qx.z, u);
             vec3 colour;
@@ -299,7 +336,8 @@ void main() {
               colour += shadeSpecular(spec, normalize(nrm.xyz), pos);
             }
 #endif
-            lineColor[line + px] = uvec2(packHalf2x16(colour.rg), packHalf2x16(vec2(colour.b, 1.0)));
+            uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
+            imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
 #ifdef DEPTH_OUT
             lineDepth[line + px] = 1.0 / invZ;
 #endif

@@ -4,7 +4,8 @@
 // by epipolar plane (layer = image row, plane row = view + first, the epipolar pipelines):
 // reading the latter this way is the transpose of thesis 3.2, done on the GPU.
 #ifdef VOLUME_LINES
-// The compute interpolator's lines: (row * N + view) * W + x, colour as half4.
+// The compute interpolator's lines: (row * N + view) * W + x, four 16-bit words per texel: the
+// depth key (0 = empty) and the colour as three halves.
 layout(std430, binding = BIND_OUT_LINE_COLOR) readonly buffer LineColor { uvec2 lineColor[]; };
 layout(std430, binding = BIND_OUT_LINE_DEPTH) readonly buffer LineDepth { float lineDepth[]; };
 #else
@@ -34,7 +35,7 @@ void main() {
 #ifdef VOLUME_LINES
   int i = (p.y * uViews + view) * uTile.x + p.x;
   uvec2 c = lineColor[i];
-  oColor = vec4(unpackHalf2x16(c.x), unpackHalf2x16(c.y));
+  oColor = vec4(unpackHalf2x16(c.x).y, unpackHalf2x16(c.y), (c.x & 0xFFFFu) != 0u ? 1.0 : 0.0);
   oDepth = uDepthOn != 0 ? lineDepth[i] : uintBitsToFloat(0x7F800000u);
 #else
   ivec3 t = uEpipolar != 0 ? ivec3(p.x, view + uViewRow0, p.y) : ivec3(p, view);

@@ -118,9 +118,12 @@ void checkAtMost(const char* what, std::uint64_t value, std::uint64_t limit, con
 }  // namespace
 
 Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptions& options, int views) {
-  const std::uint64_t lineBytes = static_cast<std::uint64_t>(options.width) * options.height *
-                                  static_cast<std::uint64_t>(std::max(views, 1)) * 8;
-  return options.interpolator == Interpolator::Compute && lineBytes <= limits.maxStorageBlockBytes
+  const std::uint64_t texels = static_cast<std::uint64_t>(options.width) * options.height *
+                               static_cast<std::uint64_t>(std::max(views, 1));
+  // The compute interpolator writes the lines through an image (a texture buffer); the output
+  // pass reads them as a storage buffer.
+  return options.interpolator == Interpolator::Compute && texels * 8 <= limits.maxStorageBlockBytes &&
+                 texels <= limits.maxTextureBufferTexels
              ? Interpolator::Compute
              : Interpolator::Geometry;
 }
@@ -170,8 +173,8 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
     case Pipeline::Center:
     case Pipeline::Dual: {
       if (effectiveInterpolator(limits, options, views) == Interpolator::Compute) {
-        // Lines in storage buffers (no virtual views): colour half4, optional depth float, and
-        // a float visibility key per texel; two peeling layers + z-buffer.
+        // Lines in storage buffers (no virtual views): key + colour in 8 bytes, optional depth
+        // float, and at most a float key per texel (deep rails); two peeling layers + z-buffer.
         const std::uint64_t texels = px * n;
         cost.volumeBytes = texels * volumeTexelBytes;
         cost.gpuBytes = texels * 4 + 2 * px * (8 + 4 + 8 + 4) + px * 4;
@@ -235,7 +238,7 @@ struct Renderer::Impl {
       : context(o.debugOutput), readbackPieceBytes(std::max<std::uint64_t>(o.readbackPieceBytes, 1)) {
     const auto& caps = context.caps();
     limits = {caps.maxTextureSize, caps.maxArrayLayers, caps.maxFramebufferLayers,
-              caps.maxStorageBlockBytes};
+              caps.maxStorageBlockBytes, caps.maxTextureBufferTexels};
     // A software rasterizer's timestamps do not see deferred work; time its stages by the wall.
     const std::string& r = context.info().renderer;
     const char* env = std::getenv("EPIVOL_STAGE_CLOCK");

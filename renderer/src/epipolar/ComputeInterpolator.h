@@ -5,37 +5,57 @@
 #include "epipolar/SourceLayers.h"
 #include "epipolar/SourceSet.h"
 #include "epipolar/VolumeContract.h"
+#include "gl/Textures.h"
 
 namespace epivol {
 
 // The compute interpolator (shaders/interpolate.comp.glsl): CaptureActivePixels and
 // DrawDepthLayer in one dispatch per layer, one workgroup per epipolar plane, the invocations of
 // a workgroup each owning whole view lines, so visibility needs neither a rasterizer nor atomics.
-// A float per volume texel holds the nearest depth key between the layers of a frame.
+// Each texel of the Lines volume holds its nearest depth key (16 bits) beside its colour between
+// the layers of a frame; rails deeper than kPackedDepthRatio keep a float key per texel as well.
 class ComputeInterpolator {
  public:
-  explicit ComputeInterpolator(ProgramCache& programs) : programs_(programs) {}
+  explicit ComputeInterpolator(ProgramCache& programs) : programs_(programs) {
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+    glBufferData(GL_SHADER_STORAGE_BUFFER, 4, nullptr, GL_DYNAMIC_READ);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  }
 
   void beginFrame(FrameInputs& in) {
     const std::uint64_t texels = in.volume.texels();
-    if (texels != keyTexels_) {
-      keyTexels_ = texels;
-      glBindBuffer(GL_SHADER_STORAGE_BUFFER, keys_.id());
-      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(texels * 4), nullptr, GL_DYNAMIC_COPY);
-      glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
-      glBufferData(GL_SHADER_STORAGE_BUFFER, 4, nullptr, GL_DYNAMIC_READ);
+    const RailParams& params = in.rail.params();
+    // The 16-bit key resolves 1/z to (1 - keyLow) / 65534 of 1/near: at the far plane a depth
+    // step of (far / near) / 65534 relative. Up to kPackedDepthRatio that is at most 2.4e-4,
+    // a quarter of the smallest depth bias (1e-3); deeper rails keep a float key per texel.
+    wideKeys_ = params.farPlane > kPackedDepthRatio * params.nearPlane;
+    keyLow_ = params.nearPlane / (2.0 * params.farPlane);  // near / (z + bias), bias <= z
+    const std::uint64_t keyTexels = wideKeys_ ? texels : 0;
+    if (keyTexels != keyTexels_) {
+      keyTexels_ = keyTexels;
+      keys_ = gl::Buffer{gl::NoCreate};
+      keysView_ = gl::Texture{gl::NoCreate};
+      if (keyTexels > 0) {
+        keys_ = gl::Buffer{};
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, keys_.id());
+        glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(keyTexels * 4), nullptr, GL_DYNAMIC_COPY);
+        keysView_ = gl::makeBufferTexture(keys_, GL_R32F);
+      }
     }
+    // The lines' image view follows the volume's buffer, which may have been reallocated.
+    linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
     // Empty texels: key 0 (nothing), colour 0, depth +inf.
     auto clear = [](const gl::Buffer& b, GLuint pattern) {
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
       glClearBufferData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &pattern);
     };
-    clear(keys_, 0);
+    if (wideKeys_) clear(keys_, 0);
     clear(counters_, 0);
     clear(in.volume.colorLines(), 0);
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
+    in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
   }
 
   // Layer `layer` of source `source` of `sources`.
@@ -50,6 +70,7 @@ class ComputeInterpolator {
                                         "SEGMENT " + std::to_string(kSegment)};
     if (in.options.specular) defines.push_back("SPECULAR");
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
+    if (wideKeys_) defines.push_back("WIDE_KEYS");
     const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, defines});
     prog.use();
     in.setShading(prog);
@@ -72,6 +93,7 @@ class ComputeInterpolator {
     prog.set("uWiden", 0.05f);
     prog.set("uEdgeBias", sources.size() > 1 ? 1.0f : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
+    prog.set("uKeyLow", static_cast<float>(keyLow_));
     // Views this source is nearest to; the other source (dual) covers the rest of the rail.
     const ServedViews served = servedViews(sources, source, rail);
     const double other = served.hasOther ? served.otherOffset : cam.offset;
@@ -82,14 +104,16 @@ class ComputeInterpolator {
     prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
     prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
     bindLayer(layer);
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kKeys, keys_.id());
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
-    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineColor, in.volume.colorLines().id());
+    glBindImageTexture(contract::kImageLines, linesView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
+    if (wideKeys_)
+      glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineDepth, in.volume.depthLines().id());
     glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
-    // The next layer and the output pass read the same lines.
-    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
+    // The next layer reads the same lines as images, the output pass as a storage buffer.
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
+                    GL_BUFFER_UPDATE_BARRIER_BIT);
     in.timer.mark("interpolation");
   }
 
@@ -104,9 +128,13 @@ class ComputeInterpolator {
 
  private:
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
+  static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;
-  gl::Buffer keys_, counters_;
+  gl::Buffer keys_{gl::NoCreate}, counters_;
+  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate};
   std::uint64_t keyTexels_ = 0;
+  bool wideKeys_ = false;
+  double keyLow_ = 0.0;
 };
 
 }  // namespace epivol

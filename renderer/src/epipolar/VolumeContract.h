@@ -16,8 +16,11 @@ inline constexpr int kRunLimit = 16;
 
 // Texture units of a source layer, read by capture and both interpolators.
 inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
-// Storage buffers of the compute interpolator: depth keys, counters, the Lines volume.
-inline constexpr int kKeys = 0, kCounters = 1, kLineColor = 2, kLineDepth = 3;
+// Storage buffers of the compute interpolator: counters, the Lines volume's depth.
+inline constexpr int kCounters = 1, kLineDepth = 3;
+// Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
+// deep rails, float depth keys (R32F), both texture-buffer views of storage buffers.
+inline constexpr int kImageLines = 0, kImageKeys = 1;
 // Storage buffers the output pass reads a Lines volume from.
 inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 
@@ -26,8 +29,8 @@ inline std::vector<std::string> defines() {
   return {d("EPI_VIRTUAL_VIEWS", kVirtualViews), d("EPI_RUN_LIMIT", kRunLimit),
           d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
-          d("BIND_KEYS", kKeys),                 d("BIND_COUNTERS", kCounters),
-          d("BIND_LINE_COLOR", kLineColor),      d("BIND_LINE_DEPTH", kLineDepth),
+          d("BIND_COUNTERS", kCounters),         d("BIND_LINE_DEPTH", kLineDepth),
+          d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }
 

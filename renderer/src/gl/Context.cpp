@@ -157,6 +157,9 @@ Context::Context(bool debugOutput) {
   GLint64 ssbo = 0;
   glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &ssbo);
   caps_.maxStorageBlockBytes = static_cast<std::uint64_t>(std::max<GLint64>(ssbo, 0));
+  GLint64 textureBuffer = 0;
+  glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &textureBuffer);
+  caps_.maxTextureBufferTexels = static_cast<std::uint64_t>(std::max<GLint64>(textureBuffer, 0));
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,

@@ -17,6 +17,7 @@ struct Capabilities {
   int maxFramebufferLayers = 0;
   int maxTextureSize = 0;
   std::uint64_t maxStorageBlockBytes = 0;
+  std::uint64_t maxTextureBufferTexels = 0;  // GL_MAX_TEXTURE_BUFFER_SIZE
 };
 
 class Context {

@@ -45,6 +45,14 @@ Texture makeLayerView(const Texture& array, GLenum format, int layer) {
   return t;
 }
 
+Texture makeBufferTexture(const Buffer& buffer, GLenum format) {
+  Texture t;
+  glBindTexture(GL_TEXTURE_BUFFER, t.id());
+  glTexBuffer(GL_TEXTURE_BUFFER, format, buffer.id());
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
+  return t;
+}
+
 void bindSingleTarget(const Framebuffer& fbo, const Texture& texture, const char* what) {
   glBindFramebuffer(GL_FRAMEBUFFER, fbo.id());
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, texture.id(), 0);
