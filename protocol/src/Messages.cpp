@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "Wire.h"
+#include "epivol/protocol/Devices.h"
 
 namespace epivol::protocol {
 namespace {
@@ -35,6 +36,26 @@ std::optional<OutputKind> parseOutputKind(std::string_view name) {
 }
 std::optional<ImageFormat> parseImageFormat(std::string_view name) {
   return detail::findByName<ImageFormat>(detail::kImageFormatNames, name);
+}
+
+std::string_view wireName(Interpolator value) {
+  return nameOf<Interpolator>(detail::kInterpolatorNames, value);
+}
+std::string_view wireName(Acquisition value) {
+  return nameOf<Acquisition>(detail::kAcquisitionNames, value);
+}
+std::optional<Interpolator> parseInterpolator(std::string_view name) {
+  return detail::findByName<Interpolator>(detail::kInterpolatorNames, name);
+}
+std::optional<Acquisition> parseAcquisition(std::string_view name) {
+  return detail::findByName<Acquisition>(detail::kAcquisitionNames, name);
+}
+
+double viewAspect(const RenderRequest& request) {
+  if (request.device) {
+    if (const DevicePreset* preset = findDevice(*request.device)) return preset->aspect;
+  }
+  return static_cast<double>(request.width) / request.height;
 }
 
 std::string_view messageType(const Request& request) {

@@ -12,6 +12,8 @@ namespace {
 using namespace detail;
 
 constexpr std::string_view kGlbFormat = "glb";  // the one upload format
+constexpr std::int64_t kMaxLayers = 64;          // the renderer's peeling limit
+constexpr double kMaxFragmentBudgetMiB = 1 << 20;  // 1 TiB: far beyond any GPU, and exact in bytes
 
 // The decoder only refuses paths that are obviously not below the scene root; the server still
 // resolves the path (symlinks included) and checks that it stays inside the root.
@@ -38,7 +40,7 @@ double asPositive(const Field& field) {
   return value;
 }
 
-RailSpec readRail(ObjectReader rail) {
+RailSpec readRail(ObjectReader rail, const DevicePreset* device) {
   RailSpec out;
   const auto center = rail.find("center");
   const auto target = rail.find("target");
@@ -55,7 +57,11 @@ RailSpec readRail(ObjectReader rail) {
     out.baseline = asNumber(*baseline);
     if (*out.baseline < 0) badField(*baseline, "a number >= 0");
   }
-  out.views = static_cast<int>(asInteger(rail.value("views"), 1, kIntMax));
+  if (const auto views = rail.find("views"); views || !device) {
+    out.views = static_cast<int>(asInteger(views ? *views : rail.value("views"), 1, kIntMax));
+  } else {
+    out.views = device->views;
+  }
   if (const auto fov = rail.find("fov_deg")) {
     out.fovDeg = asNumber(*fov);
     if (!(out.fovDeg > 0 && out.fovDeg < 180)) badField(*fov, "a number in (0, 180)");
@@ -68,11 +74,22 @@ RailSpec readRail(ObjectReader rail) {
       badField(*farPlane, "greater than " + rail.path("near"));
     }
   }
+  if (const auto cone = rail.find("view_cone")) {
+    out.viewConeDeg = asNumber(*cone);
+    if (!(*out.viewConeDeg > 0 && *out.viewConeDeg < 180)) badField(*cone, "a number in (0, 180)");
+    if (!out.focus) fail(ErrorCode::BadRequest, cone->path + " needs " + rail.path("focus"));
+    if (out.baseline) {
+      fail(ErrorCode::BadRequest, cone->path + " and " + rail.path("baseline") +
+                                      " both set the baseline: give one");
+    }
+  } else if (device && out.focus && !out.baseline) {
+    out.viewConeDeg = device->viewConeDeg;
+  }
   rail.rejectUnread();
   return out;
 }
 
-OutputSpec readOutput(ObjectReader output, int views) {
+OutputSpec readOutput(ObjectReader output, int views, const DevicePreset* device) {
   OutputSpec out;
   out.kind = asEnum<OutputKind>(output.value("kind"), kOutputKindNames);
   out.format = asEnum<ImageFormat>(output.value("format"), kImageFormatNames);
@@ -87,6 +104,8 @@ OutputSpec readOutput(ObjectReader output, int views) {
                                       std::to_string(views) + " views");
     }
     out.grid = Grid{static_cast<int>(colsRows[0]), static_cast<int>(colsRows[1])};
+  } else if (device && out.kind == OutputKind::Quilt && device->cols * device->rows >= views) {
+    out.grid = Grid{device->cols, device->rows};
   }
   output.rejectUnread();
   return out;
@@ -155,15 +174,79 @@ UnloadSceneRequest read(ObjectReader& header, std::type_identity<UnloadSceneRequ
   return {asName(header.value("name"), kMaxNameChars)};
 }
 
+const DevicePreset* readDevice(ObjectReader& header, RenderRequest& out) {
+  const auto field = header.find("device");
+  if (!field) return nullptr;
+  std::string name = asName(*field, kMaxNameChars);
+  const DevicePreset* device = findDevice(name);
+  if (!device) {
+    fail(ErrorCode::BadRequest, field->path + " must be one of " + std::string(deviceNameList()) +
+                                    ", got \"" + clipUtf8(name, 64) + "\"");
+  }
+  out.device = std::move(name);
+  return device;
+}
+
+bool readFlag(ObjectReader& header, std::string_view key, bool fallback) {
+  const auto field = header.find(key);
+  return field ? asBool(*field) : fallback;
+}
+
+// The renderer's options: each optional, with the CLI's default.
+RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
+  RenderSettings out;
+  out.ssao = readFlag(header, "ssao", out.ssao);
+  out.specular = readFlag(header, "specular", out.specular);
+  if (const auto depth = header.find("depth")) {
+    out.depth = asBool(*depth);
+    if (out.depth && output.format != ImageFormat::Exr) {
+      fail(ErrorCode::BadRequest, "depth needs output.format exr (png and rgba8 carry no Z "
+                                  "channel), got " + std::string(wireName(output.format)));
+    }
+  }
+  if (const auto layers = header.find("max_layers")) {
+    out.maxLayers = static_cast<int>(asInteger(*layers, 1, kMaxLayers));
+  }
+  out.depthOffset = readFlag(header, "depth_offset", out.depthOffset);
+  out.layerReduction = readFlag(header, "layer_reduction", out.layerReduction);
+  out.coalesce = readFlag(header, "coalesce", out.coalesce);
+  if (const auto field = header.find("interpolator")) {
+    out.interpolator = asEnum<Interpolator>(*field, kInterpolatorNames);
+  }
+  if (const auto field = header.find("acquisition")) {
+    out.acquisition = asEnum<Acquisition>(*field, kAcquisitionNames);
+  }
+  if (const auto budget = header.find("fragment_budget")) {
+    out.fragmentBudgetMiB = asNumber(*budget);
+    if (!(out.fragmentBudgetMiB >= 0 && out.fragmentBudgetMiB <= kMaxFragmentBudgetMiB)) {
+      badField(*budget, "a number of MiB in [0, " +
+                            std::to_string(static_cast<long long>(kMaxFragmentBudgetMiB)) + "]");
+    }
+  }
+  return out;
+}
+
 RenderRequest read(ObjectReader& header, std::type_identity<RenderRequest>, const Limits& limits) {
   RenderRequest out;
   out.scene = asName(header.value("scene"), kMaxNameChars);
-  const auto size = asIntegers(header.value("size"), 2, 1, kIntMax);
-  out.width = static_cast<int>(size[0]);
-  out.height = static_cast<int>(size[1]);
+  const DevicePreset* device = readDevice(header, out);
+  if (const auto size = header.find("size"); size || !device) {
+    const auto wh = asIntegers(size ? *size : header.value("size"), 2, 1, kIntMax);
+    out.width = static_cast<int>(wh[0]);
+    out.height = static_cast<int>(wh[1]);
+  } else {
+    out.width = device->tileWidth;
+    out.height = device->tileHeight;
+  }
   out.pipeline = asEnum<Pipeline>(header.value("pipeline"), kPipelineNames);
-  out.rail = readRail(ObjectReader(header.value("rail")));
-  out.output = readOutput(ObjectReader(header.value("output")), out.rail.views);
+  // With a device the rail may be left out: the preset's views along a rail framed by the server.
+  static const Json kEmptyObject = Json::object();
+  const auto rail = header.find("rail");
+  out.rail = readRail(ObjectReader(rail || !device ? (rail ? *rail : header.value("rail"))
+                                                   : Field{kEmptyObject, "rail"}),
+                      device);
+  out.output = readOutput(ObjectReader(header.value("output")), out.rail.views, device);
+  out.settings = readSettings(header, out.output);
   checkLimits(out, limits);
   return out;
 }
@@ -192,6 +275,7 @@ void write(Json& header, const UnloadSceneRequest& request) { header["name"] = r
 
 void write(Json& header, const RenderRequest& request) {
   header["scene"] = request.scene;
+  if (request.device) header["device"] = *request.device;
   header["size"] = Json::array({request.width, request.height});
   header["pipeline"] = wireName(request.pipeline);
   const RailSpec& rail = request.rail;
@@ -205,6 +289,7 @@ void write(Json& header, const RenderRequest& request) {
   if (rail.focus) railJson["focus"] = *rail.focus;
   if (rail.nearPlane) railJson["near"] = *rail.nearPlane;
   if (rail.farPlane) railJson["far"] = *rail.farPlane;
+  if (rail.viewConeDeg) railJson["view_cone"] = *rail.viewConeDeg;
   header["rail"] = std::move(railJson);
   Json output = Json::object();
   output["kind"] = wireName(request.output.kind);
@@ -213,6 +298,17 @@ void write(Json& header, const RenderRequest& request) {
     output["grid"] = Json::array({grid->cols, grid->rows});
   }
   header["output"] = std::move(output);
+  const RenderSettings& settings = request.settings;
+  header["ssao"] = settings.ssao;
+  header["specular"] = settings.specular;
+  header["depth"] = settings.depth;
+  header["max_layers"] = settings.maxLayers;
+  header["depth_offset"] = settings.depthOffset;
+  header["layer_reduction"] = settings.layerReduction;
+  header["coalesce"] = settings.coalesce;
+  header["interpolator"] = wireName(settings.interpolator);
+  header["acquisition"] = wireName(settings.acquisition);
+  header["fragment_budget"] = settings.fragmentBudgetMiB;
 }
 
 void write(Json& header, const CancelRequest& request) { header["target"] = request.target; }

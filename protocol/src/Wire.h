@@ -41,6 +41,10 @@ inline constexpr NameEntry<OutputKind> kOutputKindNames[] = {{OutputKind::Slices
 inline constexpr NameEntry<ImageFormat> kImageFormatNames[] = {{ImageFormat::Png, "png"},
                                                                {ImageFormat::Exr, "exr"},
                                                                {ImageFormat::Rgba8, "rgba8"}};
+inline constexpr NameEntry<Interpolator> kInterpolatorNames[] = {
+    {Interpolator::Compute, "compute"}, {Interpolator::Geometry, "geometry"}};
+inline constexpr NameEntry<Acquisition> kAcquisitionNames[] = {
+    {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
 
 template <class Enum>
 std::optional<Enum> findByName(std::span<const NameEntry<Enum>> table, std::string_view name) {

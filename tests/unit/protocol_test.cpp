@@ -121,6 +121,18 @@ std::vector<Request> sampleRequests() {
   full.rail = {Vec3{0, 1.5, 1e5}, Vec3{0.1, -2.25, 0}, Vec3{0, 0, 1}, 0.125, 2048, 27.5,
                5.0,               1e-3,                1e3};
   full.output = {OutputKind::Quilt, ImageFormat::Exr, Grid{64, 32}};
+  full.settings = {true, true, true, 64, false, false, false, Interpolator::Geometry,
+                   Acquisition::SinglePass, 0.5};
+  RenderRequest device;  // a preset with a view cone, and every option at its default
+  device.scene = "lkg";
+  device.device = "go";
+  device.width = 372;
+  device.height = 682;
+  device.pipeline = Pipeline::Center;
+  device.rail.views = 66;
+  device.rail.focus = 3.0;
+  device.rail.viewConeDeg = 35.0;
+  device.output = {OutputKind::Quilt, ImageFormat::Png, Grid{11, 6}};
   RenderRequest minimal;
   minimal.scene = "s";
   minimal.width = 1;
@@ -134,6 +146,7 @@ std::vector<Request> sampleRequests() {
           UnloadSceneRequest{"atrium"},
           ListScenesRequest{},
           full,
+          device,
           minimal,
           CancelRequest{"r1"},
           StatsRequest{}};
@@ -771,6 +784,230 @@ TEST(ProtocolReplies, ErrorRepliesKeepTheirRetryFlag) {
   const DecodedReply decoded = decodeReply(encodeError("r", error));
   ASSERT_TRUE(decoded.ok());
   EXPECT_EQ(std::get<ErrorReply>(*decoded.message).error, error);
+}
+
+
+// ---- Renderer options and device presets (issue 10) ---------------------------------------
+
+// fullRender with every renderer option away from its default and a device preset.
+Json fullRenderWithSettings() {
+  Json header = fullRender();
+  header["device"] = "portrait";
+  header["output"]["format"] = "exr";
+  header["ssao"] = true;
+  header["specular"] = true;
+  header["depth"] = true;
+  header["max_layers"] = 4;
+  header["depth_offset"] = false;
+  header["layer_reduction"] = false;
+  header["coalesce"] = false;
+  header["interpolator"] = "geometry";
+  header["acquisition"] = "single-pass";
+  header["fragment_budget"] = 64.5;
+  return header;
+}
+
+RenderRequest decodeRender(const Json& header) {
+  const DecodedRequest decoded = decodeRequest(message(header));
+  EXPECT_TRUE(decoded.ok()) << decoded.error.message << "\n" << header.dump();
+  if (!decoded.ok()) return {};
+  return std::get<RenderRequest>(*decoded.message);
+}
+
+TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
+  const RenderRequest render = decodeRender(fullRender());
+  // The CLI's defaults (epivol render --help), written out so that a changed default is a test.
+  EXPECT_FALSE(render.settings.ssao);
+  EXPECT_FALSE(render.settings.specular);
+  EXPECT_FALSE(render.settings.depth);
+  EXPECT_EQ(render.settings.maxLayers, 10);
+  EXPECT_TRUE(render.settings.depthOffset);
+  EXPECT_TRUE(render.settings.layerReduction);
+  EXPECT_TRUE(render.settings.coalesce);
+  EXPECT_EQ(render.settings.interpolator, Interpolator::Compute);
+  EXPECT_EQ(render.settings.acquisition, Acquisition::Peel);
+  EXPECT_EQ(render.settings.fragmentBudgetMiB, 256);
+  EXPECT_FALSE(render.device);
+}
+
+TEST(ProtocolSettings, EveryOptionIsReadAndWrittenBack) {
+  const RenderRequest render = decodeRender(fullRenderWithSettings());
+  const RenderSettings expected{true, true, true, 4, false, false, false, Interpolator::Geometry,
+                                Acquisition::SinglePass, 64.5};
+  EXPECT_EQ(render.settings, expected);
+  EXPECT_EQ(render.device, "portrait");
+  const Json again = headerOf(encodeRequest("r1", render));
+  for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
+                          "layer_reduction", "coalesce", "interpolator", "acquisition",
+                          "fragment_budget", "device"}) {
+    EXPECT_EQ(again.at(key), fullRenderWithSettings().at(key)) << key;
+  }
+}
+
+TEST(ProtocolSettings, WrongTypeForEveryOption) {
+  const Json valid = fullRenderWithSettings();
+  for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
+                          "layer_reduction", "coalesce", "interpolator", "acquisition",
+                          "fragment_budget", "device"}) {
+    SCOPED_TRACE(key);
+    Json broken = valid;
+    broken[key] = valid[key].is_string() ? Json(7) : Json("7");
+    expectBadField(broken, std::string(key) + " must be");
+  }
+}
+
+TEST(ProtocolSettings, RangesAndCombinations) {
+  Json render = fullRenderWithSettings();
+  for (int layers : {0, 65, -1}) {
+    render["max_layers"] = layers;
+    expectBadField(render, "max_layers must be");
+  }
+  render = fullRenderWithSettings();
+  render["max_layers"] = 64;
+  EXPECT_EQ(decodeRender(render).settings.maxLayers, 64);
+  render["max_layers"] = 1.5;
+  expectBadField(render, "max_layers must be");
+  render = fullRenderWithSettings();
+  render["fragment_budget"] = -1;
+  expectBadField(render, "fragment_budget must be a number of MiB in [0, 1048576]");
+  render["fragment_budget"] = 2e6;
+  expectBadField(render, "fragment_budget must be a number of MiB");
+  render["fragment_budget"] = 0;
+  EXPECT_EQ(decodeRender(render).settings.fragmentBudgetMiB, 0);
+  render = fullRenderWithSettings();
+  render["interpolator"] = "fast";
+  expectBadField(render, "interpolator must be one of compute, geometry, got \"fast\"");
+  render = fullRenderWithSettings();
+  render["acquisition"] = "single_pass";
+  expectBadField(render, "acquisition must be one of peel, single-pass, got \"single_pass\"");
+  // Depth is a Z channel: only EXR has one.
+  for (const char* format : {"png", "rgba8"}) {
+    render = fullRenderWithSettings();
+    render["output"]["format"] = format;
+    expectBadField(render, std::string("depth needs output.format exr")); 
+    render["depth"] = false;
+    EXPECT_FALSE(decodeRender(render).settings.depth);
+  }
+}
+
+TEST(ProtocolDevices, TableIsConsistent) {
+  std::set<std::string_view> names;
+  ASSERT_GE(devicePresets().size(), 5u);
+  for (const DevicePreset& d : devicePresets()) {
+    SCOPED_TRACE(std::string(d.name));
+    EXPECT_TRUE(names.insert(d.name).second) << "duplicate name";
+    EXPECT_EQ(d.views, d.cols * d.rows);
+    // Tiles fill the vendor's quilt to within one tile of rounding.
+    EXPECT_LE(d.cols * d.tileWidth, d.quiltWidth);
+    EXPECT_GT(d.cols * (d.tileWidth + 1), d.quiltWidth);
+    EXPECT_LE(d.rows * d.tileHeight, d.quiltHeight);
+    EXPECT_GT(d.rows * (d.tileHeight + 1), d.quiltHeight);
+    EXPECT_GT(d.aspect, 0);
+    EXPECT_GT(d.viewConeDeg, 0);
+    EXPECT_LT(d.viewConeDeg, 180);
+    EXPECT_EQ(findDevice(d.name), &d);
+    EXPECT_NE(deviceNameList().find(d.name), std::string_view::npos);
+  }
+  EXPECT_EQ(findDevice("nope"), nullptr);
+}
+
+TEST(ProtocolDevices, TheIssuesDisplays) {
+  struct Want {
+    const char* name;
+    int cols, rows, quilt, views;
+  };
+  for (const Want& w : {Want{"portrait", 8, 6, 3360, 48}, Want{"go", 11, 6, 4092, 66},
+                        Want{"16in", 5, 9, 4096, 45}, Want{"32in", 5, 9, 8192, 45},
+                        Want{"16in-spatial", 7, 7, 5999, 49}}) {
+    SCOPED_TRACE(w.name);
+    const DevicePreset* d = findDevice(w.name);
+    ASSERT_NE(d, nullptr);
+    EXPECT_EQ(d->cols, w.cols);
+    EXPECT_EQ(d->rows, w.rows);
+    EXPECT_EQ(d->quiltWidth, w.quilt);
+    EXPECT_EQ(d->quiltHeight, w.quilt);
+    EXPECT_EQ(d->views, w.views);
+  }
+  EXPECT_EQ(findDevice("portrait")->tileWidth, 420);
+  EXPECT_EQ(findDevice("portrait")->tileHeight, 560);
+}
+
+TEST(ProtocolDevices, PresetFillsWhatTheRequestLeavesOut) {
+  for (const DevicePreset& d : devicePresets()) {
+    SCOPED_TRACE(std::string(d.name));
+    Json header = Json::parse(R"({"type": "render", "id": "r1", "scene": "s",
+        "pipeline": "dual", "output": {"kind": "quilt", "format": "png"}})");
+    header["device"] = d.name;
+    const RenderRequest render = decodeRender(header);  // no size, no rail
+    EXPECT_EQ(render.width, d.tileWidth);
+    EXPECT_EQ(render.height, d.tileHeight);
+    EXPECT_EQ(render.rail.views, d.views);
+    ASSERT_TRUE(render.output.grid);
+    EXPECT_EQ(render.output.grid->cols, d.cols);
+    EXPECT_EQ(render.output.grid->rows, d.rows);
+    EXPECT_FALSE(render.rail.viewConeDeg) << "no focus, no cone";
+    EXPECT_DOUBLE_EQ(viewAspect(render), d.aspect);
+    // Written out in full, it decodes to the same request.
+    const DecodedRequest again = decodeRequest(encodeRequest("r1", render));
+    ASSERT_TRUE(again.ok()) << again.error.message;
+    EXPECT_EQ(std::get<RenderRequest>(*again.message), render);
+  }
+}
+
+TEST(ProtocolDevices, ExplicitFieldsOverrideThePreset) {
+  Json header = Json::parse(R"({"type": "render", "id": "r1", "scene": "s", "device": "portrait",
+      "size": [42, 56], "pipeline": "dual", "rail": {"views": 24},
+      "output": {"kind": "quilt", "format": "png"}})");
+  RenderRequest render = decodeRender(header);
+  EXPECT_EQ(render.width, 42);
+  EXPECT_EQ(render.height, 56);
+  EXPECT_EQ(render.rail.views, 24);
+  ASSERT_TRUE(render.output.grid) << "8x6 still holds 24 views";
+  EXPECT_EQ(render.output.grid->cols, 8);
+  header["rail"]["views"] = 60;  // more than 8x6 holds: the server's grid for 60 views
+  EXPECT_FALSE(decodeRender(header).output.grid);
+  header["output"]["grid"] = {10, 6};
+  EXPECT_EQ(decodeRender(header).output.grid, (Grid{10, 6}));
+  header["output"] = {{"kind", "slices"}, {"format", "png"}};
+  EXPECT_FALSE(decodeRender(header).output.grid) << "slices have no grid";
+  EXPECT_DOUBLE_EQ(viewAspect(decodeRender(header)), 0.75);
+  header.erase("device");
+  header["size"] = {40, 80};
+  EXPECT_DOUBLE_EQ(viewAspect(decodeRender(header)), 0.5) << "without a device, W / H";
+}
+
+TEST(ProtocolDevices, ViewCone) {
+  Json header = Json::parse(R"({"type": "render", "id": "r1", "scene": "s", "device": "go",
+      "pipeline": "dual", "rail": {"focus": 4}, "output": {"kind": "quilt", "format": "png"}})");
+  EXPECT_EQ(decodeRender(header).rail.viewConeDeg, findDevice("go")->viewConeDeg);
+  header["rail"]["view_cone"] = 30;
+  EXPECT_EQ(decodeRender(header).rail.viewConeDeg, 30.0);
+  header["rail"].erase("view_cone");
+  header["rail"]["baseline"] = 0.5;
+  EXPECT_FALSE(decodeRender(header).rail.viewConeDeg) << "an explicit baseline wins";
+  header["rail"]["view_cone"] = 30;
+  expectBadField(header, "rail.view_cone and rail.baseline both set the baseline");
+  header["rail"].erase("baseline");
+  header["rail"].erase("focus");
+  expectBadField(header, "rail.view_cone needs rail.focus");
+  header["rail"]["focus"] = 4;
+  for (double cone : {0.0, 180.0, -5.0}) {
+    header["rail"]["view_cone"] = cone;
+    expectBadField(header, "rail.view_cone must be a number in (0, 180)");
+  }
+}
+
+TEST(ProtocolDevices, UnknownDeviceListsThePresets) {
+  Json header = fullRenderWithSettings();
+  header["device"] = "hololamp";
+  expectBadField(header, "device must be one of portrait, go, 16in, 32in, 16in-spatial, got "
+                         "\"hololamp\"");
+  header = fullRender();
+  header.erase("size");
+  expectBadField(header, "missing field size");
+  header = fullRender();
+  header["rail"].erase("views");
+  expectBadField(header, "missing field rail.views");
 }
 
 }  // namespace

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include "epivol/protocol/Devices.h"
 #include "epivol/protocol/Errors.h"
 #include "epivol/protocol/Messages.h"
 

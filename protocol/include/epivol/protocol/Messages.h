@@ -22,6 +22,8 @@ using Vec3 = std::array<double, 3>;
 enum class Pipeline { Deferred, Multiview, Center, Dual };
 enum class OutputKind { Slices, Quilt };
 enum class ImageFormat { Png, Exr, Rgba8 };
+enum class Interpolator { Compute, Geometry };
+enum class Acquisition { Peel, SinglePass };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -29,6 +31,10 @@ std::string_view wireName(ImageFormat value);
 std::optional<Pipeline> parsePipeline(std::string_view name);
 std::optional<OutputKind> parseOutputKind(std::string_view name);
 std::optional<ImageFormat> parseImageFormat(std::string_view name);
+std::string_view wireName(Interpolator value);
+std::string_view wireName(Acquisition value);
+std::optional<Interpolator> parseInterpolator(std::string_view name);
+std::optional<Acquisition> parseAcquisition(std::string_view name);
 
 // ---- Requests (client -> server) ------------------------------------------------------------
 
@@ -81,6 +87,9 @@ struct RailSpec {
   std::optional<double> focus;     // zero-parallax distance > 0; none = parallel cameras
   std::optional<double> nearPlane; // > 0; none = derived from the scene bounds
   std::optional<double> farPlane;  // > near when both are given; none = derived
+  // View cone in degrees, (0, 180): baseline = 2 focus tan(cone / 2). Needs focus, excludes
+  // baseline; with a device and a focus but neither, the device's cone.
+  std::optional<double> viewConeDeg;
   bool operator==(const RailSpec&) const = default;
 };
 
@@ -97,16 +106,40 @@ struct OutputSpec {
   bool operator==(const OutputSpec&) const = default;
 };
 
+// The renderer's options, each named on the wire as `epivol render`'s flag in snake_case, with
+// the CLI's defaults. Fields that only some pipelines use are accepted by all (as the CLI does).
+struct RenderSettings {
+  bool ssao = false;
+  bool specular = false;
+  bool depth = false;             // a Z channel in EXR output; exr only
+  int maxLayers = 10;             // 1..64
+  bool depthOffset = true;
+  bool layerReduction = true;
+  bool coalesce = true;
+  Interpolator interpolator = Interpolator::Compute;
+  Acquisition acquisition = Acquisition::Peel;
+  double fragmentBudgetMiB = 256;  // >= 0
+  bool operator==(const RenderSettings&) const = default;
+};
+
 struct RenderRequest {
   static constexpr std::string_view kType = "render";
   std::string scene;
+  // A display preset (Devices.h). The decoder fills what the request leaves out from it: size,
+  // rail.views, output.grid (when it holds the views) and rail.view_cone (when there is a focus
+  // and no baseline); the display's aspect is the views' projection aspect.
+  std::optional<std::string> device;
   int width = 0;  // per view
   int height = 0;
   Pipeline pipeline = Pipeline::Deferred;
   RailSpec rail;
   OutputSpec output;
+  RenderSettings settings;
   bool operator==(const RenderRequest&) const = default;
 };
+
+// The views' projection aspect (width / height): the device's when there is one, else the size's.
+double viewAspect(const RenderRequest& request);
 
 struct CancelRequest {
   static constexpr std::string_view kType = "cancel";
