@@ -7,6 +7,8 @@
 #include <string>
 
 #include "epivol/Error.h"
+#include "epivol/ImageIO.h"
+#include "epivol/QuiltMetadata.h"
 
 using epivol::Error;
 using epivol::ImageF;
@@ -218,4 +220,64 @@ TEST(QuiltAssembleTest, RejectsMismatchedViews) {
   QuiltLayout padded = q;
   padded.height += 1;
   EXPECT_THROW(epivol::assembleQuilt({ok, ok, ok, ok}, padded), Error);
+}
+
+// ---- Quilt metadata: the name's suffix, the sidecar, the EXR attributes ----------------------
+
+TEST(QuiltMetadata, SuffixParsesBackTheLayout) {
+  using epivol::parseQuiltSuffix;
+  const QuiltLayout layout = epivol::makeQuiltLayout(45, 819, 455, {5, 9});
+  const auto q = parseQuiltSuffix(epivol::withQuiltSuffix("out/lkg.exr", layout));
+  ASSERT_TRUE(q);
+  EXPECT_EQ(q->viewX, 5);
+  EXPECT_EQ(q->viewY, 9);
+  EXPECT_EQ(q->viewTotal, 45);
+  EXPECT_NEAR(q->aspect, 819.0 / 455.0, 1e-4);
+  // A numbered sequence frame, and the last suffix when a stem has two.
+  EXPECT_EQ(parseQuiltSuffix("seq_0012_qs8x6a0.75.png")->viewX, 8);
+  EXPECT_EQ(parseQuiltSuffix("a_qs2x2a1_qs11x6a0.5625.png")->viewX, 11);
+  EXPECT_DOUBLE_EQ(parseQuiltSuffix("x_qs11x6a0.5625.exr")->aspect, 0.5625);
+  for (const char* none : {"atrium.png", "q_qs8x6.png", "q_qsAx6a1.png", "q_qs0x6a1.png"})
+    EXPECT_FALSE(parseQuiltSuffix(none)) << none;
+  EXPECT_EQ(epivol::quiltSidecarPath("out/a_qs8x6a0.75.png"), "out/a_qs8x6a0.75.json");
+}
+
+TEST(QuiltMetadata, SidecarRoundTripsAndNamesBadFields) {
+  epivol::QuiltMetadata q{11, 6, 64, 0.5625, true, 0.25, 1.5};
+  const std::string json = epivol::quiltSidecarJson(q);
+  EXPECT_NE(json.find("\"quilt_settings\""), std::string::npos);
+  EXPECT_EQ(epivol::parseQuiltSidecar(json, "s.json"), q);
+  // The playlist's other spelling of invertViews, and focus/zoom left out.
+  const auto other = epivol::parseQuiltSidecar(
+      R"({"quilt_settings": {"viewX": 8, "viewY": 6, "viewTotal": 48, "aspect": 0.75, "invertViews": 1}})",
+      "s.json");
+  EXPECT_TRUE(other.invertViews);
+  EXPECT_EQ(other.focus, 0);
+  EXPECT_EQ(other.zoom, 1);
+  const std::pair<const char*, const char*> bad[] = {
+      {"[]", "not a JSON object"},
+      {R"({"focus": 0})", "no quilt_settings"},
+      {R"({"quilt_settings": {"viewX": 0, "viewY": 6, "viewTotal": 1, "aspect": 1}})", "viewX"},
+      {R"({"quilt_settings": {"viewX": 2, "viewY": 2, "viewTotal": 5, "aspect": 1}})", "viewTotal 5 exceeds"},
+      {R"({"quilt_settings": {"viewX": 2, "viewY": 2, "viewTotal": 4, "aspect": "wide"}})", "aspect"},
+      {R"({"quilt_settings": {"viewX": 2, "viewY": 2, "viewTotal": 4, "aspect": 1}, "zoom": "x"})", "zoom"},
+  };
+  for (const auto& [text, needle] : bad) {
+    const std::string message = errorOf([&] { epivol::parseQuiltSidecar(text, "s.json"); });
+    EXPECT_NE(message.find("s.json"), std::string::npos) << text;
+    EXPECT_NE(message.find(needle), std::string::npos) << text << ": " << message;
+  }
+}
+
+TEST(QuiltMetadata, ExrAttributesRoundTrip) {
+  ImageF image;
+  image.width = 6;
+  image.height = 4;
+  image.rgba.assign(6 * 4 * 4, 0.5f);
+  const epivol::QuiltMetadata q{3, 2, 5, 16.0 / 9.0, false, -0.5, 2};
+  const auto with = epivol::readExrQuiltMetadata(epivol::encodeExr(image, false, q));
+  ASSERT_TRUE(with);
+  EXPECT_EQ(*with, q);
+  EXPECT_FALSE(epivol::readExrQuiltMetadata(epivol::encodeExr(image, false)));
+  EXPECT_THROW(epivol::readExrQuiltMetadata(std::vector<std::uint8_t>{1, 2, 3}), Error);
 }

@@ -25,6 +25,9 @@ Image8 decodePng(std::span<const std::uint8_t> bytes);
 // EXR file bytes: half-float R, G, B, A (linear), plus a float Z channel when withDepth and the
 // image has depth. decodeExr reads any RGBA(Z) EXR back (throws epivol::Error on bad data).
 Bytes encodeExr(const ImageF& image, bool withDepth);
+// The same with a quilt's metadata as header attributes (QuiltMetadata.h).
+struct QuiltMetadata;
+Bytes encodeExr(const ImageF& image, bool withDepth, const QuiltMetadata& quilt);
 ImageF decodeExr(std::span<const std::uint8_t> bytes);
 
 // Writes the whole file to a temporary next to `path`, then renames it over `path`, so a reader

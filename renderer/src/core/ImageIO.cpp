@@ -7,6 +7,8 @@
 
 #include <IexBaseExc.h>
 #include <ImfChannelList.h>
+#include <ImfDoubleAttribute.h>
+#include <ImfIntAttribute.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfIO.h>
@@ -26,6 +28,7 @@
 #include <string>
 
 #include "epivol/Error.h"
+#include "epivol/QuiltMetadata.h"
 
 namespace epivol {
 namespace {
@@ -162,6 +165,44 @@ std::string systemError(const std::string& what, const std::filesystem::path& pa
   return what + " " + path.string() + ": " + std::strerror(err);
 }
 
+// The quilt's metadata as EXR attributes named as the sidecar's JSON paths, so one name serves
+// both (QuiltMetadata.h).
+constexpr const char* kViewX = "quilt_settings.viewX";
+constexpr const char* kViewY = "quilt_settings.viewY";
+constexpr const char* kViewTotal = "quilt_settings.viewTotal";
+constexpr const char* kAspect = "quilt_settings.aspect";
+constexpr const char* kInvertViews = "quilt_settings.invertViews";
+constexpr const char* kFocus = "focus";
+constexpr const char* kZoom = "zoom";
+
+void addQuiltAttributes(Imf::Header& header, const QuiltMetadata& q) {
+  header.insert(kViewX, Imf::IntAttribute(q.viewX));
+  header.insert(kViewY, Imf::IntAttribute(q.viewY));
+  header.insert(kViewTotal, Imf::IntAttribute(q.viewTotal));
+  header.insert(kAspect, Imf::DoubleAttribute(q.aspect));
+  header.insert(kInvertViews, Imf::IntAttribute(q.invertViews ? 1 : 0));
+  header.insert(kFocus, Imf::DoubleAttribute(q.focus));
+  header.insert(kZoom, Imf::DoubleAttribute(q.zoom));
+}
+
+// nullopt when the grid attributes are absent; the others fall back to their defaults.
+std::optional<QuiltMetadata> quiltAttributes(const Imf::Header& header) {
+  const auto* x = header.findTypedAttribute<Imf::IntAttribute>(kViewX);
+  const auto* y = header.findTypedAttribute<Imf::IntAttribute>(kViewY);
+  if (!x || !y) return std::nullopt;
+  QuiltMetadata q;
+  q.viewX = x->value();
+  q.viewY = y->value();
+  const auto* total = header.findTypedAttribute<Imf::IntAttribute>(kViewTotal);
+  q.viewTotal = total ? total->value() : q.viewX * q.viewY;
+  if (const auto* a = header.findTypedAttribute<Imf::DoubleAttribute>(kAspect)) q.aspect = a->value();
+  if (const auto* inv = header.findTypedAttribute<Imf::IntAttribute>(kInvertViews))
+    q.invertViews = inv->value() != 0;
+  if (const auto* f = header.findTypedAttribute<Imf::DoubleAttribute>(kFocus)) q.focus = f->value();
+  if (const auto* z = header.findTypedAttribute<Imf::DoubleAttribute>(kZoom)) q.zoom = z->value();
+  return q;
+}
+
 }  // namespace
 
 Image8 toSrgb8(const ImageF& linear) {
@@ -224,7 +265,20 @@ Image8 decodePng(std::span<const std::uint8_t> bytes) {
   return out;
 }
 
+namespace {
+Bytes encodeExrWith(const ImageF& image, bool withDepth, const QuiltMetadata* quilt);
+}
+
 Bytes encodeExr(const ImageF& image, bool withDepth) {
+  return encodeExrWith(image, withDepth, nullptr);
+}
+
+Bytes encodeExr(const ImageF& image, bool withDepth, const QuiltMetadata& quilt) {
+  return encodeExrWith(image, withDepth, &quilt);
+}
+
+namespace {
+Bytes encodeExrWith(const ImageF& image, bool withDepth, const QuiltMetadata* quilt) {
   requireShape("encodeExr", image.width, image.height, image.rgba.size());
   requireNonEmpty("encodeExr", image.width, image.height);
   const bool depth = withDepth && image.hasDepth();
@@ -238,6 +292,7 @@ Bytes encodeExr(const ImageF& image, bool withDepth) {
 
   Imf::Header header(image.width, image.height);
   header.compression() = Imf::ZIP_COMPRESSION;
+  if (quilt) addQuiltAttributes(header, *quilt);
   Imf::FrameBuffer frame;
   const std::size_t pixelStride = 4 * sizeof(half);
   const std::size_t rowStride = pixelStride * static_cast<std::size_t>(image.width);
@@ -264,6 +319,19 @@ Bytes encodeExr(const ImageF& image, bool withDepth) {
     throw Error(std::string("encodeExr: ") + e.what());
   }
   return stream.take();
+}
+}  // namespace
+
+std::optional<QuiltMetadata> readExrQuiltMetadata(std::span<const std::uint8_t> bytes) {
+  ByteIStream stream(bytes);
+  try {
+    Imf::InputFile file(stream);
+    return quiltAttributes(file.header());
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(std::string("EXR: ") + e.what(), ErrorKind::BadInput);
+  }
 }
 
 ImageF decodeExr(std::span<const std::uint8_t> bytes) {
