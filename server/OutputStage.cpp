@@ -10,12 +10,14 @@
 namespace epivol::server {
 namespace {
 
-Bytes encodeImage(const ImageF& image, protocol::ImageFormat format) {
+Bytes encodeImage(const ImageF& image, protocol::ImageFormat format,
+                  const std::optional<QuiltMetadata>& quilt) {
   switch (format) {
     case protocol::ImageFormat::Png:
       return encodePng(toSrgb8(image));
     case protocol::ImageFormat::Exr:
-      return encodeExr(image, false);
+      // Z only when the request asked for depth (the image has it only then).
+      return quilt ? encodeExr(image, true, *quilt) : encodeExr(image, true);
     case protocol::ImageFormat::Rgba8:
       return toSrgb8(image).rgba;
   }
@@ -144,7 +146,7 @@ bool OutputStage::handle(OutputItem& item) {
   // A stopped job ends with its stop error; encoding more for it is wasted.
   if (item.stop && item.stop->load() != StopReason::None) return false;
   protocol::Frames frames =
-      item.header ? protocol::encodeReply(item.id, *item.header, encodeImage(*item.image, item.format))
+      item.header ? protocol::encodeReply(item.id, *item.header, encodeImage(*item.image, item.format, item.quilt))
                   : std::move(item.frames);
   item.image.reset();
   const std::uint64_t bytes = frameBytes(frames);

@@ -26,6 +26,7 @@
 #include "RequestQueue.h"
 #include "SendWindow.h"
 #include "epivol/Image.h"
+#include "epivol/QuiltMetadata.h"
 #include "epivol/protocol/Codec.h"
 
 namespace zmq {
@@ -42,6 +43,7 @@ struct OutputItem {
   std::optional<protocol::Reply> header;
   std::optional<ImageF> image;
   protocol::ImageFormat format = protocol::ImageFormat::Png;
+  std::optional<QuiltMetadata> quilt;  // a quilt: EXR header attributes
   int messages = 0;  // progress messages the request sends in all (for the overflow message)
   // A final reply: encoded, with what its log line needs.
   protocol::Frames frames;

@@ -23,6 +23,31 @@ Pipeline toRenderer(protocol::Pipeline pipeline) {
   throw RequestError(ErrorCode::Internal, "unmapped pipeline");
 }
 
+Interpolator toRenderer(protocol::Interpolator interpolator) {
+  return interpolator == protocol::Interpolator::Geometry ? Interpolator::Geometry
+                                                          : Interpolator::Compute;
+}
+
+Acquisition toRenderer(protocol::Acquisition acquisition) {
+  return acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
+                                                          : Acquisition::Peel;
+}
+
+// The renderer's options from the request's, field by field (protocol/README.md, render).
+void applySettings(const protocol::RenderSettings& settings, RenderOptions& options) {
+  options.ssao = settings.ssao;
+  options.specular = settings.specular;
+  options.depth = settings.depth;
+  options.maxLayers = settings.maxLayers;
+  options.depthOffset = settings.depthOffset;
+  options.layerReduction = settings.layerReduction;
+  options.coalesce = settings.coalesce;
+  options.interpolator = toRenderer(settings.interpolator);
+  options.acquisition = toRenderer(settings.acquisition);
+  // The decoder bounds the budget to 2^20 MiB, so the product is exact in 64 bits.
+  options.fragmentBudget = static_cast<std::uint64_t>(settings.fragmentBudgetMiB * 1048576.0);
+}
+
 // Bytes per pixel of the encoder's buffers for one image: the 8-bit (or half) copy, the encoded
 // file, and the frames the protocol copies it into.
 std::uint64_t encodeBytesPerPixel(protocol::ImageFormat format) {
@@ -61,6 +86,7 @@ RenderPlan planRender(const protocol::RenderRequest& request, const Config& conf
   plan.options.pipeline = toRenderer(request.pipeline);
   plan.options.width = request.width;
   plan.options.height = request.height;
+  applySettings(request.settings, plan.options);
   const int views = request.rail.views;
   std::uint64_t imagePixels = static_cast<std::uint64_t>(request.width) * request.height;
   try {
@@ -77,6 +103,7 @@ RenderPlan planRender(const protocol::RenderRequest& request, const Config& conf
             protocol::tooLargeError("quilt", pixels, config.limits.maxVolumePixels, "pixels"));
       }
       plan.quilt = makeQuiltLayout(views, request.width, request.height, grid);
+      plan.quilt->aspect = protocol::viewAspect(request);  // a device's display aspect
       imagePixels = pixels;
     }
     plan.frame = estimateFrame(limits, plan.options, views, plan.quilt);

@@ -130,8 +130,7 @@ class JobRunner {
     const RenderPlan plan = planRender(request, config_, renderer_.limits());
     const ResidentScene scene = shared_.scenes.use(request.scene);
     const CameraRail rail(
-        railFor(request.rail, scene.bounds, static_cast<double>(request.width) / request.height,
-                scene.viewHint));
+        railFor(request.rail, scene.bounds, protocol::viewAspect(request), scene.viewHint));
     throwIfStopped(job);
 
     releaseAfter_ = plan.frame.gpuBytes > kKeepFrameBytes || plan.hostBytes > kKeepFrameBytes;
@@ -144,7 +143,7 @@ class JobRunner {
       const QuiltLayout& quilt = *plan.quilt;
       sendProgress(job,
                    protocol::QuiltReply{quilt.cols, quilt.rows, quilt.aspect, format, quilt.suffix()},
-                   renderer_.readQuilt(quilt), format, messages);
+                   renderer_.readQuilt(quilt), format, messages, quiltMetadata(quilt));
     } else {
       for (int view = 0; view < rail.views(); ++view) {
         throwIfStopped(job);
@@ -165,7 +164,8 @@ class JobRunner {
 
   // Slices and quilts go to the encoder; the render thread goes on with the next view.
   void sendProgress(Job& job, const protocol::Reply& reply, ImageF image,
-                    protocol::ImageFormat format, int messages) {
+                    protocol::ImageFormat format, int messages,
+                    std::optional<QuiltMetadata> quilt = std::nullopt) {
     OutputItem item;
     item.peer = job.peer;
     item.id = job.id;
@@ -174,6 +174,7 @@ class JobRunner {
     item.header = reply;
     item.image = std::move(image);
     item.format = format;
+    item.quilt = std::move(quilt);
     item.messages = messages;
     output_.push(std::move(item));
   }

@@ -32,6 +32,8 @@ RailParams railFor(const protocol::RailSpec& spec, const Bounds& bounds, double 
     rail.baseline = defaultBaseline(rail);
   }
   if (spec.baseline) rail.baseline = *spec.baseline;
+  // The decoder checked that a view cone comes with a focus and without a baseline.
+  if (spec.viewConeDeg && spec.focus) rail.baseline = baselineFromViewCone(*spec.focus, *spec.viewConeDeg);
   if (spec.nearPlane) rail.nearPlane = *spec.nearPlane;
   if (spec.farPlane) rail.farPlane = *spec.farPlane;
   // Only one of near and far given: the derived one moves so that far stays beyond near.
