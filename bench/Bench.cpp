@@ -102,11 +102,30 @@ double medianOrNan(const std::vector<double>& v) { return v.empty() ? NAN : medi
 int runBench(const BenchArgs& a) {
   std::vector<SceneSpec> scenes;
   for (const auto& s : a.scenes) scenes.push_back(parseSceneSpec(s));
-  if (a.realScenes && fs::exists(a.sharedScenes)) {
+  // Says which real scenes it found, so a sweep without them is never mistaken for a full one.
+  if (!a.realScenes) {
+    std::printf("real scenes: left out (--no-real-scenes)\n");
+  } else if (!fs::exists(a.sharedScenes)) {
+    std::printf("real scenes: none (no folder %s; --shared-scenes names it)\n", a.sharedScenes.c_str());
+  } else {
+    std::vector<std::string> found, missing;
     for (const char* rel : {"DamagedHelmet/glTF/DamagedHelmet.gltf", "StanfordBunny/bunny.gltf",
-                            "PineTree/scene.gltf"})
-      if (fs::exists(fs::path(a.sharedScenes) / rel))
-        scenes.push_back(parseSceneSpec((fs::path(a.sharedScenes) / rel).string()));
+                            "PineTree/scene.gltf"}) {
+      const fs::path path = fs::path(a.sharedScenes) / rel;
+      if (fs::exists(path)) {
+        scenes.push_back(parseSceneSpec(path.string()));
+        found.push_back(path.string());
+      } else {
+        missing.push_back(path.string());
+      }
+    }
+    std::string line = "real scenes: " + std::to_string(found.size()) + " found";
+    for (const auto& f : found) line += " " + f;
+    if (!missing.empty()) {
+      line += "; missing";
+      for (const auto& m : missing) line += " " + m;
+    }
+    std::printf("%s\n", line.c_str());
   }
 
   const auto ref = parsePipeline(a.reference);

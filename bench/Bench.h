@@ -18,7 +18,7 @@ struct BenchArgs {
   bool realScenes = true;
   int frames = 3;   // timed frames per round, after one warm-up
   int rounds = 2;   // interleaved rounds
-  std::string out = "bench-out";
+  std::string out = "out/bench";
   bool quiet = false;
 };
 

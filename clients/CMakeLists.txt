@@ -2,7 +2,7 @@
 # rail and output flags with the same messages.
 add_library(epivol_cli_common STATIC common/CliOptions.cpp)
 target_include_directories(epivol_cli_common PUBLIC common)
-target_link_libraries(epivol_cli_common PUBLIC epivol_core epivol_scene CLI11::CLI11)
+target_link_libraries(epivol_cli_common PUBLIC epivol_core epivol_scene epivol_protocol CLI11::CLI11)
 
 # The offline CLI's sequence, assembly and render-farm logic (no GL, no sockets), a library so
 # unit tests reach it.

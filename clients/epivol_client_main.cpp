@@ -21,6 +21,7 @@
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Quilt.h"
+#include "epivol/QuiltMetadata.h"
 #include "epivol/protocol/Codec.h"
 #include "epivol/protocol/CurveKeys.h"
 
@@ -153,6 +154,7 @@ struct RenderArgs {
   std::string pipeline = "dual";
   cli::RailFlags rail;
   cli::ViewFlags view;
+  cli::RenderFlags render;
   std::string quilt, viewsOut;
   std::string viewsFormat = "png";
   double timeoutS = 120;
@@ -205,10 +207,16 @@ class Progress {
 
 void onInterrupt(int) { interrupted = true; }
 
-int render(Connection& connection, const RenderArgs& args) {
-  const glm::ivec2 size = cli::parseSize("--size", args.view.size);
+int render(Connection& connection, RenderArgs args) {
+  // The preset is resolved here with the server's table, so the request says every value; the
+  // device name travels too, for the display's aspect.
+  const protocol::DevicePreset* device = cli::deviceFromFlags(args.render);
+  if (device) cli::applyDevice(*device, args.rail, args.view);
+  const glm::ivec2 size = cli::viewSize(args.view);
   protocol::RenderRequest request;
   request.scene = args.scene;
+  if (device) request.device = std::string(device->name);
+  request.settings = cli::renderSettings(args.render);
   request.width = size.x;
   request.height = size.y;
   const auto pipeline = protocol::parsePipeline(args.pipeline);
@@ -220,8 +228,11 @@ int render(Connection& connection, const RenderArgs& args) {
   if (!args.quilt.empty() && !args.viewsOut.empty()) {
     throw Error("one render makes a quilt or views: give --quilt or --views-out, not both");
   }
-  const std::string quiltPath =
-      args.viewsOut.empty() && args.quilt.empty() ? args.scene + ".png" : args.quilt;
+  // The default lies apart from `epivol render`'s out/<scene>.png, so the two never overwrite
+  // each other.
+  const std::string quiltPath = args.viewsOut.empty() && args.quilt.empty()
+                                    ? (fs::path("out") / "client" / (args.scene + ".png")).string()
+                                    : args.quilt;
   std::string viewsExtension;
   if (!quiltPath.empty()) {
     request.output.kind = protocol::OutputKind::Quilt;
@@ -229,6 +240,7 @@ int render(Connection& connection, const RenderArgs& args) {
     if (ext != ".png" && ext != ".exr")
       throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
     request.output.format = ext == ".png" ? protocol::ImageFormat::Png : protocol::ImageFormat::Exr;
+    if (const auto dir = fs::path(quiltPath).parent_path(); !dir.empty()) fs::create_directories(dir);
     if (!args.view.quiltGrid.empty()) {
       const QuiltGrid grid = cli::parseGrid("--quilt-grid", args.view.quiltGrid);
       request.output.grid = protocol::Grid{grid.cols, grid.rows};
@@ -268,9 +280,11 @@ int render(Connection& connection, const RenderArgs& args) {
       written.push_back(path.string());
       progress.update(++received, views);
     } else if (const auto* quilt = replyAs<protocol::QuiltReply>(reply)) {
-      const QuiltLayout layout = makeQuiltLayout(views, size.x, size.y, {quilt->cols, quilt->rows});
+      QuiltLayout layout = makeQuiltLayout(views, size.x, size.y, {quilt->cols, quilt->rows});
+      layout.aspect = quilt->aspect;
       const fs::path path = withQuiltSuffix(quiltPath, layout);
       writeFileAtomic(path, reply.payload);
+      writeFileAtomic(quiltSidecarPath(path), quiltSidecarJson(quiltMetadata(layout)));
       written.push_back(path.string());
       received = views;
     }
@@ -401,9 +415,10 @@ int main(int argc, char** argv) {
                         "dual (default), center, deferred, multiview");
   cli::addRailFlags(*renderCmd, renderArgs.rail);
   cli::addViewFlags(*renderCmd, renderArgs.view);
+  cli::addRenderFlags(*renderCmd, renderArgs.render);
   renderCmd->add_option("--quilt", renderArgs.quilt,
                         "Quilt file, .png or .exr; _qs{C}x{R}a{aspect} is appended when absent "
-                        "(default <scene>.png when no other output is given)");
+                        "(default out/client/<scene>.png when no other output is given)");
   renderCmd->add_option("--views-out", renderArgs.viewsOut,
                         "Folder for view_000.png ... (view 0 leftmost)");
   renderCmd->add_option("--views-format", renderArgs.viewsFormat,

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +26,7 @@
 #include "epivol/ImageIO.h"
 #include "epivol/Metrics.h"
 #include "epivol/Quilt.h"
+#include "epivol/QuiltMetadata.h"
 #include "epivol/Renderer.h"
 #include "epivol/Scene.h"
 
@@ -38,14 +40,10 @@ struct RenderArgs {
   std::string scene = "builtin:atrium";
   int detail = 1;
   std::string pipeline = "dual";
-  std::string acquisition = "peel";
-  double fragmentBudgetMiB = 256;
   cli::RailFlags rail;
   cli::ViewFlags view;
-  std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on", coalesce = "on";
-  std::string interpolator = "compute";
-  bool depth = false;
-  int maxLayers = 10;
+  cli::RenderFlags render;
+  bool listDevices = false;
   std::string quilt, viewsOut, report;
   std::string reference, errorMaps;
   int frames = 1;
@@ -129,20 +127,21 @@ Bounds sequenceBounds(const SceneData& scene, const Animation* anim, const seq::
 // The quilt output of a render: its path (default <scene>.png when no other output is given,
 // empty for none), extension checked and folder created, and its layout for n views.
 QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int n, glm::ivec2 size,
-                         std::string& quiltPath) {
+                         double aspect, std::string& quiltPath) {
   quiltPath = a.quilt;
-  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = sceneName + ".png";
+  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = (fs::path("out") / (sceneName + ".png")).string();
   if (quiltPath.empty()) return {};
   const QuiltGrid grid =
       a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
-  const QuiltLayout layout = makeQuiltLayout(n, size.x, size.y, grid);
+  QuiltLayout layout = makeQuiltLayout(n, size.x, size.y, grid);
+  layout.aspect = aspect;  // the display's: a device's aspect may differ from its tile's
   const auto ext = fs::path(quiltPath).extension().string();
   if (ext != ".png" && ext != ".exr") throw Error("--quilt: '" + quiltPath + "' must end in .png or .exr");
   if (const auto dir = fs::path(quiltPath).parent_path(); !dir.empty()) fs::create_directories(dir);
   return layout;
 }
 
-int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) {
+int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size, double aspect) {
   const auto t0 = std::chrono::steady_clock::now();
   const seq::SequenceFlags& sf = a.seq;
   if (a.frames != 1)
@@ -162,7 +161,6 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
                   std::to_string(all.first) + ":" + std::to_string(all.last));
   }
   const Bounds bounds = sequenceBounds(scene, anim, all, sf.fps);
-  const double aspect = static_cast<double>(size.x) / size.y;
   const auto railAt = [&](int f) {
     if (!path) return CameraRail(cli::railFromFlags(a.rail, bounds, aspect, scene.viewHint));
     const seq::CameraPose pose = seq::poseAt(*path, f);
@@ -175,7 +173,7 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
   const seq::Range views = viewRange.value_or(seq::Range{0, n - 1});
 
   std::string quiltPath;
-  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, quiltPath);
+  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, aspect, quiltPath);
   const auto outputsOf = [&](int f) {
     std::vector<fs::path> out;
     if (!quiltPath.empty()) out.push_back(seq::numberedQuiltPath(quiltPath, f, layout));
@@ -215,7 +213,8 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
     const auto tw = std::chrono::steady_clock::now();
     std::vector<seq::FrameWriter::Item> items;
     std::size_t next = 0;
-    if (!quiltPath.empty()) items.push_back({outputs[next++], renderer.readQuilt(layout), a.depth});
+    if (!quiltPath.empty())
+      items.push_back({outputs[next++], renderer.readQuilt(layout), opt.depth, quiltMetadata(layout)});
     if (!a.viewsOut.empty()) {
       fs::create_directories(outputs[next].parent_path());
       for (int v = views.first; v <= views.last; ++v) items.push_back({outputs[next++], renderer.readView(v), false});
@@ -265,8 +264,17 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
   return 0;
 }
 
-int runRender(const RenderArgs& a) {
-  const glm::ivec2 size = cli::parseSize("--size", a.view.size);
+int runRender(RenderArgs a) {
+  if (a.listDevices) {
+    std::printf("%s", cli::deviceTable().c_str());
+    return 0;
+  }
+  // A preset fills what the flags leave out (size, views, grid, view cone); its display aspect
+  // is the views' projection aspect and the quilt's.
+  const protocol::DevicePreset* device = cli::deviceFromFlags(a.render);
+  if (device) cli::applyDevice(*device, a.rail, a.view);
+  const glm::ivec2 size = cli::viewSize(a.view);
+  const double aspect = device ? device->aspect : static_cast<double>(size.x) / size.y;
   const auto pipeline = parsePipeline(a.pipeline);
   if (!pipeline) throw Error("--pipeline: unknown '" + a.pipeline + "' (deferred, multiview, center, dual)");
   if (a.frames < 1) throw Error("--frames: must be at least 1");
@@ -274,34 +282,19 @@ int runRender(const RenderArgs& a) {
   opt.pipeline = *pipeline;
   opt.width = size.x;
   opt.height = size.y;
-  opt.ssao = cli::parseOnOff("--ssao", a.ssao);
-  opt.specular = cli::parseOnOff("--specular", a.specular);
-  opt.depthOffset = cli::parseOnOff("--depth-offset", a.depthOffset);
-  opt.layerReduction = cli::parseOnOff("--layer-reduction", a.layerReduction);
-  opt.coalesce = cli::parseOnOff("--coalesce", a.coalesce);
-  const auto interpolator = parseInterpolator(a.interpolator);
-  if (!interpolator) throw Error("--interpolator: unknown '" + a.interpolator + "' (compute, geometry)");
-  opt.interpolator = *interpolator;
-  opt.depth = a.depth;
-  opt.maxLayers = a.maxLayers;
-  const auto acquisition = parseAcquisition(a.acquisition);
-  if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (peel, single-pass)");
-  opt.acquisition = *acquisition;
-  if (!(a.fragmentBudgetMiB >= 0)) throw Error("--fragment-budget: must be >= 0 MiB");
-  opt.fragmentBudget = static_cast<std::uint64_t>(a.fragmentBudgetMiB * 1048576.0);
-  if (a.seq.isSequence()) return runSequence(a, opt, size);
+  cli::applyRenderFlags(a.render, opt);
+  if (a.seq.isSequence()) return runSequence(a, opt, size, aspect);
   if (!a.seq.frameRange.empty()) throw Error("--frame-range needs --sequence or --animation");
 
   const auto tLoad = std::chrono::steady_clock::now();
   SceneData scene = loadSceneSpec(a.scene, a.detail);
-  const double aspect = static_cast<double>(size.x) / size.y;
   const CameraRail rail(cli::railFromFlags(a.rail, scene.worldBounds(), aspect, scene.viewHint));
   const int n = rail.views();
   const std::optional<seq::Range> viewRange = viewRangeFor(a, n);
   const seq::Range written = viewRange.value_or(seq::Range{0, n - 1});
 
   std::string quiltPath;
-  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, quiltPath);
+  const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, aspect, quiltPath);
 
   // --resume on one frame (a farm task's view range, say): nothing to do when every output is whole.
   if (a.seq.resume) {
@@ -358,7 +351,7 @@ int runRender(const RenderArgs& a) {
   if (!quiltPath.empty()) {
     const fs::path out = withQuiltSuffix(quiltPath, layout);
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
-    writeImage(out, renderer.readQuilt(layout), a.depth);
+    writeQuilt(out, renderer.readQuilt(layout), quiltMetadata(layout), opt.depth);
     if (!a.quiet) spdlog::info("wrote quilt {} ({}x{}, {}x{} tiles)", out.string(), layout.width,
                                layout.height, layout.cols, layout.rows);
   }
@@ -443,10 +436,79 @@ int runRender(const RenderArgs& a) {
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
                     {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
                     {"interpolator", interpolatorName(opt.interpolator)},
-                    {"acquisition", a.acquisition}, {"fragment_budget_bytes", opt.fragmentBudget}};
+                    {"acquisition", a.render.acquisition}, {"fragment_budget_bytes", opt.fragmentBudget},
+                    {"device", a.render.device.empty() ? json(nullptr) : json(a.render.device)}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, text);
   }
+  return 0;
+}
+
+std::string describe(const QuiltMetadata& q) {
+  char text[160];
+  std::snprintf(text, sizeof text, "%dx%d tiles, %d views, aspect %.6g, invertViews %s, focus %g, zoom %g",
+                q.viewX, q.viewY, q.viewTotal, q.aspect, q.invertViews ? "true" : "false", q.focus,
+                q.zoom);
+  return text;
+}
+
+// What a quilt file says about itself: its name, its sidecar, its EXR attributes, and whether
+// they agree with each other and with the image's size. Exit 1 when none says anything or two
+// disagree on the grid or aspect.
+int runQuiltInfo(const fs::path& file) {
+  if (!fs::exists(file)) throw Error("--quilt: no file " + file.string());
+  const Bytes bytes = readFile(file);
+  const bool exr = fs::path(file).extension() == ".exr";
+  const ImageF image = exr ? decodeExr(bytes) : fromSrgb8(decodePng(bytes));
+  std::printf("quilt      %s (%dx%d%s)\n", file.c_str(), image.width, image.height,
+              image.hasDepth() ? ", with Z" : "");
+  std::vector<std::pair<std::string, QuiltMetadata>> found;
+  if (const auto name = parseQuiltSuffix(file)) {
+    found.emplace_back("name", *name);
+    std::printf("name       %s (the name cannot say how many tiles are empty)\n", describe(*name).c_str());
+  } else {
+    std::printf("name       no _qs{cols}x{rows}a{aspect} suffix\n");
+  }
+  const fs::path sidecar = quiltSidecarPath(file);
+  if (fs::exists(sidecar)) {
+    const Bytes text = readFile(sidecar);
+    const QuiltMetadata q = parseQuiltSidecar(std::string(text.begin(), text.end()), sidecar.string());
+    found.emplace_back("sidecar", q);
+    std::printf("sidecar    %s: %s\n", sidecar.c_str(), describe(q).c_str());
+  } else {
+    std::printf("sidecar    none (%s)\n", sidecar.c_str());
+  }
+  if (exr) {
+    if (const auto q = readExrQuiltMetadata(bytes)) {
+      found.emplace_back("exr", *q);
+      std::printf("exr        %s\n", describe(*q).c_str());
+    } else {
+      std::printf("exr        no quilt_settings attributes\n");
+    }
+  }
+  if (found.empty()) {
+    std::fprintf(stderr, "epivol: error: %s carries no quilt metadata\n", file.c_str());
+    return 1;
+  }
+  bool agree = true;
+  const QuiltMetadata& first = found.front().second;
+  for (const auto& [where, q] : found) {
+    const bool same = q.viewX == first.viewX && q.viewY == first.viewY &&
+                      std::abs(q.aspect - first.aspect) < 5e-5 * first.aspect;
+    if (!same) {
+      std::printf("mismatch   %s says %s, %s says %s\n", found.front().first.c_str(),
+                  describe(first).c_str(), where.c_str(), describe(q).c_str());
+      agree = false;
+    }
+  }
+  if (image.width % first.viewX != 0 || image.height % first.viewY != 0) {
+    std::printf("mismatch   %dx%d pixels do not split into %dx%d tiles\n", image.width,
+                image.height, first.viewX, first.viewY);
+    agree = false;
+  }
+  if (!agree) return 1;
+  std::printf("tiles      %dx%d pixels each; %s agree\n", image.width / first.viewX,
+              image.height / first.viewY, found.size() > 1 ? "all sources" : "one source, it fits");
   return 0;
 }
 
@@ -477,34 +539,18 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", logLevel, "trace, debug, info, warn, error (default info)");
 
   RenderArgs ra;
+  app.add_flag("--list-devices", ra.listDevices, "Print the display presets of render --device and exit");
   auto* render = app.add_subcommand("render", "Render all views of a camera rail (the default command)");
   render->add_option("--scene", ra.scene, "Scene: a .gltf/.glb path, or builtin:atrium (default), builtin:cube");
   render->add_option("--detail", ra.detail, "Detail level of builtin scenes, 0..4 (default 1)");
   render->add_option("--pipeline", ra.pipeline, "dual (default: epipolar from the two end cameras), center, deferred, multiview");
   cli::addRailFlags(*render, ra.rail);
   cli::addViewFlags(*render, ra.view);
-  render->add_option("--ssao", ra.ssao, "Screen-space ambient occlusion on|off (default off)");
-  render->add_option("--specular", ra.specular, "Blinn-Phong specular term on|off (default off)");
-  render->add_flag("--depth", ra.depth, "Add a Z channel to EXR output");
-  render->add_option("--max-layers", ra.maxLayers, "Epipolar: depth-peeling layers per source camera (default 10)");
-  render->add_option("--acquisition", ra.acquisition,
-                     "Epipolar: source layers by depth peeling (peel, default: one geometry pass per "
-                     "layer) or single-pass (one pass into per-pixel fragment lists, then a resolve)");
-  render->add_option("--fragment-budget", ra.fragmentBudgetMiB,
-                     "Epipolar single-pass: most MiB for fragment nodes; a source that needs more is "
-                     "peeled for that frame (default 256)");
-  render->add_option("--depth-offset", ra.depthOffset, "Epipolar: extended depth offset on|off (default on)");
-  render->add_option("--coalesce", ra.coalesce,
-                     "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
-  render->add_option("--interpolator", ra.interpolator,
-                     "Epipolar: compute (default: one workgroup per epipolar plane resolves spans per "
-                     "view) or geometry (quads from a geometry shader, rasterized; the reference path)");
-  render->add_option("--layer-reduction", ra.layerReduction,
-                     "Epipolar: from the second frame of an unchanged request, peel only the layers the "
-                     "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
+  cli::addRenderFlags(*render, ra.render);
+  render->add_flag("--list-devices", ra.listDevices, "Print the display presets of --device and exit");
   render->add_option("--quilt", ra.quilt,
                      "Quilt file, .png (8-bit sRGB) or .exr (half linear); _qs{C}x{R}a{aspect} is "
-                     "appended when absent (default <scene>.png when no other output is given)");
+                     "appended when absent (default out/<scene>.png when no other output is given)");
   render->add_option("--views-out", ra.viewsOut, "Folder for view_000.png ... (view 0 leftmost)");
   render->add_option("--frames", ra.frames, "Timed frames after one warm-up; timings are medians (default 1)");
   render->add_option("--report", ra.report, "Write a JSON report of timings, memory and settings");
@@ -549,7 +595,11 @@ int main(int argc, char** argv) {
 
   std::string infoScene = "builtin:atrium";
   int infoDetail = 1;
-  auto* info = app.add_subcommand("info", "Print a scene's triangles, bounds, materials and GPU bytes");
+  std::string infoQuilt;
+  auto* info = app.add_subcommand(
+      "info", "Print a scene's triangles, bounds, materials and GPU bytes, or (--quilt) a quilt's metadata");
+  info->add_option("--quilt", infoQuilt,
+                   "A quilt file: print its grid and aspect from its name, its sidecar .json and its EXR attributes");
   info->add_option("--scene", infoScene, "Scene: a .gltf/.glb path or builtin:NAME");
   info->add_option("--detail", infoDetail, "Detail level of builtin scenes, 0..4");
 
@@ -568,7 +618,7 @@ int main(int argc, char** argv) {
   benchCmd->add_flag("!--no-real-scenes", ba.realScenes, "Leave out the real scenes");
   benchCmd->add_option("--frames", ba.frames, "Timed frames per round after a warm-up (default 3)");
   benchCmd->add_option("--rounds", ba.rounds, "Interleaved rounds A B A B (default 2)");
-  benchCmd->add_option("--out", ba.out, "Output folder for results.csv, results.json, report.svg (default bench-out)");
+  benchCmd->add_option("--out", ba.out, "Output folder for results.csv, results.json, report.svg (default out/bench)");
   benchCmd->add_flag("--quiet", ba.quiet, "No per-configuration lines");
 
   try {
@@ -580,7 +630,7 @@ int main(int argc, char** argv) {
     spdlog::set_level(spdlog::level::from_str(logLevel));
     spdlog::set_default_logger(spdlog::stderr_color_mt("epivol"));
     spdlog::set_level(spdlog::level::from_str(logLevel));
-    if (info->parsed()) return runInfo(infoScene, infoDetail);
+    if (info->parsed()) return infoQuilt.empty() ? runInfo(infoScene, infoDetail) : runQuiltInfo(infoQuilt);
     if (benchCmd->parsed()) return bench::runBench(ba);
     if (assembleCmd->parsed()) {
       assemble::run(aa);

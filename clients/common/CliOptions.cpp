@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "epivol/Error.h"
@@ -88,8 +89,118 @@ void addRailFlags(CLI::App& app, RailFlags& f) {
 }
 
 void addViewFlags(CLI::App& app, ViewFlags& f) {
-  app.add_option("--size", f.size, "Size of one view, WxH (default 420x560: Looking Glass Portrait)");
-  app.add_option("--quilt-grid", f.quiltGrid, "Quilt grid CxR (default from N, e.g. 48 -> 8x6)");
+  app.add_option("--size", f.size,
+                 "Size of one view, WxH (default: the --device's tile, else 420x560: Looking Glass "
+                 "Portrait)");
+  app.add_option("--quilt-grid", f.quiltGrid,
+                 "Quilt grid CxR (default: the --device's, else from N, e.g. 48 -> 8x6)");
+}
+
+void addRenderFlags(CLI::App& app, RenderFlags& f) {
+  app.add_option("--device", f.device,
+                 "Display preset (--list-devices): its view size, views, quilt grid, aspect and, "
+                 "with --focus, view cone; explicit flags override it");
+  app.add_option("--ssao", f.ssao, "Screen-space ambient occlusion on|off (default off)");
+  app.add_option("--specular", f.specular, "Blinn-Phong specular term on|off (default off)");
+  app.add_flag("--depth", f.depth, "Add a Z channel to EXR output");
+  app.add_option("--max-layers", f.maxLayers,
+                 "Epipolar: depth-peeling layers per source camera, 1..64 (default 10)");
+  app.add_option("--acquisition", f.acquisition,
+                 "Epipolar: source layers by depth peeling (peel, default: one geometry pass per "
+                 "layer) or single-pass (one pass into per-pixel fragment lists, then a resolve)");
+  app.add_option("--fragment-budget", f.fragmentBudgetMiB,
+                 "Epipolar single-pass: most MiB for fragment nodes; a source that needs more is "
+                 "peeled for that frame (default 256)");
+  app.add_option("--depth-offset", f.depthOffset,
+                 "Epipolar: extended depth offset on|off (default on)");
+  app.add_option("--coalesce", f.coalesce,
+                 "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
+  app.add_option("--interpolator", f.interpolator,
+                 "Epipolar: compute (default: one workgroup per epipolar plane resolves spans per "
+                 "view) or geometry (quads from a geometry shader, rasterized; the reference path)");
+  app.add_option("--layer-reduction", f.layerReduction,
+                 "Epipolar: from the second frame of an unchanged request, peel only the layers the "
+                 "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
+}
+
+// Parsed with the wire's names (the renderer's are the same words), so the reference client
+// needs no renderer library for them.
+protocol::RenderSettings renderSettings(const RenderFlags& f) {
+  protocol::RenderSettings s;
+  s.ssao = parseOnOff("--ssao", f.ssao);
+  s.specular = parseOnOff("--specular", f.specular);
+  s.depthOffset = parseOnOff("--depth-offset", f.depthOffset);
+  s.layerReduction = parseOnOff("--layer-reduction", f.layerReduction);
+  s.coalesce = parseOnOff("--coalesce", f.coalesce);
+  const auto interpolator = protocol::parseInterpolator(f.interpolator);
+  if (!interpolator) throw Error("--interpolator: unknown '" + f.interpolator + "' (compute, geometry)");
+  s.interpolator = *interpolator;
+  s.depth = f.depth;
+  if (f.maxLayers < 1 || f.maxLayers > 64)
+    throw Error("--max-layers: must be in 1..64 (got " + std::to_string(f.maxLayers) + ")");
+  s.maxLayers = f.maxLayers;
+  const auto acquisition = protocol::parseAcquisition(f.acquisition);
+  if (!acquisition) throw Error("--acquisition: unknown '" + f.acquisition + "' (peel, single-pass)");
+  s.acquisition = *acquisition;
+  if (!(f.fragmentBudgetMiB >= 0 && f.fragmentBudgetMiB <= 1 << 20))
+    throw Error("--fragment-budget: must be in [0, 1048576] MiB");
+  s.fragmentBudgetMiB = f.fragmentBudgetMiB;
+  return s;
+}
+
+void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
+  const protocol::RenderSettings s = renderSettings(f);
+  opt.ssao = s.ssao;
+  opt.specular = s.specular;
+  opt.depth = s.depth;
+  opt.maxLayers = s.maxLayers;
+  opt.depthOffset = s.depthOffset;
+  opt.layerReduction = s.layerReduction;
+  opt.coalesce = s.coalesce;
+  opt.interpolator = s.interpolator == protocol::Interpolator::Geometry ? Interpolator::Geometry
+                                                                        : Interpolator::Compute;
+  opt.acquisition = s.acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
+                                                                       : Acquisition::Peel;
+  opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
+}
+
+const protocol::DevicePreset* deviceFromFlags(const RenderFlags& f) {
+  if (f.device.empty()) return nullptr;
+  if (const protocol::DevicePreset* d = protocol::findDevice(f.device)) return d;
+  throw Error("--device: unknown '" + f.device + "' (" + std::string(protocol::deviceNameList()) +
+              "; --list-devices describes them)");
+}
+
+void applyDevice(const protocol::DevicePreset& d, RailFlags& rail, ViewFlags& view) {
+  if (view.size.empty()) view.size = std::to_string(d.tileWidth) + "x" + std::to_string(d.tileHeight);
+  if (!rail.views) rail.views = d.views;
+  if (view.quiltGrid.empty() && d.cols * d.rows >= *rail.views)
+    view.quiltGrid = std::to_string(d.cols) + "x" + std::to_string(d.rows);
+  if (rail.focus && !rail.baseline && !rail.viewCone) rail.viewCone = d.viewConeDeg;
+}
+
+glm::ivec2 viewSize(const ViewFlags& view) {
+  return parseSize("--size", view.size.empty() ? std::string(kDefaultSize) : view.size);
+}
+
+std::string deviceTable() {
+  std::ostringstream out;
+  char line[256];
+  std::snprintf(line, sizeof line, "%-14s %-46s %-6s %-10s %-6s %-7s %-5s %s\n", "name", "display",
+                "grid", "tile", "views", "aspect", "cone", "quilt");
+  out << line;
+  for (const protocol::DevicePreset& d : protocol::devicePresets()) {
+    const std::string grid = std::to_string(d.cols) + "x" + std::to_string(d.rows);
+    const std::string tile = std::to_string(d.tileWidth) + "x" + std::to_string(d.tileHeight);
+    const std::string quilt = std::to_string(d.cols * d.tileWidth) + "x" +
+                              std::to_string(d.rows * d.tileHeight) + " (vendor " +
+                              std::to_string(d.quiltWidth) + "x" + std::to_string(d.quiltHeight) + ")";
+    std::snprintf(line, sizeof line, "%-14s %-46s %-6s %-10s %-6d %-7.4g %-5g %s\n",
+                  std::string(d.name).c_str(), std::string(d.label).c_str(), grid.c_str(),
+                  tile.c_str(), d.views, d.aspect, d.viewConeDeg, quilt.c_str());
+    out << line;
+  }
+  return out.str();
 }
 
 RailParams railFromFlags(const RailFlags& f, const Bounds& bounds, double aspect,

@@ -9,7 +9,10 @@
 
 #include "epivol/CameraRail.h"
 #include "epivol/Quilt.h"
+#include "epivol/Renderer.h"
 #include "epivol/Scene.h"
+#include "epivol/protocol/Devices.h"
+#include "epivol/protocol/Messages.h"
 
 namespace epivol::cli {
 
@@ -20,12 +23,44 @@ struct RailFlags {
 };
 
 struct ViewFlags {
-  std::string size = "420x560";  // per view
-  std::string quiltGrid;         // "CxR"
+  std::string size;       // per view, "WxH"; empty: the device's tile, else kDefaultSize
+  std::string quiltGrid;  // "CxR"
+};
+inline constexpr const char* kDefaultSize = "420x560";  // Looking Glass Portrait's tile
+
+// The renderer's options, as `epivol render` and `epivol-client render` both take them; on the
+// wire each is the render field of the same name in snake_case (protocol/README.md).
+struct RenderFlags {
+  std::string ssao = "off", specular = "off", depthOffset = "on", layerReduction = "on",
+              coalesce = "on";
+  bool depth = false;
+  int maxLayers = 10;
+  std::string interpolator = "compute";
+  std::string acquisition = "peel";
+  double fragmentBudgetMiB = 256;
+  std::string device;  // a preset of protocol/Devices.h; empty: none
 };
 
 void addRailFlags(CLI::App& app, RailFlags& flags);
 void addViewFlags(CLI::App& app, ViewFlags& flags);
+void addRenderFlags(CLI::App& app, RenderFlags& flags);
+
+// The renderer's options from the flags ; throws
+// epivol::Error naming the flag. Sets every field of RenderOptions that RenderFlags holds.
+void applyRenderFlags(const RenderFlags& flags, RenderOptions& options);
+// The same flags as the wire's render settings.
+protocol::RenderSettings renderSettings(const RenderFlags& flags);
+
+// The preset --device names (throws epivol::Error listing the presets when unknown), or nullptr
+// when --device is not given.
+const protocol::DevicePreset* deviceFromFlags(const RenderFlags& flags);
+// Fills what the flags leave out from the preset: --size (its tile), --views, --quilt-grid (when
+// it holds the views) and, with --focus but no --baseline or --view-cone, --view-cone.
+void applyDevice(const protocol::DevicePreset& device, RailFlags& rail, ViewFlags& view);
+// The view size: --size, else kDefaultSize.
+glm::ivec2 viewSize(const ViewFlags& view);
+// The table --list-devices prints.
+std::string deviceTable();
 
 glm::dvec3 parseVec3(const std::string& flag, const std::string& text);
 glm::ivec2 parseSize(const std::string& flag, const std::string& text);  // "WxH", both >= 1

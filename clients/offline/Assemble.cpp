@@ -10,6 +10,7 @@
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Quilt.h"
+#include "epivol/QuiltMetadata.h"
 #include "CliOptions.h"
 
 namespace fs = std::filesystem;
@@ -116,8 +117,9 @@ fs::path run(const Args& a) {
                     quilt.pixel(layout.tileX(v), layout.tileY(v) + y));
     }
     writeFileAtomic(out, encodePng(quilt));
+    writeFileAtomic(quiltSidecarPath(out), quiltSidecarJson(quiltMetadata(layout)));
   } else {
-    writeImage(out, assembleQuilt(viewsF, layout), a.depth);
+    writeQuilt(out, assembleQuilt(viewsF, layout), quiltMetadata(layout), a.depth);
   }
   if (!a.quiet)
     spdlog::info("assembled {} views of {}x{} into {} ({}x{} tiles)", n, w, h, out.string(),

@@ -54,7 +54,10 @@ void FrameWriter::run() {
     const auto t0 = std::chrono::steady_clock::now();
     std::exception_ptr error;
     try {
-      for (const Item& item : items) writeImage(item.path, item.image, item.depth);
+      for (const Item& item : items) {
+        if (item.quilt) writeQuilt(item.path, item.image, *item.quilt, item.depth);
+        else writeImage(item.path, item.image, item.depth);
+      }
     } catch (...) {
       error = std::current_exception();
     }

@@ -8,10 +8,12 @@
 #include <exception>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <vector>
 
 #include "epivol/Image.h"
+#include "epivol/QuiltMetadata.h"
 
 namespace epivol::seq {
 
@@ -21,6 +23,7 @@ class FrameWriter {
     std::filesystem::path path;
     ImageF image;
     bool depth = false;  // EXR: keep Z
+    std::optional<QuiltMetadata> quilt;  // a quilt: its sidecar and EXR attributes too
   };
 
   FrameWriter();

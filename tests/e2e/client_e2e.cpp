@@ -4,6 +4,7 @@
 
 #include "DaemonFixture.h"
 #include "epivol/ImageIO.h"
+#include "epivol/QuiltMetadata.h"
 
 namespace epivol::e2e {
 namespace {
@@ -68,8 +69,38 @@ TEST(ClientCommands, RenderWritesQuiltsWithTheirSuffix) {
   const ImageF exr = decodeExr(readFile(out / "cube_qs2x2a1.3333.exr"));
   EXPECT_EQ(exr.width, 64);
   EXPECT_EQ(exr.height, 48);
+  // Each quilt has its Looking Glass sidecar beside it.
+  const QuiltMetadata sidecar = parseQuiltSidecar(
+      readText(out / "cube_qs2x2a1.3333.json"), "cube_qs2x2a1.3333.json");
+  EXPECT_EQ(sidecar.viewX, 2);
+  EXPECT_EQ(sidecar.viewY, 2);
+  EXPECT_EQ(sidecar.viewTotal, 4);
+  EXPECT_TRUE(fs::exists(out / "cube_qs3x2a1.3333.json"));
   // Only the renamed finished files, no temporaries left behind by the atomic writes.
-  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 2);
+  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 4);
+
+  // The renderer's options and a device preset from the client's flags: Portrait's 8x6 grid and
+  // aspect at a small tile, a Z channel, and the geometry interpolator.
+  const fs::path lkg = daemon.dir() / "lkg";
+  r = daemon.client({"render", "--scene", "cube", "--device", "portrait", "--size", "12x16",
+                     "--specular", "on", "--depth", "--interpolator", "geometry", "--max-layers",
+                     "4", "--quilt", (lkg / "cube.exr").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  EXPECT_TRUE(contains(r, "rendered 48 views of 12x16 with dual")) << r.output;
+  const std::vector<std::uint8_t> bytes = readFile(lkg / "cube_qs8x6a0.75.exr");
+  const ImageF portrait = decodeExr(bytes);
+  EXPECT_EQ(portrait.width, 8 * 12);
+  EXPECT_EQ(portrait.height, 6 * 16);
+  EXPECT_TRUE(portrait.hasDepth()) << "--depth did not reach the server";
+  const auto attributes = readExrQuiltMetadata(bytes);
+  ASSERT_TRUE(attributes);
+  EXPECT_EQ(attributes->viewX, 8);
+  EXPECT_EQ(attributes->viewY, 6);
+  EXPECT_DOUBLE_EQ(attributes->aspect, 0.75);
+  r = daemon.client({"render", "--scene", "cube", "--views", "2", "--size", "8x8", "--depth",
+                     "--quilt", (lkg / "flat.png").string()});
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_TRUE(contains(r, "BAD_REQUEST: depth needs output.format exr")) << r.output;
 }
 
 TEST(ClientCommands, RenderWritesViewFiles) {

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "epivol/ImageIO.h"
+#include "epivol/QuiltMetadata.h"
+#include "epivol/protocol/Devices.h"
 #include "support/RunCli.h"
 
 namespace fs = std::filesystem;
@@ -29,8 +31,9 @@ TEST(Cli, DefaultRenderWritesNonBlankQuilt) {
   const Result r = run("render", dir);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("ms per frame"), std::string::npos) << r.output;
-  const fs::path quilt = dir / "atrium_qs8x6a0.75.png";
+  const fs::path quilt = dir / "out" / "atrium_qs8x6a0.75.png";  // outputs go under out/
   ASSERT_TRUE(fs::exists(quilt)) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "out" / "atrium_qs8x6a0.75.json")) << "no sidecar";
   const epivol::Image8 img = epivol::decodePng(epivol::readFile(quilt));
   EXPECT_EQ(img.width, 3360);
   EXPECT_EQ(img.height, 3360);
@@ -115,6 +118,9 @@ TEST(Cli, BadArgumentsAreNamed) {
       {"render --ssao maybe", "--ssao"},
       {"render --acquisition kbuffer", "--acquisition"},
       {"render --fragment-budget -1", "--fragment-budget"},
+      {"render --device hololamp", "--device"},
+      {"render --max-layers 0", "--max-layers"},
+      {"info --quilt missing.png", "missing.png"},
   };
   for (const auto& [args, needle] : cases) {
     const Result r = run(args, dir);
@@ -164,6 +170,82 @@ TEST(Cli, BenchWritesCsvJsonAndSvg) {
     EXPECT_EQ(row["samples"], 2);  // 1 frame x 2 rounds
     EXPECT_GT(row["f0_ms"].get<double>(), 0);
   }
+  fs::remove_all(dir);
+}
+
+TEST(Cli, ListDevicesNamesEveryPreset) {
+  const fs::path dir = tempDir("devices");
+  const Result r = run("render --list-devices", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const auto& d : epivol::protocol::devicePresets())
+    EXPECT_NE(r.output.find(std::string(d.name) + " "), std::string::npos) << d.name << "\n" << r.output;
+  EXPECT_NE(r.output.find("3360x3360"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+// Each preset's quilt, rendered by --device at a small tile (explicit --size overrides the
+// preset's), opens with the preset's grid and aspect in every metadata reader: the name's
+// suffix, the sidecar and, for EXR, the header attributes; `epivol info --quilt` agrees.
+TEST(Cli, EveryDevicePresetsQuiltReadsBackItsGrid) {
+  const fs::path dir = tempDir("device_quilts");
+  for (const auto& d : epivol::protocol::devicePresets()) {
+    SCOPED_TRACE(std::string(d.name));
+    const std::string ext = d.name == std::string_view("portrait") ? ".png" : ".exr";
+    const Result r = run("render --scene builtin:cube --pipeline deferred --device " +
+                             std::string(d.name) + " --size 8x8 --quilt q_" + std::string(d.name) +
+                             ext + " --quiet", dir);
+    ASSERT_EQ(r.code, 0) << r.output;
+    const epivol::QuiltLayout layout =
+        epivol::makeQuiltLayout(d.views, 8, 8, {d.cols, d.rows});
+    epivol::QuiltLayout named = layout;
+    named.aspect = d.aspect;
+    const fs::path quilt = dir / ("q_" + std::string(d.name) + named.suffix() + ext);
+    ASSERT_TRUE(fs::exists(quilt)) << r.output;
+
+    const auto fromName = epivol::parseQuiltSuffix(quilt);
+    ASSERT_TRUE(fromName);
+    EXPECT_EQ(fromName->viewX, d.cols);
+    EXPECT_EQ(fromName->viewY, d.rows);
+    EXPECT_NEAR(fromName->aspect, d.aspect, 1e-4);  // the name prints 4 decimals
+    const epivol::Bytes sidecarText = epivol::readFile(epivol::quiltSidecarPath(quilt));
+    const epivol::QuiltMetadata sidecar = epivol::parseQuiltSidecar(
+        std::string(sidecarText.begin(), sidecarText.end()), "sidecar");
+    EXPECT_EQ(sidecar.viewX, d.cols);
+    EXPECT_EQ(sidecar.viewY, d.rows);
+    EXPECT_EQ(sidecar.viewTotal, d.views);
+    EXPECT_DOUBLE_EQ(sidecar.aspect, d.aspect);
+    EXPECT_FALSE(sidecar.invertViews);
+    if (ext == ".exr") {
+      const auto attributes = epivol::readExrQuiltMetadata(epivol::readFile(quilt));
+      ASSERT_TRUE(attributes);
+      EXPECT_EQ(*attributes, sidecar);
+    }
+    const Result info = run("info --quilt '" + quilt.string() + "'", dir);
+    EXPECT_EQ(info.code, 0) << info.output;
+    const std::string grid = std::to_string(d.cols) + "x" + std::to_string(d.rows) + " tiles";
+    EXPECT_NE(info.output.find("name       " + grid), std::string::npos) << info.output;
+    EXPECT_NE(info.output.find(": " + grid + ", " + std::to_string(d.views) + " views"),
+              std::string::npos)
+        << info.output;
+    if (ext == ".exr")
+      EXPECT_NE(info.output.find("exr        " + grid), std::string::npos) << info.output;
+    EXPECT_NE(info.output.find("all sources agree"), std::string::npos) << info.output;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Cli, InfoQuiltNamesADisagreement) {
+  const fs::path dir = tempDir("info_mismatch");
+  ASSERT_EQ(run("render --scene builtin:cube --pipeline deferred --views 4 --size 8x8 "
+                "--quilt q.png --quiet", dir).code, 0);
+  const fs::path quilt = dir / "q_qs2x2a1.png";
+  ASSERT_TRUE(fs::exists(quilt));
+  EXPECT_EQ(run("info --quilt q_qs2x2a1.png", dir).code, 0);
+  std::ofstream(epivol::quiltSidecarPath(quilt))
+      << R"({"quilt_settings": {"viewX": 4, "viewY": 1, "viewTotal": 4, "aspect": 1}})";
+  const Result r = run("info --quilt q_qs2x2a1.png", dir);
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("mismatch"), std::string::npos) << r.output;
   fs::remove_all(dir);
 }
 

@@ -71,7 +71,8 @@ TEST(Sequence, NumberedQuiltsAndViewFolders) {
   const Result part = run("render --scene builtin:atrium --detail 0 --views 8 --size 64x48 --sequence path.json "
                           "--quilt part/seq.png --frame-range 2:3 --quiet", dir);
   ASSERT_EQ(part.code, 0) << part.output;
-  EXPECT_EQ(listFiles(dir / "part").size(), 2u);
+  EXPECT_EQ(listFiles(dir / "part").size(), 4u);  // two quilts and their sidecars
+  EXPECT_TRUE(fs::exists(dir / "part/seq_0002_qs4x2a1.3333.json"));
   EXPECT_TRUE(sameBytes(dir / "part/seq_0002_qs4x2a1.3333.png", dir / "out/seq_0002_qs4x2a1.3333.png"));
   EXPECT_TRUE(sameBytes(dir / "part/seq_0003_qs4x2a1.3333.png", dir / "out/seq_0003_qs4x2a1.3333.png"));
   // Frame 0 is byte for byte a single render from keyframe 0's camera, target and focus: the
