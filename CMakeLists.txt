@@ -20,7 +20,14 @@ pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 find_package(glm REQUIRED)
 find_package(TinyGLTF REQUIRED)
+# Debian's libimath-dev lists the PyImath target without its library (that is python3-imath),
+# and CMake's generated check then prints a STATUS message that reads like an error. OpenEXR
+# needs only the C++ Imath, so STATUS output is muted while it is found; failures still show.
+set(EPIVOL_SAVED_LOG_LEVEL "${CMAKE_MESSAGE_LOG_LEVEL}")
+set(CMAKE_MESSAGE_LOG_LEVEL NOTICE)
 find_package(OpenEXR 3 REQUIRED)
+set(CMAKE_MESSAGE_LOG_LEVEL "${EPIVOL_SAVED_LOG_LEVEL}")
+message(STATUS "OpenEXR ${OpenEXR_VERSION}")
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)

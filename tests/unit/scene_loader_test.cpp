@@ -190,6 +190,14 @@ fs::path sharedScene(const char* relative) {
   return fs::path(EPIVOL_SHARED_DIR) / "scenes" / relative;
 }
 
+// Why a real-scene test did not run, in the test's own output: the scenes are not part of the
+// repository (README, "Tests").
+std::string missingScene(const fs::path& path) {
+  return "real scene " + path.string() + " not present: these scenes live outside the "
+         "repository (../shared/scenes); configure with -DEPIVOL_SHARED_DIR=DIR to point at "
+         "a folder holding scenes/ to run this test";
+}
+
 bool finiteBounds(const Bounds& b) {
   for (int i = 0; i < 3; ++i) {
     if (!std::isfinite(b.min[i]) || !std::isfinite(b.max[i]) || !(b.min[i] < b.max[i]))
@@ -200,7 +208,7 @@ bool finiteBounds(const Bounds& b) {
 
 TEST(RealScenes, DamagedHelmet) {
   const fs::path path = sharedScene("DamagedHelmet/glTF/DamagedHelmet.gltf");
-  if (!fs::exists(path)) GTEST_SKIP() << path << " not present";
+  if (!fs::exists(path)) GTEST_SKIP() << missingScene(path);
   const SceneData s = loadGltf(path);
   EXPECT_EQ(s.triangleCount(), 15452u);
   EXPECT_TRUE(finiteBounds(s.worldBounds()));
@@ -214,7 +222,7 @@ TEST(RealScenes, DamagedHelmet) {
 
 TEST(RealScenes, StanfordBunny) {
   const fs::path path = sharedScene("StanfordBunny/bunny.gltf");
-  if (!fs::exists(path)) GTEST_SKIP() << path << " not present";
+  if (!fs::exists(path)) GTEST_SKIP() << missingScene(path);
   const SceneData s = loadGltf(path);
   EXPECT_EQ(s.triangleCount(), 69666u);
   EXPECT_TRUE(finiteBounds(s.worldBounds()));
@@ -229,7 +237,7 @@ TEST(RealScenes, StanfordBunny) {
 
 TEST(RealScenes, PineTree) {
   const fs::path path = sharedScene("PineTree/scene.gltf");
-  if (!fs::exists(path)) GTEST_SKIP() << path << " not present";
+  if (!fs::exists(path)) GTEST_SKIP() << missingScene(path);
   const SceneData s = loadGltf(path);
   EXPECT_EQ(s.triangleCount(), 1650u);
   EXPECT_TRUE(finiteBounds(s.worldBounds()));
@@ -662,6 +670,18 @@ TEST(MalformedGltf, RandomMutationsOfAGlbThrowOrLoad) {
   EXPECT_GT(rejected, 100);
   RecordProperty("loaded", loaded);
   RecordProperty("rejected", rejected);
+}
+
+// The scene shipped in the repository (scenes/steps.gltf), which the README's daemon and loader
+// examples use: it must load in a fresh clone, with what scripts/make-demo-scene.py put in it.
+TEST(ShippedScene, StepsLoads) {
+  const fs::path path = fs::path(EPIVOL_SOURCE_DIR) / "scenes" / "steps.gltf";
+  ASSERT_TRUE(fs::exists(path)) << path;
+  const SceneData s = loadGltf(path);
+  EXPECT_EQ(s.triangleCount(), 6u * 12u);
+  EXPECT_EQ(s.materials.size(), 6u);
+  EXPECT_TRUE(finiteBounds(s.worldBounds()));
+  EXPECT_NEAR(s.worldBounds().max.y, 1.7, 1e-5);  // the green box's top
 }
 
 }  // namespace
