@@ -6,7 +6,7 @@ file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(epivol_core STATIC ${CORE_SOURCES})
 target_include_directories(epivol_core PUBLIC include)
 target_include_directories(epivol_core PRIVATE /usr/include/stb)
-target_link_libraries(epivol_core PUBLIC glm::glm PRIVATE PkgConfig::STB OpenEXR::OpenEXR)
+target_link_libraries(epivol_core PUBLIC glm::glm PRIVATE PkgConfig::STB OpenEXR::OpenEXR nlohmann_json::nlohmann_json)
 
 file(GLOB SCENE_SOURCES CONFIGURE_DEPENDS src/scene/*.cpp)
 add_library(epivol_scene STATIC ${SCENE_SOURCES})

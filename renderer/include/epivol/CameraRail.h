@@ -73,6 +73,14 @@ class CameraRail {
   // NDC x shift of view i (0 for parallel rails).
   double ndcShift(int view) const;
 
+  // Refocus after render: the x shift in pixels (right positive) that moves view i of a frame
+  // rendered on this rail, `width` pixels wide, to zero parallax at distance `focus`:
+  //   (width / 2) * P00 * b_i * (1 / focus - 1 / D0),
+  // D0 the rail's focus (1 / D0 = 0 for a parallel rail). Off-axis and parallel cameras share
+  // position and orientation and differ only by the NDC shift P00 b_i / D (ndcShift), so a
+  // sheared view equals the view rendered with that focus, up to resampling and its edges.
+  double refocusShift(int view, int width, double focus) const;
+
   // Projects a world point into camera i: pixel coordinates (x right, y down, pixel centres at
   // half integers) and view-space depth (distance along d). For tests and CPU checks.
   glm::dvec3 projectToPixel(const glm::dvec3& world, int view, int width, int height) const;

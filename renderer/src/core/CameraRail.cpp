@@ -138,6 +138,14 @@ double CameraRail::ndcShift(int v) const {
   return params_.focus ? p00() * offset(v) / *params_.focus : 0.0;
 }
 
+double CameraRail::refocusShift(int v, int width, double focus) const {
+  if (!(std::isfinite(focus) && focus > 0))
+    throw Error("refocus: the distance must be finite and > 0 (got " + std::to_string(focus) + ")",
+                ErrorKind::BadInput);
+  const double inv0 = params_.focus ? 1.0 / *params_.focus : 0.0;
+  return 0.5 * width * p00() * offset(v) * (1.0 / focus - inv0);
+}
+
 glm::dmat4 CameraRail::projection(int v, bool reversedZ) const {
   const double n = params_.nearPlane, f = params_.farPlane;
   glm::dmat4 m(0.0);
