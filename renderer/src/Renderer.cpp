@@ -230,6 +230,7 @@ struct Renderer::Impl {
   gl::Texture outColor{gl::NoCreate}, outDepth{gl::NoCreate};
   int outW = 0, outH = 0;
   bool haveFrame = false;
+  std::optional<CameraRail> lastRail;  // the rail of the volume, for refocus
 
   explicit Impl(const Options& o)
       : context(o.debugOutput), readbackPieceBytes(std::max<std::uint64_t>(o.readbackPieceBytes, 1)) {
@@ -269,43 +270,43 @@ struct Renderer::Impl {
     return *it->second;
   }
 
-  // Renders tiles of the volume into an RGBA32F (+ R32F depth) target of w x h: a grid of
-  // cols tiles per row starting at firstView (one view is a 1 x 1 grid). Then copies it into
-  // `img` with its top-left corner at (x, y), flipped to top-down, in bounded pieces.
-  void extractInto(ImageF& img, int x, int y, int w, int h, int cols, int firstView) {
-    if (!haveFrame) throw Error("no frame has been rendered yet");
-    const bool depth = volume.hasDepth();
+  // The output target: RGBA32F colour + R32F depth of w x h, kept while the size stays.
+  void ensureTarget(int w, int h) {
     if (w != outW || h != outH || !outColor) {
       outW = w;
       outH = h;
       outColor = makeTexture2D(GL_RGBA32F, w, h);
       outDepth = makeTexture2D(GL_R32F, w, h);
     }
+  }
+
+  // A program that reads the volume (volume_read.glsl) with its layout's and the refocus
+  // shear's uniforms set and the volume bound: `fragment` with its defines.
+  const gl::Program& volumeReader(const char* fragment, const ReadOptions& read) {
+    if (!haveFrame) throw Error("no frame has been rendered yet");
     const bool lines = volume.layout() == ViewVolume::Layout::Lines;
+    const bool depth = volume.hasDepth();
+    glm::vec2 shear(0.0f);
+    if (read.refocus) {
+      // Linear in the view index: shift(v) = shift(0) + v * (shift(1) - shift(0)).
+      const double s0 = lastRail->refocusShift(0, volume.width(), *read.refocus);
+      const double s1 = volume.views() > 1 ? lastRail->refocusShift(1, volume.width(), *read.refocus) : s0;
+      shear = glm::vec2(static_cast<float>(s0), static_cast<float>(s1 - s0));
+    }
     std::vector<std::string> defines;
     if (lines) defines.push_back("VOLUME_LINES");
+    if (read.refocus) defines.push_back("REFOCUS");
     const auto& prog = programs.get({{{GL_VERTEX_SHADER, "fullscreen.vert.glsl"},
-                                      {GL_FRAGMENT_SHADER, "output.frag.glsl"}},
+                                      {GL_FRAGMENT_SHADER, fragment}},
                                      defines});
-    glBindFramebuffer(GL_FRAMEBUFFER, outFbo.id());
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, outColor.id(), 0);
-    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, outDepth.id(), 0);
-    const GLenum bufs[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-    glDrawBuffers(2, bufs);
-    checkFramebuffer("output");
-    glViewport(0, 0, w, h);
-    glDisable(GL_DEPTH_TEST);
-    glDisable(GL_CULL_FACE);
     prog.use();
-    const bool epi = volume.layout() == ViewVolume::Layout::ByPlane;
     if (!lines) {
-      prog.set("uEpipolar", epi ? 1 : 0);
+      prog.set("uEpipolar", volume.layout() == ViewVolume::Layout::ByPlane ? 1 : 0);
       prog.set("uViewRow0", volume.viewRow0());
     }
+    if (read.refocus) prog.set("uShear", shear);
     prog.set("uTile", glm::ivec2(volume.width(), volume.height()));
-    prog.set("uCols", cols);
     prog.set("uViews", volume.views());
-    prog.set("uFirstView", firstView);
     prog.set("uDepthOn", depth ? 1 : 0);
     if (lines) {
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kOutLineColor, volume.colorLines().id());
@@ -317,6 +318,22 @@ struct Renderer::Impl {
       glActiveTexture(GL_TEXTURE1);
       glBindTexture(GL_TEXTURE_2D_ARRAY, depth ? volume.depth().id() : volume.color().id());
     }
+    return prog;
+  }
+
+  // Draws the bound program over a w x h target, then copies it into `img` with its top-left
+  // corner at (x, y), flipped to top-down, in bounded pieces (depth only when `depth`).
+  void drawInto(ImageF& img, int x, int y, int w, int h, bool depth) {
+    ensureTarget(w, h);
+    glBindFramebuffer(GL_FRAMEBUFFER, outFbo.id());
+    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, outColor.id(), 0);
+    glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, outDepth.id(), 0);
+    const GLenum bufs[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    glDrawBuffers(2, bufs);
+    checkFramebuffer("output");
+    glViewport(0, 0, w, h);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
     glBindVertexArray(emptyVao.id());
     glDrawArrays(GL_TRIANGLES, 0, 3);
 
@@ -327,6 +344,16 @@ struct Renderer::Impl {
       readTopDown(GL_COLOR_ATTACHMENT1, GL_RED, 1, w, h, img.depth.data() + offset,
                   static_cast<std::size_t>(img.width));
     glBindFramebuffer(GL_FRAMEBUFFER, 0);
+  }
+
+  // Renders tiles of the volume into the output target of w x h: a grid of cols tiles per row
+  // starting at firstView (one view is a 1 x 1 grid), then into `img` at (x, y).
+  void extractInto(ImageF& img, int x, int y, int w, int h, int cols, int firstView,
+                   const ReadOptions& read = {}) {
+    const auto& prog = volumeReader("output.frag.glsl", read);
+    prog.set("uCols", cols);
+    prog.set("uFirstView", firstView);
+    drawInto(img, x, y, w, h, volume.hasDepth());
   }
 
   // glReadPixels of rows [0, h) of an attachment in pieces of at most readbackPieceBytes (GL is
@@ -418,6 +445,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   // work in core-milliseconds, steady when other processes compete for the cores.
   stats.counters["process_cpu_ms"] = processCpuMs() - cpu0;
   im.haveFrame = true;
+  im.lastRail.emplace(rail);
   stats.memoryBytes["view_volume"] = im.volume.bytes();
   stats.memoryBytes["scene"] = scene.stats().gpuBytes;
   std::uint64_t total = 0;
@@ -459,20 +487,30 @@ double Renderer::measureFillFloor(int width, int height, int views, int repeats)
   return ms[ms.size() / 2];
 }
 
-ImageF Renderer::readView(int view) {
+namespace {
+void checkRefocus(const ReadOptions& read) {
+  if (read.refocus && !(std::isfinite(*read.refocus) && *read.refocus > 0))
+    throw Error("refocus: the distance must be finite and > 0 (got " + std::to_string(*read.refocus) + ")",
+                ErrorKind::BadInput);
+}
+}  // namespace
+
+ImageF Renderer::readView(int view, const ReadOptions& read) {
   Impl& im = *impl_;
   if (view < 0 || view >= im.volume.views())
     throw Error("view " + std::to_string(view) + " is outside 0.." +
                     std::to_string(im.volume.views() - 1),
                 ErrorKind::BadInput);
+  checkRefocus(read);
   ImageF img = im.blankImage(im.volume.width(), im.volume.height());
-  im.extractInto(img, 0, 0, img.width, img.height, 1, view);
+  im.extractInto(img, 0, 0, img.width, img.height, 1, view, read);
   return img;
 }
 
-ImageF Renderer::readQuilt(const QuiltLayout& layout) {
+ImageF Renderer::readQuilt(const QuiltLayout& layout, const ReadOptions& read) {
   Impl& im = *impl_;
   if (!im.haveFrame) throw Error("no frame has been rendered yet");
+  checkRefocus(read);
   // The quilt's own checks (tiles match the views, the grid holds them); the frame passed its
   // checks when it was rendered, so the pipeline only has to have the volume's layout.
   RenderOptions shape;
@@ -483,16 +521,52 @@ ImageF Renderer::readQuilt(const QuiltLayout& layout) {
   estimateFrame(im.limits, shape, im.volume.views(), layout, im.readbackPieceBytes);
   ImageF img = im.blankImage(layout.width, layout.height);
   if (quiltInOnePass(im.limits, layout, im.readbackPieceBytes)) {
-    im.extractInto(img, 0, 0, layout.width, layout.height, layout.cols, 0);
+    im.extractInto(img, 0, 0, layout.width, layout.height, layout.cols, 0, read);
   } else {
     // View by view into its tile: each target and transfer is one view's size. Tiles beyond
     // the last view stay transparent black (depth +inf), as the one-pass shader writes them.
     for (int v = 0; v < std::min(layout.views, im.volume.views()); ++v)
       im.extractInto(img, layout.tileX(v), layout.tileY(v), layout.tileWidth, layout.tileHeight, 1,
-                     v);
+                     v, read);
   }
   // A quilt-sized target is not worth keeping for the next request.
   if (static_cast<std::uint64_t>(im.outW) * im.outH * 20 > im.readbackPieceBytes) {
+    im.outColor = gl::Texture{gl::NoCreate};
+    im.outDepth = gl::Texture{gl::NoCreate};
+  }
+  return img;
+}
+
+ImageF Renderer::readNative(const Calibration& cal, const ReadOptions& read) {
+  Impl& im = *impl_;
+  if (!im.haveFrame) throw Error("no frame has been rendered yet");
+  checkRefocus(read);
+  const int w = cal.screenW, h = cal.screenH;
+  if (w < 1 || h < 1 || w > im.limits.maxTextureSize || h > im.limits.maxTextureSize)
+    throw Error("native image " + std::to_string(w) + "x" + std::to_string(h) +
+                    " must be within 1.." + std::to_string(im.limits.maxTextureSize) +
+                    " pixels a side (GL_MAX_TEXTURE_SIZE)",
+                ErrorKind::TooLarge);
+  const InterleavePhase phase = interleavePhase(cal);
+  ImageF img;
+  img.width = w;
+  img.height = h;
+  img.rgba.assign(static_cast<std::size_t>(w) * h * 4, 0.0f);
+  // Strips of whole panel rows whose float target stays within the readback pieces' bound
+  // (an 8192 x 8192 panel in one RGBA32F + R32F target would be 1.3 GiB).
+  const int rows = static_cast<int>(std::clamp<std::uint64_t>(
+      4 * im.readbackPieceBytes / (static_cast<std::uint64_t>(w) * kOutputTexelBytes), 1, h));
+  for (int y0 = 0; y0 < h; y0 += rows) {  // y0: first row from the bottom
+    const int n = std::min(rows, h - y0);
+    const auto& prog = im.volumeReader("interleave.frag.glsl", read);
+    prog.set("uPhase", glm::uvec3(phase.perSubpixel, phase.perRow, phase.origin));
+    prog.set("uPanel", glm::ivec2(w, h));
+    prog.set("uOrigin", glm::ivec2(0, y0));
+    prog.set("uInvView", cal.invView ? 1 : 0);
+    prog.set("uMirror", cal.flipImageX ? 1 : 0);
+    im.drawInto(img, 0, h - y0 - n, w, n, false);
+  }
+  if (static_cast<std::uint64_t>(im.outW) * im.outH * kOutputTexelBytes > im.readbackPieceBytes) {
     im.outColor = gl::Texture{gl::NoCreate};
     im.outDepth = gl::Texture{gl::NoCreate};
   }

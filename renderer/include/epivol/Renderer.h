@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "epivol/Calibration.h"
 #include "epivol/CameraRail.h"
 #include "epivol/Image.h"
 #include "epivol/Quilt.h"
@@ -108,6 +109,15 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                         const std::optional<QuiltLayout>& quilt = std::nullopt,
                         std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes);
 
+// How the last frame's volume is read back (views, quilt or native image alike).
+struct ReadOptions {
+  // Refocus after render: the zero-parallax plane moves to this distance along the view axis.
+  // Each view is shifted by its disparity at D relative to the rendered focus
+  // (CameraRail::refocusShift; a parallel rail's focus is at infinity) and resampled linearly
+  // as it is read; nothing is rendered again. Must be finite and > 0.
+  std::optional<double> refocus;
+};
+
 struct SceneStats {
   std::string name;
   std::uint64_t triangles = 0;
@@ -162,8 +172,13 @@ class Renderer {
 
   // Reads back from the last frame: one view (0 = leftmost), linear RGBA, rows top-down, depth
   // when options.depth was set; or the whole quilt, assembled on the GPU from the volume.
-  ImageF readView(int view);
-  ImageF readQuilt(const QuiltLayout& layout);
+  // options.refocus shears the volume as it is read (see ReadOptions).
+  ImageF readView(int view, const ReadOptions& read = {});
+  ImageF readQuilt(const QuiltLayout& layout, const ReadOptions& read = {});
+  // The panel's native image (calibration.screenW x screenH, rows top-down, alpha 1): each
+  // sub-pixel from the view the lenticules show there (interleaveView), interleaved on the GPU
+  // from the volume, not from a quilt; drawn and read in strips of bounded size.
+  ImageF readNative(const Calibration& calibration, const ReadOptions& read = {});
 
   // Frees the view volume, the pipelines' targets and the readback target (the next frame
   // allocates them again), so a daemon returns to its idle footprint after a large request.

@@ -118,6 +118,7 @@ void Program::set(const char* n, const glm::vec2& v) const { glUniform2fv(unifor
 void Program::set(const char* n, const glm::vec3& v) const { glUniform3fv(uniform(n), 1, glm::value_ptr(v)); }
 void Program::set(const char* n, const glm::vec4& v) const { glUniform4fv(uniform(n), 1, glm::value_ptr(v)); }
 void Program::set(const char* n, const glm::ivec2& v) const { glUniform2iv(uniform(n), 1, glm::value_ptr(v)); }
+void Program::set(const char* n, const glm::uvec3& v) const { glUniform3uiv(uniform(n), 1, glm::value_ptr(v)); }
 void Program::set(const char* n, const glm::mat3& v) const {
   glUniformMatrix3fv(uniform(n), 1, GL_FALSE, glm::value_ptr(v));
 }
