@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +23,7 @@
 #include "Farm.h"
 #include "FrameWriter.h"
 #include "Sequence.h"
+#include "epivol/Calibration.h"
 #include "epivol/Error.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Metrics.h"
@@ -47,6 +50,8 @@ struct RenderArgs {
   bool depth = false;
   int maxLayers = 10;
   std::string quilt, viewsOut, report;
+  std::string calibration, native;  // lenticular panel: its calibration and native image
+  std::optional<double> refocus;
   std::string reference, errorMaps;
   int frames = 1;
   std::uint64_t memoryBudget = 8ull << 30;
@@ -131,7 +136,7 @@ Bounds sequenceBounds(const SceneData& scene, const Animation* anim, const seq::
 QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int n, glm::ivec2 size,
                          std::string& quiltPath) {
   quiltPath = a.quilt;
-  if (quiltPath.empty() && a.viewsOut.empty()) quiltPath = sceneName + ".png";
+  if (quiltPath.empty() && a.viewsOut.empty() && a.native.empty()) quiltPath = sceneName + ".png";
   if (quiltPath.empty()) return {};
   const QuiltGrid grid =
       a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
@@ -142,6 +147,24 @@ QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int 
   return layout;
 }
 
+// --refocus as the renderer's read options, checked before anything renders.
+ReadOptions readOptionsFor(const RenderArgs& a) {
+  if (a.refocus && !(std::isfinite(*a.refocus) && *a.refocus > 0))
+    throw Error("--refocus: the distance must be finite and > 0 (got " + std::to_string(*a.refocus) + ")");
+  return ReadOptions{a.refocus};
+}
+
+// --calibration and --native go together; the calibration is read and checked before the render.
+std::optional<Calibration> calibrationFor(const RenderArgs& a) {
+  if (a.native.empty() != a.calibration.empty())
+    throw Error(a.native.empty() ? "--calibration needs --native FILE.png (the panel image it is for)"
+                                 : "--native needs --calibration CAL.json (the panel's calibration)");
+  if (a.native.empty()) return std::nullopt;
+  const auto ext = fs::path(a.native).extension().string();
+  if (ext != ".png" && ext != ".exr") throw Error("--native: '" + a.native + "' must end in .png or .exr");
+  return loadCalibration(a.calibration);
+}
+
 int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) {
   const auto t0 = std::chrono::steady_clock::now();
   const seq::SequenceFlags& sf = a.seq;
@@ -149,6 +172,9 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
     throw Error("--frames repeats one rail for timing; a sequence renders each frame once (leave --frames out)");
   if (!a.reference.empty() || !a.errorMaps.empty())
     throw Error("--reference and --error-maps compare single frames; leave them out of a sequence");
+  if (!a.native.empty() || !a.calibration.empty())
+    throw Error("--native renders single frames for now; leave --native and --calibration out of a sequence");
+  const ReadOptions read = readOptionsFor(a);
   std::optional<seq::CameraPath> path;
   if (!sf.sequence.empty()) path = seq::loadCameraPath(sf.sequence);
   SceneData scene = loadSceneSpec(a.scene, a.detail);
@@ -215,10 +241,10 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size) 
     const auto tw = std::chrono::steady_clock::now();
     std::vector<seq::FrameWriter::Item> items;
     std::size_t next = 0;
-    if (!quiltPath.empty()) items.push_back({outputs[next++], renderer.readQuilt(layout), a.depth});
+    if (!quiltPath.empty()) items.push_back({outputs[next++], renderer.readQuilt(layout, read), a.depth});
     if (!a.viewsOut.empty()) {
       fs::create_directories(outputs[next].parent_path());
-      for (int v = views.first; v <= views.last; ++v) items.push_back({outputs[next++], renderer.readView(v), false});
+      for (int v = views.first; v <= views.last; ++v) items.push_back({outputs[next++], renderer.readView(v, read), false});
     }
     readMs.push_back(msSince(tw));
     writer.submit(std::move(items));
@@ -302,12 +328,16 @@ int runRender(const RenderArgs& a) {
 
   std::string quiltPath;
   const QuiltLayout layout = prepareQuilt(a, scene.name, n, size, quiltPath);
+  const ReadOptions read = readOptionsFor(a);
+  const std::optional<Calibration> calibration = calibrationFor(a);
+  if (calibration && viewRange) throw Error("--native needs every view: leave --view-range out");
 
   // --resume on one frame (a farm task's view range, say): nothing to do when every output is whole.
   if (a.seq.resume) {
     if (!a.reference.empty() || !a.report.empty())
       throw Error("--resume skips the render, so it cannot go with --reference or --report");
-    bool whole = quiltPath.empty() || seq::outputComplete(withQuiltSuffix(quiltPath, layout));
+    bool whole = (quiltPath.empty() || seq::outputComplete(withQuiltSuffix(quiltPath, layout))) &&
+                 (a.native.empty() || seq::outputComplete(a.native));
     for (int v = written.first; v <= written.last && whole && !a.viewsOut.empty(); ++v)
       whole = seq::outputComplete(seq::viewPath(a.viewsOut, std::nullopt, v));
     if (whole) {
@@ -320,9 +350,10 @@ int runRender(const RenderArgs& a) {
   // Checked before anything is allocated for the frame: the context's limits (the renderer's
   // cost model throws TooLarge naming the limit), then the memory the frame and its readback
   // need; with llvmpipe both live in host memory.
-  const FrameCost cost = estimateFrame(renderer.limits(), opt, n,
-                                       quiltPath.empty() ? std::nullopt
-                                                         : std::optional<QuiltLayout>(layout));
+  FrameCost cost = estimateFrame(renderer.limits(), opt, n,
+                                 quiltPath.empty() ? std::nullopt : std::optional<QuiltLayout>(layout));
+  if (calibration)  // the native image on the host (RGBA float); its GPU strips stay small
+    cost.hostBytes += static_cast<std::uint64_t>(calibration->screenW) * calibration->screenH * 16;
   if (cost.gpuBytes + cost.hostBytes > a.memoryBudget)
     throw Error("render memory too large: needed " + std::to_string(cost.gpuBytes + cost.hostBytes) +
                     " bytes, limit " + std::to_string(a.memoryBudget) + " bytes (--memory-budget)",
@@ -355,20 +386,51 @@ int runRender(const RenderArgs& a) {
   const auto& gpu = run.gpuMs;
   const auto& stages = run.stagesMs;
 
+  // Read-back times, encode and write excluded (what --refocus adds is measured here): wall and
+  // process CPU ms (all of llvmpipe's threads: steady when other processes share the cores).
+  // With --frames K > 1, medians of K reads after a warm-up read (shader compilation, target
+  // allocation), as for the frames; otherwise the one read, warm-up included.
+  json readbackJson = json::object();
+  const auto timedRead = [&](const char* what, auto&& read) {
+    ImageF img;
+    std::vector<double> wall, cpu;
+    for (int k = 0; k < (a.frames > 1 ? a.frames + 1 : 1); ++k) {
+      const auto t = std::chrono::steady_clock::now();
+      const std::clock_t c = std::clock();
+      img = read();
+      if (a.frames > 1 && k == 0) continue;
+      cpu.push_back(1e3 * static_cast<double>(std::clock() - c) / CLOCKS_PER_SEC);
+      wall.push_back(msSince(t));
+    }
+    readbackJson[what] = {{"wall_ms", bench::median(wall)}, {"process_cpu_ms", bench::median(cpu)}};
+    return img;
+  };
   if (!quiltPath.empty()) {
     const fs::path out = withQuiltSuffix(quiltPath, layout);
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
-    writeImage(out, renderer.readQuilt(layout), a.depth);
+    writeImage(out, timedRead("quilt", [&] { return renderer.readQuilt(layout, read); }), a.depth);
     if (!a.quiet) spdlog::info("wrote quilt {} ({}x{}, {}x{} tiles)", out.string(), layout.width,
                                layout.height, layout.cols, layout.rows);
+  }
+  if (calibration) {
+    const fs::path out = a.native;
+    if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
+    writeImage(out, timedRead("native", [&] { return renderer.readNative(*calibration, read); }));
+    if (!a.quiet) spdlog::info("wrote native panel image {} ({}x{})", out.string(), calibration->screenW,
+                               calibration->screenH);
   }
   if (!a.viewsOut.empty()) {
     fs::create_directories(a.viewsOut);
     Progress vp("writing", written.count(), !a.quiet && written.count() > 8);
+    double viewsMs = 0;
     for (int v = written.first; v <= written.last; ++v) {
-      writeImage(seq::viewPath(a.viewsOut, std::nullopt, v), renderer.readView(v));
+      const auto t = std::chrono::steady_clock::now();
+      const ImageF img = renderer.readView(v, read);
+      viewsMs += msSince(t);
+      writeImage(seq::viewPath(a.viewsOut, std::nullopt, v), img);
       vp.step(v - written.first + 1);
     }
+    readbackJson["views"] = {{"wall_ms", viewsMs}};
     if (!a.quiet) spdlog::info("wrote views {}..{} of {} to {}", written.first, written.last, n, a.viewsOut);
   }
 
@@ -426,6 +488,11 @@ int runRender(const RenderArgs& a) {
     for (const auto& [k, v] : last.counters) counters[k] = v;
     r["counters"] = counters;
     r["setup_ms"] = setupMs;
+    r["readback_ms"] = readbackJson;
+    r["refocus"] = a.refocus ? json(*a.refocus) : json(nullptr);
+    if (calibration)
+      r["native"] = {{"file", a.native}, {"calibration", a.calibration},
+                     {"width", calibration->screenW}, {"height", calibration->screenH}};
     if (reference) {
       r["reference"] = referenceJson;
       r["quality"] = qualityJson;
@@ -506,8 +573,18 @@ int main(int argc, char** argv) {
                      "Quilt file, .png (8-bit sRGB) or .exr (half linear); _qs{C}x{R}a{aspect} is "
                      "appended when absent (default <scene>.png when no other output is given)");
   render->add_option("--views-out", ra.viewsOut, "Folder for view_000.png ... (view 0 leftmost)");
+  render->add_option("--native", ra.native,
+                     "Lenticular panel image (.png or .exr) of --calibration's screenW x screenH, "
+                     "interleaved on the GPU from the views (docs/DISPLAYS.md)");
+  render->add_option("--calibration", ra.calibration,
+                     "The panel's calibration JSON in the vendor's format ({\"pitch\": {\"value\": ..}, "
+                     "slope, center, DPI, screenW, screenH, flipImageX, invView, viewCone})");
+  render->add_option("--refocus", ra.refocus,
+                     "Move the zero-parallax plane to distance D after the render, without rendering "
+                     "again: views are sheared by their disparity at D as they are read (quilt, views, native)");
   render->add_option("--frames", ra.frames, "Timed frames after one warm-up; timings are medians (default 1)");
-  render->add_option("--report", ra.report, "Write a JSON report of timings, memory and settings");
+  render->add_option("--report", ra.report,
+                     "Write a JSON report of timings (frames, read-backs), memory and settings");
   render->add_option("--reference", ra.reference,
                      "Also render with this brute-force pipeline (deferred or multiview) and report "
                      "PSNR, SSIM, PSNR-HVS-M and MSE per view against it");
