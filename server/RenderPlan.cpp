@@ -30,7 +30,8 @@ Interpolator toRenderer(protocol::Interpolator interpolator) {
 
 Acquisition toRenderer(protocol::Acquisition acquisition) {
   return acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
-                                                          : Acquisition::Peel;
+         : acquisition == protocol::Acquisition::Peel     ? Acquisition::Peel
+                                                          : Acquisition::Auto;
 }
 
 // The renderer's options from the request's, field by field (protocol/README.md, render).

@@ -106,8 +106,10 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
   app.add_option("--max-layers", f.maxLayers,
                  "Epipolar: depth-peeling layers per source camera, 1..64 (default 10)");
   app.add_option("--acquisition", f.acquisition,
-                 "Epipolar: source layers by depth peeling (peel, default: one geometry pass per "
-                 "layer) or single-pass (one pass into per-pixel fragment lists, then a resolve)");
+                 "Epipolar: source layers by depth peeling (peel: one geometry pass per layer), "
+                 "single-pass (one pass into per-pixel fragment lists, then a resolve) or auto "
+                 "(default: single-pass when the scene has at least as many triangles as a view "
+                 "has pixels)");
   app.add_option("--fragment-budget", f.fragmentBudgetMiB,
                  "Epipolar single-pass: most MiB for fragment nodes; a source that needs more is "
                  "peeled for that frame (default 256)");
@@ -140,7 +142,7 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
     throw Error("--max-layers: must be in 1..64 (got " + std::to_string(f.maxLayers) + ")");
   s.maxLayers = f.maxLayers;
   const auto acquisition = protocol::parseAcquisition(f.acquisition);
-  if (!acquisition) throw Error("--acquisition: unknown '" + f.acquisition + "' (peel, single-pass)");
+  if (!acquisition) throw Error("--acquisition: unknown '" + f.acquisition + "' (auto, peel, single-pass)");
   s.acquisition = *acquisition;
   if (!(f.fragmentBudgetMiB >= 0 && f.fragmentBudgetMiB <= 1 << 20))
     throw Error("--fragment-budget: must be in [0, 1048576] MiB");
@@ -160,7 +162,8 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
   opt.interpolator = s.interpolator == protocol::Interpolator::Geometry ? Interpolator::Geometry
                                                                         : Interpolator::Compute;
   opt.acquisition = s.acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
-                                                                       : Acquisition::Peel;
+                    : s.acquisition == protocol::Acquisition::Peel       ? Acquisition::Peel
+                                                                         : Acquisition::Auto;
   opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
 }
 

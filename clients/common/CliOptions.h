@@ -36,7 +36,7 @@ struct RenderFlags {
   bool depth = false;
   int maxLayers = 10;
   std::string interpolator = "compute";
-  std::string acquisition = "peel";
+  std::string acquisition = "auto";
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
 };

@@ -44,7 +44,7 @@ inline constexpr NameEntry<ImageFormat> kImageFormatNames[] = {{ImageFormat::Png
 inline constexpr NameEntry<Interpolator> kInterpolatorNames[] = {
     {Interpolator::Compute, "compute"}, {Interpolator::Geometry, "geometry"}};
 inline constexpr NameEntry<Acquisition> kAcquisitionNames[] = {
-    {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
+    {Acquisition::Auto, "auto"}, {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
 
 template <class Enum>
 std::optional<Enum> findByName(std::span<const NameEntry<Enum>> table, std::string_view name) {

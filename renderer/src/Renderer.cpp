@@ -68,6 +68,7 @@ std::vector<std::string> pipelineNames() {
 
 std::string_view acquisitionName(Acquisition a) {
   switch (a) {
+    case Acquisition::Auto: return "auto";
     case Acquisition::Peel: return "peel";
     case Acquisition::SinglePass: return "single-pass";
   }
@@ -75,12 +76,17 @@ std::string_view acquisitionName(Acquisition a) {
 }
 
 std::optional<Acquisition> parseAcquisition(std::string_view name) {
-  for (Acquisition a : {Acquisition::Peel, Acquisition::SinglePass})
+  for (Acquisition a : {Acquisition::Auto, Acquisition::Peel, Acquisition::SinglePass})
     if (acquisitionName(a) == name) return a;
   return std::nullopt;
 }
 
-std::vector<std::string> acquisitionNames() { return {"peel", "single-pass"}; }
+std::vector<std::string> acquisitionNames() { return {"auto", "peel", "single-pass"}; }
+
+Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels) {
+  if (requested != Acquisition::Auto) return requested;
+  return triangles >= sourcePixels ? Acquisition::SinglePass : Acquisition::Peel;
+}
 
 namespace {
 double processCpuMs() {

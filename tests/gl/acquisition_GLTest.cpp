@@ -95,6 +95,7 @@ TEST(SinglePassAcquisition, ViewsEqualPeeling) {
         opt.specular = specular;
         opt.depthOffset = depthOffset;
         opt.layerReduction = false;
+        opt.acquisition = Acquisition::Peel;
         const Frame peel = render(id, rail, opt);
         opt.acquisition = Acquisition::SinglePass;
         const Frame single = render(id, rail, opt);
@@ -131,6 +132,7 @@ TEST(SinglePassAcquisition, LayerPixelsMatchOcclusionQueries) {
     opt.height = 48;
     opt.depthOffset = depthOffset;
     opt.layerReduction = false;
+    opt.acquisition = Acquisition::Peel;
     const Frame peel = render(id, rail, opt);
     opt.acquisition = Acquisition::SinglePass;
     const Frame single = render(id, rail, opt);
@@ -235,6 +237,7 @@ TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   opt.pipeline = Pipeline::Dual;
   opt.width = 64;
   opt.height = 48;
+  opt.acquisition = Acquisition::Peel;
   render(id, rail, opt);
   const Frame peel = render(id, rail, opt);
   EXPECT_EQ(counter(peel.stats, "layer_reduction"), 1);
@@ -248,7 +251,30 @@ TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   renderer().release(id);
 }
 
+// Auto: single pass where the scene has at least as many triangles as a source camera pixels.
+TEST(SinglePassAcquisition, AutoFollowsTrianglesPerPixel) {
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 3072, 3072), Acquisition::SinglePass);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 3071, 3072), Acquisition::Peel);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Peel, 1u << 30, 1), Acquisition::Peel);
+  EXPECT_EQ(resolveAcquisition(Acquisition::SinglePass, 1, 1u << 30), Acquisition::SinglePass);
+  RenderOptions opt;
+  opt.pipeline = Pipeline::Dual;
+  opt.width = 64;
+  opt.height = 48;
+  ASSERT_EQ(opt.acquisition, Acquisition::Auto);
+  const auto heavy = renderer().makeResident(builtinScene("atrium", 0));  // thousands of triangles
+  const Frame a = render(heavy, CameraRail(atriumRail(8, 64.0 / 48.0)), opt);
+  EXPECT_EQ(counter(a.stats, "acquisition_single_pass"), 1);
+  renderer().release(heavy);
+  const auto light = renderer().makeResident(nestedSquares());  // six triangles
+  const Frame b = render(light, CameraRail(test::testRail({0, 0, 8}, {0, 0, 0}, 8, 2.0, 64.0 / 48.0, 1, 30)), opt);
+  EXPECT_EQ(counter(b.stats, "acquisition_single_pass"), 0);
+  renderer().release(light);
+  expectNoGlError();
+}
+
 TEST(SinglePassAcquisition, NamesParse) {
+  EXPECT_EQ(parseAcquisition("auto"), Acquisition::Auto);
   EXPECT_EQ(parseAcquisition("peel"), Acquisition::Peel);
   EXPECT_EQ(parseAcquisition("single-pass"), Acquisition::SinglePass);
   EXPECT_FALSE(parseAcquisition("kbuffer").has_value());

@@ -825,7 +825,7 @@ TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
   EXPECT_TRUE(render.settings.layerReduction);
   EXPECT_TRUE(render.settings.coalesce);
   EXPECT_EQ(render.settings.interpolator, Interpolator::Compute);
-  EXPECT_EQ(render.settings.acquisition, Acquisition::Peel);
+  EXPECT_EQ(render.settings.acquisition, Acquisition::Auto);
   EXPECT_EQ(render.settings.fragmentBudgetMiB, 256);
   EXPECT_FALSE(render.device);
 }
@@ -879,7 +879,7 @@ TEST(ProtocolSettings, RangesAndCombinations) {
   expectBadField(render, "interpolator must be one of compute, geometry, got \"fast\"");
   render = fullRenderWithSettings();
   render["acquisition"] = "single_pass";
-  expectBadField(render, "acquisition must be one of peel, single-pass, got \"single_pass\"");
+  expectBadField(render, "acquisition must be one of auto, peel, single-pass, got \"single_pass\"");
   // Depth is a Z channel: only EXR has one.
   for (const char* format : {"png", "rgba8"}) {
     render = fullRenderWithSettings();

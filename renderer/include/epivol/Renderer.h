@@ -40,12 +40,19 @@ std::optional<Interpolator> parseInterpolator(std::string_view name);
 
 // How the epipolar pipelines acquire the depth layers of a source camera.
 enum class Acquisition {
+  Auto,        // single pass where geometry dominates (resolveAcquisition), peeling otherwise
   Peel,        // depth peeling: one geometry pass per layer (thesis 3.3.1)
   SinglePass,  // one geometry pass into per-pixel fragment lists, layers formed by a resolve
 };
-std::string_view acquisitionName(Acquisition a);  // "peel", "single-pass"
+std::string_view acquisitionName(Acquisition a);  // "auto", "peel", "single-pass"
 std::optional<Acquisition> parseAcquisition(std::string_view name);
 std::vector<std::string> acquisitionNames();
+// What Auto means for a scene of `triangles` and source cameras of `sourcePixels`: single pass
+// when the scene has at least as many triangles as a source camera has pixels. Peeling pays one
+// geometry pass per layer, single pass one pass plus a resolve over every fragment: measured on
+// llvmpipe (docs/BENCHMARKS.md), single pass is 26-37 % faster on atrium@2/@3 at 256x256 (368k,
+// 1.47M triangles) and a few per cent slower on atrium@1 at 420x560 (92k). The views are the same.
+Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels);
 
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
@@ -60,7 +67,7 @@ struct RenderOptions {
   bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
   Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
 
-  Acquisition acquisition = Acquisition::Peel;  // epipolar: how source layers are acquired
+  Acquisition acquisition = Acquisition::Auto;  // epipolar: how source layers are acquired
   // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
   // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
   std::uint64_t fragmentBudget = std::uint64_t{256} << 20;

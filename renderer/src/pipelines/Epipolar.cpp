@@ -46,11 +46,12 @@ class EpipolarPipeline final : public PipelineImpl {
     // and read this frame's occlusion queries only at the end (one frame late): no stall per
     // layer and no geometry pass that only proves a layer empty. Otherwise probe: peel until a
     // query counts zero, waiting for each.
+    const Acquisition acquire = resolveAcquisition(in.options.acquisition, in.scene.stats().triangles, pixels);
     SourceAcquisition& acquisition =
-        in.options.acquisition == Acquisition::SinglePass ? static_cast<SourceAcquisition&>(singlePass_)
-                                                          : peeler_;
+        acquire == Acquisition::SinglePass ? static_cast<SourceAcquisition&>(singlePass_) : peeler_;
+    in.counters["acquisition_single_pass"] = acquire == Acquisition::SinglePass ? 1 : 0;
     // Single pass knows every layer's exact count once a source is acquired: it needs no plan.
-    const bool planned = in.options.layerReduction && in.options.acquisition == Acquisition::Peel &&
+    const bool planned = in.options.layerReduction && acquire == Acquisition::Peel &&
                          plan_.matches(in);
     const int maxLayers = in.options.maxLayers;
     std::vector<std::vector<std::uint64_t>> counts(sources.size());

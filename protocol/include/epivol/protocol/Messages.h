@@ -23,7 +23,7 @@ enum class Pipeline { Deferred, Multiview, Center, Dual };
 enum class OutputKind { Slices, Quilt };
 enum class ImageFormat { Png, Exr, Rgba8 };
 enum class Interpolator { Compute, Geometry };
-enum class Acquisition { Peel, SinglePass };
+enum class Acquisition { Auto, Peel, SinglePass };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -117,7 +117,7 @@ struct RenderSettings {
   bool layerReduction = true;
   bool coalesce = true;
   Interpolator interpolator = Interpolator::Compute;
-  Acquisition acquisition = Acquisition::Peel;
+  Acquisition acquisition = Acquisition::Auto;
   double fragmentBudgetMiB = 256;  // >= 0
   bool operator==(const RenderSettings&) const = default;
 };
