@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <zmq.hpp>
 
 #include "RequestLog.h"
@@ -55,12 +56,27 @@ void OutputStage::push(OutputItem item) {
   {
     std::unique_lock lock(mutex_);
     // The stop flag is set without notifying, hence the bounded waits.
-    while (!items_.empty() && queuedBytes_ + bytes > budget_ &&
+    while (count_ > 0 && queuedBytes_ + bytes > budget_ &&
            !(item.stop && item.stop->load() != StopReason::None)) {
       changed_.wait_for(lock, std::chrono::milliseconds(20));
     }
     queuedBytes_ += bytes;
-    items_.push_back(std::move(item));
+    if (item.kind == ReplyKind::WorkerStopped) {
+      stopped_ = std::move(item);
+    } else {
+      std::deque<OutputItem>& queue = items_[item.peer];
+      if (queue.empty() && !served_.contains(item.peer)) {
+        double least = 0;
+        bool any = false;
+        for (const auto& [peer, pixels] : served_) {
+          least = any ? std::min(least, pixels) : pixels;
+          any = true;
+        }
+        served_[item.peer] = least;
+      }
+      queue.push_back(std::move(item));
+      ++count_;
+    }
   }
   changed_.notify_all();
 }
@@ -71,10 +87,27 @@ void OutputStage::run() {
     OutputItem item;
     {
       std::unique_lock lock(mutex_);
-      changed_.wait(lock, [&] { return closing_ || !items_.empty(); });
-      if (items_.empty()) break;  // closing, and everything is sent
-      item = std::move(items_.front());
-      items_.pop_front();
+      changed_.wait(lock, [&] { return closing_ || count_ > 0 || stopped_; });
+      if (count_ > 0) {
+        auto queue = items_.begin();
+        for (auto it = items_.begin(); it != items_.end(); ++it) {
+          if (served_[it->first] < served_[queue->first]) queue = it;
+        }
+        item = std::move(queue->second.front());
+        queue->second.pop_front();
+        --count_;
+        // A final reply costs like a small message, so a client's turn always advances.
+        served_[queue->first] +=
+            1.0 + (item.image ? static_cast<double>(item.image->width) * item.image->height : 0.0);
+        if (queue->second.empty()) items_.erase(queue);
+        // Idle: nobody is owed anything in the next busy period.
+        if (count_ == 0) served_.clear();
+      } else if (stopped_) {
+        item = std::move(*stopped_);
+        stopped_.reset();
+      } else {
+        break;  // closing, and everything is sent
+      }
     }
     const std::uint64_t bytes = imageBytes(item);
     bool send = false;

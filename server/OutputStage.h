@@ -5,6 +5,12 @@
 // thread through a ReplyChannel. So the render thread only ever waits for the encoder (when the
 // images waiting for it exceed its budget), never for a client.
 //
+// The encoder keeps each client's order but shares itself fairly between clients by pixels:
+// it takes the next message of the client that has had the fewest pixels encoded since the
+// encoder was last idle (a client that joins starts level with the least served one), so a
+// small render's slices do not wait behind the PNGs of every stream queued before them (three
+// 48-view 420x560 streams are about 150 encodes).
+//
 // Each client's replies that the I/O thread could not hand to ZeroMQ yet are counted in the
 // SendWindow. The encoder never waits for a client: when a slice or quilt does not fit the
 // client's window, that request is over. Its remaining slices are dropped, its render is
@@ -83,7 +89,10 @@ class OutputStage {
   const std::uint64_t budget_;
   std::mutex mutex_;
   std::condition_variable changed_;
-  std::deque<OutputItem> items_;
+  std::map<std::string, std::deque<OutputItem>> items_;  // per client, in the render order
+  std::map<std::string, double> served_;  // pixels encoded per client with items queued
+  std::size_t count_ = 0;                 // items in all queues
+  std::optional<OutputItem> stopped_;  // WorkerStopped: handed on after everything else
   std::uint64_t queuedBytes_ = 0;
   bool closing_ = false;
   // Encoder thread only.

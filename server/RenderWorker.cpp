@@ -1,6 +1,7 @@
 #include "RenderWorker.h"
 
 #include <malloc.h>
+#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <optional>
@@ -220,7 +221,17 @@ void RenderWorker::run(zmq::context_t& context, const Config& config, Shared sha
   ready.set_value({renderer->info(), renderer->limits()});
   OutputStage output(context, shared.window, shared.queue, kEncoderBudgetBytes);
   JobRunner runner(*renderer, output, config, shared);
-  while (std::optional<Job> job = shared.queue.pop()) runner.run(*job);
+  // A client with more than half its window unread gets nothing new rendered until it reads:
+  // its next render could only overflow the window (and end CANCELLED) after costing a frame.
+  const RequestQueue::Paused paused = [&window = shared.window](const std::string& peer) {
+    return window.pending(peer) > window.capacity() / 2;
+  };
+  while (std::optional<Job> job = shared.queue.pop(paused)) {
+    spdlog::debug("render thread: starts {} id=\"{}\" client={} after {:.1f} ms queued",
+                  protocol::messageType(job->request), job->id, peerName(job->peer),
+                  msSince(job->received));
+    runner.run(*job);
+  }
   shared.scenes.clear(*renderer);
   // The encoder sends it after everything queued before it.
   output.push(OutputItem{.kind = ReplyKind::WorkerStopped});

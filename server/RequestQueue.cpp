@@ -1,6 +1,7 @@
 #include "RequestQueue.h"
 
 #include <algorithm>
+#include <cstdint>
 #include <variant>
 
 namespace epivol::server {
@@ -25,26 +26,105 @@ protocol::ErrorInfo stopError(StopReason reason) {
   return protocol::makeError(ErrorCode::Internal, "stopError: the request was not stopped");
 }
 
+double jobCost(const protocol::Request& request) {
+  if (const auto* render = std::get_if<protocol::RenderRequest>(&request)) {
+    const double pixels = static_cast<double>(render->width) * render->height * render->rail.views;
+    return 1.0 + pixels / 1e5;
+  }
+  return 1.0;
+}
+
 RequestQueue::PushResult RequestQueue::push(Job& job) {
   {
     std::lock_guard lock(mutex_);
     if (closed_) return PushResult::Closed;
     // Ids must stay unique while in flight, or a cancel could not say which request it means.
     if (inFlight_.count({job.peer, job.id}) != 0) return PushResult::IdInUse;
-    if (jobs_.size() >= capacity_) return PushResult::Full;
+    if (queued_ >= capacity_) return PushResult::Full;
     inFlight_.emplace(job.peer, job.id);
-    jobs_.push_back(std::move(job));
+    Queued entry;
+    entry.seq = nextSeq_++;
+    const auto last = lastFinish_.find(job.peer);
+    entry.start = std::max(virtualTime_, last == lastFinish_.end() ? 0.0 : last->second);
+    entry.finish = entry.start + jobCost(job.request);
+    entry.barrier = std::holds_alternative<protocol::LoadSceneRequest>(job.request) ||
+                    std::holds_alternative<protocol::UnloadSceneRequest>(job.request);
+    lastFinish_[job.peer] = entry.finish;
+    const std::string peer = job.peer;
+    entry.job = std::move(job);
+    jobs_[peer].push_back(std::move(entry));
+    ++queued_;
   }
   ready_.notify_one();
   return PushResult::Queued;
 }
 
-std::optional<Job> RequestQueue::pop() {
+template <class F>
+void RequestQueue::forEachQueued(F&& f) const {
+  for (const auto& [peer, queue] : jobs_)
+    for (const Queued& entry : queue) f(entry);
+}
+
+std::optional<std::string> RequestQueue::nextPeer(const Paused& paused) const {
+  std::set<std::string> skipped;
+  if (paused) {
+    for (const auto& [peer, queue] : jobs_)
+      if (paused(peer)) skipped.insert(peer);
+  }
+  // The earliest queued load or unload: only jobs that arrived before it may run (or itself,
+  // when it is the earliest of all). Paused connections' jobs do not hold it up (a render
+  // whose scene goes meanwhile ends NOT_FOUND, as any that waits while its scene is unloaded).
+  std::uint64_t barrier = UINT64_MAX, earliest = UINT64_MAX;
+  for (const auto& [peer, queue] : jobs_) {
+    if (skipped.contains(peer)) continue;
+    for (const Queued& entry : queue) {
+      earliest = std::min(earliest, entry.seq);
+      if (entry.barrier) barrier = std::min(barrier, entry.seq);
+    }
+  }
+  const std::string* best = nullptr;
+  const Queued* bestEntry = nullptr;
+  for (const auto& [peer, queue] : jobs_) {
+    if (skipped.contains(peer)) continue;
+    const Queued& head = queue.front();  // a connection's own jobs run in its order
+    const bool eligible = head.seq < barrier || (head.seq == barrier && barrier == earliest);
+    if (!eligible) continue;
+    if (!bestEntry || head.finish < bestEntry->finish ||
+        (head.finish == bestEntry->finish && head.seq < bestEntry->seq)) {
+      best = &peer;
+      bestEntry = &head;
+    }
+  }
+  if (!best) return std::nullopt;
+  return *best;
+}
+
+void RequestQueue::eraseIfEmpty(std::map<std::string, std::deque<Queued>>::iterator it) {
+  if (it->second.empty()) jobs_.erase(it);
+}
+
+std::optional<Job> RequestQueue::pop(const Paused& paused) {
   std::unique_lock lock(mutex_);
-  ready_.wait(lock, [&] { return closed_ || !jobs_.empty(); });
-  if (closed_) return std::nullopt;  // close() took the queued jobs
-  Job job = std::move(jobs_.front());
-  jobs_.pop_front();
+  std::optional<std::string> peer;
+  while (true) {
+    ready_.wait(lock, [&] { return closed_ || queued_ > 0; });
+    if (closed_) return std::nullopt;  // close() took the queued jobs
+    // Unless every connection with jobs is paused, one is eligible: the earliest job of the
+    // others is before (or is) their earliest barrier.
+    peer = nextPeer(paused);
+    if (peer) break;
+    // A client that reads is not announced here, hence the bounded wait.
+    ready_.wait_for(lock, std::chrono::milliseconds(20));
+  }
+  const auto it = jobs_.find(*peer);
+  Queued entry = std::move(it->second.front());
+  it->second.pop_front();
+  eraseIfEmpty(it);
+  --queued_;
+  virtualTime_ = std::max(virtualTime_, entry.start);
+  // A connection whose last finish time virtual time has passed has no credit left to track.
+  std::erase_if(lastFinish_, [&](const auto& item) { return item.second <= virtualTime_; });
+  Job job = std::move(entry.job);
   const auto* load = std::get_if<protocol::LoadSceneRequest>(&job.request);
   running_ = Running{job.peer, job.id, job.stop, load ? load->name : std::string()};
   return job;
@@ -63,6 +143,8 @@ void RequestQueue::releaseId(const std::string& peer, const std::string& id) {
 void RequestQueue::finishRunning() {
   std::lock_guard lock(mutex_);
   running_.reset();
+  // Idle: there is nobody to be fair to, so nobody keeps a debt into the next busy period.
+  if (queued_ == 0) lastFinish_.clear();
 }
 
 RequestQueue::CancelResult RequestQueue::cancel(const std::string& peer,
@@ -74,12 +156,15 @@ RequestQueue::CancelResult RequestQueue::cancel(const std::string& peer,
     running_->stop->compare_exchange_strong(none, StopReason::Cancelled);
     return {CancelOutcome::Flagged, std::nullopt};
   }
-  const auto it = std::find_if(jobs_.begin(), jobs_.end(), [&](const Job& job) {
-    return job.peer == peer && job.id == target;
-  });
-  if (it == jobs_.end()) return {};
-  CancelResult result{CancelOutcome::Dequeued, std::move(*it)};
-  jobs_.erase(it);
+  const auto queue = jobs_.find(peer);
+  if (queue == jobs_.end()) return {};
+  const auto it = std::find_if(queue->second.begin(), queue->second.end(),
+                               [&](const Queued& entry) { return entry.job.id == target; });
+  if (it == queue->second.end()) return {};
+  CancelResult result{CancelOutcome::Dequeued, std::move(it->job)};
+  queue->second.erase(it);
+  eraseIfEmpty(queue);
+  --queued_;
   inFlight_.erase({peer, target});
   return result;
 }
@@ -88,15 +173,15 @@ std::vector<Job> RequestQueue::dropPeer(const std::string& peer) {
   std::lock_guard lock(mutex_);
   if (running_ && running_->peer == peer) running_->stop->store(StopReason::ClientGone);
   std::vector<Job> dropped;
-  for (auto it = jobs_.begin(); it != jobs_.end();) {
-    if (it->peer == peer) {
-      inFlight_.erase({it->peer, it->id});
-      dropped.push_back(std::move(*it));
-      it = jobs_.erase(it);
-    } else {
-      ++it;
-    }
+  lastFinish_.erase(peer);
+  const auto queue = jobs_.find(peer);
+  if (queue == jobs_.end()) return dropped;
+  for (Queued& entry : queue->second) {
+    inFlight_.erase({peer, entry.job.id});
+    dropped.push_back(std::move(entry.job));
   }
+  queued_ -= queue->second.size();
+  jobs_.erase(queue);
   return dropped;
 }
 
@@ -106,9 +191,17 @@ std::vector<Job> RequestQueue::close() {
     std::lock_guard lock(mutex_);
     closed_ = true;
     if (running_) running_->stop->store(StopReason::ShuttingDown);
-    for (const Job& job : jobs_) inFlight_.erase({job.peer, job.id});
-    queued.assign(std::make_move_iterator(jobs_.begin()), std::make_move_iterator(jobs_.end()));
+    // Answered in arrival order.
+    std::vector<Queued*> all;
+    for (auto& [peer, queue] : jobs_)
+      for (Queued& entry : queue) all.push_back(&entry);
+    std::sort(all.begin(), all.end(), [](const Queued* a, const Queued* b) { return a->seq < b->seq; });
+    for (Queued* entry : all) {
+      inFlight_.erase({entry->job.peer, entry->job.id});
+      queued.push_back(std::move(entry->job));
+    }
     jobs_.clear();
+    queued_ = 0;
   }
   ready_.notify_all();
   return queued;
@@ -117,26 +210,28 @@ std::vector<Job> RequestQueue::close() {
 bool RequestQueue::loadPending(const std::string& scene) const {
   std::lock_guard lock(mutex_);
   if (running_ && !scene.empty() && running_->loading == scene) return true;
-  return std::any_of(jobs_.begin(), jobs_.end(), [&](const Job& job) {
-    const auto* load = std::get_if<protocol::LoadSceneRequest>(&job.request);
-    return load && load->name == scene;
+  bool pending = false;
+  forEachQueued([&](const Queued& entry) {
+    const auto* load = std::get_if<protocol::LoadSceneRequest>(&entry.job.request);
+    pending = pending || (load && load->name == scene);
   });
+  return pending;
 }
 
 std::set<std::string> RequestQueue::scenesNeeded() const {
   std::lock_guard lock(mutex_);
   std::set<std::string> scenes;
-  for (const Job& job : jobs_) {
-    if (const auto* render = std::get_if<protocol::RenderRequest>(&job.request)) {
+  forEachQueued([&](const Queued& entry) {
+    if (const auto* render = std::get_if<protocol::RenderRequest>(&entry.job.request)) {
       scenes.insert(render->scene);
     }
-  }
+  });
   return scenes;
 }
 
 std::size_t RequestQueue::depth() const {
   std::lock_guard lock(mutex_);
-  return jobs_.size();
+  return queued_;
 }
 
 std::size_t RequestQueue::running() const {

@@ -3,6 +3,20 @@
 // (which runs them, one at a time), and the bookkeeping both need about work in flight: which
 // request is running, which ids a connection has in flight, how to stop a request.
 //
+// Scheduling is fair between connections, not first come first served: each connection's jobs
+// run in its own arrival order, and between connections the render thread takes the job with
+// the smallest virtual finish time (weighted fair queuing, the job's cost estimated from its
+// output pixels). That approximates sharing the render thread equally between the connections
+// with work queued: a small render does not wait for the large streams other clients queued
+// before it (before, FIFO: 7.9-8.4 s behind three 48-view 420x560 streams), and a large one
+// still runs once its turn comes (virtual time only grows, so nothing starves). load_scene and
+// unload_scene change what later renders see, so they stay in arrival order across connections:
+// each waits for every job queued before it, and jobs queued after it wait for it.
+//
+// A connection whose client leaves much of its reply window unread is paused: its next job
+// stays queued (other connections' jobs run meanwhile) until the client reads, rather than
+// rendering a frame whose slices could only overflow the window.
+//
 // Ownership of a job's final reply follows the job: while queued, whoever takes it out of the
 // queue (cancel, a vanished client, shutdown) answers it; once popped, the render thread does.
 // So each request gets exactly one final reply however it ends.
@@ -11,6 +25,8 @@
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
+#include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -46,6 +62,11 @@ struct Job {
   std::shared_ptr<StopFlag> stop = std::make_shared<StopFlag>(StopReason::None);
 };
 
+// What a job costs the render thread, in units of about 100k output pixels (a 48-view 420x560
+// render is 114, a 4-view 32x24 one 1); loads, unloads and lists count 1. Only the ratio
+// between jobs matters to the scheduler.
+double jobCost(const protocol::Request& request);
+
 class RequestQueue {
  public:
   explicit RequestQueue(std::size_t capacity) : capacity_(capacity) {}
@@ -54,8 +75,12 @@ class RequestQueue {
   // The job is moved from only when Queued.
   PushResult push(Job& job);
 
-  // Blocks until a job is queued (it becomes the running one) or close() was called.
-  std::optional<Job> pop();
+  // Whether a connection's next job must wait: its client has not read what it was sent.
+  using Paused = std::function<bool(const std::string& peer)>;
+  // Blocks until a job may run (it becomes the running one) or close() was called; takes the
+  // job the fair schedule (see the top of this file) says is next, skipping connections that
+  // `paused` names (asked again every 20 ms while only those have jobs queued).
+  std::optional<Job> pop(const Paused& paused = {});
   // Whether the connection has a request with this id in flight: queued, running, or finished
   // but with its final reply not yet handed on (releaseId).
   bool idInFlight(const std::string& peer, const std::string& id) const;
@@ -98,9 +123,27 @@ class RequestQueue {
     std::string loading;  // the scene a running load_scene creates, else empty
   };
 
+  struct Queued {
+    Job job;
+    std::uint64_t seq = 0;  // arrival order over all connections
+    double finish = 0;      // virtual finish time: start + cost
+    double start = 0;       // virtual start time: max(now, the connection's previous finish)
+    bool barrier = false;   // load_scene or unload_scene: runs in arrival order
+  };
+  // Calls f(Queued&) for every queued job.
+  template <class F>
+  void forEachQueued(F&& f) const;
+  // The peer whose head job runs next, or nothing when none may run.
+  std::optional<std::string> nextPeer(const Paused& paused) const;
+  void eraseIfEmpty(std::map<std::string, std::deque<Queued>>::iterator it);
+
   mutable std::mutex mutex_;
   std::condition_variable ready_;
-  std::deque<Job> jobs_;
+  std::map<std::string, std::deque<Queued>> jobs_;  // queued jobs per connection, in its order
+  std::map<std::string, double> lastFinish_;  // per connection with jobs queued
+  double virtualTime_ = 0;  // start time of the job that ran last
+  std::uint64_t nextSeq_ = 0;
+  std::size_t queued_ = 0;
   std::optional<Running> running_;
   std::set<std::pair<std::string, std::string>> inFlight_;  // (peer, id) of every job pushed
   std::size_t capacity_;

@@ -3,6 +3,9 @@
 // without an id, and many small requests in flight keep their throughput.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <iostream>
+
 #include "DaemonFixture.h"
 
 namespace epivol::e2e {
@@ -120,6 +123,108 @@ TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
   EXPECT_GE(overflowed, 1);
   EXPECT_NO_THROW(as<protocol::PongReply>(client.call("alive", protocol::PingRequest{})));
 }
+
+// The stream: 48 views of 420 x 560 as PNG slices, the atrium through `dual` (the main
+// job's render, about 0.8 s per frame here on llvmpipe, plus 48 PNG encodes).
+protocol::RenderRequest displayStream() {
+  protocol::RenderRequest request = tinyRender("atrium", 48, protocol::OutputKind::Slices,
+                                               protocol::ImageFormat::Png);
+  request.pipeline = protocol::Pipeline::Dual;
+  request.width = 420;
+  request.height = 560;
+  return request;
+}
+
+double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+double median(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
+// Wall time of one small render (4 views of 32 x 24) from send to `done`.
+double smallRenderSeconds(Client& client, const std::string& id) {
+  const auto start = Clock::now();
+  client.send(id, tinyRender("atrium", 4));
+  const RenderResult result = collectRender(client, id, 60s);
+  if (result.error()) throw std::runtime_error(id + ": " + result.error()->message);
+  if (result.slices.size() != 4) throw std::runtime_error(id + ": not 4 slices");
+  return seconds(Clock::now() - start);
+}
+
+double medianPingSeconds(Client& client, const std::string& prefix, int count) {
+  std::vector<double> times;
+  for (int i = 0; i < count; ++i) {
+    const auto start = Clock::now();
+    as<protocol::PongReply>(client.call(prefix + std::to_string(i), protocol::PingRequest{}));
+    times.push_back(seconds(Clock::now() - start));
+  }
+  return median(times);
+}
+
+// Before: one FIFO for the render thread and one for the encoder, so a small render sent after
+// three stuck clients' 48-view 420x560 streams waited for their three frames and 144 PNG
+// encodes (7.9-8.4 s measured). Now the render thread takes the job with the least virtual
+// finish time between connections and the encoder shares itself by pixels, so the small render
+// waits for at most the stream the render thread is already on (a frame is never interrupted;
+// a stream's frame and readback hold the render thread about 0.8 s unloaded, 2-5 s on this
+// loaded 2-core llvmpipe box) and then for nothing. The bound is the shortest hold the stuck
+// streams report (their `done` frame_ms, under this very load) plus 1 s, the target for
+// what comes on top: with FIFO three streams are three holds, which it cannot pass. With one
+// stream both schedules wait for its hold, so that case guards the encoder's fairness (a FIFO
+// encoder put the small render's slices behind the stream's remaining PNGs) and the stuck
+// client's whole stream.
+void expectSmallRenderUnharmedBy(int stuckCount) {
+  Daemon daemon{{.tcp = true}};
+  Client client(daemon.endpoint());
+  Client pinger(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("atrium", "atrium", 1)));
+  double holdS = 0;
+  for (const std::string id : {"warm-stream", "stream-alone"}) {  // the first compiles programs
+    client.send(id, displayStream());
+    const RenderResult alone = collectRender(client, id, 120s);
+    ASSERT_EQ(alone.error(), nullptr) << alone.error()->message;
+    holdS = as<protocol::DoneReply>(alone.final).frameMs / 1e3;
+  }
+  std::vector<double> alone;
+  for (int i = 0; i < 3; ++i) alone.push_back(smallRenderSeconds(client, "alone" + std::to_string(i)));
+  const double aloneS = median(alone);
+  const double pingAlone = medianPingSeconds(pinger, "ping-alone", 21);
+
+  std::vector<std::unique_ptr<StuckClient>> stuck;
+  for (int i = 0; i < stuckCount; ++i) {
+    stuck.push_back(std::make_unique<StuckClient>(daemon.endpoint()));
+    stuck.back()->send("stream", displayStream());
+  }
+  // Until the streams are queued (or running): the small render comes after all of them.
+  waitForStats(pinger, [&](const protocol::StatsReply& s) {
+    return s.queueDepth + s.active >= static_cast<std::uint64_t>(stuckCount);
+  });
+  const double behind = smallRenderSeconds(client, "behind");
+  // While the streams still render or encode.
+  const double pingBehind = medianPingSeconds(pinger, "ping-behind", 21);
+  EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
+  // The stuck clients were never harmed either: each finds its whole stream once it reads. Its
+  // `done` says how long it held the render thread under this load (frame, readback, and for
+  // the later ones waits for the encoder); the small render may wait for the first stream's
+  // hold, the shortest (it had the encoder to itself), and never for several.
+  double hold = 1e9;
+  for (auto& late : stuck) {
+    const LateRead read = readAll(*late, "stream");
+    EXPECT_EQ(read.slices, 48);
+    ASSERT_TRUE(read.final);
+    hold = std::min(hold, as<protocol::DoneReply>(*read.final).frameMs / 1e3);
+  }
+  std::cout << stuckCount << " stuck: a stream alone holds the render thread " << holdS
+            << " s, the stuck streams' shortest hold " << hold << " s; small render alone "
+            << aloneS << " s, behind " << behind << " s; ping median alone " << pingAlone * 1e3
+            << " ms, behind " << pingBehind * 1e3 << " ms\n";
+  EXPECT_LT(behind, aloneS + hold + 1.0)
+      << "alone " << aloneS << " s, behind " << behind << " s, one stream's hold " << hold << " s";
+}
+
+TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
+TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
 
 // Before: ZMTP heartbeats (5 s timeout, 10 s TTL) dropped a live client whose libzmq stopped
 // reading, and its replies with it. A stream that fits the buffers must arrive whole however
