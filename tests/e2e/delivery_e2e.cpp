@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <iostream>
+#include <map>
 
 #include "DaemonFixture.h"
 
@@ -225,6 +226,45 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
 
 TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
 TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
+
+// A connection with more than half its window unread gets nothing new started: its second
+// stream stays queued (not rendered into certain overflow) while another client is served, and
+// runs once the client reads. Without the pause the second stream started at once and was
+// CANCELLED after one frame.
+TEST(Delivery, UnreadWindowPausesTheConnectionsNextRender) {
+  Daemon daemon{{.args = {"--client-window", "1MiB"}, .tcp = true}};
+  Client client(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
+  StuckClient stuck(daemon.endpoint());
+  stuck.send("first", bigStream());
+  stuck.send("second", bigStream());
+  const auto paused = [](const protocol::StatsReply& s) { return s.active == 0 && s.queueDepth == 1; };
+  waitForStats(client, paused, 30s);
+  std::this_thread::sleep_for(1s);
+  EXPECT_TRUE(paused(as<protocol::StatsReply>(client.call("still", protocol::StatsRequest{}))));
+  client.send("small", tinyRender("cube", 4));
+  EXPECT_EQ(collectRender(client, "small", 30s).error(), nullptr);
+
+  std::map<std::string, protocol::DecodedReply> finals;
+  while (finals.size() < 2) {
+    std::optional<protocol::DecodedReply> reply = stuck.receive(kReplyTimeout);
+    ASSERT_TRUE(reply) << finals.size() << " final replies";
+    ASSERT_TRUE(reply->ok()) << reply->error.message;
+    const std::string id = reply->id.value_or("null");
+    ASSERT_TRUE(id == "first" || id == "second") << id;
+    ASSERT_FALSE(finals.contains(id)) << "a second final reply for " << id;
+    if (protocol::isFinal(*reply->message)) finals.emplace(id, std::move(*reply));
+  }
+  const auto* first = std::get_if<protocol::ErrorReply>(&*finals.at("first").message);
+  ASSERT_NE(first, nullptr);
+  EXPECT_EQ(first->error.code, ErrorCode::Cancelled) << first->error.message;
+  // The second ran once the client read: done, or CANCELLED if this reader fell behind again.
+  const protocol::Reply& second = *finals.at("second").message;
+  const auto* error = std::get_if<protocol::ErrorReply>(&second);
+  EXPECT_TRUE(std::holds_alternative<protocol::DoneReply>(second) ||
+              (error && error->error.code == ErrorCode::Cancelled))
+      << protocol::messageType(second);
+}
 
 // Before: ZMTP heartbeats (5 s timeout, 10 s TTL) dropped a live client whose libzmq stopped
 // reading, and its replies with it. A stream that fits the buffers must arrive whole however
