@@ -269,6 +269,50 @@ struct Renderer::Impl {
     return *it->second;
   }
 
+  // llvmpipe (Mesa 22.3) with rasterizer threads bins draws into "scenes" and keeps each
+  // scene's references to the textures it drew with until that scene slot is taken again; a
+  // new scene takes the lowest idle slot. Slots that only a large frame's load kept busy thus
+  // hold its deleted volume and targets indefinitely (measured: RSS 2.4 GiB over the idle
+  // footprint after 8 views of 4096^2; with LP_NUM_THREADS=0 there is one slot and no such
+  // memory). Here one slow fill keeps the first slot busy while tiny flushed draws take the
+  // next ones in order, so every slot is taken again and lets go of what it held; a last tiny
+  // draw after glFinish retakes the first. About 0.1 s; other drivers just draw a few pixels.
+  void retireDriverScenes() {
+    constexpr int kSlots = 80;  // beyond llvmpipe's MAX_SCENES (64)
+    const auto& prog = programs.get({{{GL_VERTEX_SHADER, "fill.vert.glsl"},
+                                      {GL_GEOMETRY_SHADER, "fill.geom.glsl"},
+                                      {GL_FRAGMENT_SHADER, "fill.frag.glsl"}}});
+    prog.use();
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);
+    glBindVertexArray(emptyVao.id());
+    {
+      // 512 x 512 x 16 layers of RGBA16F: 8 MiB, some 4M fragments, tens of milliseconds.
+      const gl::Texture slow = gl::makeTextureArray(GL_RGBA16F, 512, 512, 16);
+      const gl::Texture tiny = gl::makeTextureArray(GL_RGBA16F, 1, 1, 1);
+      gl::Framebuffer slowFbo, tinyFbo;
+      gl::bindSingleTarget(slowFbo, slow, "scene retirement");
+      gl::bindSingleTarget(tinyFbo, tiny, "scene retirement");
+      for (int round = 0; round < 2; ++round) {
+        glBindFramebuffer(GL_FRAMEBUFFER, slowFbo.id());
+        glViewport(0, 0, 512, 512);
+        glDrawArraysInstanced(GL_TRIANGLES, 0, 3, 16);
+        glFlush();
+        glBindFramebuffer(GL_FRAMEBUFFER, tinyFbo.id());
+        glViewport(0, 0, 1, 1);
+        for (int i = 0; i < kSlots; ++i) {
+          glDrawArraysInstanced(GL_TRIANGLES, 0, 3, 1);
+          glFlush();
+        }
+        glFinish();
+      }
+      glDrawArraysInstanced(GL_TRIANGLES, 0, 3, 1);
+      glFinish();
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, 0);
+    glUseProgram(0);
+  }
+
   // Renders tiles of the volume into an RGBA32F (+ R32F depth) target of w x h: a grid of
   // cols tiles per row starting at firstView (one view is a 1 x 1 grid). Then copies it into
   // `img` with its top-left corner at (x, y), flipped to top-down, in bounded pieces.
@@ -516,7 +560,7 @@ void Renderer::releaseFrameMemory() {
   ImageF tiny = im.blankImage(1, 1);
   im.extractInto(tiny, 0, 0, 1, 1, 1, 0);
   im.haveFrame = false;
-  glFinish();
+  im.retireDriverScenes();
 }
 
 }  // namespace epivol
