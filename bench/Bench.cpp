@@ -132,7 +132,7 @@ int runBench(const BenchArgs& a) {
   if (!ref || isEpipolar(*ref)) throw Error("--reference: must be deferred or multiview");
   if (a.frames < 1 || a.rounds < 1) throw Error("--frames and --rounds must be at least 1");
   const auto acquisition = parseAcquisition(a.acquisition);
-  if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (peel, single-pass)");
+  if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (auto, peel, single-pass)");
   RenderOptions base;  // the words of a configuration apply on top of --acquisition
   base.acquisition = *acquisition;
   std::vector<Config> pipelines;

@@ -13,7 +13,7 @@ struct BenchArgs {
   std::vector<int> views{2, 10, 25, 50, 75, 100};
   std::vector<std::string> sizes{"256x256"};
   std::string reference = "deferred";
-  std::string acquisition = "peel";  // epipolar source acquisition: peel or single-pass
+  std::string acquisition = "auto";  // epipolar source acquisition: auto, peel or single-pass
   std::string sharedScenes = "../shared/scenes";  // real scenes are added when this exists
   bool realScenes = true;
   int frames = 3;   // timed frames per round, after one warm-up

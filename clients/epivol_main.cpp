@@ -687,7 +687,7 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--views", ba.views, "View counts (default 2 10 25 50 75 100)");
   benchCmd->add_option("--sizes", ba.sizes, "View sizes WxH (default 256x256)");
   benchCmd->add_option("--acquisition", ba.acquisition,
-                       "Epipolar source acquisition for every epipolar pipeline: peel (default) or single-pass");
+                       "Epipolar source acquisition for every epipolar pipeline: auto (default), peel or single-pass");
   benchCmd->add_option("--reference", ba.reference, "Reference pipeline for speed-up and quality (default deferred)");
   benchCmd->add_option("--shared-scenes", ba.sharedScenes,
                        "Folder of the real scenes, added when present (default ../shared/scenes)");

@@ -85,7 +85,7 @@ std::vector<std::string> acquisitionNames() { return {"auto", "peel", "single-pa
 
 Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels) {
   if (requested != Acquisition::Auto) return requested;
-  return triangles >= sourcePixels ? Acquisition::SinglePass : Acquisition::Peel;
+  return triangles * 4 >= sourcePixels ? Acquisition::SinglePass : Acquisition::Peel;
 }
 
 namespace {

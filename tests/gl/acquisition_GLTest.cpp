@@ -251,10 +251,11 @@ TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   renderer().release(id);
 }
 
-// Auto: single pass where the scene has at least as many triangles as a source camera pixels.
+// Auto: single pass where the scene has at least a quarter as many triangles as a source camera
+// has pixels.
 TEST(SinglePassAcquisition, AutoFollowsTrianglesPerPixel) {
-  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 3072, 3072), Acquisition::SinglePass);
-  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 3071, 3072), Acquisition::Peel);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 768, 3072), Acquisition::SinglePass);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 767, 3072), Acquisition::Peel);
   EXPECT_EQ(resolveAcquisition(Acquisition::Peel, 1u << 30, 1), Acquisition::Peel);
   EXPECT_EQ(resolveAcquisition(Acquisition::SinglePass, 1, 1u << 30), Acquisition::SinglePass);
   RenderOptions opt;

@@ -48,10 +48,11 @@ std::string_view acquisitionName(Acquisition a);  // "auto", "peel", "single-pas
 std::optional<Acquisition> parseAcquisition(std::string_view name);
 std::vector<std::string> acquisitionNames();
 // What Auto means for a scene of `triangles` and source cameras of `sourcePixels`: single pass
-// when the scene has at least as many triangles as a source camera has pixels. Peeling pays one
-// geometry pass per layer, single pass one pass plus a resolve over every fragment: measured on
-// llvmpipe (docs/BENCHMARKS.md), single pass is 26-37 % faster on atrium@2/@3 at 256x256 (368k,
-// 1.47M triangles) and a few per cent slower on atrium@1 at 420x560 (92k). The views are the same.
+// when the scene has at least a quarter as many triangles as a source camera has pixels. Peeling
+// pays one geometry pass per layer, single pass one pass plus a resolve over every fragment:
+// measured on llvmpipe (docs/BENCHMARKS.md, 2026-12-16 b), single pass is 11-29 % faster on
+// DamagedHelmet, PineTree (0.7, 0.3 triangles per pixel at 256x256), atrium@2/@3 (5.6, 22), even
+// on atrium@1 at 420x560 (0.39), and 15 % slower on a 12-triangle cube. The views are the same.
 Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels);
 
 struct RenderOptions {
