@@ -108,8 +108,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
   app.add_option("--acquisition", f.acquisition,
                  "Epipolar: source layers by depth peeling (peel: one geometry pass per layer), "
                  "single-pass (one pass into per-pixel fragment lists, then a resolve) or auto "
-                 "(default: single-pass when the scene has at least a quarter as many triangles "
-                 "as a view has pixels)");
+                 "(default: single-pass, unless the last frame of the same request had one layer "
+                 "per source)");
   app.add_option("--fragment-budget", f.fragmentBudgetMiB,
                  "Epipolar single-pass: most MiB for fragment nodes; a source that needs more is "
                  "peeled for that frame (default 256)");

@@ -83,9 +83,9 @@ std::optional<Acquisition> parseAcquisition(std::string_view name) {
 
 std::vector<std::string> acquisitionNames() { return {"auto", "peel", "single-pass"}; }
 
-Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels) {
+Acquisition resolveAcquisition(Acquisition requested, int lastFrameLayers) {
   if (requested != Acquisition::Auto) return requested;
-  return triangles * 4 >= sourcePixels ? Acquisition::SinglePass : Acquisition::Peel;
+  return lastFrameLayers == 1 ? Acquisition::Peel : Acquisition::SinglePass;
 }
 
 namespace {

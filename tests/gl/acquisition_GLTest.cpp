@@ -171,6 +171,7 @@ TEST(SinglePassAcquisition, OverBudgetFallsBackToPeeling) {
   opt.width = 64;
   opt.height = 48;
   opt.layerReduction = false;
+  opt.acquisition = Acquisition::Peel;
   const Frame peel = render(id, rail, opt);
   opt.acquisition = Acquisition::SinglePass;
   opt.fragmentBudget = 4096;  // 146 nodes for 3072 pixels
@@ -204,6 +205,7 @@ TEST(SinglePassAcquisition, GrowsWithinBudgetAndTruncatesToMaxLayers) {
   opt.height = 48;
   opt.depthOffset = false;  // every plane is a layer
   opt.layerReduction = false;
+  opt.acquisition = Acquisition::Peel;
   const Frame peel = render(id, rail, opt);
   EXPECT_EQ(counter(peel.stats, "layers_source0"), 10);
   opt.acquisition = Acquisition::SinglePass;
@@ -251,26 +253,32 @@ TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   renderer().release(id);
 }
 
-// Auto: single pass where the scene has at least a quarter as many triangles as a source camera
-// has pixels.
-TEST(SinglePassAcquisition, AutoFollowsTrianglesPerPixel) {
-  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 768, 3072), Acquisition::SinglePass);
-  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 767, 3072), Acquisition::Peel);
-  EXPECT_EQ(resolveAcquisition(Acquisition::Peel, 1u << 30, 1), Acquisition::Peel);
-  EXPECT_EQ(resolveAcquisition(Acquisition::SinglePass, 1, 1u << 30), Acquisition::SinglePass);
+// Auto: single pass, except after a frame of the same request whose sources had one layer each.
+TEST(SinglePassAcquisition, AutoPeelsOnlyOneLayerScenes) {
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 0), Acquisition::SinglePass);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 1), Acquisition::Peel);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Auto, 2), Acquisition::SinglePass);
+  EXPECT_EQ(resolveAcquisition(Acquisition::Peel, 5), Acquisition::Peel);
+  EXPECT_EQ(resolveAcquisition(Acquisition::SinglePass, 1), Acquisition::SinglePass);
   RenderOptions opt;
   opt.pipeline = Pipeline::Dual;
   opt.width = 64;
   opt.height = 48;
   ASSERT_EQ(opt.acquisition, Acquisition::Auto);
-  const auto heavy = renderer().makeResident(builtinScene("atrium", 0));  // thousands of triangles
-  const Frame a = render(heavy, CameraRail(atriumRail(8, 64.0 / 48.0)), opt);
-  EXPECT_EQ(counter(a.stats, "acquisition_single_pass"), 1);
-  renderer().release(heavy);
-  const auto light = renderer().makeResident(nestedSquares());  // six triangles
-  const Frame b = render(light, CameraRail(test::testRail({0, 0, 8}, {0, 0, 0}, 8, 2.0, 64.0 / 48.0, 1, 30)), opt);
-  EXPECT_EQ(counter(b.stats, "acquisition_single_pass"), 0);
-  renderer().release(light);
+  const CameraRail rail(test::testRail({0, 0, 8}, {0, 0, 0}, 8, 2.0, 64.0 / 48.0, 1, 30));
+  const auto layered = renderer().makeResident(nestedSquares());  // three layers
+  for (int frame = 0; frame < 2; ++frame)
+    EXPECT_EQ(counter(render(layered, rail, opt).stats, "acquisition_single_pass"), 1) << frame;
+  renderer().release(layered);
+  SceneData flat;  // one square: one layer per source
+  flat.name = "flat";
+  flat.materials.push_back(test::flatMaterial({0.8f, 0.5f, 0.3f}));
+  test::addQuad(flat, {0.0, 0.0, -3.0}, 4.0, 3.0);
+  const auto one = renderer().makeResident(flat);
+  EXPECT_EQ(counter(render(one, rail, opt).stats, "acquisition_single_pass"), 1) << "nothing known yet";
+  EXPECT_EQ(counter(render(one, rail, opt).stats, "acquisition_single_pass"), 0) << "one layer last frame";
+  EXPECT_EQ(counter(render(one, rail, opt).stats, "acquisition_single_pass"), 0);
+  renderer().release(one);
   expectNoGlError();
 }
 

@@ -47,13 +47,13 @@ enum class Acquisition {
 std::string_view acquisitionName(Acquisition a);  // "auto", "peel", "single-pass"
 std::optional<Acquisition> parseAcquisition(std::string_view name);
 std::vector<std::string> acquisitionNames();
-// What Auto means for a scene of `triangles` and source cameras of `sourcePixels`: single pass
-// when the scene has at least a quarter as many triangles as a source camera has pixels. Peeling
-// pays one geometry pass per layer, single pass one pass plus a resolve over every fragment:
-// measured on llvmpipe (docs/BENCHMARKS.md, 2026-12-16 b), single pass is 11-29 % faster on
-// DamagedHelmet, PineTree (0.7, 0.3 triangles per pixel at 256x256), atrium@2/@3 (5.6, 22), even
-// on atrium@1 at 420x560 (0.39), and 15 % slower on a 12-triangle cube. The views are the same.
-Acquisition resolveAcquisition(Acquisition requested, std::uint64_t triangles, std::uint64_t sourcePixels);
+// What Auto means, given the most layers a source had in the last frame of the same request
+// (0: no such frame): single pass, except after a frame whose sources had one layer each. Peeling
+// pays one geometry pass per layer, single pass one pass plus the lists' build and resolve:
+// measured on llvmpipe (docs/BENCHMARKS.md), single pass is 1-37 % faster on every bench scene
+// with 3-5 layers per source (the atrium at 1-3, DamagedHelmet, the bunny, PineTree, whatever its
+// triangle count: PineTree has 1650) and 11 % slower on a cube of one layer. Same views.
+Acquisition resolveAcquisition(Acquisition requested, int lastFrameLayers);
 
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;

@@ -4,6 +4,7 @@
 // read this frame's occlusion queries only at the end (one frame late). Every kProbeInterval
 // frames one layer past the deepest non-empty one is peeled again in case the scene grew one.
 #include <cstdint>
+#include <algorithm>
 #include <vector>
 
 #include "pipelines/Pipeline.h"
@@ -18,6 +19,13 @@ struct LayerPlan {
   int sinceProbe = 0;
   std::vector<std::vector<std::uint64_t>> counts;  // per source, per layer to peel
   static constexpr int kProbeInterval = 8;
+
+  // The most layers a source had in the remembered frame.
+  int deepest() const {
+    size_t d = 0;
+    for (const auto& c : counts) d = std::max(d, c.size());
+    return static_cast<int>(d);
+  }
 
   bool matches(const FrameInputs& in) const {
     const RailParams& a = rail;

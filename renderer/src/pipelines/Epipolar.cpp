@@ -46,7 +46,8 @@ class EpipolarPipeline final : public PipelineImpl {
     // and read this frame's occlusion queries only at the end (one frame late): no stall per
     // layer and no geometry pass that only proves a layer empty. Otherwise probe: peel until a
     // query counts zero, waiting for each.
-    const Acquisition acquire = resolveAcquisition(in.options.acquisition, in.scene.stats().triangles, pixels);
+    const Acquisition acquire =
+        resolveAcquisition(in.options.acquisition, plan_.matches(in) ? plan_.deepest() : 0);
     SourceAcquisition& acquisition =
         acquire == Acquisition::SinglePass ? static_cast<SourceAcquisition&>(singlePass_) : peeler_;
     in.counters["acquisition_single_pass"] = acquire == Acquisition::SinglePass ? 1 : 0;
