@@ -1,12 +1,18 @@
-# renderer/ is three libraries so that code without GL stays testable without a context:
+# renderer/ is four libraries so that code without GL stays testable without a context:
+#   epivol_calibration  the lenticular calibration parser and interleave math (pure, no I/O:
+#                 the wire protocol links it to check a calibration with the same messages)
 #   epivol_core   rail math, quilt layout, image I/O, metrics (pure CPU)
 #   epivol_scene  glTF loading and procedural scenes (pure CPU)
 #   epivol_renderer  the headless GL context, residency and pipelines (the only GL code)
+add_library(epivol_calibration STATIC src/calibration/Calibration.cpp)
+target_include_directories(epivol_calibration PUBLIC include)
+target_link_libraries(epivol_calibration PRIVATE nlohmann_json::nlohmann_json)
+
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(epivol_core STATIC ${CORE_SOURCES})
 target_include_directories(epivol_core PUBLIC include)
 target_include_directories(epivol_core PRIVATE /usr/include/stb)
-target_link_libraries(epivol_core PUBLIC glm::glm PRIVATE PkgConfig::STB OpenEXR::OpenEXR
+target_link_libraries(epivol_core PUBLIC glm::glm epivol_calibration PRIVATE PkgConfig::STB OpenEXR::OpenEXR
                       nlohmann_json::nlohmann_json)
 
 file(GLOB SCENE_SOURCES CONFIGURE_DEPENDS src/scene/*.cpp)

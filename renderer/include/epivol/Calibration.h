@@ -22,6 +22,7 @@ struct Calibration {
   bool flipImageX = false;  // panel mirrored horizontally
   bool invView = false;     // views run right to left under the lenticules
   std::optional<double> viewCone;  // degrees, when the file has it
+  bool operator==(const Calibration&) const = default;
 };
 
 // Parses and validates the JSON text. Throws epivol::Error (BadInput) naming the field:

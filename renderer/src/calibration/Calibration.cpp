@@ -1,7 +1,6 @@
 #include "epivol/Calibration.h"
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
@@ -82,18 +81,6 @@ Calibration parseCalibration(std::string_view text) {
   if (c.viewCone && !(*c.viewCone > 0 && *c.viewCone < 180))
     bad("viewCone", "must be in (0, 180) degrees (got " + shown(*c.viewCone) + ")");
   return c;
-}
-
-Calibration loadCalibration(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("calibration: cannot read '" + path + "'", ErrorKind::BadInput);
-  std::ostringstream s;
-  s << in.rdbuf();
-  try {
-    return parseCalibration(s.str());
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what(), e.kind());
-  }
 }
 
 InterleaveShape interleaveShape(const Calibration& c) {
