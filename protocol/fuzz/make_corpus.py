@@ -44,6 +44,26 @@ def render(**changes):
     return msg(header)
 
 
+CALIBRATION = {"pitch": {"value": 52.58}, "slope": {"value": -7.02}, "center": {"value": 0.43},
+               "DPI": {"value": 324}, "screenW": {"value": 1536}, "screenH": {"value": 2048},
+               "flipImageX": {"value": 0}, "invView": {"value": 1}, "viewCone": {"value": 40},
+               "serial": "LKG-P"}
+
+
+def calibration(**changes):
+    out = json.loads(json.dumps(CALIBRATION))
+    for key, value in changes.items():
+        if value is None:
+            out.pop(key)
+        else:
+            out[key] = value
+    return out
+
+
+def native(**changes):
+    return {"kind": "native", "format": "png", "calibration": calibration(**changes)}
+
+
 RGBA_2x2 = bytes(range(16))
 SEEDS = {
     # Requests, valid.
@@ -70,6 +90,10 @@ SEEDS = {
                               "pipeline": "dual", "rail": {"focus": 2},
                               "output": {"kind": "quilt", "format": "png"}}),
     "req_render_view_cone": render(rail__baseline=None, rail__view_cone=35, device="go"),
+    "req_render_native": render(output=native(), refocus=4.5),
+    "req_render_native_exr_no_cone": render(output={"kind": "native", "format": "exr",
+                                                    "calibration": calibration(viewCone=None)}),
+    "req_render_refocus_slices": render(output={"kind": "slices", "format": "rgba8"}, refocus=2),
     "req_cancel": msg({"type": "cancel", "id": "c1", "target": "r1"}),
     "req_stats": msg({"type": "stats", "id": "t1"}),
     # Requests, malformed.
@@ -102,6 +126,20 @@ SEEDS = {
     "bad_fragment_budget": render(fragment_budget=-1),
     "bad_view_cone_baseline": render(rail__view_cone=30),
     "bad_view_cone_no_focus": render(rail__focus=None, rail__baseline=None, rail__view_cone=30),
+    "bad_refocus_zero": render(refocus=0),
+    "bad_refocus_string": render(refocus="4"),
+    "bad_native_no_calibration": render(output={"kind": "native", "format": "png"}),
+    "bad_native_calibration_string": render(output={"kind": "native", "format": "png",
+                                                    "calibration": "visual.json"}),
+    "bad_native_missing_slope": render(output=native(slope=None)),
+    "bad_native_bare_number": render(output=native(DPI=324)),
+    "bad_native_half_pixel": render(output=native(screenW={"value": 1536.5})),
+    "bad_native_inv_view": render(output=native(invView={"value": 2})),
+    "bad_native_huge_panel": render(output=native(screenW={"value": 16384},
+                                                  screenH={"value": 16384})),
+    "bad_native_grid": render(output=dict(native(), grid=[4, 2])),
+    "bad_calibration_on_quilt": render(output__calibration=CALIBRATION),
+    "bad_native_depth": render(output=dict(native(), format="exr"), depth=True),
     "bad_path_dotdot": msg({"type": "load_scene", "id": "l", "name": "a", "path": "../etc/passwd"}),
     "bad_path_absolute": msg({"type": "load_scene", "id": "l", "name": "a", "path": "/etc/passwd"}),
     "bad_glb_no_payload": msg({"type": "load_scene", "id": "l", "name": "a", "format": "glb"}),
@@ -119,6 +157,10 @@ SEEDS = {
                             "format": "rgba8"}, RGBA_2x2[:10], RGBA_2x2[10:]),
     "rep_quilt": msg({"type": "quilt", "id": "r1", "cols": 4, "rows": 2, "aspect": 0.75,
                       "format": "png", "suffix": "_qs4x2a0.75"}, b"\x89PNG\r\n\x1a\n"),
+    "rep_native_png": msg({"type": "native", "id": "r1", "width": 1536, "height": 2048,
+                           "format": "png"}, b"\x89PNG\r\n\x1a\n"),
+    "rep_native_rgba8": msg({"type": "native", "id": "r1", "width": 2, "height": 2,
+                             "format": "rgba8"}, RGBA_2x2),
     "rep_done": msg({"type": "done", "id": "r1", "views": 8, "frame_ms": 12.5,
                      "stages_ms": {"acquire": 2.5, "interpolate": 8, "slice": 2}}),
     "rep_cancelled": msg({"type": "cancelled", "id": "c1"}),
@@ -134,6 +176,8 @@ SEEDS = {
     # Replies, malformed.
     "bad_rep_rgba8_size": msg({"type": "slice", "id": "r1", "view": 0, "width": 2, "height": 2,
                                "format": "rgba8"}, b"short"),
+    "bad_rep_native_rgba8_size": msg({"type": "native", "id": "r1", "width": 2, "height": 2,
+                                      "format": "rgba8"}, b"short"),
     "bad_rep_code": msg({"type": "error", "id": "r1", "code": "OOPS", "message": "m",
                          "retryable": True}),
 }

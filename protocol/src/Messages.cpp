@@ -68,7 +68,8 @@ std::string_view messageType(const Reply& reply) {
 
 bool isFinal(const Reply& reply) {
   return !std::holds_alternative<AcceptedReply>(reply) &&
-         !std::holds_alternative<SliceReply>(reply) && !std::holds_alternative<QuiltReply>(reply);
+         !std::holds_alternative<SliceReply>(reply) && !std::holds_alternative<QuiltReply>(reply) &&
+         !std::holds_alternative<NativeReply>(reply);
 }
 
 }  // namespace epivol::protocol

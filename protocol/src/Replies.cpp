@@ -90,6 +90,14 @@ QuiltReply read(ObjectReader& header, std::type_identity<QuiltReply>) {
   return out;
 }
 
+NativeReply read(ObjectReader& header, std::type_identity<NativeReply>) {
+  NativeReply out;
+  out.width = asCount(header.value("width"), 1);
+  out.height = asCount(header.value("height"), 1);
+  out.format = asEnum<ImageFormat>(header.value("format"), kImageFormatNames);
+  return out;
+}
+
 DoneReply read(ObjectReader& header, std::type_identity<DoneReply>) {
   DoneReply out;
   out.views = asCount(header.value("views"), 1);
@@ -174,6 +182,12 @@ void write(Json& header, const QuiltReply& reply) {
   header["suffix"] = reply.suffix;
 }
 
+void write(Json& header, const NativeReply& reply) {
+  header["width"] = reply.width;
+  header["height"] = reply.height;
+  header["format"] = wireName(reply.format);
+}
+
 void write(Json& header, const DoneReply& reply) {
   header["views"] = reply.views;
   header["frame_ms"] = reply.frameMs;
@@ -204,23 +218,30 @@ void write(Json& header, const ErrorReply& reply) {
 }
 
 std::optional<std::string> payloadProblem(const Reply& reply, bool present, std::size_t bytes) {
-  const bool takesPayload =
-      std::holds_alternative<SliceReply>(reply) || std::holds_alternative<QuiltReply>(reply);
+  const bool takesPayload = std::holds_alternative<SliceReply>(reply) ||
+                            std::holds_alternative<QuiltReply>(reply) ||
+                            std::holds_alternative<NativeReply>(reply);
   if (auto problem = detail::payloadProblem(
           messageType(reply), takesPayload ? PayloadRule::Required : PayloadRule::None, present,
           bytes)) {
     return problem;
   }
   // Raw pixels have one valid size; a file format carries its own.
-  const auto* slice = std::get_if<SliceReply>(&reply);
-  if (slice && slice->format == ImageFormat::Rgba8) {
-    const std::uint64_t expected = saturatingMul(
-        saturatingMul(static_cast<std::uint64_t>(slice->width), slice->height), 4);
-    if (bytes != expected) {
-      return "rgba8 slice of " + std::to_string(slice->width) + "x" +
-             std::to_string(slice->height) + " needs " + std::to_string(expected) +
-             " payload bytes, got " + std::to_string(bytes);
-    }
+  const auto rawSizeProblem = [&](const char* what, int width, int height,
+                                  ImageFormat format) -> std::optional<std::string> {
+    if (format != ImageFormat::Rgba8) return std::nullopt;
+    const std::uint64_t expected =
+        saturatingMul(saturatingMul(static_cast<std::uint64_t>(width), height), 4);
+    if (bytes == expected) return std::nullopt;
+    return "rgba8 " + std::string(what) + " of " + std::to_string(width) + "x" +
+           std::to_string(height) + " needs " + std::to_string(expected) +
+           " payload bytes, got " + std::to_string(bytes);
+  };
+  if (const auto* slice = std::get_if<SliceReply>(&reply)) {
+    return rawSizeProblem("slice", slice->width, slice->height, slice->format);
+  }
+  if (const auto* native = std::get_if<NativeReply>(&reply)) {
+    return rawSizeProblem("native image", native->width, native->height, native->format);
   }
   return std::nullopt;
 }

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "Wire.h"
+#include "epivol/Error.h"
 
 namespace epivol::protocol {
 namespace {
@@ -89,10 +90,44 @@ RailSpec readRail(ObjectReader rail, const DevicePreset* device) {
   return out;
 }
 
+// The vendor's calibration object, checked by the renderer's own parser so that the messages are
+// the CLI's (`calibration: field 'slope' is missing ...`), with the field's path in front.
+Calibration asCalibration(const Field& field) {
+  if (!field.json.is_object()) badField(field, "the panel's calibration object");
+  try {
+    return parseCalibration(field.json.dump());
+  } catch (const Error& e) {
+    std::string_view why = e.what();
+    if (why.starts_with("calibration")) why.remove_prefix(std::string_view("calibration").size());
+    fail(ErrorCode::BadRequest, clipUtf8(field.path + std::string(why), kMaxErrorMessageBytes));
+  }
+}
+
+Json calibrationJson(const Calibration& c) {
+  const auto value = [](auto v) { return Json{{"value", v}}; };
+  Json out = {{"pitch", value(c.pitch)},        {"slope", value(c.slope)},
+              {"center", value(c.center)},      {"DPI", value(c.dpi)},
+              {"screenW", value(c.screenW)},    {"screenH", value(c.screenH)},
+              {"flipImageX", value(c.flipImageX ? 1 : 0)},
+              {"invView", value(c.invView ? 1 : 0)}};
+  if (c.viewCone) out["viewCone"] = value(*c.viewCone);
+  return out;
+}
+
 OutputSpec readOutput(ObjectReader output, int views, const DevicePreset* device) {
   OutputSpec out;
   out.kind = asEnum<OutputKind>(output.value("kind"), kOutputKindNames);
   out.format = asEnum<ImageFormat>(output.value("format"), kImageFormatNames);
+  if (const auto calibration = output.find("calibration")) {
+    if (out.kind != OutputKind::Native) {
+      fail(ErrorCode::BadRequest, calibration->path + " is only for kind native");
+    }
+    out.calibration = asCalibration(*calibration);
+  } else if (out.kind == OutputKind::Native) {
+    fail(ErrorCode::BadRequest, output.path("calibration") +
+                                    " is required with kind native (the panel's calibration, "
+                                    "in the vendor's JSON format)");
+  }
   if (const auto grid = output.find("grid")) {
     if (out.kind != OutputKind::Quilt) {
       fail(ErrorCode::BadRequest, grid->path + " is only for kind quilt");
@@ -120,6 +155,13 @@ void checkLimits(const RenderRequest& request, const Limits& limits) {
   if (views > limits.maxViews) fail(tooLargeError("rail.views", views, limits.maxViews, "views"));
   if (const std::uint64_t volume = saturatingMul(views, pixels); volume > limits.maxVolumePixels) {
     fail(tooLargeError("view volume", volume, limits.maxVolumePixels, "pixels"));
+  }
+  if (const auto& calibration = request.output.calibration) {
+    const std::uint64_t panel =
+        static_cast<std::uint64_t>(calibration->screenW) * static_cast<std::uint64_t>(calibration->screenH);
+    if (panel > limits.maxVolumePixels) {
+      fail(tooLargeError("native image", panel, limits.maxVolumePixels, "pixels"));
+    }
   }
   if (const auto& grid = request.output.grid) {
     const std::uint64_t quilt =
@@ -203,6 +245,10 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
       fail(ErrorCode::BadRequest, "depth needs output.format exr (png and rgba8 carry no Z "
                                   "channel), got " + std::string(wireName(output.format)));
     }
+    if (out.depth && output.kind == OutputKind::Native) {
+      fail(ErrorCode::BadRequest, "depth is for slices and quilts; a native image has no Z "
+                                  "channel (each sub-pixel shows another view)");
+    }
   }
   if (const auto layers = header.find("max_layers")) {
     out.maxLayers = static_cast<int>(asInteger(*layers, 1, kMaxLayers));
@@ -247,6 +293,7 @@ RenderRequest read(ObjectReader& header, std::type_identity<RenderRequest>, cons
                       device);
   out.output = readOutput(ObjectReader(header.value("output")), out.rail.views, device);
   out.settings = readSettings(header, out.output);
+  if (const auto refocus = header.find("refocus")) out.refocus = asPositive(*refocus);
   checkLimits(out, limits);
   return out;
 }
@@ -297,6 +344,9 @@ void write(Json& header, const RenderRequest& request) {
   if (const auto& grid = request.output.grid) {
     output["grid"] = Json::array({grid->cols, grid->rows});
   }
+  if (const auto& calibration = request.output.calibration) {
+    output["calibration"] = calibrationJson(*calibration);
+  }
   header["output"] = std::move(output);
   const RenderSettings& settings = request.settings;
   header["ssao"] = settings.ssao;
@@ -309,6 +359,7 @@ void write(Json& header, const RenderRequest& request) {
   header["interpolator"] = wireName(settings.interpolator);
   header["acquisition"] = wireName(settings.acquisition);
   header["fragment_budget"] = settings.fragmentBudgetMiB;
+  if (request.refocus) header["refocus"] = *request.refocus;
 }
 
 void write(Json& header, const CancelRequest& request) { header["target"] = request.target; }

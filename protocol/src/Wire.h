@@ -37,7 +37,8 @@ inline constexpr NameEntry<Pipeline> kPipelineNames[] = {{Pipeline::Deferred, "d
                                                          {Pipeline::Center, "center"},
                                                          {Pipeline::Dual, "dual"}};
 inline constexpr NameEntry<OutputKind> kOutputKindNames[] = {{OutputKind::Slices, "slices"},
-                                                             {OutputKind::Quilt, "quilt"}};
+                                                             {OutputKind::Quilt, "quilt"},
+                                                             {OutputKind::Native, "native"}};
 inline constexpr NameEntry<ImageFormat> kImageFormatNames[] = {{ImageFormat::Png, "png"},
                                                                {ImageFormat::Exr, "exr"},
                                                                {ImageFormat::Rgba8, "rgba8"}};

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "epivol/Error.h"
 #include "epivol/protocol/Codec.h"
 
 namespace epivol::protocol {
@@ -139,6 +140,20 @@ std::vector<Request> sampleRequests() {
   minimal.height = 1;
   minimal.rail.views = 1;
   minimal.output = {OutputKind::Slices, ImageFormat::Rgba8, std::nullopt};
+  RenderRequest native;  // a lenticular panel's native image, refocused
+  native.scene = "atrium";
+  native.width = 420;
+  native.height = 560;
+  native.pipeline = Pipeline::Dual;
+  native.rail.views = 48;
+  native.output.kind = OutputKind::Native;
+  native.output.format = ImageFormat::Exr;
+  native.output.calibration = Calibration{47.6, -5.5, 0.125, 324.0, 1536, 2048, true, false, 40.0};
+  native.refocus = 12.5;
+  RenderRequest noCone = native;  // viewCone is optional in the vendor's file
+  noCone.output.calibration->viewCone.reset();
+  noCone.output.format = ImageFormat::Rgba8;
+  noCone.refocus.reset();
   return {PingRequest{},
           LoadSceneRequest{"atrium", LoadSceneRequest::FromPath{"sponza/Sponza.glb"}},
           LoadSceneRequest{"big", LoadSceneRequest::Builtin{"atrium", 4}},
@@ -148,6 +163,8 @@ std::vector<Request> sampleRequests() {
           full,
           device,
           minimal,
+          native,
+          noCone,
           CancelRequest{"r1"},
           StatsRequest{}};
 }
@@ -205,6 +222,8 @@ std::vector<ReplySample> sampleReplies() {
       {SliceReply{2, 3, 2, ImageFormat::Rgba8}, rgba},
       {SliceReply{0, 420, 560, ImageFormat::Png}, bytes("\x89PNG....")},
       {QuiltReply{8, 6, 0.75, ImageFormat::Exr, "_qs8x6a0.75"}, bytes("\x76\x2f\x31\x01")},
+      {NativeReply{3, 2, ImageFormat::Rgba8}, rgba},
+      {NativeReply{1536, 2048, ImageFormat::Png}, bytes("\x89PNG....")},
       {DoneReply{48, 33.25, {{"acquire", 4.5}, {"interpolate", 20}, {"slice", 0.25}}}, {}},
       {DoneReply{1, 0, {}}, {}},
       {CancelledReply{}, {}},
@@ -273,7 +292,8 @@ TEST(ProtocolRoundTrip, OnlyRenderProgressRepliesAreNotFinal) {
   for (const ReplySample& sample : sampleReplies()) {
     const bool progress = std::holds_alternative<AcceptedReply>(sample.reply) ||
                           std::holds_alternative<SliceReply>(sample.reply) ||
-                          std::holds_alternative<QuiltReply>(sample.reply);
+                          std::holds_alternative<QuiltReply>(sample.reply) ||
+                          std::holds_alternative<NativeReply>(sample.reply);
     EXPECT_EQ(isFinal(sample.reply), !progress) << messageType(sample.reply);
   }
 }
@@ -888,6 +908,133 @@ TEST(ProtocolSettings, RangesAndCombinations) {
     render["depth"] = false;
     EXPECT_FALSE(decodeRender(render).settings.depth);
   }
+}
+
+// ---- Native output and refocus ------------------------------------------------------------
+
+// A Looking Glass Portrait's calibration in the vendor's format, with a field Epivol ignores.
+Json portraitCalibration() {
+  return Json::parse(R"({"pitch": {"value": 52.58}, "slope": {"value": -7.02},
+    "center": {"value": 0.43}, "DPI": {"value": 324}, "screenW": {"value": 1536},
+    "screenH": {"value": 2048}, "flipImageX": {"value": 0}, "invView": {"value": 1},
+    "viewCone": {"value": 40}, "serial": "LKG-P-00000"})");
+}
+
+Json nativeRender() {
+  Json render = fullRender();
+  render["output"] = {{"kind", "native"}, {"format", "png"}, {"calibration", portraitCalibration()}};
+  return render;
+}
+
+TEST(ProtocolNative, CalibrationIsReadAsTheRendererParsesIt) {
+  const RenderRequest render = decodeRender(nativeRender());
+  EXPECT_EQ(render.output.kind, OutputKind::Native);
+  ASSERT_TRUE(render.output.calibration);
+  EXPECT_EQ(*render.output.calibration, parseCalibration(portraitCalibration().dump()));
+  EXPECT_EQ(render.output.calibration->screenW, 1536);
+  EXPECT_TRUE(render.output.calibration->invView);
+  EXPECT_FALSE(render.refocus);
+  // Written back in the vendor's format, every field {"value": ...}; the ignored one is gone.
+  const Json again = headerOf(encodeRequest("r1", render));
+  const Json& calibration = again.at("output").at("calibration");
+  for (const char* key : {"pitch", "slope", "center", "DPI", "screenW", "screenH", "flipImageX",
+                          "invView", "viewCone"}) {
+    EXPECT_EQ(calibration.at(key).at("value"), portraitCalibration().at(key).at("value")) << key;
+  }
+  EXPECT_FALSE(calibration.contains("serial"));
+}
+
+TEST(ProtocolNative, BadCalibrationsNameTheFieldInTheCliWords) {
+  // Each broken calibration gives parseCalibration's own message behind the field's path.
+  const std::vector<std::pair<std::string, Json>> broken = {
+      {"slope", nullptr},                      // missing
+      {"pitch", Json{{"value", 0}}},           // out of range
+      {"screenW", Json{{"value", 1536.5}}},    // not whole
+      {"invView", Json{{"value", 2}}},         // not 0 or 1
+      {"DPI", Json(324)},                      // not {"value": number}
+      {"center", Json{{"value", "0.4"}}},      // not numeric
+      {"viewCone", Json{{"value", 180}}}};     // out of range
+  for (const auto& [key, value] : broken) {
+    SCOPED_TRACE(key);
+    Json render = nativeRender();
+    Json& calibration = render["output"]["calibration"];
+    if (value.is_null()) calibration.erase(key); else calibration[key] = value;
+    std::string cliMessage;
+    try {
+      parseCalibration(calibration.dump());
+      ADD_FAILURE() << "parseCalibration accepted it";
+    } catch (const Error& e) {
+      cliMessage = e.what();
+    }
+    ASSERT_TRUE(cliMessage.starts_with("calibration: field '" + key + "'")) << cliMessage;
+    expectBadField(render, "output." + cliMessage);
+  }
+  Json render = nativeRender();
+  render["output"]["calibration"] = "portrait.json";
+  expectBadField(render, "output.calibration must be the panel's calibration object, got a string");
+  render["output"].erase("calibration");
+  expectBadField(render, "output.calibration is required with kind native");
+  render = fullRender();
+  render["output"]["calibration"] = portraitCalibration();
+  expectBadField(render, "output.calibration is only for kind native");
+  render = nativeRender();
+  render["output"]["grid"] = {8, 6};
+  expectBadField(render, "output.grid is only for kind quilt");
+  render = nativeRender();
+  render["output"]["format"] = "exr";
+  render["depth"] = true;
+  expectBadField(render, "a native image has no Z channel");
+  render["depth"] = false;
+  EXPECT_EQ(decodeRender(render).output.format, ImageFormat::Exr);
+}
+
+TEST(ProtocolNative, PanelPixelsCountAgainstTheLimit) {
+  Limits limits;
+  limits.maxVolumePixels = 1536 * 2048 - 1;
+  Json render = nativeRender();
+  render["size"] = {16, 16};
+  render["rail"]["views"] = 4;
+  render.erase("pipeline");
+  render["pipeline"] = "deferred";
+  expectError(decodeRequest(message(render), limits), ErrorCode::TooLarge,
+              "native image too large: needed 3145728 pixels, limit 3145727 pixels", "r1");
+  limits.maxVolumePixels = 1536 * 2048;
+  EXPECT_TRUE(decodeRequest(message(render), limits).ok());
+}
+
+TEST(ProtocolNative, RefocusIsAPositiveDistanceForEveryKind) {
+  for (Json render : {fullRender(), nativeRender()}) {
+    render["refocus"] = 14;
+    EXPECT_EQ(decodeRender(render).refocus, 14.0);
+    EXPECT_EQ(headerOf(encodeRequest("r1", decodeRender(render))).at("refocus"), 14.0);
+    render["output"] = {{"kind", "slices"}, {"format", "rgba8"}};
+    EXPECT_EQ(decodeRender(render).refocus, 14.0);
+    render["refocus"] = nullptr;
+    EXPECT_FALSE(decodeRender(render).refocus);
+    for (const Json& bad : {Json(0), Json(-3), Json(-1e-300)}) {
+      render["refocus"] = bad;
+      expectBadField(render, "refocus must be a number greater than 0, got " + bad.dump());
+    }
+    for (const Json& bad : {Json("14"), Json(true)}) {
+      render["refocus"] = bad;
+      expectBadField(render, "refocus must be a finite number");
+    }
+  }
+  EXPECT_FALSE(headerOf(encodeRequest("r1", decodeRender(fullRender()))).contains("refocus"));
+}
+
+TEST(ProtocolNative, RawNativeImagesHaveOneValidSize) {
+  const Frames frames = encodeReply("r1", NativeReply{3, 2, ImageFormat::Png}, bytes("short"));
+  Frames wrong = frames;
+  Json header = headerOf(frames);
+  header["format"] = "rgba8";
+  wrong[1] = bytes(header.dump());
+  const DecodedReply decoded = decodeReply(wrong);
+  ASSERT_FALSE(decoded.ok());
+  EXPECT_NE(decoded.error.message.find("rgba8 native image of 3x2 needs 24 payload bytes, got 5"),
+            std::string::npos)
+      << decoded.error.message;
+  EXPECT_THROW(encodeReply("r1", NativeReply{3, 2, ImageFormat::Png}), std::invalid_argument);
 }
 
 TEST(ProtocolDevices, TableIsConsistent) {

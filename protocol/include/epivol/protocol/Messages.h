@@ -11,6 +11,7 @@
 #include <variant>
 #include <vector>
 
+#include "epivol/Calibration.h"
 #include "epivol/protocol/Errors.h"
 
 namespace epivol::protocol {
@@ -20,7 +21,7 @@ using Vec3 = std::array<double, 3>;
 // Wire enums. The renderer has its own Pipeline enum; this one is the stable wire vocabulary and
 // the server maps one to the other, so renaming a renderer type never changes the protocol.
 enum class Pipeline { Deferred, Multiview, Center, Dual };
-enum class OutputKind { Slices, Quilt };
+enum class OutputKind { Slices, Quilt, Native };
 enum class ImageFormat { Png, Exr, Rgba8 };
 enum class Interpolator { Compute, Geometry };
 enum class Acquisition { Peel, SinglePass };
@@ -103,6 +104,10 @@ struct OutputSpec {
   OutputKind kind = OutputKind::Slices;
   ImageFormat format = ImageFormat::Png;
   std::optional<Grid> grid;  // quilt only; none = the server's default grid for the view count
+  // Native only, and required there: the panel's calibration, sent as the vendor's JSON object
+  // and checked by epivol::parseCalibration (so a bad one reads as it does on the CLI). The
+  // native image is screenW x screenH.
+  std::optional<Calibration> calibration;
   bool operator==(const OutputSpec&) const = default;
 };
 
@@ -135,6 +140,9 @@ struct RenderRequest {
   RailSpec rail;
   OutputSpec output;
   RenderSettings settings;
+  // Refocus after render (`epivol render --refocus`): the zero-parallax plane at this distance
+  // (> 0), applied as the volume is read; quilt, slices and native alike. None: as rendered.
+  std::optional<double> refocus;
   bool operator==(const RenderRequest&) const = default;
 };
 
@@ -217,6 +225,16 @@ struct QuiltReply {
   bool operator==(const QuiltReply&) const = default;
 };
 
+// Payload: a lenticular panel's native image (the calibration's screenW x screenH), stored
+// top-down; for rgba8 exactly width * height * 4 bytes.
+struct NativeReply {
+  static constexpr std::string_view kType = "native";
+  int width = 0;
+  int height = 0;
+  ImageFormat format = ImageFormat::Png;
+  bool operator==(const NativeReply&) const = default;
+};
+
 struct DoneReply {
   static constexpr std::string_view kType = "done";
   int views = 0;
@@ -248,13 +266,13 @@ struct ErrorReply {
 };
 
 using Reply = std::variant<PongReply, SceneLoadedReply, SceneUnloadedReply, ScenesReply,
-                           AcceptedReply, SliceReply, QuiltReply, DoneReply, CancelledReply,
-                           StatsReply, ErrorReply>;
+                           AcceptedReply, SliceReply, QuiltReply, NativeReply, DoneReply,
+                           CancelledReply, StatsReply, ErrorReply>;
 
 std::string_view messageType(const Request& request);
 std::string_view messageType(const Reply& reply);
 
-// Whether the reply ends its request: false only for accepted, slice and quilt, which a render
+// Whether the reply ends its request: false only for accepted, slice, quilt and native, which a render
 // sends before its done (or error).
 bool isFinal(const Reply& reply);
 
