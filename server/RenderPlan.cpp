@@ -87,6 +87,7 @@ RenderPlan planRender(const protocol::RenderRequest& request, const Config& conf
   plan.options.width = request.width;
   plan.options.height = request.height;
   applySettings(request.settings, plan.options);
+  plan.read.refocus = request.refocus;
   const int views = request.rail.views;
   std::uint64_t imagePixels = static_cast<std::uint64_t>(request.width) * request.height;
   try {
@@ -107,6 +108,14 @@ RenderPlan planRender(const protocol::RenderRequest& request, const Config& conf
       imagePixels = pixels;
     }
     plan.frame = estimateFrame(limits, plan.options, views, plan.quilt);
+    if (request.output.kind == protocol::OutputKind::Native) {
+      // The decoder requires the calibration with kind native and bounded screenW x screenH.
+      plan.native = request.output.calibration.value();
+      const FrameCost read = estimateNative(limits, *plan.native);
+      plan.frame.gpuBytes += read.gpuBytes;
+      plan.frame.hostBytes += read.hostBytes;
+      imagePixels = static_cast<std::uint64_t>(plan.native->screenW) * plan.native->screenH;
+    }
   } catch (const Error& e) {
     throw RequestError(rendererError(e));
   }

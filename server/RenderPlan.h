@@ -18,7 +18,9 @@ namespace epivol::server {
 struct RenderPlan {
   RenderOptions options;
   std::optional<QuiltLayout> quilt;
-  FrameCost frame;               // the renderer's share
+  std::optional<Calibration> native;  // a native image of this panel instead of slices or a quilt
+  ReadOptions read;                   // refocus, for every read of the frame
+  FrameCost frame;               // the renderer's share (with a native image's read counted in)
   std::uint64_t hostBytes = 0;   // frame.hostBytes + encoding the largest message
   std::uint64_t messageBytes = 0;  // estimated encoded size of the largest message
 };

@@ -74,7 +74,7 @@ class JobRunner {
     final.received = job.received;
     final.error = error;
     if (const auto* render = std::get_if<protocol::RenderRequest>(&job.request)) {
-      final.messages = render->output.kind == protocol::OutputKind::Quilt ? 1 : render->rail.views;
+      final.messages = render->output.kind == protocol::OutputKind::Slices ? render->rail.views : 1;
     }
     output_.push(std::move(final));
     if (releaseAfter_) {
@@ -137,18 +137,22 @@ class JobRunner {
     const FrameStats frame = renderer_.renderFrame(scene.id, rail, plan.options);
     const auto outputStart = Clock::now();
     const protocol::ImageFormat format = request.output.format;
-    const int messages = plan.quilt ? 1 : rail.views();
+    const int messages = plan.quilt || plan.native ? 1 : rail.views();
     if (plan.quilt) {
       throwIfStopped(job);
       const QuiltLayout& quilt = *plan.quilt;
       sendProgress(job,
                    protocol::QuiltReply{quilt.cols, quilt.rows, quilt.aspect, format, quilt.suffix()},
-                   renderer_.readQuilt(quilt), format, messages, quiltMetadata(quilt));
+                   renderer_.readQuilt(quilt, plan.read), format, messages, quiltMetadata(quilt));
+    } else if (plan.native) {
+      throwIfStopped(job);
+      sendProgress(job, protocol::NativeReply{plan.native->screenW, plan.native->screenH, format},
+                   renderer_.readNative(*plan.native, plan.read), format, messages);
     } else {
       for (int view = 0; view < rail.views(); ++view) {
         throwIfStopped(job);
         sendProgress(job, protocol::SliceReply{view, request.width, request.height, format},
-                     renderer_.readView(view), format, messages);
+                     renderer_.readView(view, plan.read), format, messages);
       }
     }
     throwIfStopped(job);

@@ -217,6 +217,21 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
   return cost;
 }
 
+FrameCost estimateNative(const RenderLimits& limits, const Calibration& cal,
+                         std::uint64_t pieceBytes) {
+  const std::uint64_t maxTex = static_cast<std::uint64_t>(std::max(limits.maxTextureSize, 0));
+  checkAtMost("native image width", static_cast<std::uint64_t>(std::max(cal.screenW, 0)), maxTex, "pixels", "GL_MAX_TEXTURE_SIZE");
+  checkAtMost("native image height", static_cast<std::uint64_t>(std::max(cal.screenH, 0)), maxTex, "pixels", "GL_MAX_TEXTURE_SIZE");
+  const std::uint64_t w = static_cast<std::uint64_t>(std::max(cal.screenW, 1));
+  const std::uint64_t h = static_cast<std::uint64_t>(std::max(cal.screenH, 1));
+  // The strip height readNative picks: whole rows within 4 readback pieces.
+  const std::uint64_t rows = std::clamp<std::uint64_t>(4 * pieceBytes / (w * kOutputTexelBytes), 1, h);
+  FrameCost cost;
+  cost.gpuBytes = w * rows * kOutputTexelBytes;
+  cost.hostBytes = w * h * 16;
+  return cost;
+}
+
 struct Renderer::Impl {
   gl::Context context;
   ProgramCache programs;

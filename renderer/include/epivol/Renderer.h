@@ -110,6 +110,12 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                         const std::optional<QuiltLayout>& quilt = std::nullopt,
                         std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes);
 
+// What readNative adds to a frame: its host image (RGBA float, screenW x screenH) and its
+// largest GPU strip target. Throws epivol::Error (TooLarge) for a panel beyond
+// GL_MAX_TEXTURE_SIZE, as readNative does.
+FrameCost estimateNative(const RenderLimits& limits, const Calibration& calibration,
+                         std::uint64_t readbackPieceBytes = kDefaultReadbackPieceBytes);
+
 // How the last frame's volume is read back (views, quilt or native image alike).
 struct ReadOptions {
   // Refocus after render: the zero-parallax plane moves to this distance along the view axis.
