@@ -225,16 +225,27 @@ int render(Connection& connection, RenderArgs args) {
   }
   request.pipeline = *pipeline;
   request.rail = railSpec(args.rail);
-  if (!args.quilt.empty() && !args.viewsOut.empty()) {
-    throw Error("one render makes a quilt or views: give --quilt or --views-out, not both");
+  request.refocus = cli::refocusFromFlags(args.render);
+  const std::optional<Calibration> calibration = cli::calibrationFromFlags(args.render);
+  const std::string& nativePath = args.render.native;
+  if ((!args.quilt.empty()) + (!args.viewsOut.empty()) + (!nativePath.empty()) > 1) {
+    throw Error("one render makes a quilt, views or a native image: give one of --quilt, "
+                "--views-out, --native");
   }
   // The default lies apart from `epivol render`'s out/<scene>.png, so the two never overwrite
   // each other.
-  const std::string quiltPath = args.viewsOut.empty() && args.quilt.empty()
-                                    ? (fs::path("out") / "client" / (args.scene + ".png")).string()
-                                    : args.quilt;
+  const std::string quiltPath =
+      args.viewsOut.empty() && args.quilt.empty() && nativePath.empty()
+          ? (fs::path("out") / "client" / (args.scene + ".png")).string()
+          : args.quilt;
   std::string viewsExtension;
-  if (!quiltPath.empty()) {
+  if (calibration) {
+    request.output.kind = protocol::OutputKind::Native;
+    request.output.calibration = *calibration;
+    request.output.format = fs::path(nativePath).extension() == ".png" ? protocol::ImageFormat::Png
+                                                                       : protocol::ImageFormat::Exr;
+    if (const auto dir = fs::path(nativePath).parent_path(); !dir.empty()) fs::create_directories(dir);
+  } else if (!quiltPath.empty()) {
     request.output.kind = protocol::OutputKind::Quilt;
     const std::string ext = fs::path(quiltPath).extension().string();
     if (ext != ".png" && ext != ".exr")
@@ -287,6 +298,10 @@ int render(Connection& connection, RenderArgs args) {
       writeFileAtomic(quiltSidecarPath(path), quiltSidecarJson(quiltMetadata(layout)));
       written.push_back(path.string());
       received = views;
+    } else if (replyAs<protocol::NativeReply>(reply)) {
+      writeFileAtomic(nativePath, reply.payload);
+      written.push_back(nativePath);
+      received = views;
     }
   };
   const protocol::DecodedReply final = connection.stream(
@@ -301,7 +316,7 @@ int render(Connection& connection, RenderArgs args) {
   const protocol::DoneReply& done = expect<protocol::DoneReply>(final);
   std::printf("rendered %d views of %dx%d with %s in %.2f ms on the server\n", done.views, size.x,
               size.y, args.pipeline.c_str(), done.frameMs);
-  if (!quiltPath.empty()) {
+  if (!quiltPath.empty() || calibration) {
     std::printf("wrote %s\n", written.empty() ? "nothing" : written.front().c_str());
   } else {
     std::printf("wrote %zu views to %s\n", written.size(), args.viewsOut.c_str());

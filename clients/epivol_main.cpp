@@ -47,8 +47,6 @@ struct RenderArgs {
   cli::RenderFlags render;
   bool listDevices = false;
   std::string quilt, viewsOut, report;
-  std::string calibration, native;  // lenticular panel: its calibration and native image
-  std::optional<double> refocus;
   std::string reference, errorMaps;
   int frames = 1;
   std::uint64_t memoryBudget = 8ull << 30;
@@ -133,7 +131,7 @@ Bounds sequenceBounds(const SceneData& scene, const Animation* anim, const seq::
 QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int n, glm::ivec2 size,
                          double aspect, std::string& quiltPath) {
   quiltPath = a.quilt;
-  if (quiltPath.empty() && a.viewsOut.empty() && a.native.empty()) quiltPath = (fs::path("out") / (sceneName + ".png")).string();
+  if (quiltPath.empty() && a.viewsOut.empty() && a.render.native.empty()) quiltPath = (fs::path("out") / (sceneName + ".png")).string();
   if (quiltPath.empty()) return {};
   const QuiltGrid grid =
       a.view.quiltGrid.empty() ? defaultQuiltGrid(n) : cli::parseGrid("--quilt-grid", a.view.quiltGrid);
@@ -146,22 +144,10 @@ QuiltLayout prepareQuilt(const RenderArgs& a, const std::string& sceneName, int 
 }
 
 // --refocus as the renderer's read options, checked before anything renders.
-ReadOptions readOptionsFor(const RenderArgs& a) {
-  if (a.refocus && !(std::isfinite(*a.refocus) && *a.refocus > 0))
-    throw Error("--refocus: the distance must be finite and > 0 (got " + std::to_string(*a.refocus) + ")");
-  return ReadOptions{a.refocus};
-}
+ReadOptions readOptionsFor(const RenderArgs& a) { return ReadOptions{cli::refocusFromFlags(a.render)}; }
 
 // --calibration and --native go together; the calibration is read and checked before the render.
-std::optional<Calibration> calibrationFor(const RenderArgs& a) {
-  if (a.native.empty() != a.calibration.empty())
-    throw Error(a.native.empty() ? "--calibration needs --native FILE.png (the panel image it is for)"
-                                 : "--native needs --calibration CAL.json (the panel's calibration)");
-  if (a.native.empty()) return std::nullopt;
-  const auto ext = fs::path(a.native).extension().string();
-  if (ext != ".png" && ext != ".exr") throw Error("--native: '" + a.native + "' must end in .png or .exr");
-  return loadCalibration(a.calibration);
-}
+std::optional<Calibration> calibrationFor(const RenderArgs& a) { return cli::calibrationFromFlags(a.render); }
 
 int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size, double aspect) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -170,7 +156,7 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size, 
     throw Error("--frames repeats one rail for timing; a sequence renders each frame once (leave --frames out)");
   if (!a.reference.empty() || !a.errorMaps.empty())
     throw Error("--reference and --error-maps compare single frames; leave them out of a sequence");
-  if (!a.native.empty() || !a.calibration.empty())
+  if (!a.render.native.empty() || !a.render.calibration.empty())
     throw Error("--native renders single frames for now; leave --native and --calibration out of a sequence");
   const ReadOptions read = readOptionsFor(a);
   std::optional<seq::CameraPath> path;
@@ -329,7 +315,7 @@ int runRender(RenderArgs a) {
     if (!a.reference.empty() || !a.report.empty())
       throw Error("--resume skips the render, so it cannot go with --reference or --report");
     bool whole = (quiltPath.empty() || seq::outputComplete(withQuiltSuffix(quiltPath, layout))) &&
-                 (a.native.empty() || seq::outputComplete(a.native));
+                 (a.render.native.empty() || seq::outputComplete(a.render.native));
     for (int v = written.first; v <= written.last && whole && !a.viewsOut.empty(); ++v)
       whole = seq::outputComplete(seq::viewPath(a.viewsOut, std::nullopt, v));
     if (whole) {
@@ -344,8 +330,11 @@ int runRender(RenderArgs a) {
   // need; with llvmpipe both live in host memory.
   FrameCost cost = estimateFrame(renderer.limits(), opt, n,
                                  quiltPath.empty() ? std::nullopt : std::optional<QuiltLayout>(layout));
-  if (calibration)  // the native image on the host (RGBA float); its GPU strips stay small
-    cost.hostBytes += static_cast<std::uint64_t>(calibration->screenW) * calibration->screenH * 16;
+  if (calibration) {  // the native image on the host (RGBA float) and its GPU strip target
+    const FrameCost native = estimateNative(renderer.limits(), *calibration);
+    cost.gpuBytes += native.gpuBytes;
+    cost.hostBytes += native.hostBytes;
+  }
   if (cost.gpuBytes + cost.hostBytes > a.memoryBudget)
     throw Error("render memory too large: needed " + std::to_string(cost.gpuBytes + cost.hostBytes) +
                     " bytes, limit " + std::to_string(a.memoryBudget) + " bytes (--memory-budget)",
@@ -405,7 +394,7 @@ int runRender(RenderArgs a) {
                                layout.height, layout.cols, layout.rows);
   }
   if (calibration) {
-    const fs::path out = a.native;
+    const fs::path out = a.render.native;
     if (!out.parent_path().empty()) fs::create_directories(out.parent_path());
     writeImage(out, timedRead("native", [&] { return renderer.readNative(*calibration, read); }));
     if (!a.quiet) spdlog::info("wrote native panel image {} ({}x{})", out.string(), calibration->screenW,
@@ -481,9 +470,9 @@ int runRender(RenderArgs a) {
     r["counters"] = counters;
     r["setup_ms"] = setupMs;
     r["readback_ms"] = readbackJson;
-    r["refocus"] = a.refocus ? json(*a.refocus) : json(nullptr);
+    r["refocus"] = a.render.refocus ? json(*a.render.refocus) : json(nullptr);
     if (calibration)
-      r["native"] = {{"file", a.native}, {"calibration", a.calibration},
+      r["native"] = {{"file", a.render.native}, {"calibration", a.render.calibration},
                      {"width", calibration->screenW}, {"height", calibration->screenH}};
     if (reference) {
       r["reference"] = referenceJson;
@@ -618,15 +607,6 @@ int main(int argc, char** argv) {
                      "Quilt file, .png (8-bit sRGB) or .exr (half linear); _qs{C}x{R}a{aspect} is "
                      "appended when absent (default out/<scene>.png when no other output is given)");
   render->add_option("--views-out", ra.viewsOut, "Folder for view_000.png ... (view 0 leftmost)");
-  render->add_option("--native", ra.native,
-                     "Lenticular panel image (.png or .exr) of --calibration's screenW x screenH, "
-                     "interleaved on the GPU from the views (docs/DISPLAYS.md)");
-  render->add_option("--calibration", ra.calibration,
-                     "The panel's calibration JSON in the vendor's format ({\"pitch\": {\"value\": ..}, "
-                     "slope, center, DPI, screenW, screenH, flipImageX, invView, viewCone})");
-  render->add_option("--refocus", ra.refocus,
-                     "Move the zero-parallax plane to distance D after the render, without rendering "
-                     "again: views are sheared by their disparity at D as they are read (quilt, views, native)");
   render->add_option("--frames", ra.frames, "Timed frames after one warm-up; timings are medians (default 1)");
   render->add_option("--report", ra.report,
                      "Write a JSON report of timings (frames, read-backs), memory and settings");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 
 #include "epivol/Error.h"
@@ -121,6 +122,31 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
   app.add_option("--layer-reduction", f.layerReduction,
                  "Epipolar: from the second frame of an unchanged request, peel only the layers the "
                  "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
+  app.add_option("--native", f.native,
+                 "Lenticular panel image (.png or .exr) of --calibration's screenW x screenH, "
+                 "interleaved on the GPU from the views (docs/DISPLAYS.md)");
+  app.add_option("--calibration", f.calibration,
+                 "The panel's calibration JSON in the vendor's format ({\"pitch\": {\"value\": ..}, "
+                 "slope, center, DPI, screenW, screenH, flipImageX, invView, viewCone})");
+  app.add_option("--refocus", f.refocus,
+                 "Move the zero-parallax plane to distance D after the render, without rendering "
+                 "again: views are sheared by their disparity at D as they are read (quilt, views, native)");
+}
+
+std::optional<double> refocusFromFlags(const RenderFlags& f) {
+  if (f.refocus && !(std::isfinite(*f.refocus) && *f.refocus > 0))
+    throw Error("--refocus: the distance must be finite and > 0 (got " + std::to_string(*f.refocus) + ")");
+  return f.refocus;
+}
+
+std::optional<Calibration> calibrationFromFlags(const RenderFlags& f) {
+  if (f.native.empty() != f.calibration.empty())
+    throw Error(f.native.empty() ? "--calibration needs --native FILE.png (the panel image it is for)"
+                                 : "--native needs --calibration CAL.json (the panel's calibration)");
+  if (f.native.empty()) return std::nullopt;
+  const auto ext = std::filesystem::path(f.native).extension().string();
+  if (ext != ".png" && ext != ".exr") throw Error("--native: '" + f.native + "' must end in .png or .exr");
+  return loadCalibration(f.calibration);
 }
 
 // Parsed with the wire's names (the renderer's are the same words), so the reference client

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <glm/glm.hpp>
 
+#include "epivol/Calibration.h"
 #include "epivol/CameraRail.h"
 #include "epivol/Quilt.h"
 #include "epivol/Renderer.h"
@@ -39,6 +40,10 @@ struct RenderFlags {
   std::string acquisition = "peel";
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
+  // Read options: refocus after render, and the lenticular panel's native image (wire:
+  // `refocus`, `output.kind = "native"` with `output.calibration`).
+  std::optional<double> refocus;
+  std::string calibration, native;  // CAL.json, and the native image's .png or .exr
 };
 
 void addRailFlags(CLI::App& app, RailFlags& flags);
@@ -50,6 +55,12 @@ void addRenderFlags(CLI::App& app, RenderFlags& flags);
 void applyRenderFlags(const RenderFlags& flags, RenderOptions& options);
 // The same flags as the wire's render settings.
 protocol::RenderSettings renderSettings(const RenderFlags& flags);
+// --refocus, checked (finite, > 0; throws epivol::Error naming the flag).
+std::optional<double> refocusFromFlags(const RenderFlags& flags);
+// --calibration and --native go together (throws naming the missing one); --native must end in
+// .png or .exr; the calibration file is read and checked (loadCalibration's messages). Nothing
+// when neither is given.
+std::optional<Calibration> calibrationFromFlags(const RenderFlags& flags);
 
 // The preset --device names (throws epivol::Error listing the presets when unknown), or nullptr
 // when --device is not given.
