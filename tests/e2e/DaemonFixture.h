@@ -239,6 +239,7 @@ struct RenderResult {
   std::optional<protocol::AcceptedReply> accepted;
   std::vector<std::pair<protocol::SliceReply, protocol::Payload>> slices;
   std::optional<std::pair<protocol::QuiltReply, protocol::Payload>> quilt;
+  std::optional<std::pair<protocol::NativeReply, protocol::Payload>> native;
   protocol::DecodedReply final;
   const protocol::ErrorInfo* error() const {
     const auto* reply = std::get_if<protocol::ErrorReply>(&*final.message);
@@ -260,6 +261,8 @@ inline RenderResult collectRender(Client& client, const std::string& id,
       result.slices.emplace_back(*slice, std::move(reply.payload));
     } else if (const auto* quilt = std::get_if<protocol::QuiltReply>(&*reply.message)) {
       result.quilt.emplace(*quilt, std::move(reply.payload));
+    } else if (const auto* native = std::get_if<protocol::NativeReply>(&*reply.message)) {
+      result.native.emplace(*native, std::move(reply.payload));
     } else {
       result.final = std::move(reply);
       return result;
