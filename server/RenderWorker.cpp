@@ -79,7 +79,8 @@ class JobRunner {
     output_.push(std::move(final));
     if (releaseAfter_) {
       releaseAfter_ = false;
-      renderer_.releaseFrameMemory();
+      last_.reset();
+      if (!shared_.scenes.dropFrame(renderer_)) renderer_.releaseFrameMemory();
       malloc_trim(0);
     }
   }
@@ -88,6 +89,9 @@ class JobRunner {
   protocol::Reply execute(Job& job, const protocol::LoadSceneRequest& request,
                           std::string& detail) {
     const SceneSource source = resolveSceneSource(request, job.payload, config_.sceneRoot);
+    const auto forgetFrameIfDropped = [&] {
+      if (!shared_.scenes.frameKept()) last_.reset();
+    };
     const std::string loaded = shared_.scenes.sourceOf(request.name);
     if (loaded == source.key) {
       // The same load again, e.g. a client retrying after a lost reply: nothing to do.
@@ -102,6 +106,7 @@ class JobRunner {
     throwIfStopped(job);
     const protocol::SceneInfo info = shared_.scenes.add(renderer_, request.name, source.key, scene,
                                                         shared_.queue.scenesNeeded());
+    forgetFrameIfDropped();
     detail = "\"" + info.name + "\" " + std::to_string(info.triangles) + " triangles " +
              std::to_string(info.gpuBytes) + " bytes";
     return protocol::SceneLoadedReply{info};
@@ -134,7 +139,15 @@ class JobRunner {
     throwIfStopped(job);
 
     releaseAfter_ = plan.frame.gpuBytes > kKeepFrameBytes || plan.hostBytes > kKeepFrameBytes;
-    const FrameStats frame = renderer_.renderFrame(scene.id, rail, plan.options);
+    // The last frame again (same scene residency, rail and renderer options; only refocus, the
+    // output kind or layout differ): read it back without rendering.
+    const LastFrame key{scene.id, rail.params(), plan.options};
+    const bool reuse = last_ && same(*last_, key) && shared_.scenes.frameKept();
+    FrameStats frame;
+    if (!reuse) {
+      last_.reset();  // a failed render leaves no frame to reuse
+      frame = renderer_.renderFrame(scene.id, rail, plan.options);
+    }
     const auto outputStart = Clock::now();
     const protocol::ImageFormat format = request.output.format;
     const int messages = plan.quilt || plan.native ? 1 : rail.views();
@@ -156,13 +169,22 @@ class JobRunner {
       }
     }
     throwIfStopped(job);
+    if (releaseAfter_) {
+      last_.reset();  // run() releases the frame memory after this request
+    } else if (shared_.scenes.keepFrame(plan.frame.gpuBytes)) {
+      last_ = key;
+    } else {
+      last_.reset();  // it does not fit the budget beside the scenes: not kept
+      releaseAfter_ = true;
+    }
     protocol::DoneReply done{rail.views(), msSince(start), frame.stagesMs};
     // Readback (encoding runs beside it, on the encoder thread) is server time the client waits
     // for too; the renderer never names a stage "output", so the name stays unique.
     done.stagesMs.emplace_back("output", msSince(outputStart));
     detail = std::to_string(rail.views()) + " views " + std::to_string(request.width) + "x" +
              std::to_string(request.height) + " " + std::string(wireName(request.pipeline)) + " " +
-             std::string(wireName(request.output.kind)) + " " + std::string(wireName(format));
+             std::string(wireName(request.output.kind)) + " " + std::string(wireName(format)) +
+             (reuse ? " (last frame reused, not rendered)" : "");
     return done;
   }
 
@@ -183,9 +205,35 @@ class JobRunner {
     output_.push(std::move(item));
   }
 
+  // What the volume the renderer holds was rendered from; a render with the same key reads it
+  // again instead of rendering (refocus and the output are read options, not part of the key).
+  struct LastFrame {
+    Renderer::SceneId scene = 0;  // unique per residency: a reloaded scene never matches
+    RailParams rail;
+    RenderOptions options;
+  };
+  // Field by field, so that every option that changes the volume takes part; a new
+  // RenderOptions or RailParams field must be added here (or the frame would be reused wrongly).
+  static bool same(const LastFrame& a, const LastFrame& b) {
+    const RailParams& p = a.rail;
+    const RailParams& q = b.rail;
+    const RenderOptions& o = a.options;
+    const RenderOptions& r = b.options;
+    return a.scene == b.scene && p.center == q.center && p.target == q.target && p.up == q.up &&
+           p.views == q.views && p.baseline == q.baseline && p.fovDeg == q.fovDeg &&
+           p.aspect == q.aspect && p.nearPlane == q.nearPlane && p.farPlane == q.farPlane &&
+           p.focus == q.focus && o.pipeline == r.pipeline && o.width == r.width &&
+           o.height == r.height && o.ssao == r.ssao && o.specular == r.specular &&
+           o.depth == r.depth && o.maxLayers == r.maxLayers && o.depthOffset == r.depthOffset &&
+           o.layerReduction == r.layerReduction && o.coalesce == r.coalesce &&
+           o.interpolator == r.interpolator && o.acquisition == r.acquisition &&
+           o.fragmentBudget == r.fragmentBudget;
+  }
+
   Renderer& renderer_;
   OutputStage& output_;
   bool releaseAfter_ = false;
+  std::optional<LastFrame> last_;
   const Config& config_;
   RenderWorker::Shared shared_;
 };

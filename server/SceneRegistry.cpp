@@ -30,6 +30,7 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   // The estimate is checked before anything is uploaded; the resident size counts afterwards.
   const std::uint64_t needed = scene.estimatedGpuBytes();
   std::vector<ResidentScene> evicted;
+  bool dropFrame = false;
   {
     std::lock_guard lock(mutex_);
     if (needed > budget_) {
@@ -45,8 +46,14 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
           protocol::tooLargeError("scene \"" + name + "\" (queued renders need the other scenes)",
                                   needed, budget_ - kept, "bytes"));
     }
+    // The kept frame goes first: it is only a shortcut for a request that may never come.
+    if (frame_ && used_ + *frame_ + needed > budget_) {
+      spdlog::info("dropping the kept frame ({} bytes) to fit \"{}\"", *frame_, name);
+      frame_.reset();
+      dropFrame = true;
+    }
     // Evicting every scene outside `keep` leaves used_ == kept, so this loop always ends.
-    while (used_ + needed > budget_) {
+    while (used_ + frame_.value_or(0) + needed > budget_) {
       auto victim = scenes_.end();
       for (auto it = scenes_.begin(); it != scenes_.end(); ++it) {
         if (keep.contains(it->first)) continue;
@@ -61,6 +68,7 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   }
   // GL work happens outside the lock so the I/O thread's contains() never waits for an upload;
   // only this (the render) thread changes the map, so nothing can slip in between.
+  if (dropFrame) renderer.releaseFrameMemory();
   for (const ResidentScene& resident : evicted) renderer.release(resident.id);
   const Renderer::SceneId id = renderer.makeResident(scene);
   const SceneStats stats = renderer.sceneStats(id);
@@ -71,6 +79,29 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   used_ += stats.gpuBytes;
   scenes_.emplace(name, resident);
   return resident.info;
+}
+
+bool SceneRegistry::keepFrame(std::uint64_t bytes) {
+  std::lock_guard lock(mutex_);
+  frame_.reset();
+  if (used_ + bytes > budget_) return false;
+  frame_ = bytes;
+  return true;
+}
+
+bool SceneRegistry::dropFrame(Renderer& renderer) {
+  {
+    std::lock_guard lock(mutex_);
+    if (!frame_) return false;
+    frame_.reset();
+  }
+  renderer.releaseFrameMemory();
+  return true;
+}
+
+bool SceneRegistry::frameKept() const {
+  std::lock_guard lock(mutex_);
+  return frame_.has_value();
 }
 
 bool SceneRegistry::remove(Renderer& renderer, const std::string& name) {
@@ -93,6 +124,7 @@ void SceneRegistry::clear(Renderer& renderer) {
     std::lock_guard lock(mutex_);
     released.swap(scenes_);
     used_ = 0;
+    frame_.reset();
   }
   for (const auto& [name, resident] : released) renderer.release(resident.id);
 }

@@ -38,6 +38,15 @@ class SceneRegistry {
   // after evicting every scene outside `keep`. The name must be free.
   protocol::SceneInfo add(Renderer& renderer, const std::string& name, std::string source,
                           const SceneData& scene, const std::set<std::string>& keep);
+  // The last frame the render thread keeps for reuse (its volume, targets: `bytes` of GPU
+  // memory) counts in the same budget. keepFrame is false, and nothing is kept, when the frame
+  // does not fit beside the resident scenes. add() drops a kept frame before it evicts any
+  // scene (Renderer::releaseFrameMemory); frameKept() says whether it is still there.
+  bool keepFrame(std::uint64_t bytes);
+  // Releases the kept frame's memory; false (and no GL call) when none was kept.
+  bool dropFrame(Renderer& renderer);
+  bool frameKept() const;
+
   // Whether a scene called `name` was there to release.
   bool remove(Renderer& renderer, const std::string& name);
   void clear(Renderer& renderer);
@@ -51,6 +60,7 @@ class SceneRegistry {
   std::map<std::string, ResidentScene> scenes_;
   std::uint64_t budget_;
   std::uint64_t used_ = 0;
+  std::optional<std::uint64_t> frame_;  // bytes of the kept frame, when there is one
   std::uint64_t clock_ = 0;  // LRU order: bumped by every add and use
 };
 
