@@ -211,14 +211,18 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size, 
   for (int f = frames.first; f <= frames.last; ++f) {
     const auto tf = std::chrono::steady_clock::now();
     const std::vector<fs::path> outputs = outputsOf(f);
-    if (sf.resume && std::all_of(outputs.begin(), outputs.end(), seq::outputComplete)) {
+    // A quilt's sidecar is written after the quilt: a frame killed between the two is not done.
+    const bool sidecarDone = quiltPath.empty() || fs::exists(quiltSidecarPath(outputs.front()));
+    if (sf.resume && sidecarDone && std::all_of(outputs.begin(), outputs.end(), seq::outputComplete)) {
       ++skipped;
       progress.step(f, false);
       continue;
     }
     // A run killed mid-write leaves its temp file (writeFileAtomic's path.tmp-PID-N) behind.
-    if (sf.resume)
+    if (sf.resume) {
       for (const fs::path& o : outputs) removeStaleTemps(o);
+      if (!quiltPath.empty()) removeStaleTemps(quiltSidecarPath(outputs.front()));
+    }
     if (anim) renderer.setInstanceTransforms(sceneId, poseInstances(scene, *anim, f / sf.fps));
     const FrameStats st = renderer.renderFrame(sceneId, railAt(f), opt);
     const auto tw = std::chrono::steady_clock::now();
