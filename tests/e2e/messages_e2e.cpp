@@ -26,7 +26,7 @@ TEST_F(Messages, PingAnswersVersionRendererAndUptime) {
   EXPECT_EQ(pong.version, "0.1.0");
   // llvmpipe here, a GPU's name elsewhere; never empty.
   EXPECT_FALSE(pong.glRenderer.empty());
-  EXPECT_GE(pong.uptimeS, 0);
+  EXPECT_GT(pong.uptimeS, 0.0);  // the daemon started before it answered
   EXPECT_LT(pong.uptimeS, 60);
 }
 

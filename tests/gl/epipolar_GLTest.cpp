@@ -225,7 +225,7 @@ TEST(EpipolarHardCases, CurtainJustInFrontOfWall) {
   const auto with = renderer().renderFrame(id, CameraRail(p), opt);
   opt.depthOffset = false;
   const auto without = renderer().renderFrame(id, CameraRail(p), opt);
-  EXPECT_LE(with.counters.at("active_pixels"), without.counters.at("active_pixels"));
+  EXPECT_LT(with.counters.at("active_pixels"), without.counters.at("active_pixels"));
   const auto c = compare(id, CameraRail(p), Pipeline::Dual, 128, 96);
   EXPECT_GE(c.quality.psnr.mean, 27.0);
   renderer().release(id);
@@ -265,7 +265,8 @@ TEST(EpipolarHardCases, CameraInsideGeometry) {
 }
 
 // Thin dense geometry (a comb of 40 sub-pixel strips): no crash; the source views stay exact
-// (>= 38 dB: sub-pixel strips are where silhouette splats cost most) and layers stay bounded.
+// (>= 38 dB: sub-pixel strips are where silhouette splats cost most) and the strips (3 px apart,
+// a quarter pixel wide, 2 units before the background) make exactly two layers: no more.
 TEST(EpipolarHardCases, ThinDenseGeometry) {
   SceneData s;
   s.name = "comb";
@@ -277,7 +278,8 @@ TEST(EpipolarHardCases, ThinDenseGeometry) {
   const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20);
   const auto c = compare(id, CameraRail(p), Pipeline::Dual, 96, 64);
   EXPECT_GE(c.quality.perView.front().q.psnr_db, 38.0);
-  EXPECT_LE(c.stats.counters.at("layers_source0"), 10);
+  EXPECT_EQ(c.stats.counters.at("layers_source0"), 2);
+  EXPECT_EQ(c.stats.counters.at("layers_source1"), 2);
   renderer().release(id);
 }
 
