@@ -495,7 +495,8 @@ int runRender(RenderArgs a) {
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
                     {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
                     {"interpolator", interpolatorName(opt.interpolator)},
-                    {"acquisition", a.render.acquisition}, {"fragment_budget_bytes", opt.fragmentBudget},
+                    {"acquisition", a.render.acquisition}, {"shading", shadingName(opt.shading)},
+                    {"fragment_budget_bytes", opt.fragmentBudget},
                     {"device", a.render.device.empty() ? json(nullptr) : json(a.render.device)}};
     const std::string text = r.dump(2) + "\n";
     writeFileAtomic(a.report, text);

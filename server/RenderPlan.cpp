@@ -28,6 +28,10 @@ Interpolator toRenderer(protocol::Interpolator interpolator) {
                                                           : Interpolator::Compute;
 }
 
+Shading toRenderer(protocol::Shading shading) {
+  return shading == protocol::Shading::Resolve ? Shading::Resolve : Shading::Source;
+}
+
 Acquisition toRenderer(protocol::Acquisition acquisition) {
   return acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
          : acquisition == protocol::Acquisition::Peel     ? Acquisition::Peel
@@ -45,6 +49,7 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.coalesce = settings.coalesce;
   options.interpolator = toRenderer(settings.interpolator);
   options.acquisition = toRenderer(settings.acquisition);
+  options.shading = toRenderer(settings.shading);
   // The decoder bounds the budget to 2^20 MiB, so the product is exact in 64 bits.
   options.fragmentBudget = static_cast<std::uint64_t>(settings.fragmentBudgetMiB * 1048576.0);
 }

@@ -223,12 +223,7 @@ class JobRunner {
     return a.scene == b.scene && p.center == q.center && p.target == q.target && p.up == q.up &&
            p.views == q.views && p.baseline == q.baseline && p.fovDeg == q.fovDeg &&
            p.aspect == q.aspect && p.nearPlane == q.nearPlane && p.farPlane == q.farPlane &&
-           p.focus == q.focus && o.pipeline == r.pipeline && o.width == r.width &&
-           o.height == r.height && o.ssao == r.ssao && o.specular == r.specular &&
-           o.depth == r.depth && o.maxLayers == r.maxLayers && o.depthOffset == r.depthOffset &&
-           o.layerReduction == r.layerReduction && o.coalesce == r.coalesce &&
-           o.interpolator == r.interpolator && o.acquisition == r.acquisition &&
-           o.fragmentBudget == r.fragmentBudget;
+           p.focus == q.focus && o == r;
   }
 
   Renderer& renderer_;

@@ -20,8 +20,13 @@ vec4 materialAlbedo(vec2 uv) {
 }
 #endif
 
+// ndl: max(n . l, 0), the Lambert term.
+vec3 shadeLambert(vec3 albedo, float ndl, float ao) {
+  return albedo * (uAmbient * ao + uLightColor * ndl);
+}
+
 vec3 shadeDiffuse(vec3 albedo, vec3 n, float ao) {
-  return albedo * (uAmbient * ao + uLightColor * max(dot(n, uLightDir), 0.0));
+  return shadeLambert(albedo, max(dot(n, uLightDir), 0.0), ao);
 }
 
 // posView: the fragment in the view space of the camera that sees it.

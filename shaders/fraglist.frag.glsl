@@ -13,6 +13,7 @@ layout(std430, binding = 0) writeonly buffer Nodes { uint uNodes[]; };
 uniform int uCapacity;  // nodes the buffer holds
 
 void main() {
+  takeDerivatives();
   SourceSample s = shadeSourceSample();  // may discard (alpha mask) before anything is stored
   uint i = atomicCounterIncrement(uNodeCount);
   if (i >= uint(uCapacity)) return;
@@ -25,7 +26,7 @@ void main() {
   uNodes[b + NODE_COLOR + 1] = packHalfLikeTarget(s.color.ba);
   uNodes[b + NODE_NORMAL] = packHalfLikeTarget(s.normal.xy);
   uNodes[b + NODE_NORMAL + 1] = packHalfLikeTarget(s.normal.zw);
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
   uNodes[b + NODE_SPECULAR] = packUnorm4x8(s.specular);
 #endif
 }

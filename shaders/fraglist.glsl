@@ -10,7 +10,7 @@ const uint NODE_DEPTH = 1u;
 const uint NODE_WINDOW_Z = 2u;
 const uint NODE_COLOR = 3u;
 const uint NODE_NORMAL = 5u;
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
 const uint NODE_SPECULAR = 7u;
 const uint NODE_UINTS = 8u;
 #else

@@ -29,7 +29,7 @@ layout(std430, binding = 1) buffer Counters { uint cNodes; uint cLayers; uint cL
 layout(binding = 1, rgba16f) uniform writeonly image2DArray uColor;
 layout(binding = 2, r32f) uniform writeonly image2DArray uDepth;
 layout(binding = 3, rgba16f) uniform writeonly image2DArray uNormal;
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
 layout(binding = 4, rgba8) uniform writeonly image2DArray uSpecularOut;
 #endif
 uniform ivec2 uSize;
@@ -46,7 +46,7 @@ void storeLayer(ivec2 p, int k, uint node) {
   imageStore(uDepth, ivec3(p, k), vec4(uintBitsToFloat(uNodes[b + NODE_DEPTH]), 0.0, 0.0, 0.0));
   imageStore(uNormal, ivec3(p, k), vec4(unpackHalf2x16(uNodes[b + NODE_NORMAL]),
                                         unpackHalf2x16(uNodes[b + NODE_NORMAL + 1u])));
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
   imageStore(uSpecularOut, ivec3(p, k), unpackUnorm4x8(uNodes[b + NODE_SPECULAR]));
 #endif
 }

@@ -34,8 +34,12 @@
 
 layout(local_size_x = LOCAL_SIZE) in;
 
-#ifdef SPECULAR
+#if defined(SPECULAR) || defined(RESOLVE)
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
+#endif
+#ifdef RESOLVE
+// Per texel the level of detail of its texture sample, 1/16 levels (ResolveShading.h).
+layout(binding = BIND_IMAGE_LOD, r8ui) uniform writeonly uimageBuffer uLod;
 #endif
 
 // The volume as lines, index (y * N + view) * W + x (ViewVolume::Layout::Lines), one texel of
@@ -90,10 +94,13 @@ shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
 const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
-shared uvec2 sColour[kSamples];  // half4
+shared uvec2 sColour[kSamples];  // half4 (RESOLVE: u, v unorm16; material)
+#ifdef RESOLVE
+shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
+#endif
 shared uint sActive;
 
-int gSeg0;  // first pixel of the current segment
+int gSeg0 = 0;  // first pixel of the current segment
 // Per sample of the segment: hidden from the other source by a nearer sample of this layer.
 shared int sHidden[kSamples];
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
@@ -120,8 +127,8 @@ Sample segmentSample(ivec2 p) {
   return s;
 }
 
-int gBlock, gCount, gOutside;
-float gYs;  // the source row's centre
+int gBlock = 0, gCount = 0, gOutside = 0;
+float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
 void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
@@ -210,6 +217,50 @@ vec3 colourAt(float xs, int pixels) {
   return mix(a, b, t);
 }
 
+#ifdef RESOLVE
+// Resolve shading: what an output texel is shaded from (epipolar/ResolveShading.h), blended
+// between two source samples as the colour is otherwise. Texture coordinates wrap (they are
+// fract()ed at the source), so the blend takes the shorter way round; across a change of
+// material the nearer sample gives both; the Lambert term comes from the blended normal.
+// Words 1-3 of the texel: u, v (unorm16), material << NDL_BITS | n.l (unorm NDL_BITS); beside
+// it the level of detail: the source's texel footprint along y, and along x stretched by how
+// much wider the quad is in this view than at the source (logStretch, log2).
+struct Attributes {
+  vec2 uv;
+  uint material;
+  vec3 normal;
+  vec2 footprint;  // log2 texels per source pixel along x, y
+};
+const float kFootprintLow = -8.0, kFootprintRange = 24.0;  // as source_sample.glsl stores it
+Attributes attributesAt(int i) {
+  uvec2 c = sColour[i];
+  vec2 f = unpackUnorm2x16(sFootprint[i]) * kFootprintRange + kFootprintLow;
+  return Attributes(unpackUnorm2x16(c.x), c.y, sNormal[i].xyz, f);
+}
+const uint kNdlMax = (1u << NDL_BITS) - 1u;
+void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, float logStretch) {
+  vec2 uv, footprint;
+  uint material;
+  if (a.material == b.material) {
+    vec2 d = b.uv - a.uv;
+    uv = fract(a.uv + t * (d - round(d)));
+    material = a.material;
+    footprint = mix(a.footprint, b.footprint, t);
+  } else {
+    bool nearA = t < 0.5;
+    uv = nearA ? a.uv : b.uv;
+    material = nearA ? a.material : b.material;
+    footprint = nearA ? a.footprint : b.footprint;
+  }
+  float ndl = max(dot(normalize(mix(a.normal, b.normal, t)), uLightDir), 0.0);
+  uint uvq = packUnorm2x16(uv);
+  imageStore(uLines, texel, uvec4(key, uvq & 0xFFFFu, uvq >> 16,
+                                  (material << NDL_BITS) | uint(ndl * float(kNdlMax) + 0.5)));
+  float lod = max(footprint.x + logStretch, footprint.y);
+  imageStore(uLod, texel, uvec4(uint(clamp(lod * 16.0 + 0.5, 0.0, 255.0))));
+}
+#endif
+
 void main() {
   int y = int(gl_WorkGroupID.x);
   int lane = int(gl_LocalInvocationID.x);
@@ -238,7 +289,16 @@ void main() {
       if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
         sNormal[i] = texelFetch(uLayerNormal, p, 0);
         vec4 c = texelFetch(uLayerColor, p, 0);
+#ifdef RESOLVE
+        // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
+        // bits each, as the texel stores them; the material from the exponent's place.
+        // The material from the exponent's place; the texel footprint (source_sample.glsl).
+        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))), uint(sNormal[i].w));
+        vec4 f = texelFetch(uLayerSpecular, p, 0);
+        sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
+#else
         sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
+#endif
       }
     }
     barrier();
@@ -303,11 +363,18 @@ void main() {
           // every invocation), not per fragment; only runs read their interior pixels.
           int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
           bool run = pb - pa > 1;
+#ifdef RESOLVE
+          Attributes attrA = attributesAt(sampleIndex(pa)), attrB = attributesAt(sampleIndex(pb));
+#else
           uvec2 ca = sColour[sampleIndex(pa)], cb = sColour[sampleIndex(pb)];
           vec3 colourA = vec3(unpackHalf2x16(ca.x), unpackHalf2x16(ca.y).x);
           vec3 colourB = vec3(unpackHalf2x16(cb.x), unpackHalf2x16(cb.y).x);
+#endif
           float kA = qk.x - qk.y * dist, kB = qk.z - qk.w * dist;
           float inv = 1.0 / (xb - xa);
+#ifdef RESOLVE
+          float logStretch = log2(max((qx.z - qx.x) * inv, 1e-6));  // source pixels per view pixel
+#endif
           float dk = (kB - kA) * inv;
           float d = kA + (float(p0) + 0.5 - xa) * dk;
           for (int px = p0; px <= p1; ++px, d += dk) {
@@ -321,6 +388,19 @@ void main() {
 #endif
             float u = (float(px) + 0.5 - xa) * inv;
             float xs = mix(qx.x, qx.z, u);
+#ifdef RESOLVE
+            if (run) {
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
+                              attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
+            } else {
+              storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
+            }
+#ifdef DEPTH_OUT
+            lineDepth[line + px] = 1.0 / (mix(qx.y, qx.w, u) + uInvFocus);
+#endif
+#else
             vec3 colour;
             if (run)  // the same for every invocation: a branch, not both sides selected
               colour = colourAt(xs, pixels);
@@ -341,6 +421,7 @@ void main() {
 #ifdef DEPTH_OUT
             lineDepth[line + px] = 1.0 / invZ;
 #endif
+#endif  // RESOLVE
           }
         }
       }

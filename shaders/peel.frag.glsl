@@ -12,11 +12,12 @@ uniform int uPeel;  // 0 for the first layer
 layout(location = 0) out vec4 oColor;   // albedo * (ambient + diffuse), alpha 1
 layout(location = 1) out float oDepth;  // distance along the view axis; 0 = empty
 layout(location = 2) out vec4 oNormal;  // view-space normal, w specular exponent
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
 layout(location = 3) out vec4 oSpecular;
 #endif
 
 void main() {
+  takeDerivatives();
   if (uPeel != 0) {
     float prev = texelFetch(uPrevDepth, ivec2(gl_FragCoord.xy), 0).r;
     if (prev <= 0.0) discard;  // nothing was there in front: nothing can be behind
@@ -26,7 +27,7 @@ void main() {
   oColor = s.color;
   oDepth = s.depth;
   oNormal = s.normal;
-#ifdef SPECULAR
+#ifdef LAYER_EXTRA
   oSpecular = s.specular;
 #endif
 }

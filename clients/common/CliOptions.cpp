@@ -121,6 +121,10 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
   app.add_option("--interpolator", f.interpolator,
                  "Epipolar: compute (default: one workgroup per epipolar plane resolves spans per "
                  "view) or geometry (quads from a geometry shader, rasterized; the reference path)");
+  app.add_option("--shading", f.shading,
+                 "Epipolar, compute interpolator: source (default: shaded at the source pixels, "
+                 "colour interpolated) or resolve (texture coordinates interpolated, each output "
+                 "texel shaded from its texture: sharper fine texture, no specular yet)");
   app.add_option("--layer-reduction", f.layerReduction,
                  "Epipolar: from the second frame of an unchanged request, peel only the layers the "
                  "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
@@ -170,6 +174,9 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
   const auto acquisition = protocol::parseAcquisition(f.acquisition);
   if (!acquisition) throw Error("--acquisition: unknown '" + f.acquisition + "' (auto, peel, single-pass)");
   s.acquisition = *acquisition;
+  const auto shading = protocol::parseShading(f.shading);
+  if (!shading) throw Error("--shading: unknown '" + f.shading + "' (source, resolve)");
+  s.shading = *shading;
   if (!(f.fragmentBudgetMiB >= 0 && f.fragmentBudgetMiB <= 1 << 20))
     throw Error("--fragment-budget: must be in [0, 1048576] MiB");
   s.fragmentBudgetMiB = f.fragmentBudgetMiB;
@@ -190,6 +197,7 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
   opt.acquisition = s.acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
                     : s.acquisition == protocol::Acquisition::Peel       ? Acquisition::Peel
                                                                          : Acquisition::Auto;
+  opt.shading = s.shading == protocol::Shading::Resolve ? Shading::Resolve : Shading::Source;
   opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
 }
 

@@ -262,6 +262,9 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
   if (const auto field = header.find("acquisition")) {
     out.acquisition = asEnum<Acquisition>(*field, kAcquisitionNames);
   }
+  if (const auto field = header.find("shading")) {
+    out.shading = asEnum<Shading>(*field, kShadingNames);
+  }
   if (const auto budget = header.find("fragment_budget")) {
     out.fragmentBudgetMiB = asNumber(*budget);
     if (!(out.fragmentBudgetMiB >= 0 && out.fragmentBudgetMiB <= kMaxFragmentBudgetMiB)) {
@@ -358,6 +361,7 @@ void write(Json& header, const RenderRequest& request) {
   header["coalesce"] = settings.coalesce;
   header["interpolator"] = wireName(settings.interpolator);
   header["acquisition"] = wireName(settings.acquisition);
+  header["shading"] = wireName(settings.shading);
   header["fragment_budget"] = settings.fragmentBudgetMiB;
   if (request.refocus) header["refocus"] = *request.refocus;
 }

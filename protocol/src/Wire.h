@@ -46,6 +46,8 @@ inline constexpr NameEntry<Interpolator> kInterpolatorNames[] = {
     {Interpolator::Compute, "compute"}, {Interpolator::Geometry, "geometry"}};
 inline constexpr NameEntry<Acquisition> kAcquisitionNames[] = {
     {Acquisition::Auto, "auto"}, {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
+inline constexpr NameEntry<Shading> kShadingNames[] = {{Shading::Source, "source"},
+                                                       {Shading::Resolve, "resolve"}};
 
 template <class Enum>
 std::optional<Enum> findByName(std::span<const NameEntry<Enum>> table, std::string_view name) {

@@ -14,6 +14,7 @@
 #include "ResidentScene.h"
 #include "ViewVolume.h"
 #include "epivol/Error.h"
+#include "epipolar/ResolveShading.h"
 #include "gl/Context.h"
 #include "pipelines/Pipeline.h"
 
@@ -50,6 +51,8 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
     o.interpolator = *i;
   } else if (auto acq = parseAcquisition(word)) {
     o.acquisition = *acq;
+  } else if (auto sh = parseShading(word)) {
+    o.shading = *sh;
   } else if (word == "coalesce-off") {
     o.coalesce = false;
   } else if (word == "layer-reduction-off") {
@@ -78,6 +81,14 @@ std::string_view acquisitionName(Acquisition a) {
 std::optional<Acquisition> parseAcquisition(std::string_view name) {
   for (Acquisition a : {Acquisition::Auto, Acquisition::Peel, Acquisition::SinglePass})
     if (acquisitionName(a) == name) return a;
+  return std::nullopt;
+}
+
+std::string_view shadingName(Shading s) { return s == Shading::Resolve ? "resolve" : "source"; }
+
+std::optional<Shading> parseShading(std::string_view name) {
+  for (Shading s : {Shading::Source, Shading::Resolve})
+    if (shadingName(s) == name) return s;
   return std::nullopt;
 }
 
@@ -178,7 +189,22 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
     }
     case Pipeline::Center:
     case Pipeline::Dual: {
-      if (effectiveInterpolator(limits, options, views) == Interpolator::Compute) {
+      const bool compute = effectiveInterpolator(limits, options, views) == Interpolator::Compute;
+      if (options.shading == Shading::Resolve) {
+        if (options.interpolator != Interpolator::Compute)
+          throw Error("--shading resolve needs the compute interpolator (got --interpolator " +
+                          std::string(interpolatorName(options.interpolator)) + ")",
+                      ErrorKind::BadInput);
+        if (options.specular)
+          throw Error("--shading resolve has no specular term yet: use --shading source with "
+                      "--specular on", ErrorKind::BadInput);
+        if (!compute)
+          throw Error("--shading resolve needs the compute interpolator, whose volume of " +
+                          std::to_string(px * n) + " texels exceeds this context's storage "
+                          "block or texture buffer limit",
+                      ErrorKind::TooLarge);
+      }
+      if (compute) {
         // Lines in storage buffers (no virtual views): key + colour in 8 bytes, optional depth
         // float, and at most a float key per texel (deep rails); two peeling layers + z-buffer.
         const std::uint64_t texels = px * n;
@@ -492,8 +518,17 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   RenderOptions options = requested;
   options.interpolator = effectiveInterpolator(im.limits, requested, rail.views());
   const ResidentScene& scene = im.scene(sceneId);
+  if (options.shading == Shading::Resolve && isEpipolar(options.pipeline)) {
+    // Counted as shading_resolve = 0 in the report.
+    if (const ResolveFit fit = resolveFit(scene); !fit.whyNot.empty()) {
+      spdlog::warn("scene '{}': resolve shading does not fit {}; shading at the source instead",
+                   scene.stats().name, fit.whyNot);
+      options.shading = Shading::Source;
+    }
+  }
   const auto& caps = im.context.caps();
-  estimateFrame(im.limits, options, rail.views(), std::nullopt, im.readbackPieceBytes);
+  // As asked: the estimate works out the interpolator itself and names a fallback's cause.
+  estimateFrame(im.limits, requested, rail.views(), std::nullopt, im.readbackPieceBytes);
 
   PipelineImpl& pipeline = im.pipeline(options.pipeline);
   FrameStats stats;

@@ -8,6 +8,15 @@
 #include "epivol/Error.h"
 
 namespace epivol {
+namespace {
+// glTF's default sampler: trilinear, repeating.
+void setSampling(GLenum target) {
+  glTexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  glTexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_REPEAT);
+}
+}  // namespace
 
 ResidentScene::ResidentScene(const SceneData& scene) {
   if (scene.primitives.empty() || scene.instances.empty())
@@ -51,19 +60,48 @@ ResidentScene::ResidentScene(const SceneData& scene) {
                         reinterpret_cast<void*>(offsetof(Vertex, uv)));
   glBindVertexArray(0);
 
+  // Textures of one size share a 2-D array (one layer each, full mip chain); each texture is a
+  // view of its layer, which the scene passes bind. The arrays let resolve shading
+  // (epipolar/ResolveShading.h) sample any material's texture in one pass, at no extra memory.
   std::uint64_t textureBytes = 0;
-  for (const auto& t : scene.textures) {
-    gl::Texture tex;
-    glBindTexture(GL_TEXTURE_2D, tex.id());
+  textureLayer_.resize(scene.textures.size());
+  std::vector<std::pair<int, int>> sizes;
+  for (size_t i = 0; i < scene.textures.size(); ++i) {
+    const auto& t = scene.textures[i];
+    const std::pair<int, int> wh{t.width, t.height};
+    auto it = std::find(sizes.begin(), sizes.end(), wh);
+    const int group = static_cast<int>(it - sizes.begin());
+    if (it == sizes.end()) sizes.push_back(wh);
+    int layer = 0;
+    for (size_t j = 0; j < i; ++j) layer += textureLayer_[j].first == group ? 1 : 0;
+    textureLayer_[i] = {group, layer};
+  }
+  for (size_t g = 0; g < sizes.size(); ++g) {
+    const auto [w, h] = sizes[g];
+    int layers = 0;
+    for (const auto& tl : textureLayer_) layers += tl.first == static_cast<int>(g) ? 1 : 0;
+    const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(w, h))));
+    TextureGroup group{gl::Texture{}, w, h, layers, levels};
+    glBindTexture(GL_TEXTURE_2D_ARRAY, group.array.id());
+    glTexStorage3D(GL_TEXTURE_2D_ARRAY, levels, GL_SRGB8_ALPHA8, w, h, layers);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, t.width, t.height, 0, GL_RGBA,
-                 GL_UNSIGNED_BYTE, t.rgba.data());
-    glGenerateMipmap(GL_TEXTURE_2D);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
-    textureBytes += static_cast<std::uint64_t>(t.width) * t.height * 4 * 4 / 3;
+    for (size_t i = 0; i < scene.textures.size(); ++i)
+      if (textureLayer_[i].first == static_cast<int>(g))
+        glTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, textureLayer_[i].second, w, h, 1, GL_RGBA,
+                        GL_UNSIGNED_BYTE, scene.textures[i].rgba.data());
+    glGenerateMipmap(GL_TEXTURE_2D_ARRAY);
+    setSampling(GL_TEXTURE_2D_ARRAY);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+    textureBytes += static_cast<std::uint64_t>(w) * h * layers * 4 * 4 / 3;
+    groups_.push_back(std::move(group));
+  }
+  for (const auto& [group, layer] : textureLayer_) {
+    const TextureGroup& g = groups_[static_cast<size_t>(group)];
+    gl::Texture tex;
+    glTextureView(tex.id(), GL_TEXTURE_2D, g.array.id(), GL_SRGB8_ALPHA8, 0,
+                  static_cast<GLuint>(g.levels), static_cast<GLuint>(layer), 1);
+    glBindTexture(GL_TEXTURE_2D, tex.id());
+    setSampling(GL_TEXTURE_2D);
     textures_.push_back(std::move(tex));
   }
   const std::uint8_t whiteTexel[4] = {255, 255, 255, 255};
@@ -130,6 +168,7 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
                                   : m.alphaMode == AlphaMode::Mask ? m.alphaCutoff
                                                                    : 0.5f);
       program.set("uSpecular", glm::vec4(m.specularColor, m.specularExponent));
+      if (program.declares("uMaterialIndex")) program.set("uMaterialIndex", d.material);
       if (m.doubleSided)
         glDisable(GL_CULL_FACE);
       else

@@ -4,6 +4,7 @@
 // frame turns them into camera-relative float model-view matrices.
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -32,6 +33,21 @@ class ResidentScene {
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
             const glm::dvec3& railCenter, int instances) const;
 
+  // Base colour textures as resolve shading samples them: one 2-D array per texture size (sRGB,
+  // full mip chain, repeating), and per material the array and layer of its texture.
+  struct TextureGroup {
+    gl::Texture array;
+    int width, height, layers, levels;
+  };
+  const std::vector<TextureGroup>& textureGroups() const { return groups_; }
+  const std::vector<Material>& materials() const { return materials_; }
+  // {group, layer} of material m's base colour texture; {-1, 0} when it has none.
+  std::pair<int, int> materialTexture(int m) const {
+    const int t = materials_.at(static_cast<size_t>(m)).baseColorTexture;
+    return t >= 0 && t < static_cast<int>(textureLayer_.size()) ? textureLayer_[static_cast<size_t>(t)]
+                                                                 : std::pair<int, int>{-1, 0};
+  }
+
  private:
   struct Draw {
     GLsizei count;
@@ -43,7 +59,9 @@ class ResidentScene {
   };
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;
-  std::vector<gl::Texture> textures_;
+  std::vector<TextureGroup> groups_;
+  std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
+  std::vector<gl::Texture> textures_;              // per texture: a view of its layer
   gl::Texture white_;
   std::vector<Material> materials_;
   std::vector<Draw> draws_;

@@ -123,7 +123,7 @@ std::vector<Request> sampleRequests() {
                5.0,               1e-3,                1e3};
   full.output = {OutputKind::Quilt, ImageFormat::Exr, Grid{64, 32}};
   full.settings = {true, true, true, 64, false, false, false, Interpolator::Geometry,
-                   Acquisition::SinglePass, 0.5};
+                   Acquisition::SinglePass, Shading::Resolve, 0.5};
   RenderRequest device;  // a preset with a view cone, and every option at its default
   device.scene = "lkg";
   device.device = "go";
@@ -823,6 +823,7 @@ Json fullRenderWithSettings() {
   header["coalesce"] = false;
   header["interpolator"] = "geometry";
   header["acquisition"] = "single-pass";
+  header["shading"] = "resolve";
   header["fragment_budget"] = 64.5;
   return header;
 }
@@ -853,13 +854,13 @@ TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
 TEST(ProtocolSettings, EveryOptionIsReadAndWrittenBack) {
   const RenderRequest render = decodeRender(fullRenderWithSettings());
   const RenderSettings expected{true, true, true, 4, false, false, false, Interpolator::Geometry,
-                                Acquisition::SinglePass, 64.5};
+                                Acquisition::SinglePass, Shading::Resolve, 64.5};
   EXPECT_EQ(render.settings, expected);
   EXPECT_EQ(render.device, "portrait");
   const Json again = headerOf(encodeRequest("r1", render));
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "fragment_budget", "device"}) {
+                          "shading", "fragment_budget", "device"}) {
     EXPECT_EQ(again.at(key), fullRenderWithSettings().at(key)) << key;
   }
 }
@@ -868,7 +869,7 @@ TEST(ProtocolSettings, WrongTypeForEveryOption) {
   const Json valid = fullRenderWithSettings();
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "fragment_budget", "device"}) {
+                          "shading", "fragment_budget", "device"}) {
     SCOPED_TRACE(key);
     Json broken = valid;
     broken[key] = valid[key].is_string() ? Json(7) : Json("7");

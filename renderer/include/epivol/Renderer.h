@@ -55,6 +55,15 @@ std::vector<std::string> acquisitionNames();
 // triangle count: PineTree has 1650) and 11 % slower on a cube of one layer. Same views.
 Acquisition resolveAcquisition(Acquisition requested, int lastFrameLayers);
 
+// How the epipolar pipelines shade (beyond the thesis).
+enum class Shading {
+  Source,   // shaded once at the source pixels, colour interpolated (thesis 3.3)
+  Resolve,  // texture coordinates, material and Lambert term interpolated; each output texel
+            // shaded from its winning sample (epipolar/ResolveShading.h): texture-exact
+};
+std::string_view shadingName(Shading s);  // "source", "resolve"
+std::optional<Shading> parseShading(std::string_view name);
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
@@ -69,13 +78,18 @@ struct RenderOptions {
   Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
 
   Acquisition acquisition = Acquisition::Auto;  // epipolar: how source layers are acquired
+  // Epipolar: where colour is shaded. Resolve needs the compute interpolator and has no
+  // specular term yet (estimateFrame refuses both).
+  Shading shading = Shading::Source;
   // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
   // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
   std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
+  bool operator==(const RenderOptions&) const = default;  // every field (the daemon's frame reuse)
 };
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
-// (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), or `coalesce-off`, `layer-reduction-off`, `specular`. False when
+// (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
+// `coalesce-off`, `layer-reduction-off`, `specular`. False when
 // the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "epipolar/ResolveShading.h"
 #include "epipolar/SourceLayers.h"
 #include "epipolar/SourceSet.h"
 #include "epipolar/VolumeContract.h"
@@ -22,7 +23,9 @@ class ComputeInterpolator {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   }
 
-  void beginFrame(FrameInputs& in) {
+  // With resolve shading (epipolar/ResolveShading.h) the layers are interpolated into its
+  // attribute lines and level of detail instead of the volume's colour.
+  void beginFrame(FrameInputs& in, const ResolveShading::Targets& resolve = {}) {
     const std::uint64_t texels = in.volume.texels();
     const RailParams& params = in.rail.params();
     // The 16-bit key resolves 1/z to (1 - keyLow) / 65534 of 1/near: at the far plane a depth
@@ -44,6 +47,7 @@ class ComputeInterpolator {
     }
     // The lines' image view follows the volume's buffer, which may have been reallocated.
     linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
+    resolve_ = resolve;
     // Empty texels: key 0 (nothing), colour 0, depth +inf.
     auto clear = [](const gl::Buffer& b, GLuint pattern) {
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
@@ -51,7 +55,7 @@ class ComputeInterpolator {
     };
     if (wideKeys_) clear(keys_, 0);
     clear(counters_, 0);
-    clear(in.volume.colorLines(), 0);
+    if (!resolve.attributes) clear(in.volume.colorLines(), 0);  // resolve writes every texel
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
@@ -71,6 +75,10 @@ class ComputeInterpolator {
     if (in.options.specular) defines.push_back("SPECULAR");
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
+    if (resolve_.attributes) {
+      defines.push_back("RESOLVE");
+      defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
+    }
     const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, defines});
     prog.use();
     in.setShading(prog);
@@ -105,7 +113,10 @@ class ComputeInterpolator {
     prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
     bindLayer(layer);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
-    glBindImageTexture(contract::kImageLines, linesView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
+    const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
+    glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
+    if (resolve_.lod)
+      glBindImageTexture(contract::kImageLod, resolve_.lod->id(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_R8UI);
     if (wideKeys_)
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
@@ -116,6 +127,9 @@ class ComputeInterpolator {
                     GL_BUFFER_UPDATE_BARRIER_BIT);
     in.timer.mark("interpolation");
   }
+
+  // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
+  const gl::Texture& linesView() const { return linesView_; }
 
   // Read once per frame, after the last layer.
   std::uint64_t activePixels() const {
@@ -133,6 +147,7 @@ class ComputeInterpolator {
   gl::Buffer keys_{gl::NoCreate}, counters_;
   gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate};
   std::uint64_t keyTexels_ = 0;
+  ResolveShading::Targets resolve_;
   bool wideKeys_ = false;
   double keyLow_ = 0.0;
 };

@@ -31,14 +31,13 @@ void DepthPeeler::report(FrameInputs& in) const { in.memory["source_layers"] = b
 
 void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query) {
   const int w = in.options.width, h = in.options.height;
-  const bool specular = in.options.specular;
+  const bool specular = layerExtra(in.options);
   ensure(w, h, specular);
   slot_ = k == 0 ? 0 : 1 - slot_;
   LayerTextures& cur = layers_[slot_];
   const LayerTextures& prev = layers_[1 - slot_];
 
-  std::vector<std::string> defines;
-  if (specular) defines.push_back("SPECULAR");
+  const std::vector<std::string> defines = sourceDefines(in.options);
   const auto& prog = programs_.get({{{GL_VERTEX_SHADER, "scene.vert.glsl"},
                                      {GL_FRAGMENT_SHADER, "peel.frag.glsl"}},
                                     defines});

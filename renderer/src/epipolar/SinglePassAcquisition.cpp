@@ -50,7 +50,7 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   }
   peeling_ = false;
   const int w = in.options.width, h = in.options.height;
-  const bool specular = in.options.specular;
+  const bool specular = layerExtra(in.options);
   const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
   const std::uint64_t bytesPerNode = nodeBytes(specular);
   const std::uint64_t budget = std::min(in.options.fragmentBudget, maxBlockBytes_);
@@ -177,9 +177,7 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
 }
 
 void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam) {
-  const bool specular = in.options.specular;
-  std::vector<std::string> defines;
-  if (specular) defines.push_back("SPECULAR");
+  std::vector<std::string> defines = sourceDefines(in.options);
   if (halfRounding_ == HalfRounding::TowardZero) defines.push_back("HALF_TOWARD_ZERO");
   const auto& prog = programs_.get({{{GL_VERTEX_SHADER, "scene.vert.glsl"},
                                      {GL_FRAGMENT_SHADER, "fraglist.frag.glsl"}},
@@ -210,7 +208,7 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
 
 void SinglePassAcquisition::resolve(FrameInputs& in) {
   std::vector<std::string> defines{"MAX_LAYERS " + std::to_string(kMaxLayers)};
-  if (in.options.specular) defines.push_back("SPECULAR");
+  if (layerExtra(in.options)) defines.push_back("LAYER_EXTRA");
   const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "fraglist_resolve.comp.glsl"}}, defines});
   // Only the layer counts restart (a second resolve keeps the node count of the pass).
   const GLuint zero = 0;

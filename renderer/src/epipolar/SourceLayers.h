@@ -9,6 +9,8 @@
 // The pipeline calls, per source: acquire(), then for k = 0, 1, ... layer(k) and nonEmpty(k),
 // interpolating each layer before asking for the next.
 #include <cstdint>
+#include <string>
+#include <vector>
 
 #include "epipolar/VolumeContract.h"
 #include "pipelines/Pipeline.h"
@@ -22,11 +24,25 @@ struct SourceCamera {
 
 // One depth layer as the interpolator reads it: color RGBA16F (albedo * (ambient + Lambert),
 // alpha 1), depth R32F (linear view depth, 0 = empty), normal RGBA16F (view-space normal, w the
-// specular exponent), specular RGBA8 (only with options.specular).
+// specular exponent), specular RGBA8 (only with layerExtra). Resolve shading stores other things
+// in colour, normal.w and specular (shaders/source_sample.glsl).
 struct LayerTextures {
   gl::Texture color{gl::NoCreate}, depth{gl::NoCreate}, normal{gl::NoCreate},
       specular{gl::NoCreate};
 };
+
+// Whether a layer has its fourth texture ("specular" below): the specular colour with
+// --specular, the texel footprint of the texture coordinates with resolve shading.
+inline bool layerExtra(const RenderOptions& o) { return o.specular || o.shading == Shading::Resolve; }
+
+// The defines of the shaders that write source layers (source_sample.glsl and its users).
+inline std::vector<std::string> sourceDefines(const RenderOptions& o) {
+  std::vector<std::string> d;
+  if (o.specular) d.push_back("SPECULAR");
+  if (o.shading == Shading::Resolve) d.push_back("RESOLVE");
+  if (layerExtra(o)) d.push_back("LAYER_EXTRA");
+  return d;
+}
 
 // Binds a source layer to the texture units of the contract.
 inline void bindLayer(const LayerTextures& layer) {

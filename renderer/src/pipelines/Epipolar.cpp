@@ -16,6 +16,7 @@
 #include "epipolar/DepthPeeler.h"
 #include "epipolar/GeometryInterpolator.h"
 #include "epipolar/LayerReduction.h"
+#include "epipolar/ResolveShading.h"
 #include "epipolar/SourceSet.h"
 #include "epipolar/SinglePassAcquisition.h"
 #include "pipelines/Pipeline.h"
@@ -27,7 +28,7 @@ class EpipolarPipeline final : public PipelineImpl {
  public:
   EpipolarPipeline(ProgramCache& programs, bool dual)
       : dual_(dual), peeler_(programs), singlePass_(programs, peeler_), interpolator_(programs),
-        compute_(programs) {}
+        compute_(programs), resolve_(programs) {}
 
   ViewVolume::Layout layout(const RenderOptions& o) const override {
     return o.interpolator == Interpolator::Compute ? ViewVolume::Layout::Lines : ViewVolume::Layout::ByPlane;
@@ -37,7 +38,12 @@ class EpipolarPipeline final : public PipelineImpl {
     const std::vector<SourceCamera> sources = sourceSet(in.rail, dual_);
     const std::uint64_t pixels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
     const bool compute = in.options.interpolator == Interpolator::Compute;
-    if (compute)
+    // Resolve shading (Renderer::renderFrame has checked that the scene fits).
+    const bool resolve = compute && in.options.shading == Shading::Resolve;
+    const int ndlBits = resolve ? resolveFit(in.scene).ndlBits : 0;
+    if (resolve)
+      compute_.beginFrame(in, resolve_.beginFrame(in, ndlBits));
+    else if (compute)
       compute_.beginFrame(in);
     else
       interpolator_.beginFrame(in);
@@ -97,6 +103,8 @@ class EpipolarPipeline final : public PipelineImpl {
     }
     // Next frame's plan: the non-empty layers; every kProbeInterval frames one more layer past
     // the deepest non-empty one is peeled, in case the scene has grown a layer.
+    if (resolve) resolve_.shade(in, compute_.linesView(), ndlBits);
+    in.counters["shading_resolve"] = resolve ? 1 : 0;
     plan_.remember(in, counts, overflow);
     in.counters["layer_reduction"] = planned ? 1 : 0;
     in.counters["layers"] = totalLayers;
@@ -114,6 +122,7 @@ class EpipolarPipeline final : public PipelineImpl {
   SinglePassAcquisition singlePass_;
   GeometryInterpolator interpolator_;
   ComputeInterpolator compute_;
+  ResolveShading resolve_;
   LayerPlan plan_;
 };
 

@@ -25,6 +25,7 @@ enum class OutputKind { Slices, Quilt, Native };
 enum class ImageFormat { Png, Exr, Rgba8 };
 enum class Interpolator { Compute, Geometry };
 enum class Acquisition { Auto, Peel, SinglePass };
+enum class Shading { Source, Resolve };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -36,6 +37,8 @@ std::string_view wireName(Interpolator value);
 std::string_view wireName(Acquisition value);
 std::optional<Interpolator> parseInterpolator(std::string_view name);
 std::optional<Acquisition> parseAcquisition(std::string_view name);
+std::string_view wireName(Shading value);
+std::optional<Shading> parseShading(std::string_view name);
 
 // ---- Requests (client -> server) ------------------------------------------------------------
 
@@ -123,6 +126,7 @@ struct RenderSettings {
   bool coalesce = true;
   Interpolator interpolator = Interpolator::Compute;
   Acquisition acquisition = Acquisition::Auto;
+  Shading shading = Shading::Source;
   double fragmentBudgetMiB = 256;  // >= 0
   bool operator==(const RenderSettings&) const = default;
 };
