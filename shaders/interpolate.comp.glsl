@@ -37,10 +37,7 @@ layout(local_size_x = LOCAL_SIZE) in;
 #if defined(SPECULAR) || defined(RESOLVE)
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 #endif
-#ifdef RESOLVE
-// Per texel the level of detail of its texture sample, 1/16 levels (ResolveShading.h).
-layout(binding = BIND_IMAGE_LOD, r8ui) uniform writeonly uimageBuffer uLod;
-#endif
+
 
 // The volume as lines, index (y * N + view) * W + x (ViewVolume::Layout::Lines), one texel of
 // four 16-bit words each: the depth key quantised (0 = empty) and the colour as three halves.
@@ -221,21 +218,22 @@ vec3 colourAt(float xs, int pixels) {
 // Resolve shading: what an output texel is shaded from (epipolar/ResolveShading.h), blended
 // between two source samples as the colour is otherwise. Texture coordinates wrap (they are
 // fract()ed at the source), so the blend takes the shorter way round; across a change of
-// material the nearer sample gives both; the Lambert term comes from the blended normal.
-// Words 1-3 of the texel: u, v (unorm16), material << NDL_BITS | n.l (unorm NDL_BITS); beside
-// it the level of detail: the source's texel footprint along y, and along x stretched by how
-// much wider the quad is in this view than at the source (logStretch, log2).
+// material the nearer sample gives both; the Lambert term is blended as source shading's colour.
+// One texel (ResolveShading.h): u and v in 14 bits each, material << NDL_BITS | n.l in
+// NDL_BITS, and the level of detail in 8 bits (1/16 levels) in the words' spare bits. The level
+// is the source's texel footprint along y or, if larger, along x stretched by how much wider the
+// quad is in this view than at the source (logStretch, log2).
 struct Attributes {
   vec2 uv;
   uint material;
-  vec3 normal;
+  float ndl;
   vec2 footprint;  // log2 texels per source pixel along x, y
 };
 const float kFootprintLow = -8.0, kFootprintRange = 24.0;  // as source_sample.glsl stores it
 Attributes attributesAt(int i) {
   uvec2 c = sColour[i];
   vec2 f = unpackUnorm2x16(sFootprint[i]) * kFootprintRange + kFootprintLow;
-  return Attributes(unpackUnorm2x16(c.x), c.y, sNormal[i].xyz, f);
+  return Attributes(unpackUnorm2x16(c.x), c.y & 0xFFFFu, float(c.y >> 16) * (1.0 / 65535.0), f);
 }
 const uint kNdlMax = (1u << NDL_BITS) - 1u;
 void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, float logStretch) {
@@ -252,12 +250,12 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
     material = nearA ? a.material : b.material;
     footprint = nearA ? a.footprint : b.footprint;
   }
-  float ndl = max(dot(normalize(mix(a.normal, b.normal, t)), uLightDir), 0.0);
-  uint uvq = packUnorm2x16(uv);
-  imageStore(uLines, texel, uvec4(key, uvq & 0xFFFFu, uvq >> 16,
-                                  (material << NDL_BITS) | uint(ndl * float(kNdlMax) + 0.5)));
-  float lod = max(footprint.x + logStretch, footprint.y);
-  imageStore(uLod, texel, uvec4(uint(clamp(lod * 16.0 + 0.5, 0.0, 255.0))));
+  float ndl = mix(a.ndl, b.ndl, t);
+  uvec2 uvq = uvec2(uv * 16384.0 + 0.5) & 16383u;  // wraps: 1.0 is 0
+  uint lod = uint(clamp(max(footprint.x + logStretch, footprint.y) * 16.0 + 0.5, 0.0, 255.0));
+  imageStore(uLines, texel, uvec4(key, (uvq.x << 2) | (lod >> 6), (uvq.y << 2) | ((lod >> 4) & 3u),
+                                  ((lod & 15u) << 12) | (material << NDL_BITS) |
+                                      uint(ndl * float(kNdlMax) + 0.5)));
 }
 #endif
 
@@ -292,8 +290,11 @@ void main() {
 #ifdef RESOLVE
         // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
         // bits each, as the texel stores them; the material from the exponent's place.
-        // The material from the exponent's place; the texel footprint (source_sample.glsl).
-        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))), uint(sNormal[i].w));
+        // The material from the exponent's place, the Lambert term beside it (as source shading
+        // shades it here); the texel footprint (source_sample.glsl).
+        float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
+        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
+                           uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
 #else

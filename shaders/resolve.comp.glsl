@@ -3,8 +3,8 @@
 // is shaded from its winning sample's interpolated attributes, as the reference pipelines shade
 // a fragment: the material's base colour texture sampled at the interpolated coordinates at the
 // level of detail the interpolator found for this view, times ambient + Lambert (common.glsl).
-// Reads the attribute lines the interpolator wrote (words: key, u, v, material << NDL_BITS |
-// n.l) and writes the volume's colour lines (key, colour as three halves), every texel, so the
+// Reads the attribute lines the interpolator wrote (words: key, u14 lod2, v14 lod2,
+// lod4 material n.l; interpolate.comp.glsl, storeAttributes) and writes the volume's colour lines (key, colour as three halves), every texel, so the
 // volume needs no clear. One invocation per texel: x along the line, y the view, z the row.
 #define COMPUTE
 #include "common.glsl"
@@ -12,7 +12,6 @@
 layout(local_size_x = 64) in;
 layout(binding = 0, rgba16ui) uniform readonly uimageBuffer uAttributes;
 layout(binding = 1, rgba16ui) uniform writeonly uimageBuffer uLines;
-layout(binding = 2, r8ui) uniform readonly uimageBuffer uLod;  // 1/16 levels
 uniform uvec3 uDims;  // W, N, H
 
 // Per material: its base colour factor and where its texture lies (group, layer; group -1: none).
@@ -91,13 +90,14 @@ void main() {
     imageStore(uLines, i, uvec4(0u));
     return;
   }
-  vec2 uv = vec2(t.yz) * (1.0 / 65535.0);
-  uint material = t.w >> NDL_BITS;
+  vec2 uv = vec2(t.yz >> 2u) * (1.0 / 16384.0);
+  uint material = (t.w & 0x0FFFu) >> NDL_BITS;
   float ndl = float(t.w & kNdlMask) / float(kNdlMask);
+  uint lodQ = ((t.y & 3u) << 6) | ((t.z & 3u) << 4) | (t.w >> 12);
   MaterialEntry m = uMaterials[min(material, uint(MATERIALS - 1))];
   vec4 albedo = m.baseColor;
   if (m.texture.x >= 0) {
-    float lod = float(imageLoad(uLod, i).r) * (1.0 / 16.0);
+    float lod = float(lodQ) * (1.0 / 16.0);
     albedo *= sampleGroup(m.texture.x, vec3(uv, float(m.texture.y)), lod);
   }
   vec3 c = shadeLambert(albedo.rgb, ndl, 1.0);

@@ -171,6 +171,36 @@ TEST(ResolveShading, RefusesWhatItCannotShade) {
     EXPECT_EQ(e.kind(), ErrorKind::BadInput);
     EXPECT_NE(std::string(e.what()).find("specular"), std::string::npos) << e.what();
   }
+  renderer().release(id);
+}
+
+// More materials than the attribute texel holds (16): shaded at the source instead, and the
+// report says so.
+TEST(ResolveShading, TooManyMaterialsShadeAtTheSource) {
+  SceneData s;
+  s.name = "many";
+  for (int m = 0; m < 17; ++m) {
+    s.materials.push_back(test::flatMaterial({0.05f * m, 0.5f, 0.3f}));
+    test::addQuad(s, {-1.6 + 0.2 * m, 0.0, -2.0}, 0.1, 1.0, m);
+  }
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail = wallRail(4);
+  FrameStats stats;
+  renderViews(id, rail, dual(Shading::Resolve), &stats);
+  EXPECT_EQ(stats.counters.at("shading_resolve"), 0.0);
+  s.materials.pop_back();
+  s.materials.back().name = "sixteenth";
+  s.instances.pop_back();
+  const auto fits = renderer().makeResident(s);
+  renderViews(fits, rail, dual(Shading::Resolve), &stats);
+  EXPECT_EQ(stats.counters.at("shading_resolve"), 1.0);
+  renderer().release(fits);
+  renderer().release(id);
+}
+
+TEST(ResolveShading, IgnoredByTheReferencePipelines) {
+  const auto id = renderer().makeResident(texturedScene());
+  const CameraRail rail = wallRail(4);
   // Deferred has nothing to resolve: the option is ignored there, as the other epipolar ones.
   RenderOptions deferred;
   deferred.shading = Shading::Resolve;

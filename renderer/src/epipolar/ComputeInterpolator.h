@@ -115,8 +115,6 @@ class ComputeInterpolator {
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
-    if (resolve_.lod)
-      glBindImageTexture(contract::kImageLod, resolve_.lod->id(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_R8UI);
     if (wideKeys_)
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())

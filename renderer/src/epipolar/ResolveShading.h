@@ -10,13 +10,16 @@
 // Lambert. It writes the volume's colour lines in the layout the source shading leaves, so
 // everything that reads the volume is unchanged.
 //
-// Attribute texel (RGBA16UI, as the colour texel): the depth key, u and v (unorm16 of the
-// coordinates wrapped into [0, 1)), and material << ndlBits | n.l (unorm ndlBits), the material
-// index taking as few bits as the scene needs. Beside it, one byte: the level of detail in 1/16
-// levels. The source pass takes the texture's footprint per pixel along x and y from the
-// derivatives of its coordinates, as hardware would (one-sided steps between output texels go
-// wrong across the UV seams of real models: 35 dB against 68 at DamagedHelmet's source view);
-// the interpolator stretches the x part by each view's foreshortening of the quad.
+// Attribute texel (RGBA16UI, 8 bytes as the colour texel, written in one store): the depth key;
+// u and v, the coordinates wrapped into [0, 1) in 14 bits each (1/8 texel of a 2048 texture);
+// material << ndlBits | n.l (unorm ndlBits), the material index taking as few bits as the scene
+// needs (at most 16 materials); and the level of detail in 1/16 levels (0..16) in the words'
+// spare bits (quarter levels cost 8 dB on one-texel noise at the source views). The
+// source pass takes the texture's footprint per pixel along x and y from the derivatives of its
+// coordinates, as hardware would (one-sided steps between output texels went wrong across the UV
+// seams of real models: 35 dB against 65 at DamagedHelmet's source view); the interpolator
+// stretches the x part by each view's foreshortening of the quad. (A separate byte per texel for
+// the level cost a second store per win: 30 % more interpolation time on llvmpipe.)
 #include <cmath>
 #include <string>
 
@@ -29,7 +32,7 @@ namespace epivol {
 
 // Whether a scene's materials fit the attribute texel and the resolve pass.
 struct ResolveFit {
-  int ndlBits = 0;     // bits of the Lambert term: 16 less the material index's
+  int ndlBits = 0;     // bits of the Lambert term: 12 less the material index's
   std::string whyNot;  // empty when it fits
 };
 
@@ -38,10 +41,10 @@ inline ResolveFit resolveFit(const ResidentScene& scene) {
   const int materials = static_cast<int>(scene.materials().size());
   int materialBits = 0;
   while ((1 << materialBits) < materials) ++materialBits;
-  ResolveFit fit{16 - materialBits, ""};
+  ResolveFit fit{12 - materialBits, ""};
   if (fit.ndlBits < kMinNdlBits)
     fit.whyNot = std::to_string(materials) + " materials (at most " +
-                 std::to_string(1 << (16 - kMinNdlBits)) + ")";
+                 std::to_string(1 << (12 - kMinNdlBits)) + ")";
   else if (scene.textureGroups().size() > kMaxTextureGroups)
     fit.whyNot = std::to_string(scene.textureGroups().size()) + " texture sizes (at most " +
                  std::to_string(kMaxTextureGroups) + ")";
@@ -53,10 +56,9 @@ class ResolveShading {
   explicit ResolveShading(ProgramCache& programs) : programs_(programs) {}
 
   // What the compute interpolator writes this frame: the attribute lines (RGBA16UI, cleared to
-  // empty) and the level of detail (R8UI), with the Lambert term's bits.
+  // empty), with the Lambert term's bits.
   struct Targets {
     const gl::Texture* attributes = nullptr;
-    const gl::Texture* lod = nullptr;
     int ndlBits = 0;
   };
   Targets beginFrame(FrameInputs& in, int ndlBits) {
@@ -64,23 +66,17 @@ class ResolveShading {
     if (texels != texels_) {
       texels_ = texels;
       view_ = gl::Texture{gl::NoCreate};
-      lodView_ = gl::Texture{gl::NoCreate};
       attributes_ = gl::Buffer{};
-      lod_ = gl::Buffer{};
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, attributes_.id());
       glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(texels * 8), nullptr, GL_DYNAMIC_COPY);
-      glBindBuffer(GL_SHADER_STORAGE_BUFFER, lod_.id());
-      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>((texels + 3) / 4 * 4), nullptr,
-                   GL_DYNAMIC_COPY);
       view_ = gl::makeBufferTexture(attributes_, GL_RGBA16UI);
-      lodView_ = gl::makeBufferTexture(lod_, GL_R8UI);
     }
     const GLuint zero = 0;
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, attributes_.id());
     glClearBufferData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-    in.memory["resolve_attributes"] = texels_ * 9;
-    return {&view_, &lodView_, ndlBits};
+    in.memory["resolve_attributes"] = texels_ * 8;
+    return {&view_, ndlBits};
   }
 
   // Shades every texel of the volume's colour lines (`lines`, its RGBA16UI view) from the
@@ -105,7 +101,6 @@ class ResolveShading {
     glActiveTexture(GL_TEXTURE0);
     glBindImageTexture(0, view_.id(), 0, GL_FALSE, 0, GL_READ_ONLY, GL_RGBA16UI);
     glBindImageTexture(1, lines.id(), 0, GL_FALSE, 0, GL_WRITE_ONLY, GL_RGBA16UI);
-    glBindImageTexture(2, lodView_.id(), 0, GL_FALSE, 0, GL_READ_ONLY, GL_R8UI);
     glDispatchCompute(static_cast<GLuint>((in.options.width + 63) / 64),
                       static_cast<GLuint>(in.volume.views()), static_cast<GLuint>(in.options.height));
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
@@ -133,8 +128,8 @@ class ResolveShading {
   }
 
   ProgramCache& programs_;
-  gl::Buffer attributes_{gl::NoCreate}, lod_{gl::NoCreate}, materials_;
-  gl::Texture view_{gl::NoCreate}, lodView_{gl::NoCreate};
+  gl::Buffer attributes_{gl::NoCreate}, materials_;
+  gl::Texture view_{gl::NoCreate};
   std::uint64_t texels_ = 0;
 };
 

@@ -21,8 +21,6 @@ inline constexpr int kCounters = 1, kLineDepth = 3;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), both texture-buffer views of storage buffers.
 inline constexpr int kImageLines = 0, kImageKeys = 1;
-// Resolve shading: the level of detail per texel (R8UI) beside the attribute lines.
-inline constexpr int kImageLod = 2;
 // Storage buffers the output pass reads a Lines volume from.
 inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 
@@ -33,7 +31,6 @@ inline std::vector<std::string> defines() {
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_COUNTERS", kCounters),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
-          d("BIND_IMAGE_LOD", kImageLod),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }
 
