@@ -229,7 +229,7 @@ struct Attributes {
   float ndl;
   vec2 footprint;  // log2 texels per source pixel along x, y
 };
-const float kFootprintLow = -8.0, kFootprintRange = 24.0;  // as source_sample.glsl stores it
+const float kFootprintLow = -24.0, kFootprintRange = 32.0;  // as source_sample.glsl stores it
 Attributes attributesAt(int i) {
   uvec2 c = sColour[i];
   vec2 f = unpackUnorm2x16(sFootprint[i]) * kFootprintRange + kFootprintLow;
@@ -239,9 +239,14 @@ const uint kNdlMax = (1u << NDL_BITS) - 1u;
 void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, float logStretch) {
   vec2 uv, footprint;
   uint material;
-  if (a.material == b.material) {
-    vec2 d = b.uv - a.uv;
-    uv = fract(a.uv + t * (d - round(d)));
+  vec2 d = b.uv - a.uv;
+  d -= round(d);
+  // A step of more than four times the coordinates' own change per pixel is a UV seam (atlas
+  // islands meeting along an edge), not a continuing texture: blending across it would sample
+  // whatever lies between the islands.
+  bool seam = length(d) > 4.0 * exp2(max(max(a.footprint.x, b.footprint.x), max(a.footprint.y, b.footprint.y)));
+  if (a.material == b.material && !seam) {
+    uv = fract(a.uv + t * d);
     material = a.material;
     footprint = mix(a.footprint, b.footprint, t);
   } else {
@@ -252,7 +257,8 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
   }
   float ndl = mix(a.ndl, b.ndl, t);
   uvec2 uvq = uvec2(uv * 16384.0 + 0.5) & 16383u;  // wraps: 1.0 is 0
-  uint lod = uint(clamp(max(footprint.x + logStretch, footprint.y) * 16.0 + 0.5, 0.0, 255.0));
+  // Texture units, over [-16, 0) (the resolve pass adds log2 of the texture's size).
+  uint lod = uint(clamp((max(footprint.x + logStretch, footprint.y) + 16.0) * 16.0 + 0.5, 0.0, 255.0));
   imageStore(uLines, texel, uvec4(key, (uvq.x << 2) | (lod >> 6), (uvq.y << 2) | ((lod >> 4) & 3u),
                                   ((lod & 15u) << 12) | (material << NDL_BITS) |
                                       uint(ndl * float(kNdlMax) + 0.5)));

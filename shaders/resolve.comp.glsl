@@ -14,10 +14,13 @@ layout(binding = 0, rgba16ui) uniform readonly uimageBuffer uAttributes;
 layout(binding = 1, rgba16ui) uniform writeonly uimageBuffer uLines;
 uniform uvec3 uDims;  // W, N, H
 
-// Per material: its base colour factor and where its texture lies (group, layer; group -1: none).
+// Per material: its base colour factor, where its texture lies (group, layer; group -1: none)
+// and log2 of the texture's larger side.
 struct MaterialEntry {
   vec4 baseColor;
-  ivec4 texture;
+  ivec2 texture;
+  float logSize;
+  float pad;
 };
 layout(std140, binding = 0) uniform Materials { MaterialEntry uMaterials[MATERIALS]; };
 
@@ -97,7 +100,7 @@ void main() {
   MaterialEntry m = uMaterials[min(material, uint(MATERIALS - 1))];
   vec4 albedo = m.baseColor;
   if (m.texture.x >= 0) {
-    float lod = float(lodQ) * (1.0 / 16.0);
+    float lod = float(lodQ) * (1.0 / 16.0) - 16.0 + m.logSize;  // texture units to texels
     albedo *= sampleGroup(m.texture.x, vec3(uv, float(m.texture.y)), lod);
   }
   vec3 c = shadeLambert(albedo.rgb, ndl, 1.0);

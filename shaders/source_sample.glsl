@@ -6,17 +6,17 @@
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } fi;
 #ifdef RESOLVE
 uniform int uMaterialIndex;  // set per draw (ResidentScene::draw)
-// How many texels of the base colour texture one source pixel spans along x and along y, log2:
-// the level of detail hardware would pick here, per axis, so the interpolator can stretch the x
-// part for each view. Taken at the top of main, before any discard (derivatives need the whole
-// pixel quad); takeDerivatives() does nothing without RESOLVE.
+// How far the texture coordinates move over one source pixel along x and along y, log2 (in
+// texture units; the resolve pass adds log2 of the texture's size): the level of detail hardware
+// would pick here, per axis, so the interpolator can stretch the x part for each view and tell
+// a UV seam from a continuing surface. Taken at the top of main, before any discard
+// (derivatives need the whole pixel quad); takeDerivatives() does nothing without RESOLVE.
 vec2 gFootprint;
 void takeDerivatives() {
-  vec2 size = vec2(textureSize(uBaseColorTex, 0));
-  gFootprint = log2(max(vec2(length(dFdx(fi.uv) * size), length(dFdy(fi.uv) * size)), vec2(1e-6)));
+  gFootprint = log2(max(vec2(length(dFdx(fi.uv)), length(dFdy(fi.uv))), vec2(1e-12)));
 }
-// Stored over [-8, 16] in two unorm8 each (coarse, fine: f = hi + lo / 255).
-const float kFootprintLow = -8.0, kFootprintRange = 24.0;
+// Stored over [-24, 8] in two unorm8 each (coarse, fine: f = hi + lo / 255).
+const float kFootprintLow = -24.0, kFootprintRange = 32.0;
 #else
 void takeDerivatives() {}
 #endif

@@ -92,6 +92,22 @@ TEST_F(Settings, BothInterpolatorsRenderTheSameViews) {
   EXPECT_EQ(singlePass.slices.size(), 5u);
 }
 
+TEST_F(Settings, ResolveShadingRunsItsPassOrIsRefusedBeforeAccepted) {
+  protocol::RenderRequest request = tinyRender("cube", 4);
+  request.settings.shading = protocol::Shading::Resolve;
+  const RenderResult resolved = render(request);
+  EXPECT_TRUE(hasStage(resolved, "resolve")) << "shading did not reach the renderer";
+  EXPECT_EQ(resolved.slices.size(), 4u);
+
+  request.settings.specular = true;  // resolve has no specular term: the client's mistake
+  client.send("resolve-specular", request);
+  const RenderResult refused = collectRender(client, "resolve-specular");
+  ASSERT_NE(refused.error(), nullptr);
+  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
+  EXPECT_NE(refused.error()->message.find("specular"), std::string::npos) << refused.error()->message;
+  EXPECT_FALSE(refused.accepted);
+}
+
 TEST_F(Settings, MaxLayersLimitsWhatTheEndViewsSee) {
   // A convex cube has one layer from any camera; the atrium's columns hide the walls behind them
   // from the centre camera, and only later layers fill them in the end views.

@@ -20,6 +20,7 @@
 // seams of real models: 35 dB against 65 at DamagedHelmet's source view); the interpolator
 // stretches the x part by each view's foreshortening of the quad. (A separate byte per texel for
 // the level cost a second store per win: 30 % more interpolation time on llvmpipe.)
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -109,17 +110,24 @@ class ResolveShading {
   }
 
  private:
-  // std140 MaterialEntry of resolve.comp.glsl: base colour, then (group, layer, 0, 0).
+  // std140 MaterialEntry of resolve.comp.glsl.
   struct MaterialEntry {
     glm::vec4 baseColor;
-    glm::ivec4 texture;
+    glm::ivec2 texture;  // group (-1: none), layer
+    float logSize;       // log2 of the texture's larger side
+    float pad;
   };
 
   void uploadMaterials(const ResidentScene& scene) {
     std::vector<MaterialEntry> table;
     for (int m = 0; m < static_cast<int>(scene.materials().size()); ++m) {
       const auto [group, layer] = scene.materialTexture(m);
-      table.push_back({scene.materials()[static_cast<size_t>(m)].baseColor, glm::ivec4(group, layer, 0, 0)});
+      const auto& groups = scene.textureGroups();
+      const float logSize =
+          group >= 0 ? std::log2(static_cast<float>(std::max(groups[static_cast<size_t>(group)].width,
+                                                              groups[static_cast<size_t>(group)].height)))
+                     : 0.0f;
+      table.push_back({scene.materials()[static_cast<size_t>(m)].baseColor, glm::ivec2(group, layer), logSize, 0.0f});
     }
     glBindBuffer(GL_UNIFORM_BUFFER, materials_.id());
     glBufferData(GL_UNIFORM_BUFFER, static_cast<GLsizeiptr>(table.size() * sizeof(MaterialEntry)),
