@@ -221,7 +221,7 @@ int render(Connection& connection, RenderArgs args) {
   request.height = size.y;
   const auto pipeline = protocol::parsePipeline(args.pipeline);
   if (!pipeline) {
-    throw Error("--pipeline: unknown '" + args.pipeline + "' (deferred, multiview, center, dual)");
+    throw Error("--pipeline: unknown '" + args.pipeline + "' (deferred, multiview, center, dual, hierarchical)");
   }
   request.pipeline = *pipeline;
   request.rail = railSpec(args.rail);

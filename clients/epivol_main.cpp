@@ -291,7 +291,7 @@ int runRender(RenderArgs a) {
   const glm::ivec2 size = cli::viewSize(a.view);
   const double aspect = device ? device->aspect : static_cast<double>(size.x) / size.y;
   const auto pipeline = parsePipeline(a.pipeline);
-  if (!pipeline) throw Error("--pipeline: unknown '" + a.pipeline + "' (deferred, multiview, center, dual)");
+  if (!pipeline) throw Error("--pipeline: unknown '" + a.pipeline + "' (deferred, multiview, center, dual, hierarchical)");
   if (a.frames < 1) throw Error("--frames: must be at least 1");
   RenderOptions opt;
   opt.pipeline = *pipeline;
@@ -603,7 +603,8 @@ int main(int argc, char** argv) {
   auto* render = app.add_subcommand("render", "Render all views of a camera rail (the default command)");
   render->add_option("--scene", ra.scene, "Scene: a .gltf/.glb path, or builtin:atrium (default), builtin:cube");
   render->add_option("--detail", ra.detail, "Detail level of builtin scenes, 0..4 (default 1)");
-  render->add_option("--pipeline", ra.pipeline, "dual (default: epipolar from the two end cameras), center, deferred, multiview");
+  render->add_option("--pipeline", ra.pipeline, "dual (default: epipolar from the two end cameras), center, hierarchical (the ends, then "
+                    "midpoints while --heuristic predicts holes), deferred, multiview");
   cli::addRailFlags(*render, ra.rail);
   cli::addViewFlags(*render, ra.view);
   cli::addRenderFlags(*render, ra.render);

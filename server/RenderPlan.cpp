@@ -19,6 +19,8 @@ Pipeline toRenderer(protocol::Pipeline pipeline) {
       return Pipeline::Center;
     case protocol::Pipeline::Dual:
       return Pipeline::Dual;
+    case protocol::Pipeline::Hierarchical:
+      return Pipeline::Hierarchical;
   }
   throw RequestError(ErrorCode::Internal, "unmapped pipeline");
 }
@@ -50,6 +52,10 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.interpolator = toRenderer(settings.interpolator);
   options.acquisition = toRenderer(settings.acquisition);
   options.shading = toRenderer(settings.shading);
+  options.heuristic = settings.heuristic == protocol::Heuristic::Erosion ? Heuristic::Erosion
+                                                                        : Heuristic::Reprojection;
+  options.holeThreshold = settings.holeThreshold;
+  options.maxSourceViews = settings.maxSourceViews;
   // The decoder bounds the budget to 2^20 MiB, so the product is exact in 64 bits.
   options.fragmentBudget = static_cast<std::uint64_t>(settings.fragmentBudgetMiB * 1048576.0);
 }

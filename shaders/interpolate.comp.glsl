@@ -20,8 +20,9 @@
 // a lone side: its one pixel).
 //
 // With several sources, each resolves fully only the views it is nearest to (its primary
-// views. In the others it adds only the quads the nearer source may lack: those outside its
-// frustum, surfaces it sees edge-on or from behind (a wall turning towards the middle views),
+// views), and of the others only those between it and a neighbouring source (one dispatch per
+// neighbour, uTouchFirst..uTouchLast). There it adds only the quads the nearer source may lack:
+// those outside its frustum, surfaces it sees edge-on or from behind (a wall turning towards the middle views),
 // and samples hidden from it along the epipolar line (a 1-D occlusion test: moved into the
 // other source's row, a nearer sample crosses over them; a prefix maximum of the moved columns
 // finds them in one pass). The rest the nearer source holds as well, and its samples win there
@@ -64,7 +65,8 @@ uniform float uBiasNorm;    // 1 / (largest |b - b_s| over the rail)
 uniform float uNear;
 uniform float uEdgeBias;    // extra relative bias of lone sides (silhouettes)
 uniform int uSpecularOn;
-uniform int uPrimaryFirst, uPrimaryLast;  // the views this source is nearest to
+uniform int uTouchFirst, uTouchLast;      // the views this dispatch writes
+uniform int uPrimaryFirst, uPrimaryLast;  // of those, the views this source is nearest to
 uniform float uOtherShift;  // (W/2) P00 (b_s - b_o): column shift into the nearer other source
 uniform int uHasOther;      // 0: one source, every view is primary
 uniform int uOtherView;     // the view the other source renders itself (-1: none)
@@ -345,7 +347,7 @@ void main() {
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_RUN_LIMIT, y);
     barrier();
 
-    for (int v = lane; v < uViews; v += LOCAL_SIZE) {
+    for (int v = uTouchFirst + lane; v <= uTouchLast; v += LOCAL_SIZE) {
       float bv = uViewOffset0 + float(v) * uViewStep;
       float shift = halfW * (uSrcOffset - bv);
       float dist = abs(bv - uSrcOffset) * uBiasNorm;

@@ -125,6 +125,15 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "Epipolar, compute interpolator: source (default: shaded at the source pixels, "
                  "colour interpolated) or resolve (texture coordinates interpolated, each output "
                  "texel shaded from its texture: sharper fine texture, no specular yet)");
+  app.add_option("--heuristic", f.heuristic,
+                 "Hierarchical: how a range's holes are predicted: reprojection (default: both ends "
+                 "moved into the middle view, disocclusions counted) or erosion (the thesis's: depth "
+                 "edges swept over the range)");
+  app.add_option("--hole-threshold", f.holeThreshold,
+                 "Hierarchical: split a range of views while its predicted holes exceed this "
+                 "percentage of a view (default 0.5)");
+  app.add_option("--max-source-views", f.maxSourceViews,
+                 "Hierarchical: at most this many source views, 2..64 (default 6)");
   app.add_option("--layer-reduction", f.layerReduction,
                  "Epipolar: from the second frame of an unchanged request, peel only the layers the "
                  "last frame found non-empty and read occlusion queries a frame late, on|off (default on)");
@@ -177,6 +186,15 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
   const auto shading = protocol::parseShading(f.shading);
   if (!shading) throw Error("--shading: unknown '" + f.shading + "' (source, resolve)");
   s.shading = *shading;
+  const auto heuristic = protocol::parseHeuristic(f.heuristic);
+  if (!heuristic) throw Error("--heuristic: unknown '" + f.heuristic + "' (reprojection, erosion)");
+  s.heuristic = *heuristic;
+  if (!(f.holeThreshold >= 0 && f.holeThreshold <= 100))
+    throw Error("--hole-threshold: must be a percentage in [0, 100] (got " + std::to_string(f.holeThreshold) + ")");
+  s.holeThreshold = f.holeThreshold;
+  if (f.maxSourceViews < 2 || f.maxSourceViews > 64)
+    throw Error("--max-source-views: must be in 2..64 (got " + std::to_string(f.maxSourceViews) + ")");
+  s.maxSourceViews = f.maxSourceViews;
   if (!(f.fragmentBudgetMiB >= 0 && f.fragmentBudgetMiB <= 1 << 20))
     throw Error("--fragment-budget: must be in [0, 1048576] MiB");
   s.fragmentBudgetMiB = f.fragmentBudgetMiB;
@@ -198,6 +216,9 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
                     : s.acquisition == protocol::Acquisition::Peel       ? Acquisition::Peel
                                                                          : Acquisition::Auto;
   opt.shading = s.shading == protocol::Shading::Resolve ? Shading::Resolve : Shading::Source;
+  opt.heuristic = s.heuristic == protocol::Heuristic::Erosion ? Heuristic::Erosion : Heuristic::Reprojection;
+  opt.holeThreshold = s.holeThreshold;
+  opt.maxSourceViews = s.maxSourceViews;
   opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
 }
 

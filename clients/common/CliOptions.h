@@ -39,6 +39,9 @@ struct RenderFlags {
   std::string interpolator = "compute";
   std::string acquisition = "auto";
   std::string shading = "source";
+  std::string heuristic = "reprojection";
+  double holeThreshold = 0.5;
+  int maxSourceViews = 6;
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
   // Read options: refocus after render, and the lenticular panel's native image (wire:

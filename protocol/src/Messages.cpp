@@ -50,6 +50,10 @@ std::optional<Interpolator> parseInterpolator(std::string_view name) {
 std::optional<Acquisition> parseAcquisition(std::string_view name) {
   return detail::findByName<Acquisition>(detail::kAcquisitionNames, name);
 }
+std::string_view wireName(Heuristic value) { return nameOf<Heuristic>(detail::kHeuristicNames, value); }
+std::optional<Heuristic> parseHeuristic(std::string_view name) {
+  return detail::findByName<Heuristic>(detail::kHeuristicNames, name);
+}
 std::string_view wireName(Shading value) { return nameOf<Shading>(detail::kShadingNames, value); }
 std::optional<Shading> parseShading(std::string_view name) {
   return detail::findByName<Shading>(detail::kShadingNames, name);

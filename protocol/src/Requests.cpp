@@ -265,6 +265,16 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
   if (const auto field = header.find("shading")) {
     out.shading = asEnum<Shading>(*field, kShadingNames);
   }
+  if (const auto field = header.find("heuristic")) {
+    out.heuristic = asEnum<Heuristic>(*field, kHeuristicNames);
+  }
+  if (const auto field = header.find("hole_threshold")) {
+    out.holeThreshold = asNumber(*field);
+    if (!(out.holeThreshold >= 0 && out.holeThreshold <= 100)) badField(*field, "a percentage in [0, 100]");
+  }
+  if (const auto field = header.find("max_source_views")) {
+    out.maxSourceViews = static_cast<int>(asInteger(*field, 2, 64));
+  }
   if (const auto budget = header.find("fragment_budget")) {
     out.fragmentBudgetMiB = asNumber(*budget);
     if (!(out.fragmentBudgetMiB >= 0 && out.fragmentBudgetMiB <= kMaxFragmentBudgetMiB)) {
@@ -362,6 +372,9 @@ void write(Json& header, const RenderRequest& request) {
   header["interpolator"] = wireName(settings.interpolator);
   header["acquisition"] = wireName(settings.acquisition);
   header["shading"] = wireName(settings.shading);
+  header["heuristic"] = wireName(settings.heuristic);
+  header["hole_threshold"] = settings.holeThreshold;
+  header["max_source_views"] = settings.maxSourceViews;
   header["fragment_budget"] = settings.fragmentBudgetMiB;
   if (request.refocus) header["refocus"] = *request.refocus;
 }

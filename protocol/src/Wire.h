@@ -35,7 +35,8 @@ struct NameEntry {
 inline constexpr NameEntry<Pipeline> kPipelineNames[] = {{Pipeline::Deferred, "deferred"},
                                                          {Pipeline::Multiview, "multiview"},
                                                          {Pipeline::Center, "center"},
-                                                         {Pipeline::Dual, "dual"}};
+                                                         {Pipeline::Dual, "dual"},
+                                                         {Pipeline::Hierarchical, "hierarchical"}};
 inline constexpr NameEntry<OutputKind> kOutputKindNames[] = {{OutputKind::Slices, "slices"},
                                                              {OutputKind::Quilt, "quilt"},
                                                              {OutputKind::Native, "native"}};
@@ -46,6 +47,8 @@ inline constexpr NameEntry<Interpolator> kInterpolatorNames[] = {
     {Interpolator::Compute, "compute"}, {Interpolator::Geometry, "geometry"}};
 inline constexpr NameEntry<Acquisition> kAcquisitionNames[] = {
     {Acquisition::Auto, "auto"}, {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
+inline constexpr NameEntry<Heuristic> kHeuristicNames[] = {{Heuristic::Erosion, "erosion"},
+                                                           {Heuristic::Reprojection, "reprojection"}};
 inline constexpr NameEntry<Shading> kShadingNames[] = {{Shading::Source, "source"},
                                                        {Shading::Resolve, "resolve"}};
 

@@ -26,12 +26,14 @@ std::string_view pipelineName(Pipeline p) {
     case Pipeline::Multiview: return "multiview";
     case Pipeline::Center: return "center";
     case Pipeline::Dual: return "dual";
+    case Pipeline::Hierarchical: return "hierarchical";
   }
   return "?";
 }
 
 std::optional<Pipeline> parsePipeline(std::string_view name) {
-  for (Pipeline p : {Pipeline::Deferred, Pipeline::Multiview, Pipeline::Center, Pipeline::Dual})
+  for (Pipeline p : {Pipeline::Deferred, Pipeline::Multiview, Pipeline::Center, Pipeline::Dual,
+                     Pipeline::Hierarchical})
     if (pipelineName(p) == name) return p;
   return std::nullopt;
 }
@@ -53,6 +55,18 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
     o.acquisition = *acq;
   } else if (auto sh = parseShading(word)) {
     o.shading = *sh;
+  } else if (auto h = parseHeuristic(word)) {
+    o.heuristic = *h;
+  } else if (word.rfind("holes=", 0) == 0 || word.rfind("sources=", 0) == 0) {
+    const bool holes = word[0] == 'h';
+    const std::string value(word.substr(holes ? 6 : 8));
+    char* end = nullptr;
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || *end != '\0') return false;
+    if (holes)
+      o.holeThreshold = v;
+    else
+      o.maxSourceViews = static_cast<int>(v);
   } else if (word == "coalesce-off") {
     o.coalesce = false;
   } else if (word == "layer-reduction-off") {
@@ -66,7 +80,15 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
 }
 
 std::vector<std::string> pipelineNames() {
-  return {"deferred", "multiview", "center", "dual"};
+  return {"deferred", "multiview", "center", "dual", "hierarchical"};
+}
+
+std::string_view heuristicName(Heuristic h) { return h == Heuristic::Erosion ? "erosion" : "reprojection"; }
+
+std::optional<Heuristic> parseHeuristic(std::string_view name) {
+  for (Heuristic h : {Heuristic::Erosion, Heuristic::Reprojection})
+    if (heuristicName(h) == name) return h;
+  return std::nullopt;
 }
 
 std::string_view acquisitionName(Acquisition a) {
@@ -188,7 +210,21 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
       break;
     }
     case Pipeline::Center:
-    case Pipeline::Dual: {
+    case Pipeline::Dual:
+    case Pipeline::Hierarchical: {
+      if (options.pipeline == Pipeline::Hierarchical) {
+        if (options.interpolator != Interpolator::Compute)
+          throw Error("--pipeline hierarchical needs the compute interpolator (got --interpolator " +
+                          std::string(interpolatorName(options.interpolator)) + ")",
+                      ErrorKind::BadInput);
+        if (options.maxSourceViews < 2 || options.maxSourceViews > 64)
+          throw Error("max source views must be in 2..64 (got " + std::to_string(options.maxSourceViews) + ")",
+                      ErrorKind::BadInput);
+        if (!(options.holeThreshold >= 0 && options.holeThreshold <= 100))
+          throw Error("hole threshold must be a percentage in [0, 100] (got " +
+                          std::to_string(options.holeThreshold) + ")",
+                      ErrorKind::BadInput);
+      }
       const bool compute = effectiveInterpolator(limits, options, views) == Interpolator::Compute;
       if (options.shading == Shading::Resolve) {
         if (options.interpolator != Interpolator::Compute)
@@ -302,8 +338,11 @@ struct Renderer::Impl {
       switch (p) {
         case Pipeline::Deferred: slot = makeDeferredPipeline(programs); break;
         case Pipeline::Multiview: slot = makeMultiviewPipeline(programs); break;
-        case Pipeline::Center: slot = makeEpipolarPipeline(programs, false); break;
-        case Pipeline::Dual: slot = makeEpipolarPipeline(programs, true); break;
+        case Pipeline::Center: slot = makeEpipolarPipeline(programs, SourceStrategy::Center); break;
+        case Pipeline::Dual: slot = makeEpipolarPipeline(programs, SourceStrategy::Dual); break;
+        case Pipeline::Hierarchical:
+          slot = makeEpipolarPipeline(programs, SourceStrategy::Hierarchical);
+          break;
       }
     }
     return *slot;

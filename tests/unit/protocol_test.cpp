@@ -123,7 +123,7 @@ std::vector<Request> sampleRequests() {
                5.0,               1e-3,                1e3};
   full.output = {OutputKind::Quilt, ImageFormat::Exr, Grid{64, 32}};
   full.settings = {true, true, true, 64, false, false, false, Interpolator::Geometry,
-                   Acquisition::SinglePass, Shading::Resolve, 0.5};
+                   Acquisition::SinglePass, Shading::Resolve, Heuristic::Erosion, 2.5, 12, 0.5};
   RenderRequest device;  // a preset with a view cone, and every option at its default
   device.scene = "lkg";
   device.device = "go";
@@ -277,7 +277,8 @@ TEST(ProtocolRoundTrip, DuplicateIdErrorHasNoIdAndNamesTheId) {
 }
 
 TEST(ProtocolRoundTrip, WireNamesOfEnums) {
-  for (auto p : {Pipeline::Deferred, Pipeline::Multiview, Pipeline::Center, Pipeline::Dual}) {
+  for (auto p : {Pipeline::Deferred, Pipeline::Multiview, Pipeline::Center, Pipeline::Dual,
+                 Pipeline::Hierarchical}) {
     EXPECT_EQ(parsePipeline(wireName(p)), p);
   }
   EXPECT_EQ(wireName(Pipeline::Multiview), "multiview");
@@ -285,7 +286,7 @@ TEST(ProtocolRoundTrip, WireNamesOfEnums) {
   EXPECT_EQ(wireName(ImageFormat::Rgba8), "rgba8");
   EXPECT_EQ(parseImageFormat("exr"), ImageFormat::Exr);
   EXPECT_EQ(parseOutputKind("slices"), OutputKind::Slices);
-  EXPECT_FALSE(parsePipeline("hierarchical"));
+  EXPECT_FALSE(parsePipeline("holographic"));
 }
 
 TEST(ProtocolRoundTrip, OnlyRenderProgressRepliesAreNotFinal) {
@@ -570,8 +571,8 @@ TEST(ProtocolFields, QuiltGrid) {
 
 TEST(ProtocolFields, EnumsAndRailRanges) {
   Json render = fullRender();
-  render["pipeline"] = "hierarchical";
-  expectBadField(render, "pipeline must be one of deferred, multiview, center, dual");
+  render["pipeline"] = "holographic";
+  expectBadField(render, "pipeline must be one of deferred, multiview, center, dual, hierarchical");
   render = fullRender();
   render["output"]["format"] = "jpeg";
   expectBadField(render, "output.format must be one of png, exr, rgba8, got \"jpeg\"");
@@ -824,6 +825,9 @@ Json fullRenderWithSettings() {
   header["interpolator"] = "geometry";
   header["acquisition"] = "single-pass";
   header["shading"] = "resolve";
+  header["heuristic"] = "erosion";
+  header["hole_threshold"] = 1.5;
+  header["max_source_views"] = 9;
   header["fragment_budget"] = 64.5;
   return header;
 }
@@ -854,13 +858,15 @@ TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
 TEST(ProtocolSettings, EveryOptionIsReadAndWrittenBack) {
   const RenderRequest render = decodeRender(fullRenderWithSettings());
   const RenderSettings expected{true, true, true, 4, false, false, false, Interpolator::Geometry,
-                                Acquisition::SinglePass, Shading::Resolve, 64.5};
+                                Acquisition::SinglePass, Shading::Resolve, Heuristic::Erosion, 1.5, 9,
+                                64.5};
   EXPECT_EQ(render.settings, expected);
   EXPECT_EQ(render.device, "portrait");
   const Json again = headerOf(encodeRequest("r1", render));
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "shading", "fragment_budget", "device"}) {
+                          "shading", "heuristic", "hole_threshold", "max_source_views",
+                          "fragment_budget", "device"}) {
     EXPECT_EQ(again.at(key), fullRenderWithSettings().at(key)) << key;
   }
 }
@@ -869,7 +875,8 @@ TEST(ProtocolSettings, WrongTypeForEveryOption) {
   const Json valid = fullRenderWithSettings();
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "shading", "fragment_budget", "device"}) {
+                          "shading", "heuristic", "hole_threshold", "max_source_views",
+                          "fragment_budget", "device"}) {
     SCOPED_TRACE(key);
     Json broken = valid;
     broken[key] = valid[key].is_string() ? Json(7) : Json("7");

@@ -24,11 +24,22 @@ enum class Pipeline {
   Multiview,  // one geometry submission, instanced layered rendering, forward shading
   Center,     // epipolar: depth peeling from the centre camera + interpolation
   Dual,       // epipolar: depth peeling from the end cameras + interpolation
+  Hierarchical,  // epipolar: the end cameras, then midpoints while a heuristic predicts holes
 };
 std::string_view pipelineName(Pipeline p);
 std::optional<Pipeline> parsePipeline(std::string_view name);
 std::vector<std::string> pipelineNames();
-inline bool isEpipolar(Pipeline p) { return p == Pipeline::Center || p == Pipeline::Dual; }
+inline bool isEpipolar(Pipeline p) {
+  return p == Pipeline::Center || p == Pipeline::Dual || p == Pipeline::Hierarchical;
+}
+
+// Hierarchical acquisition's heuristic (epipolar/HierarchicalSources.h).
+enum class Heuristic {
+  Erosion,       // depth edges swept over a range's extent (thesis listing 3.5)
+  Reprojection,  // both ends reprojected into the middle view, disocclusions counted
+};
+std::string_view heuristicName(Heuristic h);  // "erosion", "reprojection"
+std::optional<Heuristic> parseHeuristic(std::string_view name);
 
 // How an epipolar pipeline fills its volume from the source layers (DrawDepthLayer).
 enum class Interpolator {
@@ -81,6 +92,11 @@ struct RenderOptions {
   // Epipolar: where colour is shaded. Resolve needs the compute interpolator and has no
   // specular term yet (estimateFrame refuses both).
   Shading shading = Shading::Source;
+  // Hierarchical: split a range while its estimate exceeds holeThreshold percent of a view, up
+  // to maxSourceViews source views (one depth layer each, as in the thesis).
+  Heuristic heuristic = Heuristic::Reprojection;
+  double holeThreshold = 0.5;
+  int maxSourceViews = 6;
   // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
   // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
   std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
@@ -89,7 +105,8 @@ struct RenderOptions {
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
 // (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
-// `coalesce-off`, `layer-reduction-off`, `specular`. False when
+// `coalesce-off`, `layer-reduction-off`, `specular`, a heuristic (`erosion`, `reprojection`),
+// `holes=P` (hole threshold, percent) or `sources=N` (most source views). False when
 // the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 

@@ -102,15 +102,6 @@ class ComputeInterpolator {
     prog.set("uEdgeBias", sources.size() > 1 ? 1.0f : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
-    // Views this source is nearest to; the other source (dual) covers the rest of the rail.
-    const ServedViews served = servedViews(sources, source, rail);
-    const double other = served.hasOther ? served.otherOffset : cam.offset;
-    prog.set("uOtherView", served.otherView);
-    prog.set("uPrimaryFirst", served.first);
-    prog.set("uPrimaryLast", served.last);
-    prog.set("uHasOther", served.hasOther ? 1 : 0);
-    prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
-    prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
     bindLayer(layer);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
@@ -119,10 +110,23 @@ class ComputeInterpolator {
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineDepth, in.volume.depthLines().id());
-    glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
-    // The next layer reads the same lines as images, the output pass as a storage buffer.
-    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
-                    GL_BUFFER_UPDATE_BARRIER_BIT);
+    // Per neighbouring source, the views between the two: those this source is nearest to, and
+    // the rest, where the neighbour is nearer and this one adds only what it may lack.
+    for (const ServedViews& served : servedViews(sources, source, rail)) {
+      const double other = served.hasOther ? served.otherOffset : cam.offset;
+      prog.set("uTouchFirst", served.touchFirst);
+      prog.set("uTouchLast", served.touchLast);
+      prog.set("uOtherView", served.otherView);
+      prog.set("uPrimaryFirst", served.first);
+      prog.set("uPrimaryLast", served.last);
+      prog.set("uHasOther", served.hasOther ? 1 : 0);
+      prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
+      prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
+      glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
+      // The next layer reads the same lines as images, the output pass as a storage buffer.
+      glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
+                      GL_BUFFER_UPDATE_BARRIER_BIT);
+    }
     in.timer.mark("interpolation");
   }
 

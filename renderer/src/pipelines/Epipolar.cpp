@@ -10,11 +10,13 @@
 // memory holds two layers, not ten: the thesis names this as the way to bound memory.
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 
 #include "epipolar/ComputeInterpolator.h"
 #include "epipolar/DepthPeeler.h"
 #include "epipolar/GeometryInterpolator.h"
+#include "epipolar/HierarchicalSources.h"
 #include "epipolar/LayerReduction.h"
 #include "epipolar/ResolveShading.h"
 #include "epipolar/SourceSet.h"
@@ -26,8 +28,8 @@ namespace {
 
 class EpipolarPipeline final : public PipelineImpl {
  public:
-  EpipolarPipeline(ProgramCache& programs, bool dual)
-      : dual_(dual), peeler_(programs), singlePass_(programs, peeler_), interpolator_(programs),
+  EpipolarPipeline(ProgramCache& programs, SourceStrategy strategy)
+      : strategy_(strategy), peeler_(programs), singlePass_(programs, peeler_), interpolator_(programs),
         compute_(programs), resolve_(programs) {}
 
   ViewVolume::Layout layout(const RenderOptions& o) const override {
@@ -35,7 +37,9 @@ class EpipolarPipeline final : public PipelineImpl {
   }
 
   void render(FrameInputs& in) override {
-    const std::vector<SourceCamera> sources = sourceSet(in.rail, dual_);
+    const bool hierarchical = strategy_ == SourceStrategy::Hierarchical;
+    const std::vector<SourceCamera> sources =
+        hierarchical ? chooseSources(in) : sourceSet(in.rail, strategy_ == SourceStrategy::Dual);
     const std::uint64_t pixels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
     const bool compute = in.options.interpolator == Interpolator::Compute;
     // Resolve shading (Renderer::renderFrame has checked that the scene fits).
@@ -59,14 +63,14 @@ class EpipolarPipeline final : public PipelineImpl {
     in.counters["acquisition_single_pass"] = acquire == Acquisition::SinglePass ? 1 : 0;
     // Single pass knows every layer's exact count once a source is acquired: it needs no plan.
     const bool planned = in.options.layerReduction && acquire == Acquisition::Peel &&
-                         plan_.matches(in);
+                         !hierarchical && plan_.matches(in);
     const int maxLayers = in.options.maxLayers;
     std::vector<std::vector<std::uint64_t>> counts(sources.size());
     int totalLayers = 0;
     bool overflow = false;
     for (size_t s = 0; s < sources.size(); ++s) {
-      const int layers = acquisition.acquire(in, sources[s], static_cast<int>(s),
-                                             planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers);
+      const int layers = std::min(maxLayers, acquisition.acquire(in, sources[s], static_cast<int>(s),
+                                             planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers));
       const bool late = planned && !acquisition.countsExact();
       int drawn = 0;
       for (int k = 0; k < layers; ++k) {
@@ -117,7 +121,48 @@ class EpipolarPipeline final : public PipelineImpl {
 
  private:
 
-  bool dual_;
+  // Hierarchical acquisition (epipolar/HierarchicalSources.h): each candidate source view's first
+  // layer rendered and read back for the heuristic; the chosen views, and why, in the counters.
+  std::vector<SourceCamera> chooseSources(FrameInputs& in) {
+    const CameraRail& rail = in.rail;
+    const int w = in.options.width, h = in.options.height;
+    RailDisparity d;
+    d.k = 0.5 * w * rail.p00();
+    d.invFocus = rail.params().focus ? 1.0 / *rail.params().focus : 0.0;
+    int index = 0;
+    auto renderDepth = [&](int view, double& ms) {
+      const auto t0 = std::chrono::steady_clock::now();
+      peeler_.acquire(in, {rail.offset(view), static_cast<double>(view)}, index++, 1);
+      const LayerTextures& layer = peeler_.layer(in, 0);
+      SourceDepth depth{w, h, std::vector<float>(static_cast<std::size_t>(w) * h)};
+      glBindTexture(GL_TEXTURE_2D, layer.depth.id());
+      glPixelStorei(GL_PACK_ALIGNMENT, 4);
+      glGetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, depth.depth.data());
+      glBindTexture(GL_TEXTURE_2D, 0);
+      ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      return depth;
+    };
+    const HierarchyResult chosen = chooseHierarchicalSources(
+        rail.views(), in.options.maxSourceViews, in.options.holeThreshold,
+        in.options.heuristic == Heuristic::Erosion ? HoleHeuristic::Erosion : HoleHeuristic::Reprojection,
+        [&](int v) { return rail.offset(v); }, d, renderDepth);
+    in.timer.mark("hierarchy");
+    std::vector<SourceCamera> sources;
+    for (size_t i = 0; i < chosen.chosen.size(); ++i) {
+      const SourceChoice& c = chosen.chosen[i];
+      sources.push_back({rail.offset(c.view), static_cast<double>(c.view)});
+      const std::string key = "hierarchy_source" + std::to_string(i);
+      in.counters[key + "_view"] = c.view;
+      if (c.rangeFirst >= 0) in.counters[key + "_holes_percent"] = c.holesPercent;
+    }
+    for (const SourceChoice& a : chosen.accepted)
+      in.counters["hierarchy_range_" + std::to_string(a.rangeFirst) + "_" + std::to_string(a.rangeLast) +
+                  "_holes_percent"] = a.holesPercent;
+    in.counters["hierarchy_budget_stopped"] = chosen.budgetStopped ? 1 : 0;
+    return sources;
+  }
+
+  SourceStrategy strategy_;
   DepthPeeler peeler_;
   SinglePassAcquisition singlePass_;
   GeometryInterpolator interpolator_;
@@ -128,8 +173,8 @@ class EpipolarPipeline final : public PipelineImpl {
 
 }  // namespace
 
-std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, bool dual) {
-  return std::make_unique<EpipolarPipeline>(programs, dual);
+std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, SourceStrategy strategy) {
+  return std::make_unique<EpipolarPipeline>(programs, strategy);
 }
 
 }  // namespace epivol

@@ -71,8 +71,9 @@ class PipelineImpl {
 
 std::unique_ptr<PipelineImpl> makeDeferredPipeline(ProgramCache& programs);
 std::unique_ptr<PipelineImpl> makeMultiviewPipeline(ProgramCache& programs);
-// center (one source camera at the rail centre) or dual (the two end cameras).
-std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, bool dual);
+// Which cameras of the rail are sources: the centre, the two ends, or hierarchical's choice.
+enum class SourceStrategy { Center, Dual, Hierarchical };
+std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, SourceStrategy strategy);
 
 // Small helpers shared by the pipelines.
 using gl::makeTexture2D;

@@ -565,11 +565,38 @@ SceneData cube(int detail) {
   });
 }
 
+// Thin interleaved occluders in front of a textured wall, the case where two source cameras are
+// not enough (issue 9): a fence of pickets 4 cm wide every 15 cm, 2 m in front of horizontal
+// slats 6 cm high every 25 cm, 1.5 m in front of a brick wall; a tiled floor. Nothing moves with
+// detail but the segmentation.
+SceneData pickets(int detail) {
+  Builder b("pickets", detail);
+  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
+  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
+  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const int wood = b.material(makeMaterial("pickets", {0.85f, 0.8f, 0.7f}, glm::vec3(0.04f), 32));
+  const int slat = b.material(makeMaterial("slats", {0.35f, 0.45f, 0.6f}, glm::vec3(0.04f), 32));
+  SceneData s = b.build([&] {
+    box(b, wall, {-4.0f, 0.0f, -3.7f}, {4.0f, 4.0f, -3.5f}, 4, 2);
+    box(b, floor, {-4.0f, -0.1f, -3.5f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    for (int j = 0; j < 12; ++j) {
+      const float y = 0.3f + 0.25f * static_cast<float>(j);
+      box(b, slat, {-3.5f, y, -2.0f}, {3.5f, y + 0.06f, -1.95f}, 4, 1);
+    }
+    for (int i = 0; i < 41; ++i) {
+      const float x = -3.0f + 0.15f * static_cast<float>(i);
+      box(b, wood, {x, 0.0f, 0.0f}, {x + 0.04f, 2.2f, 0.04f}, 4, 1);
+    }
+  });
+  s.viewHint = ViewHint{{0.0, 1.4, 5.0}, {0.0, 1.4, -3.5}};
+  return s;
+}
+
 struct Builtin {
   const char* name;
   SceneData (*build)(int detail);
 };
-constexpr std::array<Builtin, 2> kBuiltins{{{"atrium", &atrium}, {"cube", &cube}}};
+constexpr std::array<Builtin, 3> kBuiltins{{{"atrium", &atrium}, {"cube", &cube}, {"pickets", &pickets}}};
 
 }  // namespace
 

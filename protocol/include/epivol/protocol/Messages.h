@@ -20,12 +20,13 @@ using Vec3 = std::array<double, 3>;
 
 // Wire enums. The renderer has its own Pipeline enum; this one is the stable wire vocabulary and
 // the server maps one to the other, so renaming a renderer type never changes the protocol.
-enum class Pipeline { Deferred, Multiview, Center, Dual };
+enum class Pipeline { Deferred, Multiview, Center, Dual, Hierarchical };
 enum class OutputKind { Slices, Quilt, Native };
 enum class ImageFormat { Png, Exr, Rgba8 };
 enum class Interpolator { Compute, Geometry };
 enum class Acquisition { Auto, Peel, SinglePass };
 enum class Shading { Source, Resolve };
+enum class Heuristic { Erosion, Reprojection };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -39,6 +40,8 @@ std::optional<Interpolator> parseInterpolator(std::string_view name);
 std::optional<Acquisition> parseAcquisition(std::string_view name);
 std::string_view wireName(Shading value);
 std::optional<Shading> parseShading(std::string_view name);
+std::string_view wireName(Heuristic value);
+std::optional<Heuristic> parseHeuristic(std::string_view name);
 
 // ---- Requests (client -> server) ------------------------------------------------------------
 
@@ -127,6 +130,9 @@ struct RenderSettings {
   Interpolator interpolator = Interpolator::Compute;
   Acquisition acquisition = Acquisition::Auto;
   Shading shading = Shading::Source;
+  Heuristic heuristic = Heuristic::Reprojection;  // hierarchical
+  double holeThreshold = 0.5;                    // hierarchical, percent of a view
+  int maxSourceViews = 6;                        // hierarchical, 2..64
   double fragmentBudgetMiB = 256;  // >= 0
   bool operator==(const RenderSettings&) const = default;
 };
