@@ -133,8 +133,11 @@ int runBench(const BenchArgs& a) {
   if (a.frames < 1 || a.rounds < 1) throw Error("--frames and --rounds must be at least 1");
   const auto acquisition = parseAcquisition(a.acquisition);
   if (!acquisition) throw Error("--acquisition: unknown '" + a.acquisition + "' (auto, peel, single-pass)");
-  RenderOptions base;  // the words of a configuration apply on top of --acquisition
+  if (a.visibility != "on" && a.visibility != "off")
+    throw Error("--visibility: expected on or off, got '" + a.visibility + "'");
+  RenderOptions base;  // the words of a configuration apply on top of --acquisition, --visibility
   base.acquisition = *acquisition;
+  base.visibility = a.visibility == "on";
   std::vector<Config> pipelines;
   for (const auto& p : a.pipelines) pipelines.push_back(parseConfig(p, base));
 

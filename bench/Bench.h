@@ -14,6 +14,7 @@ struct BenchArgs {
   std::vector<std::string> sizes{"256x256"};
   std::string reference = "deferred";
   std::string acquisition = "auto";  // epipolar source acquisition: auto, peel or single-pass
+  std::string visibility = "off";    // epipolar conservative visibility estimation: on or off
   std::string sharedScenes = "../shared/scenes";  // real scenes are added when this exists
   bool realScenes = true;
   int frames = 3;   // timed frames per round, after one warm-up

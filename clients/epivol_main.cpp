@@ -494,6 +494,7 @@ int runRender(RenderArgs a) {
     r["options"] = {{"ssao", opt.ssao}, {"specular", opt.specular}, {"depth", opt.depth},
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
                     {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
+                    {"visibility", opt.visibility},
                     {"interpolator", interpolatorName(opt.interpolator)},
                     {"acquisition", a.render.acquisition}, {"fragment_budget_bytes", opt.fragmentBudget},
                     {"device", a.render.device.empty() ? json(nullptr) : json(a.render.device)}};
@@ -672,6 +673,9 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--sizes", ba.sizes, "View sizes WxH (default 256x256)");
   benchCmd->add_option("--acquisition", ba.acquisition,
                        "Epipolar source acquisition for every epipolar pipeline: auto (default), peel or single-pass");
+  benchCmd->add_option("--visibility", ba.visibility,
+                       "Epipolar conservative visibility estimation for every epipolar pipeline, on|off "
+                       "(default off; a configuration's word visibility-on or visibility-off overrides it)");
   benchCmd->add_option("--reference", ba.reference, "Reference pipeline for speed-up and quality (default deferred)");
   benchCmd->add_option("--shared-scenes", ba.sharedScenes,
                        "Folder of the real scenes, added when present (default ../shared/scenes)");

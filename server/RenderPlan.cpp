@@ -43,6 +43,7 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.depthOffset = settings.depthOffset;
   options.layerReduction = settings.layerReduction;
   options.coalesce = settings.coalesce;
+  options.visibility = settings.visibility;
   options.interpolator = toRenderer(settings.interpolator);
   options.acquisition = toRenderer(settings.acquisition);
   // The decoder bounds the budget to 2^20 MiB, so the product is exact in 64 bits.

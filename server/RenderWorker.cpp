@@ -228,7 +228,7 @@ class JobRunner {
            o.depth == r.depth && o.maxLayers == r.maxLayers && o.depthOffset == r.depthOffset &&
            o.layerReduction == r.layerReduction && o.coalesce == r.coalesce &&
            o.interpolator == r.interpolator && o.acquisition == r.acquisition &&
-           o.fragmentBudget == r.fragmentBudget;
+           o.fragmentBudget == r.fragmentBudget && o.visibility == r.visibility;
   }
 
   Renderer& renderer_;

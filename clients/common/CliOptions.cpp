@@ -118,6 +118,9 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "Epipolar: extended depth offset on|off (default on)");
   app.add_option("--coalesce", f.coalesce,
                  "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
+  app.add_option("--visibility", f.visibility,
+                 "Epipolar: conservative visibility estimation: deeper layers keep nothing behind "
+                 "source pixels through which no camera of the rail can see, on|off (default off)");
   app.add_option("--interpolator", f.interpolator,
                  "Epipolar: compute (default: one workgroup per epipolar plane resolves spans per "
                  "view) or geometry (quads from a geometry shader, rasterized; the reference path)");
@@ -173,6 +176,7 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
   if (!(f.fragmentBudgetMiB >= 0 && f.fragmentBudgetMiB <= 1 << 20))
     throw Error("--fragment-budget: must be in [0, 1048576] MiB");
   s.fragmentBudgetMiB = f.fragmentBudgetMiB;
+  s.visibility = parseOnOff("--visibility", f.visibility);
   return s;
 }
 
@@ -191,6 +195,7 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
                     : s.acquisition == protocol::Acquisition::Peel       ? Acquisition::Peel
                                                                          : Acquisition::Auto;
   opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
+  opt.visibility = s.visibility;
 }
 
 const protocol::DevicePreset* deviceFromFlags(const RenderFlags& f) {

@@ -38,6 +38,7 @@ struct RenderFlags {
   int maxLayers = 10;
   std::string interpolator = "compute";
   std::string acquisition = "auto";
+  std::string visibility = "off";
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
   // Read options: refocus after render, and the lenticular panel's native image (wire:

@@ -85,7 +85,7 @@ SEEDS = {
                                   ssao=True, specular=True, depth=True, max_layers=4,
                                   depth_offset=False, layer_reduction=False, coalesce=False,
                                   interpolator="geometry", acquisition="single-pass",
-                                  fragment_budget=64.5),
+                                  fragment_budget=64.5, visibility=True),
     "req_render_device": msg({"type": "render", "id": "r3", "scene": "s", "device": "portrait",
                               "pipeline": "dual", "rail": {"focus": 2},
                               "output": {"kind": "quilt", "format": "png"}}),

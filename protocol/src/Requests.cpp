@@ -256,6 +256,7 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
   out.depthOffset = readFlag(header, "depth_offset", out.depthOffset);
   out.layerReduction = readFlag(header, "layer_reduction", out.layerReduction);
   out.coalesce = readFlag(header, "coalesce", out.coalesce);
+  out.visibility = readFlag(header, "visibility", out.visibility);
   if (const auto field = header.find("interpolator")) {
     out.interpolator = asEnum<Interpolator>(*field, kInterpolatorNames);
   }
@@ -359,6 +360,7 @@ void write(Json& header, const RenderRequest& request) {
   header["interpolator"] = wireName(settings.interpolator);
   header["acquisition"] = wireName(settings.acquisition);
   header["fragment_budget"] = settings.fragmentBudgetMiB;
+  header["visibility"] = settings.visibility;
   if (request.refocus) header["refocus"] = *request.refocus;
 }
 

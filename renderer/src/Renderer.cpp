@@ -56,6 +56,8 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
     o.layerReduction = false;
   } else if (word == "specular") {
     o.specular = true;
+  } else if (word == "visibility-on" || word == "visibility-off") {
+    o.visibility = word == "visibility-on";
   } else {
     return false;
   }

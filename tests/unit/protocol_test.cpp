@@ -824,6 +824,7 @@ Json fullRenderWithSettings() {
   header["interpolator"] = "geometry";
   header["acquisition"] = "single-pass";
   header["fragment_budget"] = 64.5;
+  header["visibility"] = true;
   return header;
 }
 
@@ -847,19 +848,20 @@ TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
   EXPECT_EQ(render.settings.interpolator, Interpolator::Compute);
   EXPECT_EQ(render.settings.acquisition, Acquisition::Auto);
   EXPECT_EQ(render.settings.fragmentBudgetMiB, 256);
+  EXPECT_FALSE(render.settings.visibility);
   EXPECT_FALSE(render.device);
 }
 
 TEST(ProtocolSettings, EveryOptionIsReadAndWrittenBack) {
   const RenderRequest render = decodeRender(fullRenderWithSettings());
   const RenderSettings expected{true, true, true, 4, false, false, false, Interpolator::Geometry,
-                                Acquisition::SinglePass, 64.5};
+                                Acquisition::SinglePass, 64.5, true};
   EXPECT_EQ(render.settings, expected);
   EXPECT_EQ(render.device, "portrait");
   const Json again = headerOf(encodeRequest("r1", render));
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "fragment_budget", "device"}) {
+                          "fragment_budget", "visibility", "device"}) {
     EXPECT_EQ(again.at(key), fullRenderWithSettings().at(key)) << key;
   }
 }
@@ -868,7 +870,7 @@ TEST(ProtocolSettings, WrongTypeForEveryOption) {
   const Json valid = fullRenderWithSettings();
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
-                          "fragment_budget", "device"}) {
+                          "fragment_budget", "visibility", "device"}) {
     SCOPED_TRACE(key);
     Json broken = valid;
     broken[key] = valid[key].is_string() ? Json(7) : Json("7");

@@ -69,13 +69,16 @@ struct RenderOptions {
   Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
 
   Acquisition acquisition = Acquisition::Auto;  // epipolar: how source layers are acquired
+  // Epipolar: conservative visibility estimation (thesis 3.4.2): layer k + 1 keeps nothing behind
+  // the pixels of layer k through which no camera of the rail can see past it.
+  bool visibility = false;
   // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
   // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
   std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
 };
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
-// (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), or `coalesce-off`, `layer-reduction-off`, `specular`. False when
+// (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), or `coalesce-off`, `layer-reduction-off`, `specular`, `visibility-on`, `visibility-off`. False when
 // the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 

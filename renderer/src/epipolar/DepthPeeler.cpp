@@ -1,5 +1,7 @@
 #include "epipolar/DepthPeeler.h"
 
+#include "epipolar/VisibilityEstimation.h"
+
 namespace epivol {
 
 void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in) {
@@ -23,13 +25,17 @@ int DepthPeeler::acquire(FrameInputs& in, const SourceCamera& cam, int source, i
 }
 
 const LayerTextures& DepthPeeler::layer(FrameInputs& in, int k) {
-  peel(in, cam_, k, query(k));
+  // Layer k - 1 is current(): what it hides from every camera is masked out of layer k.
+  const gl::Texture* occluders =
+      visibility_ && k > 0 ? &visibility_->occluders(in, cam_, source_, k - 1, current()) : nullptr;
+  peel(in, cam_, k, query(k), occluders);
   return current();
 }
 
 void DepthPeeler::report(FrameInputs& in) const { in.memory["source_layers"] = bytes_; }
 
-void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query) {
+void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query,
+                       const gl::Texture* occluders) {
   const int w = in.options.width, h = in.options.height;
   const bool specular = in.options.specular;
   ensure(w, h, specular);
@@ -66,7 +72,7 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   prog.set("uPeel", k);
   setDepthOffsetUniforms(prog, in);
   glActiveTexture(GL_TEXTURE1);
-  glBindTexture(GL_TEXTURE_2D, prev.depth ? prev.depth.id() : cur.depth.id());
+  glBindTexture(GL_TEXTURE_2D, occluders ? occluders->id() : prev.depth ? prev.depth.id() : cur.depth.id());
 
   while (queries_.size() <= query) queries_.emplace_back();
   glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());

@@ -23,8 +23,11 @@ class DepthPeeler final : public SourceAcquisition {
   void report(FrameInputs& in) const override;
 
   // Renders layer k from `cam` into the next ping-pong slot, counting its samples in occlusion
-  // query `query` (read with samples()). The layer is then current().
-  void peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query);
+  // query `query` (read with samples()). The layer is then current(). Layer k > 0 is peeled
+  // behind `occluders` (visibility estimation's masked depth of layer k - 1) where given, else
+  // behind layer k - 1.
+  void peel(FrameInputs& in, const SourceCamera& cam, int k, size_t query,
+            const gl::Texture* occluders = nullptr);
   // Waits for query `query`: read at once, this is the stall the thesis notes.
   std::uint64_t samples(size_t query) const;
   const LayerTextures& current() const { return layers_[slot_]; }

@@ -8,6 +8,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "epipolar/VisibilityEstimation.h"
+
 namespace epivol {
 namespace {
 
@@ -95,7 +97,19 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   }
   frame_.fragments.push_back(static_cast<double>(r.nodes));
   in.timer.mark("acquisition");
+  if (visibility_ && r.layers > 1) r.layers = maskLayers(in, cam, source, r.layers);
   return r.layers;
+}
+
+int SinglePassAcquisition::maskLayers(FrameInputs& in, const SourceCamera& cam, int source, int layers) {
+  for (int k = 0; k + 1 < layers; ++k)
+    visibility_->maskLayer(in, cam, source, k, views_.at(static_cast<size_t>(k)),
+                           views_.at(static_cast<size_t>(k + 1)));
+  const std::vector<std::uint64_t> left = visibility_->pixelsLeft(source, layers);
+  for (size_t k = 0; k < left.size(); ++k) pixels_.at(k + 1) = left[k];
+  while (layers > 1 && pixels_[static_cast<size_t>(layers - 1)] == 0) --layers;
+  pixels_.resize(static_cast<size_t>(layers));
+  return layers;
 }
 
 const LayerTextures& SinglePassAcquisition::layer(FrameInputs& in, int k) {

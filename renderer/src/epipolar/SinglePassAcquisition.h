@@ -14,6 +14,10 @@
 // source is re-rendered with a buffer that fits when the budget allows, else this source falls
 // back to depth peeling for this frame; both are counted (acquisition_regrows,
 // acquisition_fallbacks), so a result is never silently truncated.
+//
+// With visibility estimation the layers are masked after the resolve, front to back, with the
+// mask depth peeling applies while it peels (epipolar/VisibilityEstimation.h), so both
+// strategies still give the same layers.
 #include <vector>
 
 #include "epipolar/DepthPeeler.h"
@@ -30,6 +34,11 @@ class SinglePassAcquisition final : public SourceAcquisition {
   std::uint64_t nonEmpty(int k) override;
   bool countsExact() const override { return !peeling_; }
   void report(FrameInputs& in) const override;
+  // The fallback peels with the same visibility estimation.
+  void useVisibility(VisibilityEstimation* visibility) override {
+    visibility_ = visibility;
+    fallback_.useVisibility(visibility);
+  }
 
   // Bytes per fragment node (shaders/fraglist.glsl).
   static std::uint64_t nodeBytes(bool specular) { return specular ? 32 : 28; }
@@ -46,6 +55,9 @@ class SinglePassAcquisition final : public SourceAcquisition {
   void ensureLayers(int w, int h, bool specular, int layers);
   void renderLists(FrameInputs& in, const SourceCamera& cam);
   void resolve(FrameInputs& in);
+  // Visibility estimation: empties layer k + 1 where layer k hides it, k = 0, 1, ..., and
+  // returns how many layers are left non-empty (pixels_ updated).
+  int maskLayers(FrameInputs& in, const SourceCamera& cam, int source, int layers);
   Readback readCounters(int maxLayers);
   // Once per context: how the framebuffer converts float to half (see shaders/fraglist.glsl).
   void probeHalfRounding(FrameInputs& in);

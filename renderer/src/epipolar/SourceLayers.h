@@ -7,13 +7,16 @@
 //   SinglePassAcquisition  one geometry pass per source into per-pixel fragment lists, then a
 //                          resolve that forms every layer (epipolar/SinglePassAcquisition.h)
 // The pipeline calls, per source: acquire(), then for k = 0, 1, ... layer(k) and nonEmpty(k),
-// interpolating each layer before asking for the next.
+// interpolating each layer before asking for the next. With conservative visibility estimation
+// (epipolar/VisibilityEstimation.h) each strategy masks layer k + 1 by what layer k hides.
 #include <cstdint>
 
 #include "epipolar/VolumeContract.h"
 #include "pipelines/Pipeline.h"
 
 namespace epivol {
+
+class VisibilityEstimation;
 
 struct SourceCamera {
   double offset;  // b_s along the rail
@@ -65,6 +68,13 @@ class SourceAcquisition {
 
   // This frame's GPU bytes (in.memory) and counters (in.counters).
   virtual void report(FrameInputs& in) const = 0;
+
+  // Conservative visibility estimation for the sources acquired from now on (nullptr: off):
+  // layer k + 1 keeps nothing where it says layer k hides everything behind from the rail.
+  virtual void useVisibility(VisibilityEstimation* visibility) { visibility_ = visibility; }
+
+ protected:
+  VisibilityEstimation* visibility_ = nullptr;
 };
 
 // The uniforms of shaders/depth_offset.glsl (the extended depth offset, shared by peeling and

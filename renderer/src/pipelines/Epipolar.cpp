@@ -5,7 +5,8 @@
 //   Stage 2, interpolation: ComputeInterpolator (default; epipolar/ComputeInterpolator.h) or
 //     GeometryInterpolator (CaptureActivePixels + DrawDepthLayer, epipolar/GeometryInterpolator.h).
 //   The source cameras and the views each serves: epipolar/SourceSet.h; layer reduction:
-//   epipolar/LayerReduction.h.
+//   epipolar/LayerReduction.h; conservative visibility estimation (layer k + 1 masked by what
+//   layer k hides from the whole rail): epipolar/VisibilityEstimation.h.
 // Layers are interleaved with interpolation (peel k, capture k, draw k, peel k + 1, ...), so
 // memory holds two layers, not ten: the thesis names this as the way to bound memory.
 #include <algorithm>
@@ -18,6 +19,7 @@
 #include "epipolar/LayerReduction.h"
 #include "epipolar/SourceSet.h"
 #include "epipolar/SinglePassAcquisition.h"
+#include "epipolar/VisibilityEstimation.h"
 #include "pipelines/Pipeline.h"
 
 namespace epivol {
@@ -27,7 +29,7 @@ class EpipolarPipeline final : public PipelineImpl {
  public:
   EpipolarPipeline(ProgramCache& programs, bool dual)
       : dual_(dual), peeler_(programs), singlePass_(programs, peeler_), interpolator_(programs),
-        compute_(programs) {}
+        compute_(programs), visibility_(programs) {}
 
   ViewVolume::Layout layout(const RenderOptions& o) const override {
     return o.interpolator == Interpolator::Compute ? ViewVolume::Layout::Lines : ViewVolume::Layout::ByPlane;
@@ -51,12 +53,16 @@ class EpipolarPipeline final : public PipelineImpl {
     SourceAcquisition& acquisition =
         acquire == Acquisition::SinglePass ? static_cast<SourceAcquisition&>(singlePass_) : peeler_;
     in.counters["acquisition_single_pass"] = acquire == Acquisition::SinglePass ? 1 : 0;
+    if (in.options.visibility) visibility_.beginFrame(in);
+    acquisition.useVisibility(in.options.visibility ? &visibility_ : nullptr);
+    in.counters["visibility"] = in.options.visibility ? 1 : 0;
     // Single pass knows every layer's exact count once a source is acquired: it needs no plan.
     const bool planned = in.options.layerReduction && acquire == Acquisition::Peel &&
                          plan_.matches(in);
     const int maxLayers = in.options.maxLayers;
     std::vector<std::vector<std::uint64_t>> counts(sources.size());
     int totalLayers = 0;
+    std::vector<int> layersOf(sources.size(), 0);
     bool overflow = false;
     for (size_t s = 0; s < sources.size(); ++s) {
       const int layers = acquisition.acquire(in, sources[s], static_cast<int>(s),
@@ -93,6 +99,7 @@ class EpipolarPipeline final : public PipelineImpl {
         in.counters["source" + std::to_string(s) + "_layer" + std::to_string(k) + unit] =
             static_cast<double>(counts[s][k]);
       in.counters["layers_source" + std::to_string(s)] = drawn;
+      layersOf[s] = drawn;
       totalLayers += drawn;
     }
     // Next frame's plan: the non-empty layers; every kProbeInterval frames one more layer past
@@ -104,6 +111,7 @@ class EpipolarPipeline final : public PipelineImpl {
     in.counters["active_pixels"] =
         static_cast<double>(compute ? compute_.activePixels() : interpolator_.activePixels());
     acquisition.report(in);
+    if (in.options.visibility) visibility_.report(in, layersOf);
     if (!compute) in.memory["active_pixel_buffer"] = interpolator_.bufferBytes();
   }
 
@@ -114,6 +122,7 @@ class EpipolarPipeline final : public PipelineImpl {
   SinglePassAcquisition singlePass_;
   GeometryInterpolator interpolator_;
   ComputeInterpolator compute_;
+  VisibilityEstimation visibility_;
   LayerPlan plan_;
 };
 

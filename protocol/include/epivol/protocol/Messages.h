@@ -124,6 +124,7 @@ struct RenderSettings {
   Interpolator interpolator = Interpolator::Compute;
   Acquisition acquisition = Acquisition::Auto;
   double fragmentBudgetMiB = 256;  // >= 0
+  bool visibility = false;
   bool operator==(const RenderSettings&) const = default;
 };
 
