@@ -30,7 +30,9 @@
 //   OCCLUDERS (depth peeling): writes layer k's depth where x stays visible, 0 where hidden, as
 //     the previous depth peel.frag.glsl tests against (0 discards).
 //   MASK_LAYER (single pass): empties layer k + 1 (all its textures) where layer k is empty or
-//     hides it, and counts the layer's pixels that remain.
+//     hides it, and counts the layer's pixels removed and left. Only pixels with a fragment in
+//     layer k + 1 are eroded, and a row without any is skipped (deeper layers are sparse: on the
+//     main job, layer 2 has 5 % of the pixels, layer 3 0.05 %).
 #define SEGMENT_SAMPLES
 #include "epipolar.glsl"
 
@@ -49,8 +51,8 @@ layout(binding = 4, rgba8) uniform writeonly image2D uNextSpecular;
 #else
 layout(binding = 1, r32f) uniform writeonly image2D uOccluders;
 #endif
-// Per slot (source * MAX_LAYERS + k): [3 slot] pixels of layer k masked for the layers behind,
-// [3 slot + 1] pixels of layer k + 1 removed, [3 slot + 2] pixels of layer k + 1 left (MASK_LAYER).
+// Per slot (source * MAX_LAYERS + k): [3 slot] pixels of layer k masked for the layers behind
+// (OCCLUDERS), [3 slot + 1] pixels of layer k + 1 removed, [3 slot + 2] left (MASK_LAYER).
 layout(std430, binding = 5) buffer Counters { uint cCounts[]; };
 uniform int uSlot;
 uniform float uReachRight, uReachLeft;  // A of the farthest camera right / left of the source (>= 0)
@@ -59,7 +61,7 @@ uniform float uInvFar;                  // w_f = 1 / far
 const int kSteps = 8;                   // reprojections while the surface comes nearer
 
 shared uint sOffset[64];
-shared uint sMasked, sRemoved, sLeft;
+shared uint sMasked, sRemoved, sLeft, sAny;
 
 Sample segmentSample(ivec2 p) {
   Sample s;
@@ -98,16 +100,26 @@ void main() {
   int width = int(uSize.x);
   float ys = float(y) + 0.5;
   int chunk = chunkWidth();
-  int x0 = min(lane * chunk, width), x1 = min(x0 + chunk, width);
+  int x0 = min(lane * chunk, width);
+  int x1 = min(x0 + chunk, width);
   if (lane == 0) {
     sMasked = 0u;
     sRemoved = 0u;
     sLeft = 0u;
+    sAny = 0u;
   }
+#ifdef MASK_LAYER
+  barrier();
+  bool any = false;
+  for (int x = x0; x < x1; ++x) any = any || texelFetch(uNextDepth, ivec2(x, y), 0).r > 0.0;
+  if (any) sAny = 1u;
+  barrier();
+  if (sAny == 0u) x1 = x0;  // nothing in this row can be removed: every lane skips its chunk
+#endif
 
   // 1 + 2: discontinuities of the boundaries x | x + 1 in this lane's chunk, summed.
   uint sum = 0u;
-  Sample cur = x0 < width ? fetch(ivec2(x0, y)) : Sample(0.0, 0.0, vec4(0.0), vec3(0.0));
+  Sample cur = x0 < x1 ? fetch(ivec2(x0, y)) : Sample(0.0, 0.0, vec4(0.0), vec3(0.0));
   for (int x = x0; x < x1; ++x) {
     imageStore(uRuns, ivec2(x, y), uvec4(sum));
     bool joined = false;
@@ -136,24 +148,25 @@ void main() {
   for (int x = x0; x < x1; ++x) {
     ivec2 p = ivec2(x, y);
     float z = texelFetch(uLayerDepth, p, 0).r;
+#ifdef MASK_LAYER
+    if (texelFetch(uNextDepth, p, 0).r <= 0.0) continue;
+    // Behind an empty pixel of layer k (masked before) nothing is kept either.
+    if (z <= 0.0 || (hiddenTowards(x, y, 1, uReachRight, 1.0 / z) &&
+                     hiddenTowards(x, y, -1, uReachLeft, 1.0 / z))) {
+      imageStore(uNextDepthOut, p, vec4(0.0));
+      imageStore(uNextColor, p, vec4(0.0));
+      imageStore(uNextNormal, p, vec4(0.0));
+#ifdef SPECULAR
+      imageStore(uNextSpecular, p, vec4(0.0));
+#endif
+      ++removed;
+    } else {
+      ++left;
+    }
+#else
     bool hidden = z > 0.0 && hiddenTowards(x, y, 1, uReachRight, 1.0 / z) &&
                   hiddenTowards(x, y, -1, uReachLeft, 1.0 / z);
     masked += hidden ? 1u : 0u;
-#ifdef MASK_LAYER
-    if (texelFetch(uNextDepth, p, 0).r > 0.0) {
-      if (hidden || z <= 0.0) {
-        imageStore(uNextDepthOut, p, vec4(0.0));
-        imageStore(uNextColor, p, vec4(0.0));
-        imageStore(uNextNormal, p, vec4(0.0));
-#ifdef SPECULAR
-        imageStore(uNextSpecular, p, vec4(0.0));
-#endif
-        ++removed;
-      } else {
-        ++left;
-      }
-    }
-#else
     imageStore(uOccluders, p, vec4(hidden ? 0.0 : z));
 #endif
   }

@@ -23,7 +23,6 @@ namespace {
 
 using epivol::test::renderer;
 
-constexpr int kW = 64, kH = 48;  // the atrium's
 // The slit scenes are wide and low: a wall wide enough that its middle is hidden from the whole
 // rail, while the back wall seen through the slit reaches a dozen pixels to either side.
 constexpr int kSlitW = 160, kSlitH = 32;
@@ -203,8 +202,8 @@ TEST(VisibilityEstimation, SlitKeepsWhatGeometrySeesAndLittleMore) {
   EXPECT_GE(kept, truth.seenPixels) << "fewer layer-1 pixels kept than some camera sees";
   EXPECT_LE(kept, bound) << "kept more than the erosion distance allows";
   EXPECT_LT(kept, truth.layer1Pixels * 0.6) << "the estimation hardly masks anything";
-  EXPECT_EQ(counter(on.stats, "visibility_source0_layer1_masked"), truth.layer1Pixels - kept)
-      << "every layer-0 pixel with a layer behind it is either kept or masked";
+  EXPECT_EQ(counter(on.stats, "visibility_source0_layer1_removed"), truth.layer1Pixels - kept)
+      << "every layer-1 pixel is either kept or removed";
   EXPECT_EQ(counter(on.stats, "visibility_removed"), truth.layer1Pixels - kept);
 
   const Difference d = difference(off, on);
@@ -241,7 +240,7 @@ TEST(VisibilityEstimation, SlantedWallLosesNothing) {
         expectNoGlError();
         const Difference d = difference(off, on);
         EXPECT_EQ(d.pixels, 0) << what << ": max |difference| " << d.maxAbs;
-        EXPECT_GT(counter(on.stats, "visibility_masked"), 0) << what;
+        EXPECT_GT(counter(on.stats, acq == Acquisition::Peel ? "visibility_masked" : "visibility_removed"), 0) << what;
         double layer1On = 0, layer1Off = 0;  // dual: the source nearer the turned-away side masks nothing
         for (int s = 0; s < (pipe == Pipeline::Dual ? 2 : 1); ++s) {
           const std::string l1 = "source" + std::to_string(s) + "_layer1_" +
@@ -256,23 +255,22 @@ TEST(VisibilityEstimation, SlantedWallLosesNothing) {
 }
 
 // Both acquisitions apply the same mask: with visibility on, peeling and single pass still give
-// bit-identical views, the same layers and the same masked pixels, on the atrium with a rail 3x
-// the default (several layers per source).
+// bit-identical views, the same layers and the same active pixels, on the atrium as `epivol
+// render` frames it (its view hint; two or three layers per source), 16 views of 128x96.
 TEST(VisibilityEstimation, PeelingAndSinglePassAgree) {
-  const auto id = renderer().makeResident(builtinScene("atrium", 0));
-  RailParams p = defaultRailFor(builtinScene("atrium", 0).worldBounds(), 8, double(kW) / kH);
-  p.baseline *= 3;
-  const CameraRail rail(p);
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
   for (Pipeline pipe : {Pipeline::Center, Pipeline::Dual}) {
-    const Frame peel = render(id, rail, options(pipe, Acquisition::Peel, true, kW, kH));
-    const Frame single = render(id, rail, options(pipe, Acquisition::SinglePass, true, kW, kH));
+    const Frame peel = render(id, rail, options(pipe, Acquisition::Peel, true, 128, 96));
+    const Frame single = render(id, rail, options(pipe, Acquisition::SinglePass, true, 128, 96));
     expectNoGlError();
     const std::string what(pipelineName(pipe));
     const Difference d = difference(peel, single);
     EXPECT_EQ(d.pixels, 0) << what << ": max |difference| " << d.maxAbs;
     EXPECT_EQ(counter(peel.stats, "active_pixels"), counter(single.stats, "active_pixels")) << what;
-    EXPECT_EQ(counter(peel.stats, "visibility_masked"), counter(single.stats, "visibility_masked")) << what;
-    EXPECT_GT(counter(single.stats, "visibility_masked"), 0) << what;
+    EXPECT_GT(counter(peel.stats, "visibility_masked"), 0) << what;
+    EXPECT_GT(counter(single.stats, "visibility_removed"), 0) << what;
     for (int s = 0; s < (pipe == Pipeline::Dual ? 2 : 1); ++s) {
       const std::string ls = "layers_source" + std::to_string(s);
       EXPECT_EQ(counter(peel.stats, ls), counter(single.stats, ls)) << what;

@@ -139,13 +139,18 @@ void VisibilityEstimation::report(FrameInputs& in, const std::vector<int>& layer
       const size_t slot = static_cast<size_t>((s * kMaxLayers + k) * kCountsPerSlot);
       // Layer k + 1 is the one that loses them (layer k's pixels hiding everything behind).
       const std::string name = "visibility_source" + std::to_string(s) + "_layer" + std::to_string(k + 1);
-      in.counters[name + "_masked"] = c[slot];
-      masked += c[slot];
-      if (removedCounted_) in.counters[name + "_removed"] = c[slot + 1];
-      removed += c[slot + 1];
+      if (removedCounted_) {
+        in.counters[name + "_removed"] = c[slot + 1];
+        removed += c[slot + 1];
+      } else {
+        in.counters[name + "_masked"] = c[slot];
+        masked += c[slot];
+      }
     }
-  in.counters["visibility_masked"] = masked;
-  if (removedCounted_) in.counters["visibility_removed"] = removed;
+  if (removedCounted_)
+    in.counters["visibility_removed"] = removed;
+  else
+    in.counters["visibility_masked"] = masked;
 }
 
 }  // namespace epivol

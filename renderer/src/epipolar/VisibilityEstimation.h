@@ -41,11 +41,12 @@ class VisibilityEstimation {
   std::vector<std::uint64_t> pixelsLeft(int source, int layers) const;
 
   // Counters and memory of this frame, given the layers each source had: per source s and layer
-  // k >= 1 it had, visibility_source<s>_layer<k>_masked (pixels of layer k - 1 that hide everything
-  // behind them from the rail) and, where the layers were formed first and masked after (single
-  // pass), _removed (pixels layer k lost); their sums visibility_masked and visibility_removed.
-  // Peeling also masks the layer past the last, found empty; that one is not counted, so both
-  // acquisitions report the same.
+  // k >= 1 it had, where the layers were formed first and masked after (single pass)
+  // visibility_source<s>_layer<k>_removed, the pixels layer k lost (only those are eroded);
+  // where the mask is made before the layer (peeling) _masked, the pixels of layer k - 1 that
+  // hide everything behind them from the rail (what layer k loses is not known without peeling
+  // it twice). Their sums: visibility_removed or visibility_masked. Peeling also masks the layer
+  // past the last, found empty; that one is not counted.
   void report(FrameInputs& in, const std::vector<int>& layers) const;
 
   static constexpr int kMaxSources = 16;
