@@ -99,6 +99,22 @@ TEST(Cli, SinglePassAcquisitionIsReported) {
   fs::remove_all(dir);
 }
 
+// --visibility on reaches the renderer: the report's options and counters say so, and the layers
+// behind the first lose pixels (the atrium's default rail).
+TEST(Cli, VisibilityIsReported) {
+  const fs::path dir = tempDir("visibility");
+  const Result r = run("render --scene builtin:atrium --detail 0 --views 8 --size 128x96 "
+                       "--pipeline dual --visibility on --report r.json --quiet", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(dir / "r.json");
+  const auto report = nlohmann::json::parse(in);
+  EXPECT_EQ(report["options"]["visibility"], true);
+  EXPECT_EQ(report["counters"]["visibility"].get<double>(), 1);
+  EXPECT_GT(report["counters"]["visibility_removed"].get<double>(), 0);
+  EXPECT_GT(report["memory_bytes"]["visibility_estimation"].get<double>(), 0);
+  fs::remove_all(dir);
+}
+
 // Bad arguments: a non-zero exit and a message naming the problem, never a crash.
 TEST(Cli, BadArgumentsAreNamed) {
   const fs::path dir = tempDir("bad");
@@ -118,6 +134,8 @@ TEST(Cli, BadArgumentsAreNamed) {
       {"render --ssao maybe", "--ssao"},
       {"render --acquisition kbuffer", "--acquisition"},
       {"render --fragment-budget -1", "--fragment-budget"},
+      {"render --visibility maybe", "--visibility"},
+      {"bench --visibility maybe --no-real-scenes --views 2 --sizes 8x8", "--visibility"},
       {"render --device hololamp", "--device"},
       {"render --max-layers 0", "--max-layers"},
       {"info --quilt missing.png", "missing.png"},
