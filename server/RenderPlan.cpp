@@ -49,6 +49,7 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.depthOffset = settings.depthOffset;
   options.layerReduction = settings.layerReduction;
   options.coalesce = settings.coalesce;
+  options.visibility = settings.visibility;
   options.interpolator = toRenderer(settings.interpolator);
   options.acquisition = toRenderer(settings.acquisition);
   options.shading = toRenderer(settings.shading);

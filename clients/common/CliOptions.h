@@ -42,6 +42,7 @@ struct RenderFlags {
   std::string heuristic = "reprojection";
   double holeThreshold = 0.5;
   int maxSourceViews = 6;
+  std::string visibility = "off";
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
   // Read options: refocus after render, and the lenticular panel's native image (wire:

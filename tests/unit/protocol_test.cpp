@@ -123,7 +123,7 @@ std::vector<Request> sampleRequests() {
                5.0,               1e-3,                1e3};
   full.output = {OutputKind::Quilt, ImageFormat::Exr, Grid{64, 32}};
   full.settings = {true, true, true, 64, false, false, false, Interpolator::Geometry,
-                   Acquisition::SinglePass, Shading::Resolve, Heuristic::Erosion, 2.5, 12, 0.5};
+                   Acquisition::SinglePass, Shading::Resolve, Heuristic::Erosion, 2.5, 12, 0.5, true};
   RenderRequest device;  // a preset with a view cone, and every option at its default
   device.scene = "lkg";
   device.device = "go";
@@ -829,6 +829,7 @@ Json fullRenderWithSettings() {
   header["hole_threshold"] = 1.5;
   header["max_source_views"] = 9;
   header["fragment_budget"] = 64.5;
+  header["visibility"] = true;
   return header;
 }
 
@@ -852,6 +853,7 @@ TEST(ProtocolSettings, AbsentOptionsTakeTheCliDefaults) {
   EXPECT_EQ(render.settings.interpolator, Interpolator::Compute);
   EXPECT_EQ(render.settings.acquisition, Acquisition::Auto);
   EXPECT_EQ(render.settings.fragmentBudgetMiB, 256);
+  EXPECT_FALSE(render.settings.visibility);
   EXPECT_FALSE(render.device);
 }
 
@@ -859,14 +861,14 @@ TEST(ProtocolSettings, EveryOptionIsReadAndWrittenBack) {
   const RenderRequest render = decodeRender(fullRenderWithSettings());
   const RenderSettings expected{true, true, true, 4, false, false, false, Interpolator::Geometry,
                                 Acquisition::SinglePass, Shading::Resolve, Heuristic::Erosion, 1.5, 9,
-                                64.5};
+                                64.5, true};
   EXPECT_EQ(render.settings, expected);
   EXPECT_EQ(render.device, "portrait");
   const Json again = headerOf(encodeRequest("r1", render));
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
                           "shading", "heuristic", "hole_threshold", "max_source_views",
-                          "fragment_budget", "device"}) {
+                          "fragment_budget", "visibility", "device"}) {
     EXPECT_EQ(again.at(key), fullRenderWithSettings().at(key)) << key;
   }
 }
@@ -876,7 +878,7 @@ TEST(ProtocolSettings, WrongTypeForEveryOption) {
   for (const char* key : {"ssao", "specular", "depth", "max_layers", "depth_offset",
                           "layer_reduction", "coalesce", "interpolator", "acquisition",
                           "shading", "heuristic", "hole_threshold", "max_source_views",
-                          "fragment_budget", "device"}) {
+                          "fragment_budget", "visibility", "device"}) {
     SCOPED_TRACE(key);
     Json broken = valid;
     broken[key] = valid[key].is_string() ? Json(7) : Json("7");

@@ -97,6 +97,9 @@ struct RenderOptions {
   Heuristic heuristic = Heuristic::Reprojection;
   double holeThreshold = 0.5;
   int maxSourceViews = 6;
+  // Epipolar: conservative visibility estimation (thesis 3.4.2): layer k + 1 keeps nothing behind
+  // the pixels of layer k through which no camera of the rail can see past it.
+  bool visibility = false;
   // Single-pass acquisition: most bytes its fragment-node buffer may take. A source whose
   // fragments do not fit is depth-peeled instead for that frame (counted, never truncated).
   std::uint64_t fragmentBudget = std::uint64_t{256} << 20;
@@ -105,8 +108,9 @@ struct RenderOptions {
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
 // (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
-// `coalesce-off`, `layer-reduction-off`, `specular`, a heuristic (`erosion`, `reprojection`),
-// `holes=P` (hole threshold, percent) or `sources=N` (most source views). False when
+// `coalesce-off`, `layer-reduction-off`, `specular`, `visibility-on`, `visibility-off`, a
+// heuristic (`erosion`, `reprojection`), `holes=P` (hole threshold, percent) or `sources=N` (most
+// source views). False when
 // the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 

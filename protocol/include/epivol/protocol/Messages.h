@@ -134,6 +134,7 @@ struct RenderSettings {
   double holeThreshold = 0.5;                    // hierarchical, percent of a view
   int maxSourceViews = 6;                        // hierarchical, 2..64
   double fragmentBudgetMiB = 256;  // >= 0
+  bool visibility = false;
   bool operator==(const RenderSettings&) const = default;
 };
 
