@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <algorithm>
+#include <map>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,28 @@ namespace epivol::gl {
 std::atomic<std::uint64_t> Context::debugErrors{0};
 
 namespace {
+
+// Every Context on the same device gets the same EGLDisplay, and eglTerminate ends it for all of
+// them (Mesa 22.3 has no EGL_KHR_display_reference): with two alive in one process (the daemon's
+// main and small-render threads) the first one destroyed would take the driver from under the
+// other. So initializations are counted per display, and the last user terminates it.
+std::mutex displayMutex;
+std::map<EGLDisplay, int> displayUsers;
+
+bool initializeDisplay(EGLDisplay display, EGLint* major, EGLint* minor) {
+  std::lock_guard lock(displayMutex);
+  if (!eglInitialize(display, major, minor)) return false;
+  ++displayUsers[display];
+  return true;
+}
+
+void terminateDisplay(EGLDisplay display) {
+  std::lock_guard lock(displayMutex);
+  const auto it = displayUsers.find(display);
+  if (it != displayUsers.end() && --it->second > 0) return;
+  if (it != displayUsers.end()) displayUsers.erase(it);
+  eglTerminate(display);
+}
 
 void APIENTRY debugCallback(GLenum /*source*/, GLenum type, GLuint id, GLenum severity,
                             GLsizei /*length*/, const GLchar* message, const void* /*user*/) {
@@ -50,13 +74,13 @@ bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::s
     return false;
   }
   EGLint major = 0, minor = 0;
-  if (!eglInitialize(display, &major, &minor)) {
+  if (!initializeDisplay(display, &major, &minor)) {
     why += platform + ": eglInitialize failed (0x" + std::to_string(eglGetError()) + "); ";
     return false;
   }
   if (!eglBindAPI(EGL_OPENGL_API)) {
     why += platform + ": no desktop OpenGL API; ";
-    eglTerminate(display);
+    terminateDisplay(display);
     return false;
   }
   const EGLint configAttribs[] = {EGL_RENDERABLE_TYPE, EGL_OPENGL_BIT, EGL_NONE};
@@ -66,7 +90,7 @@ bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::s
   if (numConfigs < 1) {
     if (!epoxy_has_egl_extension(display, "EGL_KHR_no_config_context")) {
       why += platform + ": no OpenGL config; ";
-      eglTerminate(display);
+      terminateDisplay(display);
       return false;
     }
     config = EGL_NO_CONFIG_KHR;
@@ -79,13 +103,13 @@ bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::s
   if (ctx == EGL_NO_CONTEXT) {
     why += platform + ": no OpenGL 4.3 core context (EGL error 0x" +
            std::to_string(eglGetError()) + "); ";
-    eglTerminate(display);
+    terminateDisplay(display);
     return false;
   }
   if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, ctx)) {
     why += platform + ": surfaceless eglMakeCurrent failed; ";
     eglDestroyContext(display, ctx);
-    eglTerminate(display);
+    terminateDisplay(display);
     return false;
   }
   display_ = display;
@@ -170,7 +194,7 @@ Context::~Context() {
   if (display_ != EGL_NO_DISPLAY) {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);
     if (context_ != EGL_NO_CONTEXT) eglDestroyContext(display_, context_);
-    eglTerminate(display_);
+    terminateDisplay(display_);
   }
 }
 
