@@ -58,11 +58,15 @@ void OutputStage::push(OutputItem item) {
   {
     std::unique_lock lock(mutex_);
     // The stop flag is set without notifying, hence the bounded waits.
-    while (count_ > 0 && queuedBytes_ + bytes > budget_ &&
-           !(item.stop && item.stop->load() != StopReason::None)) {
+    const bool small = item.lane == Lane::Small;
+    const auto full = [&] {
+      return small ? smallBytes_ + bytes > budget_ / 4 : queuedBytes_ + bytes > budget_;
+    };
+    while (count_ > 0 && full() && !(item.stop && item.stop->load() != StopReason::None)) {
       changed_.wait_for(lock, std::chrono::milliseconds(20));
     }
     queuedBytes_ += bytes;
+    if (small) smallBytes_ += bytes;
     if (item.kind == ReplyKind::WorkerStopped) {
       stopped_ = std::move(item);
     } else {
@@ -128,6 +132,7 @@ void OutputStage::run() {
     {
       std::lock_guard lock(mutex_);
       queuedBytes_ -= bytes;
+      if (item.lane == Lane::Small) smallBytes_ -= bytes;
     }
     changed_.notify_all();
     if (item.kind == ReplyKind::WorkerStopped) {

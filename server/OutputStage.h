@@ -28,6 +28,7 @@
 #include <thread>
 #include <utility>
 
+#include "Lane.h"
 #include "ReplyChannel.h"
 #include "RequestQueue.h"
 #include "SendWindow.h"
@@ -42,6 +43,7 @@ class context_t;
 namespace epivol::server {
 
 struct OutputItem {
+  Lane lane = Lane::Main;  // the render thread that pushed it
   std::string peer, id;
   std::shared_ptr<StopFlag> stop;
   ReplyKind kind = ReplyKind::Progress;
@@ -68,8 +70,10 @@ class OutputStage {
   OutputStage(const OutputStage&) = delete;
   OutputStage& operator=(const OutputStage&) = delete;
 
-  // Render thread. Waits while the images queued exceed the budget (unless the queue is empty)
-  // and the item's job is not stopped.
+  // Render threads. Waits while the images queued exceed the budget (unless the queue is empty)
+  // and the item's job is not stopped. The small lane's images count in the budget too, but
+  // it waits only while its own exceed a quarter of it: a small render's few slices never wait
+  // for room that the main thread's stream has filled.
   void push(OutputItem item);
 
  private:
@@ -95,7 +99,8 @@ class OutputStage {
   std::map<std::string, double> served_;  // pixels encoded per client with items queued
   std::size_t count_ = 0;                 // items in all queues
   std::optional<OutputItem> stopped_;  // WorkerStopped: handed on after everything else
-  std::uint64_t queuedBytes_ = 0;
+  std::uint64_t queuedBytes_ = 0;  // all lanes'
+  std::uint64_t smallBytes_ = 0;   // the small lane's part
   bool closing_ = false;
   // Encoder thread only.
   std::map<std::pair<std::string, std::string>, int> sent_;  // progress sent per running request

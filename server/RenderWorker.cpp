@@ -4,7 +4,10 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <functional>
+#include <map>
 #include <optional>
+#include <set>
 
 #include "OutputStage.h"
 #include "RenderPlan.h"
@@ -38,12 +41,72 @@ void throwIfStopped(const Job& job) {
   }
 }
 
-// Runs jobs on the render thread; one instance lives as long as the thread.
+// Scenes larger than this are not copied to the small lane: their small renders wait for the
+// main thread. The copy is the small lane's context's own (a second upload, not counted in
+// --gpu-budget), so this bounds what it can add.
+constexpr std::uint64_t kSmallLaneSceneBytes = 256ull << 20;
+// How often an idle small lane uploads newly loaded scenes and frees unloaded ones.
+constexpr std::chrono::milliseconds kSmallLaneTidy{100};
+
+// The small lane's own copies of the resident scenes, by the main renderer's id (unique per
+// residency). Small lane thread only.
+class SceneCopies {
+ public:
+  SceneCopies(Renderer& renderer, SceneRegistry& scenes) : renderer_(renderer), scenes_(scenes) {}
+
+  // Uploads the scenes loaded since the last call, releases those no longer resident, and the
+  // kept frame when a load dropped it to make room.
+  void sync() {
+    if (scenes_.takeFrameDrop()) renderer_.releaseFrameMemory();
+    const std::set<Renderer::SceneId> resident = scenes_.residentIds();
+    for (auto it = copies_.begin(); it != copies_.end();) {
+      if (resident.contains(it->first)) {
+        ++it;
+      } else {
+        renderer_.release(it->second);
+        it = copies_.erase(it);
+      }
+    }
+    for (auto& [id, data] : scenes_.takeHostCopies()) {
+      if (!resident.contains(id) || copies_.contains(id)) continue;
+      try {
+        copies_.emplace(id, renderer_.makeResident(*data));
+      } catch (const std::exception& e) {
+        // Its small renders go to the main thread, which has the scene.
+        spdlog::error("the small lane could not copy a scene ({}); the main thread renders it", e.what());
+        scenes_.leaveSmallLane(id);
+      }
+    }
+  }
+  Renderer::SceneId operator()(const ResidentScene& scene) {
+    sync();
+    const auto it = copies_.find(scene.id);
+    // The lane takes only scenes it has a copy of (SceneRegistry::onSmallLane).
+    if (it == copies_.end())
+      throw RequestError(ErrorCode::Internal, "the small lane has no copy of \"" + scene.info.name + "\"");
+    return it->second;
+  }
+  void clear() {
+    for (const auto& [id, copy] : copies_) renderer_.release(copy);
+    copies_.clear();
+  }
+
+ private:
+  Renderer& renderer_;
+  SceneRegistry& scenes_;
+  std::map<Renderer::SceneId, Renderer::SceneId> copies_;
+};
+
+// Runs jobs on one render thread; one instance lives as long as the thread.
 class JobRunner {
  public:
+  // `local` maps a resident scene to this thread's renderer's id for it.
+  using LocalScene = std::function<Renderer::SceneId(const ResidentScene&)>;
+  // `smallLane`: whether loads offer their scenes to the small lane (main thread only).
   JobRunner(Renderer& renderer, OutputStage& output, const Config& config,
-            RenderWorker::Shared shared)
-      : renderer_(renderer), output_(output), config_(config), shared_(shared) {}
+            RenderWorker::Shared shared, Lane lane, LocalScene local = {}, bool smallLane = false)
+      : renderer_(renderer), output_(output), config_(config), shared_(shared), lane_(lane),
+        local_(std::move(local)), smallLane_(smallLane) {}
 
   void run(Job& job) {
     std::string detail;
@@ -63,8 +126,9 @@ class JobRunner {
       error = protocol::makeError(ErrorCode::Internal, e.what());
     }
     if (error) reply = protocol::encodeError(job.id, *error);
-    shared_.queue.finishRunning();
+    shared_.queue.finishRunning(lane_);
     OutputItem final;
+    final.lane = lane_;
     final.peer = job.peer;
     final.id = job.id;
     final.stop = job.stop;
@@ -78,10 +142,11 @@ class JobRunner {
       final.messages = render->output.kind == protocol::OutputKind::Slices ? render->rail.views : 1;
     }
     output_.push(std::move(final));
+    shared_.queue.handedOn(lane_);
     if (releaseAfter_) {
       releaseAfter_ = false;
       last_.reset();
-      if (!shared_.scenes.dropFrame(renderer_)) renderer_.releaseFrameMemory();
+      if (!shared_.scenes.dropFrame(lane_, renderer_)) renderer_.releaseFrameMemory();
       malloc_trim(0);
     }
   }
@@ -91,7 +156,7 @@ class JobRunner {
                           std::string& detail) {
     const SceneSource source = resolveSceneSource(request, job.payload, config_.sceneRoot);
     const auto forgetFrameIfDropped = [&] {
-      if (!shared_.scenes.frameKept()) last_.reset();
+      if (!shared_.scenes.frameKept(lane_)) last_.reset();
     };
     const std::string loaded = shared_.scenes.sourceOf(request.name);
     if (loaded == source.key) {
@@ -103,11 +168,12 @@ class JobRunner {
       throw RequestError(ErrorCode::BadRequest, "a different scene is already loaded as \"" +
                                                     request.name + "\"; unload it first");
     }
-    const SceneData scene = source.load();
+    const auto scene = std::make_shared<const SceneData>(source.load());
     throwIfStopped(job);
-    const protocol::SceneInfo info = shared_.scenes.add(renderer_, request.name, source.key, scene,
+    const protocol::SceneInfo info = shared_.scenes.add(renderer_, request.name, source.key, *scene,
                                                         shared_.queue.scenesNeeded());
     forgetFrameIfDropped();
+    if (smallLane_) shared_.scenes.offerToSmallLane(request.name, scene, kSmallLaneSceneBytes);
     detail = "\"" + info.name + "\" " + std::to_string(info.triangles) + " triangles " +
              std::to_string(info.gpuBytes) + " bytes";
     return protocol::SceneLoadedReply{info};
@@ -140,14 +206,16 @@ class JobRunner {
     throwIfStopped(job);
 
     releaseAfter_ = plan.frame.gpuBytes > kKeepFrameBytes || plan.hostBytes > kKeepFrameBytes;
+    const Renderer::SceneId local = local_ ? local_(scene) : scene.id;
+
     // The last frame again (same scene residency, rail and renderer options; only refocus, the
-    // output kind or layout differ): read it back without rendering.
+    // output kind or layout differ): read it back without rendering. Each lane keeps its own.
     const LastFrame key{scene.id, rail.params(), plan.options};
-    const bool reuse = last_ && same(*last_, key) && shared_.scenes.frameKept();
+    const bool reuse = last_ && same(*last_, key) && shared_.scenes.frameKept(lane_);
     FrameStats frame;
     if (!reuse) {
       last_.reset();  // a failed render leaves no frame to reuse
-      frame = renderer_.renderFrame(scene.id, rail, plan.options);
+      frame = renderer_.renderFrame(local, rail, plan.options);
     }
     const auto outputStart = Clock::now();
     const protocol::ImageFormat format = request.output.format;
@@ -172,7 +240,7 @@ class JobRunner {
     throwIfStopped(job);
     if (releaseAfter_) {
       last_.reset();  // run() releases the frame memory after this request
-    } else if (shared_.scenes.keepFrame(plan.frame.gpuBytes)) {
+    } else if (shared_.scenes.keepFrame(lane_, plan.frame.gpuBytes)) {
       last_ = key;
     } else {
       last_.reset();  // it does not fit the budget beside the scenes: not kept
@@ -194,6 +262,7 @@ class JobRunner {
                     protocol::ImageFormat format, int messages,
                     std::optional<QuiltMetadata> quilt = std::nullopt) {
     OutputItem item;
+    item.lane = lane_;
     item.peer = job.peer;
     item.id = job.id;
     item.stop = job.stop;
@@ -237,6 +306,9 @@ class JobRunner {
   std::optional<LastFrame> last_;
   const Config& config_;
   RenderWorker::Shared shared_;
+  const Lane lane_;
+  const LocalScene local_;
+  const bool smallLane_;
 };
 
 }  // namespace
@@ -271,23 +343,77 @@ void RenderWorker::run(zmq::context_t& context, const Config& config, Shared sha
     ready.set_exception(std::current_exception());
     return;
   }
-  ready.set_value({renderer->info(), renderer->limits()});
   OutputStage output(context, shared.window, shared.queue, kEncoderBudgetBytes);
-  JobRunner runner(*renderer, output, config, shared);
-  // A client with more than half its window unread gets nothing new rendered until it reads:
-  // its next render could only overflow the window (and end CANCELLED) after costing a frame.
-  const RequestQueue::Paused paused = [&window = shared.window](const std::string& peer) {
-    return window.pending(peer) > window.capacity() / 2;
-  };
-  while (std::optional<Job> job = shared.queue.pop(paused)) {
-    spdlog::debug("render thread: starts {} id=\"{}\" client={} after {:.1f} ms queued",
-                  protocol::messageType(job->request), job->id, peerName(job->peer),
-                  msSince(job->received));
+  // The small lane's context is made before the daemon takes requests, so which lane a job
+  // takes never changes while it runs.
+  std::promise<bool> smallReady;
+  std::future<bool> smallUp = smallReady.get_future();
+  std::thread small(&RenderWorker::runSmallLane, this, std::cref(config), shared,
+                    std::ref(output), std::move(smallReady));
+  smallLaneUp_ = smallUp.get();
+  ready.set_value({renderer->info(), renderer->limits()});
+
+  JobRunner runner(*renderer, output, config, shared, Lane::Main, {}, smallLaneUp_);
+  while (std::optional<Job> job = shared.queue.pop(popOptions(shared, Lane::Main, smallLaneUp_))) {
+    logStart(*job, Lane::Main);
     runner.run(*job);
   }
+  small.join();  // its replies go out before WorkerStopped
   shared.scenes.clear(*renderer);
   // The encoder sends it after everything queued before it.
   output.push(OutputItem{.kind = ReplyKind::WorkerStopped});
+}
+
+RequestQueue::PopOptions RenderWorker::popOptions(Shared shared, Lane lane, bool smallLane) {
+  RequestQueue::PopOptions options;
+  options.lane = lane;
+  // A client with more than half its window unread gets nothing new rendered until it reads:
+  // its next render could only overflow the window (and end CANCELLED) after costing a frame.
+  options.paused = [&window = shared.window](const std::string& peer) {
+    return window.pending(peer) > window.capacity() / 2;
+  };
+  if (smallLane) {
+    options.laneOf = [&scenes = shared.scenes](const Job& job) {
+      if (!isSmallJob(job.request)) return Lane::Main;
+      const auto* render = std::get_if<protocol::RenderRequest>(&job.request);
+      return !render || scenes.onSmallLane(render->scene) ? Lane::Small : Lane::Main;
+    };
+  }
+  if (lane == Lane::Small) options.maxWait = kSmallLaneTidy;
+  return options;
+}
+
+void RenderWorker::logStart(const Job& job, Lane lane) {
+  spdlog::debug("render thread ({}): starts {} id=\"{}\" client={} after {:.1f} ms queued",
+                laneName(lane), protocol::messageType(job.request), job.id, peerName(job.peer),
+                msSince(job.received));
+}
+
+void RenderWorker::runSmallLane(const Config& config, Shared shared, OutputStage& output,
+                                std::promise<bool> ready) {
+  std::optional<Renderer> renderer;
+  try {
+    renderer.emplace();
+  } catch (const std::exception& e) {
+    spdlog::warn("no second GL context for small renders ({}): they share the main thread", e.what());
+    ready.set_value(false);
+    return;
+  }
+  ready.set_value(true);
+  SceneCopies copies(*renderer, shared.scenes);
+  JobRunner runner(*renderer, output, config, shared, Lane::Small, std::ref(copies));
+  const RequestQueue::PopOptions options = popOptions(shared, Lane::Small, true);
+  while (true) {
+    std::optional<Job> job = shared.queue.pop(options);
+    if (!job) {
+      if (shared.queue.closed()) break;
+      copies.sync();  // idle: upload what was loaded, free what was unloaded
+      continue;
+    }
+    logStart(*job, Lane::Small);
+    runner.run(*job);
+  }
+  copies.clear();
 }
 
 }  // namespace epivol::server

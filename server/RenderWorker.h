@@ -1,9 +1,16 @@
 #pragma once
-// The render thread: the only thread with a GL context (it owns the Renderer). It takes jobs
-// from the RequestQueue one at a time, runs them, encodes images and pushes every reply through
-// the OutputStage (whose encoder thread encodes them and passes them on); it never touches the
-// ROUTER and never waits for a client. Stop checks sit between views and messages, so a cancel,
-// a vanished client, a full reply queue or shutdown takes effect after the frame being rendered.
+// The render threads: the only threads with a GL context (each owns a Renderer). The main one
+// runs every kind of job; the small lane, with a second context of its own, runs only small
+// jobs (isSmallJob: a render of at most kSmallRenderPixels, list_scenes), so a small render
+// does not wait for the frame the main thread is in (a frame cannot be interrupted: 0.6 s for
+// a 48-view 420x560 stream alone, 2 s and more under load). The small lane renders from its own
+// copy of each scene (uploaded from the host data the load kept, then freed), so a scene
+// costs its GPU bytes twice; scenes over 256 MiB get no copy and their small renders take
+// the main thread. Each thread takes jobs from the RequestQueue one at a time, runs them, and
+// pushes every reply through the one OutputStage (whose encoder thread encodes them and passes
+// them on); neither touches the ROUTER or waits for a client. Stop checks sit between views and
+// messages, so a cancel, a vanished client, a full reply queue or shutdown takes effect after
+// the frame being rendered.
 #include <future>
 #include <thread>
 
@@ -18,6 +25,8 @@ class context_t;
 }
 
 namespace epivol::server {
+
+class OutputStage;
 
 class RenderWorker {
  public:
@@ -46,8 +55,13 @@ class RenderWorker {
   };
   void run(zmq::context_t& context, const Config& config, Shared shared,
            std::promise<Ready> ready);
+  void runSmallLane(const Config& config, Shared shared, OutputStage& output,
+                    std::promise<bool> ready);
+  static RequestQueue::PopOptions popOptions(Shared shared, Lane lane, bool smallLane);
+  static void logStart(const Job& job, Lane lane);
 
   RequestQueue& queue_;
+  bool smallLaneUp_ = false;  // set before the daemon takes requests
   ContextInfo gl_;
   RenderLimits limits_;
   std::thread thread_;

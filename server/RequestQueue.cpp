@@ -34,6 +34,15 @@ double jobCost(const protocol::Request& request) {
   return 1.0;
 }
 
+bool isSmallJob(const protocol::Request& request) {
+  if (std::holds_alternative<protocol::ListScenesRequest>(request)) return true;
+  const auto* render = std::get_if<protocol::RenderRequest>(&request);
+  if (!render) return false;
+  const std::uint64_t pixels = static_cast<std::uint64_t>(render->width) * render->height *
+                               static_cast<std::uint64_t>(render->rail.views);
+  return pixels <= kSmallRenderPixels;
+}
+
 RequestQueue::PushResult RequestQueue::push(Job& job) {
   {
     std::lock_guard lock(mutex_);
@@ -55,7 +64,7 @@ RequestQueue::PushResult RequestQueue::push(Job& job) {
     jobs_[peer].push_back(std::move(entry));
     ++queued_;
   }
-  ready_.notify_one();
+  ready_.notify_all();  // either lane may be the one that can take it
   return PushResult::Queued;
 }
 
@@ -65,18 +74,27 @@ void RequestQueue::forEachQueued(F&& f) const {
     for (const Queued& entry : queue) f(entry);
 }
 
-std::optional<std::string> RequestQueue::nextPeer(const Paused& paused) const {
-  std::set<std::string> skipped;
-  if (paused) {
+Lane RequestQueue::laneOf(const PopOptions& options, const Job& job) const {
+  return options.laneOf ? options.laneOf(job) : Lane::Main;
+}
+
+std::optional<std::string> RequestQueue::nextPeer(const PopOptions& options) const {
+  // A running load or unload changes what every later job sees: nothing starts beside it.
+  for (const Running& running : running_)
+    if (running.barrier) return std::nullopt;
+  std::set<std::string> paused, busy;
+  for (const Running& running : running_) busy.insert(running.peer);  // its order
+  if (options.paused) {
     for (const auto& [peer, queue] : jobs_)
-      if (paused(peer)) skipped.insert(peer);
+      if (options.paused(peer)) paused.insert(peer);
   }
   // The earliest queued load or unload: only jobs that arrived before it may run (or itself,
-  // when it is the earliest of all). Paused connections' jobs do not hold it up (a render
-  // whose scene goes meanwhile ends NOT_FOUND, as any that waits while its scene is unloaded).
+  // when it is the earliest of all and nothing runs). Paused connections' jobs do not hold it
+  // up (a render whose scene goes meanwhile ends NOT_FOUND, as any that waits while its scene
+  // is unloaded).
   std::uint64_t barrier = UINT64_MAX, earliest = UINT64_MAX;
   for (const auto& [peer, queue] : jobs_) {
-    if (skipped.contains(peer)) continue;
+    if (paused.contains(peer)) continue;
     for (const Queued& entry : queue) {
       earliest = std::min(earliest, entry.seq);
       if (entry.barrier) barrier = std::min(barrier, entry.seq);
@@ -85,10 +103,12 @@ std::optional<std::string> RequestQueue::nextPeer(const Paused& paused) const {
   const std::string* best = nullptr;
   const Queued* bestEntry = nullptr;
   for (const auto& [peer, queue] : jobs_) {
-    if (skipped.contains(peer)) continue;
+    if (paused.contains(peer) || busy.contains(peer)) continue;
     const Queued& head = queue.front();  // a connection's own jobs run in its order
-    const bool eligible = head.seq < barrier || (head.seq == barrier && barrier == earliest);
+    const bool eligible = head.seq < barrier ||
+                          (head.seq == barrier && barrier == earliest && running_.empty());
     if (!eligible) continue;
+    if (laneOf(options, head.job) != options.lane) continue;
     if (!bestEntry || head.finish < bestEntry->finish ||
         (head.finish == bestEntry->finish && head.seq < bestEntry->seq)) {
       best = &peer;
@@ -103,18 +123,25 @@ void RequestQueue::eraseIfEmpty(std::map<std::string, std::deque<Queued>>::itera
   if (it->second.empty()) jobs_.erase(it);
 }
 
-std::optional<Job> RequestQueue::pop(const Paused& paused) {
+std::optional<Job> RequestQueue::pop(const PopOptions& options) {
   std::unique_lock lock(mutex_);
+  const auto deadline = options.maxWait ? std::chrono::steady_clock::now() + *options.maxWait
+                                        : std::chrono::steady_clock::time_point::max();
   std::optional<std::string> peer;
   while (true) {
-    ready_.wait(lock, [&] { return closed_ || queued_ > 0; });
     if (closed_) return std::nullopt;  // close() took the queued jobs
-    // Unless every connection with jobs is paused, one is eligible: the earliest job of the
-    // others is before (or is) their earliest barrier.
-    peer = nextPeer(paused);
-    if (peer) break;
-    // A client that reads is not announced here, hence the bounded wait.
-    ready_.wait_for(lock, std::chrono::milliseconds(20));
+    if (queued_ > 0) {
+      peer = nextPeer(options);
+      if (peer) break;
+      // A client that reads, or a lane that frees a connection, is not always announced here,
+      // hence the bounded wait.
+      ready_.wait_for(lock, std::chrono::milliseconds(20));
+    } else if (options.maxWait) {
+      ready_.wait_until(lock, deadline);
+    } else {
+      ready_.wait(lock);
+    }
+    if (std::chrono::steady_clock::now() >= deadline) return std::nullopt;
   }
   const auto it = jobs_.find(*peer);
   Queued entry = std::move(it->second.front());
@@ -126,8 +153,14 @@ std::optional<Job> RequestQueue::pop(const Paused& paused) {
   std::erase_if(lastFinish_, [&](const auto& item) { return item.second <= virtualTime_; });
   Job job = std::move(entry.job);
   const auto* load = std::get_if<protocol::LoadSceneRequest>(&job.request);
-  running_ = Running{job.peer, job.id, job.stop, load ? load->name : std::string()};
+  running_.push_back(Running{job.peer, job.id, job.stop, load ? load->name : std::string(),
+                             options.lane, entry.barrier});
   return job;
+}
+
+bool RequestQueue::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_;
 }
 
 bool RequestQueue::idInFlight(const std::string& peer, const std::string& id) const {
@@ -140,20 +173,31 @@ void RequestQueue::releaseId(const std::string& peer, const std::string& id) {
   inFlight_.erase({peer, id});
 }
 
-void RequestQueue::finishRunning() {
+void RequestQueue::finishRunning(Lane lane) {
   std::lock_guard lock(mutex_);
-  running_.reset();
-  // Idle: there is nobody to be fair to, so nobody keeps a debt into the next busy period.
-  if (queued_ == 0) lastFinish_.clear();
+  for (Running& running : running_)
+    if (running.lane == lane) running.finished = true;
+}
+
+void RequestQueue::handedOn(Lane lane) {
+  {
+    std::lock_guard lock(mutex_);
+    std::erase_if(running_, [&](const Running& running) { return running.lane == lane; });
+    // Idle: there is nobody to be fair to, so nobody keeps a debt into the next busy period.
+    if (queued_ == 0 && running_.empty()) lastFinish_.clear();
+  }
+  // The connection's next job, or a load waiting for both lanes to be idle, may start now.
+  ready_.notify_all();
 }
 
 RequestQueue::CancelResult RequestQueue::cancel(const std::string& peer,
                                                 const std::string& target) {
   std::lock_guard lock(mutex_);
-  if (running_ && running_->peer == peer && running_->id == target) {
+  for (const Running& running : running_) {
+    if (running.finished || running.peer != peer || running.id != target) continue;
     // A job already stopping for another reason keeps that reason.
     StopReason none = StopReason::None;
-    running_->stop->compare_exchange_strong(none, StopReason::Cancelled);
+    running.stop->compare_exchange_strong(none, StopReason::Cancelled);
     return {CancelOutcome::Flagged, std::nullopt};
   }
   const auto queue = jobs_.find(peer);
@@ -171,7 +215,8 @@ RequestQueue::CancelResult RequestQueue::cancel(const std::string& peer,
 
 std::vector<Job> RequestQueue::dropPeer(const std::string& peer) {
   std::lock_guard lock(mutex_);
-  if (running_ && running_->peer == peer) running_->stop->store(StopReason::ClientGone);
+  for (const Running& running : running_)
+    if (running.peer == peer) running.stop->store(StopReason::ClientGone);
   std::vector<Job> dropped;
   lastFinish_.erase(peer);
   const auto queue = jobs_.find(peer);
@@ -190,7 +235,7 @@ std::vector<Job> RequestQueue::close() {
   {
     std::lock_guard lock(mutex_);
     closed_ = true;
-    if (running_) running_->stop->store(StopReason::ShuttingDown);
+    for (const Running& running : running_) running.stop->store(StopReason::ShuttingDown);
     // Answered in arrival order.
     std::vector<Queued*> all;
     for (auto& [peer, queue] : jobs_)
@@ -209,7 +254,8 @@ std::vector<Job> RequestQueue::close() {
 
 bool RequestQueue::loadPending(const std::string& scene) const {
   std::lock_guard lock(mutex_);
-  if (running_ && !scene.empty() && running_->loading == scene) return true;
+  for (const Running& running : running_)
+    if (!scene.empty() && running.loading == scene) return true;
   bool pending = false;
   forEachQueued([&](const Queued& entry) {
     const auto* load = std::get_if<protocol::LoadSceneRequest>(&entry.job.request);
@@ -236,7 +282,8 @@ std::size_t RequestQueue::depth() const {
 
 std::size_t RequestQueue::running() const {
   std::lock_guard lock(mutex_);
-  return running_ ? 1 : 0;
+  return std::count_if(running_.begin(), running_.end(),
+                       [](const Running& running) { return !running.finished; });
 }
 
 }  // namespace epivol::server

@@ -13,6 +13,13 @@
 // unload_scene change what later renders see, so they stay in arrival order across connections:
 // each waits for every job queued before it, and jobs queued after it wait for it.
 //
+// Two render threads take jobs from it (RenderWorker): the main one, and a lane for small jobs
+// (a render of few output pixels, list_scenes) with its own GL context, so a small render runs
+// while the main thread is inside another client's large frame, which cannot be interrupted.
+// Each job has one lane (the caller's LaneOf says which), a connection has at most one job
+// running in either, and a load or unload runs alone: it starts only when both are idle, and
+// nothing starts while it runs.
+//
 // A connection whose client leaves much of its reply window unread is paused: its next job
 // stays queued (other connections' jobs run meanwhile) until the client reads, rather than
 // rendering a frame whose slices could only overflow the window.
@@ -32,8 +39,10 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "Lane.h"
 #include "epivol/protocol/Codec.h"
 
 namespace epivol::server {
@@ -67,6 +76,15 @@ struct Job {
 // between jobs matters to the scheduler.
 double jobCost(const protocol::Request& request);
 
+// Frame pixels (width x height x views) up to which a render is small: 8 views of 420 x 560
+// (1.9 M), 4 of 512 x 512; the 48-view 420x560 stream of a display has 5.4 times as many.
+// Refocus and the output (slices, quilt, native) do not count, so a render that only reads the
+// last frame again takes the lane that rendered it.
+inline constexpr std::uint64_t kSmallRenderPixels = std::uint64_t{1} << 21;
+// Whether a request may take the small lane: list_scenes, or a render of at most
+// kSmallRenderPixels.
+bool isSmallJob(const protocol::Request& request);
+
 class RequestQueue {
  public:
   explicit RequestQueue(std::size_t capacity) : capacity_(capacity) {}
@@ -77,19 +95,35 @@ class RequestQueue {
 
   // Whether a connection's next job must wait: its client has not read what it was sent.
   using Paused = std::function<bool(const std::string& peer)>;
-  // Blocks until a job may run (it becomes the running one) or close() was called; takes the
-  // job the fair schedule (see the top of this file) says is next, skipping connections that
-  // `paused` names (asked again every 20 ms while only those have jobs queued).
-  std::optional<Job> pop(const Paused& paused = {});
+  // The lane a job runs on; asked under the queue's lock, the same function for both lanes.
+  // Without one every job is Main.
+  using LaneOf = std::function<Lane(const Job& job)>;
+  struct PopOptions {
+    Lane lane = Lane::Main;
+    Paused paused;
+    LaneOf laneOf;
+    // Returns nothing after this long without a job (the small lane tidies up then).
+    std::optional<std::chrono::milliseconds> maxWait;
+  };
+  // Blocks until a job of `lane` may run (it becomes that lane's running job), close() was
+  // called, or maxWait passed; takes the job the fair schedule (see the top of this file) says
+  // is next, skipping connections that `paused` names (asked again every 20 ms while only those
+  // have jobs queued) and connections with a job running.
+  std::optional<Job> pop(const PopOptions& options);
+  std::optional<Job> pop() { return pop(PopOptions{}); }
+  bool closed() const;
   // Whether the connection has a request with this id in flight: queued, running, or finished
   // but with its final reply not yet handed on (releaseId).
   bool idInFlight(const std::string& peer, const std::string& id) const;
   // The final reply of a job that was popped is on its way: the id may be used again.
   void releaseId(const std::string& peer, const std::string& id);
 
-  // The render thread is done with the running job (called before its final reply is sent, so a
-  // client that reads the reply and asks for stats sees the job gone).
-  void finishRunning();
+  // That lane's render thread is done with its running job (called before its final reply is
+  // sent, so a client that reads the reply and asks for stats sees the job gone).
+  void finishRunning(Lane lane = Lane::Main);
+  // ... and has handed its final reply to the encoder: the connection's next job may start
+  // (on either lane; before this, a small job could overtake its connection's final reply).
+  void handedOn(Lane lane = Lane::Main);
 
   enum class CancelOutcome { NotFound, Dequeued, Flagged };
   struct CancelResult {
@@ -114,13 +148,16 @@ class RequestQueue {
   std::set<std::string> scenesNeeded() const;
 
   std::size_t depth() const;
-  std::size_t running() const;  // 0 or 1
+  std::size_t running() const;  // 0, 1 or 2 (one per lane)
 
  private:
   struct Running {
     std::string peer, id;
     std::shared_ptr<StopFlag> stop;
     std::string loading;  // the scene a running load_scene creates, else empty
+    Lane lane = Lane::Main;
+    bool barrier = false;  // a load or unload: nothing else starts while it runs
+    bool finished = false;  // finishRunning: no longer counted as active, still until handedOn
   };
 
   struct Queued {
@@ -134,7 +171,8 @@ class RequestQueue {
   template <class F>
   void forEachQueued(F&& f) const;
   // The peer whose head job runs next, or nothing when none may run.
-  std::optional<std::string> nextPeer(const Paused& paused) const;
+  std::optional<std::string> nextPeer(const PopOptions& options) const;
+  Lane laneOf(const PopOptions& options, const Job& job) const;
   void eraseIfEmpty(std::map<std::string, std::deque<Queued>>::iterator it);
 
   mutable std::mutex mutex_;
@@ -144,7 +182,7 @@ class RequestQueue {
   double virtualTime_ = 0;  // start time of the job that ran last
   std::uint64_t nextSeq_ = 0;
   std::size_t queued_ = 0;
-  std::optional<Running> running_;
+  std::vector<Running> running_;  // at most one per lane
   std::set<std::pair<std::string, std::string>> inFlight_;  // (peer, id) of every job pushed
   std::size_t capacity_;
   bool closed_ = false;

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <utility>
+
 #include "RequestError.h"
 
 namespace epivol::server {
@@ -46,14 +48,19 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
           protocol::tooLargeError("scene \"" + name + "\" (queued renders need the other scenes)",
                                   needed, budget_ - kept, "bytes"));
     }
-    // The kept frame goes first: it is only a shortcut for a request that may never come.
-    if (frame_ && used_ + *frame_ + needed > budget_) {
-      spdlog::info("dropping the kept frame ({} bytes) to fit \"{}\"", *frame_, name);
-      frame_.reset();
-      dropFrame = true;
+    // Kept frames go first: they are only a shortcut for a request that may never come.
+    if (used_ + framesBytes() + needed > budget_) {
+      for (int lane = 0; lane < kLanes; ++lane) {
+        if (!frames_[lane]) continue;
+        spdlog::info("dropping the kept frame ({} bytes, {} lane) to fit \"{}\"", *frames_[lane],
+                     laneName(static_cast<Lane>(lane)), name);
+        frames_[lane].reset();
+        if (static_cast<Lane>(lane) == Lane::Main) dropFrame = true;
+        else smallFrameDropped_ = true;
+      }
     }
     // Evicting every scene outside `keep` leaves used_ == kept, so this loop always ends.
-    while (used_ + frame_.value_or(0) + needed > budget_) {
+    while (used_ + framesBytes() + needed > budget_) {
       auto victim = scenes_.end();
       for (auto it = scenes_.begin(); it != scenes_.end(); ++it) {
         if (keep.contains(it->first)) continue;
@@ -81,27 +88,82 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
   return resident.info;
 }
 
-bool SceneRegistry::keepFrame(std::uint64_t bytes) {
+bool SceneRegistry::offerToSmallLane(const std::string& name,
+                                     std::shared_ptr<const SceneData> scene,
+                                     std::uint64_t maxBytes) {
+  if (!scene || scene->estimatedGpuBytes() > maxBytes) return false;
   std::lock_guard lock(mutex_);
-  frame_.reset();
-  if (used_ + bytes > budget_) return false;
-  frame_ = bytes;
+  const auto it = scenes_.find(name);
+  if (it == scenes_.end()) return false;
+  it->second.smallLane = true;
+  it->second.hostCopy = std::move(scene);
   return true;
 }
 
-bool SceneRegistry::dropFrame(Renderer& renderer) {
+bool SceneRegistry::onSmallLane(const std::string& name) const {
+  std::lock_guard lock(mutex_);
+  const auto it = scenes_.find(name);
+  return it == scenes_.end() || it->second.smallLane;
+}
+
+std::vector<std::pair<Renderer::SceneId, std::shared_ptr<const SceneData>>>
+SceneRegistry::takeHostCopies() {
+  std::lock_guard lock(mutex_);
+  std::vector<std::pair<Renderer::SceneId, std::shared_ptr<const SceneData>>> copies;
+  for (auto& [name, resident] : scenes_) {
+    if (resident.hostCopy) copies.emplace_back(resident.id, std::move(resident.hostCopy));
+    resident.hostCopy.reset();
+  }
+  return copies;
+}
+
+void SceneRegistry::leaveSmallLane(Renderer::SceneId id) {
+  std::lock_guard lock(mutex_);
+  for (auto& [name, resident] : scenes_)
+    if (resident.id == id) resident.smallLane = false;
+}
+
+std::set<Renderer::SceneId> SceneRegistry::residentIds() const {
+  std::lock_guard lock(mutex_);
+  std::set<Renderer::SceneId> ids;
+  for (const auto& [name, resident] : scenes_) ids.insert(resident.id);
+  return ids;
+}
+
+std::uint64_t SceneRegistry::framesBytes() const {
+  std::uint64_t bytes = 0;
+  for (const auto& frame : frames_) bytes += frame.value_or(0);
+  return bytes;
+}
+
+bool SceneRegistry::keepFrame(Lane lane, std::uint64_t bytes) {
+  std::lock_guard lock(mutex_);
+  auto& frame = frames_[static_cast<int>(lane)];
+  frame.reset();
+  if (used_ + framesBytes() + bytes > budget_) return false;
+  frame = bytes;
+  return true;
+}
+
+bool SceneRegistry::dropFrame(Lane lane, Renderer& renderer) {
   {
     std::lock_guard lock(mutex_);
-    if (!frame_) return false;
-    frame_.reset();
+    auto& frame = frames_[static_cast<int>(lane)];
+    if (!frame) return false;
+    frame.reset();
   }
   renderer.releaseFrameMemory();
   return true;
 }
 
-bool SceneRegistry::frameKept() const {
+bool SceneRegistry::frameKept(Lane lane) const {
   std::lock_guard lock(mutex_);
-  return frame_.has_value();
+  return frames_[static_cast<int>(lane)].has_value();
+}
+
+bool SceneRegistry::takeFrameDrop() {
+  std::lock_guard lock(mutex_);
+  return std::exchange(smallFrameDropped_, false);
 }
 
 bool SceneRegistry::remove(Renderer& renderer, const std::string& name) {
@@ -124,7 +186,7 @@ void SceneRegistry::clear(Renderer& renderer) {
     std::lock_guard lock(mutex_);
     released.swap(scenes_);
     used_ = 0;
-    frame_.reset();
+    for (auto& frame : frames_) frame.reset();
   }
   for (const auto& [name, resident] : released) renderer.release(resident.id);
 }

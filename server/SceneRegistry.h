@@ -5,12 +5,14 @@
 // contains() and size() serve the I/O thread. All state sits under one mutex.
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "Lane.h"
 #include "epivol/Renderer.h"
 #include "epivol/protocol/Messages.h"
 
@@ -23,6 +25,11 @@ struct ResidentScene {
   std::optional<ViewHint> viewHint;  // the scene's own default camera, when it has one
   std::string source;  // what it was loaded from, e.g. "builtin:atrium:1"
   std::uint64_t lastUse = 0;
+  // The small lane (RenderWorker) renders from its own copy: the host data waits here until it
+  // has uploaded it. A scene without a copy (too large, or no small lane) is rendered by the
+  // main thread only.
+  bool smallLane = false;
+  std::shared_ptr<const SceneData> hostCopy;
 };
 
 class SceneRegistry {
@@ -38,14 +45,33 @@ class SceneRegistry {
   // after evicting every scene outside `keep`. The name must be free.
   protocol::SceneInfo add(Renderer& renderer, const std::string& name, std::string source,
                           const SceneData& scene, const std::set<std::string>& keep);
-  // The last frame the render thread keeps for reuse (its volume, targets: `bytes` of GPU
+  // The last frame each render thread keeps for reuse (its volume, targets: `bytes` of GPU
   // memory) counts in the same budget. keepFrame is false, and nothing is kept, when the frame
-  // does not fit beside the resident scenes. add() drops a kept frame before it evicts any
-  // scene (Renderer::releaseFrameMemory); frameKept() says whether it is still there.
-  bool keepFrame(std::uint64_t bytes);
-  // Releases the kept frame's memory; false (and no GL call) when none was kept.
-  bool dropFrame(Renderer& renderer);
-  bool frameKept() const;
+  // does not fit beside the resident scenes and the other lane's frame. add() drops kept frames
+  // before it evicts any scene: the main lane's at once (Renderer::releaseFrameMemory), the
+  // small lane's by telling that lane (takeFrameDrop), whose renderer only it may call;
+  // frameKept() says whether a lane's frame is still there.
+  bool keepFrame(Lane lane, std::uint64_t bytes);
+  // Releases the lane's kept frame (`renderer` is that lane's); false (and no GL call) when none
+  // was kept.
+  bool dropFrame(Lane lane, Renderer& renderer);
+  bool frameKept(Lane lane) const;
+  // Small lane: whether add() dropped its kept frame since the last call (it releases it then).
+  bool takeFrameDrop();
+
+  // The small lane may render `name` from a copy of `scene`, which it uploads later
+  // (takeHostCopy). False, and nothing kept, when the scene is larger than `maxBytes`.
+  bool offerToSmallLane(const std::string& name, std::shared_ptr<const SceneData> scene,
+                        std::uint64_t maxBytes);
+  // Whether the small lane may render `name`: it has or will have a copy, or there is no such
+  // scene (the render ends NOT_FOUND wherever it runs).
+  bool onSmallLane(const std::string& name) const;
+  // Hands over the host copies still waiting, with the resident id they belong to.
+  std::vector<std::pair<Renderer::SceneId, std::shared_ptr<const SceneData>>> takeHostCopies();
+  // The small lane could not copy the scene with this id: the main thread renders it.
+  void leaveSmallLane(Renderer::SceneId id);
+  // The ids of the scenes resident now (a copy of any other can go).
+  std::set<Renderer::SceneId> residentIds() const;
 
   // Whether a scene called `name` was there to release.
   bool remove(Renderer& renderer, const std::string& name);
@@ -60,7 +86,9 @@ class SceneRegistry {
   std::map<std::string, ResidentScene> scenes_;
   std::uint64_t budget_;
   std::uint64_t used_ = 0;
-  std::optional<std::uint64_t> frame_;  // bytes of the kept frame, when there is one
+  std::optional<std::uint64_t> frames_[kLanes];  // bytes of each lane's kept frame, if any
+  bool smallFrameDropped_ = false;
+  std::uint64_t framesBytes() const;  // under the lock
   std::uint64_t clock_ = 0;  // LRU order: bumped by every add and use
 };
 

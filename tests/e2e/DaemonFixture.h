@@ -37,7 +37,12 @@ using protocol::ErrorCode;
 // Replies on llvmpipe with tiny renders come within a second; this only bounds a hang.
 inline constexpr std::chrono::milliseconds kReplyTimeout = 20s;
 
-inline fs::path binDir() { return EPIVOL_BIN_DIR; }
+// EPIVOL_E2E_BIN_DIR runs the tests against another build's epivold and epivol-client (e.g.
+// main's, for a figure before a change).
+inline fs::path binDir() {
+  const char* other = std::getenv("EPIVOL_E2E_BIN_DIR");
+  return other && *other ? fs::path(other) : fs::path(EPIVOL_BIN_DIR);
+}
 
 inline std::string readText(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

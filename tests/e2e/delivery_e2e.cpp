@@ -126,13 +126,17 @@ TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
 }
 
 // The issue's stream: 48 views of 420 x 560 as PNG slices, the atrium through `dual` (the main
-// job's render, about 0.8 s per frame here on llvmpipe, plus 48 PNG encodes).
-protocol::RenderRequest displayStream() {
+// job's render, about 0.6 s per frame here on llvmpipe alone, plus 48 readbacks and PNG
+// encodes). Streams of different `variant`s differ in the field of view, so each renders its
+// frame: the same stream again only reads the kept frame back (server/README.md, "The last
+// frame").
+protocol::RenderRequest displayStream(int variant = 0) {
   protocol::RenderRequest request = tinyRender("atrium", 48, protocol::OutputKind::Slices,
                                                protocol::ImageFormat::Png);
   request.pipeline = protocol::Pipeline::Dual;
   request.width = 420;
   request.height = 560;
+  request.rail.fovDeg = 40 + 0.5 * variant;
   return request;
 }
 
@@ -163,26 +167,30 @@ double medianPingSeconds(Client& client, const std::string& prefix, int count) {
   return median(times);
 }
 
-// Before: one FIFO for the render thread and one for the encoder, so a small render sent after
-// three stuck clients' 48-view 420x560 streams waited for their three frames and 144 PNG
-// encodes (7.9-8.4 s measured). Now the render thread takes the job with the least virtual
-// finish time between connections and the encoder shares itself by pixels, so the small render
-// waits for at most the stream the render thread is already on (a frame is never interrupted;
-// a stream's frame and readback hold the render thread about 0.8 s unloaded, 2-5 s on this
-// loaded 2-core llvmpipe box) and then for nothing. The bound is the shortest hold the stuck
-// streams report (their `done` frame_ms, under this very load) plus 1 s, the issue's target for
-// what comes on top: with FIFO three streams are three holds, which it cannot pass. With one
-// stream both schedules wait for its hold, so that case guards the encoder's fairness (a FIFO
-// encoder put the small render's slices behind the stream's remaining PNGs) and the stuck
-// client's whole stream.
+// The issue's target: while one, and while three, clients never read a 48-view 420x560 slice
+// stream, another client's small render completes within 1 s of when it would alone, and its
+// ping within 50 ms (median).
+//
+// Before (one FIFO for the render thread and the encoder) the small render waited for every
+// stream's frame and PNGs: 7.9-8.4 s behind three. Fair queuing between connections (2026-12-16)
+// left it waiting for the stream the render thread was in, frame and readback, which cannot be
+// interrupted: 3.3-4.6 s behind one, 4.0-6.4 s behind three on this loaded 2-core llvmpipe box.
+// Now small renders have a render thread and GL context of their own (RenderWorker's small
+// lane), so the bound is the target itself: every one of three small renders sent while the
+// streams are queued or running ends within 1 s of the small render's median alone. That the
+// main thread was still busy with a stream when the first of them ended is checked too, so the
+// bound cannot pass because the streams were over.
 void expectSmallRenderUnharmedBy(int stuckCount) {
-  Daemon daemon{{.tcp = true}};
+  // EPIVOL_E2E_SCHEDULE_LOG=1 prints the daemon's debug log (what the render threads ran, when).
+  const bool showLog = std::getenv("EPIVOL_E2E_SCHEDULE_LOG") != nullptr;
+  Daemon daemon{{.logLevel = showLog ? "debug" : "warn", .tcp = true}};
   Client client(daemon.endpoint());
   Client pinger(daemon.endpoint());
   as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("atrium", "atrium", 1)));
   double holdS = 0;
+  int variant = 0;
   for (const std::string id : {"warm-stream", "stream-alone"}) {  // the first compiles programs
-    client.send(id, displayStream());
+    client.send(id, displayStream(variant++));
     const RenderResult alone = collectRender(client, id, 120s);
     ASSERT_EQ(alone.error(), nullptr) << alone.error()->message;
     holdS = as<protocol::DoneReply>(alone.final).frameMs / 1e3;
@@ -195,37 +203,80 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
   std::vector<std::unique_ptr<StuckClient>> stuck;
   for (int i = 0; i < stuckCount; ++i) {
     stuck.push_back(std::make_unique<StuckClient>(daemon.endpoint()));
-    stuck.back()->send("stream", displayStream());
+    stuck.back()->send("stream", displayStream(variant++));
   }
   // Until the streams are queued (or running): the small render comes after all of them.
   waitForStats(pinger, [&](const protocol::StatsReply& s) {
     return s.queueDepth + s.active >= static_cast<std::uint64_t>(stuckCount);
   });
-  const double behind = smallRenderSeconds(client, "behind");
+  std::vector<double> behind;
+  std::uint64_t streamsLeft = 0;
+  for (int i = 0; i < 3; ++i) {
+    behind.push_back(smallRenderSeconds(client, "behind" + std::to_string(i)));
+    if (i == 0) {
+      const auto s = as<protocol::StatsReply>(pinger.call("busy", protocol::StatsRequest{}));
+      streamsLeft = s.queueDepth + s.active;
+    }
+  }
   // While the streams still render or encode.
   const double pingBehind = medianPingSeconds(pinger, "ping-behind", 21);
-  EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
   // The stuck clients were never harmed either: each finds its whole stream once it reads. Its
-  // `done` says how long it held the render thread under this load (frame, readback, and for
-  // the later ones waits for the encoder); the small render may wait for the first stream's
-  // hold, the shortest (it had the encoder to itself), and never for several.
+  // `done` says how long it held the main render thread under this load (frame, readback, and
+  // for the later ones waits for the encoder).
   double hold = 1e9;
+  std::string holds;  // per stream: its hold, of which readback (the `output` stage)
   for (auto& late : stuck) {
     const LateRead read = readAll(*late, "stream");
     EXPECT_EQ(read.slices, 48);
     ASSERT_TRUE(read.final);
-    hold = std::min(hold, as<protocol::DoneReply>(*read.final).frameMs / 1e3);
+    const protocol::DoneReply& done = as<protocol::DoneReply>(*read.final);
+    hold = std::min(hold, done.frameMs / 1e3);
+    double output = 0;
+    for (const auto& [stage, ms] : done.stagesMs)
+      if (stage == "output") output = ms;
+    holds += " " + std::to_string(done.frameMs / 1e3) + " s (readback " +
+             std::to_string(output / 1e3) + " s)";
   }
   std::cout << stuckCount << " stuck: a stream alone holds the render thread " << holdS
             << " s, the stuck streams' shortest hold " << hold << " s; small render alone "
-            << aloneS << " s, behind " << behind << " s; ping median alone " << pingAlone * 1e3
-            << " ms, behind " << pingBehind * 1e3 << " ms\n";
-  EXPECT_LT(behind, aloneS + hold + 1.0)
-      << "alone " << aloneS << " s, behind " << behind << " s, one stream's hold " << hold << " s";
+            << aloneS << " s, behind " << behind[0] << ", " << behind[1] << ", " << behind[2]
+            << " s; ping median alone " << pingAlone * 1e3 << " ms, behind " << pingBehind * 1e3
+            << " ms; streams queued or running after the first small render: " << streamsLeft
+            << "; the stuck streams' holds:" << holds << "\n";
+  if (showLog) std::cout << daemon.log();
+  EXPECT_GE(streamsLeft, 1u) << "the streams were over before the small render: nothing measured";
+  EXPECT_LT(*std::max_element(behind.begin(), behind.end()), aloneS + 1.0)
+      << "alone " << aloneS << " s, behind " << behind[0] << ", " << behind[1] << ", "
+      << behind[2] << " s";
+  EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
 }
 
 TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
 TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
+
+// Small renders have their own render thread (the small lane), but one connection's requests
+// still run in the order it sent them: its small render waits for its own stream. Another
+// connection's small render does not wait: it ends while the stream renders, and the first
+// connection's small render is still queued then (it can only start once the stream is done).
+TEST(Delivery, SmallRendersOvertakeOnlyOtherConnections) {
+  Daemon daemon{{.tcp = true}};
+  Client client(daemon.endpoint());
+  Client other(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("atrium", "atrium", 1)));
+  smallRenderSeconds(other, "warm");  // the small lane compiles its programs
+  client.send("stream", displayStream());
+  client.send("small", tinyRender("atrium", 4));
+  waitForStats(other, [](const protocol::StatsReply& s) { return s.active >= 1; });
+  smallRenderSeconds(other, "overtaking");
+  const auto after = as<protocol::StatsReply>(other.call("after", protocol::StatsRequest{}));
+  EXPECT_EQ(after.queueDepth, 1u) << "the first connection's small render is not still waiting";
+  const Finals finals = collectFinals(client, {"stream", "small"}, 120s);
+  EXPECT_EQ(finals.order, (std::vector<std::string>{"stream", "small"}));
+  ASSERT_EQ(finals.error("stream"), nullptr) << finals.error("stream")->message;
+  ASSERT_EQ(finals.error("small"), nullptr) << finals.error("small")->message;
+  EXPECT_EQ(finals.progress.at("stream"), 1 + 48);
+  EXPECT_EQ(finals.progress.at("small"), 1 + 4);
+}
 
 // A connection with more than half its window unread gets nothing new started: its second
 // stream stays queued (not rendered into certain overflow) while another client is served, and
