@@ -643,6 +643,10 @@ ImageF Renderer::readNative(const Calibration& cal, const ReadOptions& read) {
 
 const RenderLimits& Renderer::limits() const { return impl_->limits; }
 
+void Renderer::setBetweenStages(std::function<void()> hook) {
+  impl_->timer.setAfterMark(std::move(hook));
+}
+
 void Renderer::releaseFrameMemory() {
   Impl& im = *impl_;
   im.pipelines.clear();

@@ -3,6 +3,7 @@
 // pipelines that fill a view volume (N views of W x H). No GL or EGL type appears here; one
 // Renderer belongs to one thread (the daemon's render thread, or the CLI's main thread).
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -194,6 +195,12 @@ class Renderer {
   // sub-pixel from the view the lenticules show there (interleaveView), interleaved on the GPU
   // from the volume, not from a quilt; drawn and read in strips of bounded size.
   ImageF readNative(const Calibration& calibration, const ReadOptions& read = {});
+
+  // Called on this renderer's thread between the stages of a frame (after each depth-peeling
+  // layer, each interpolated layer, the G-buffer, ...; on a software rasterizer once the stage's
+  // work is done): the caller may wait there to let another context's work have the machine.
+  // Stage times leave the wait out (wall clock); the frame's cpuMs includes it.
+  void setBetweenStages(std::function<void()> hook);
 
   // Frees the view volume, the pipelines' targets and the readback target (the next frame
   // allocates them again), so a daemon returns to its idle footprint after a large request.

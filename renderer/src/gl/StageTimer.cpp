@@ -19,6 +19,7 @@ double nowMs() {
 
 void StageTimer::begin() {
   used_ = 0;
+  pausedMs_ = 0;
   names_.clear();
   wallMs_.clear();
   if (clock_ == Clock::WallAfterFinish) {
@@ -33,9 +34,14 @@ void StageTimer::mark(const std::string& stage) {
   names_.push_back(stage);
   if (clock_ == Clock::WallAfterFinish) {
     glFinish();
-    wallMs_.push_back(nowMs());
+    wallMs_.push_back(nowMs() - pausedMs_);
   } else {
     glQueryCounter(next().id(), GL_TIMESTAMP);
+  }
+  if (afterMark_) {
+    const double start = nowMs();
+    afterMark_();
+    pausedMs_ += nowMs() - start;
   }
 }
 

@@ -4,6 +4,7 @@
 // Two clocks: GL_TIMESTAMP queries (a GPU's own clock, no stall), or the wall clock after
 // glFinish at every mark, for renderers whose timestamps do not see the work (llvmpipe defers
 // rasterization past the query: its timestamps read near zero for a whole volume's fill).
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -19,6 +20,9 @@ class StageTimer {
   Clock clock() const { return clock_; }
   void begin();                       // first timestamp of the frame
   void mark(const std::string& stage);  // ends `stage` here
+  // Runs after every mark (with the wall clock, once the stage's work is done): a caller may
+  // wait there (Renderer::setBetweenStages). The wall clock leaves that wait out of the stages.
+  void setAfterMark(std::function<void()> hook) { afterMark_ = std::move(hook); }
   // Waits for the queries; returns (stage, ms) in first-seen order and the total.
   std::vector<std::pair<std::string, double>> resolve(double& totalMs);
 
@@ -29,6 +33,8 @@ class StageTimer {
   std::vector<double> wallMs_;      // WallAfterFinish: the marks' times
   size_t used_ = 0;
   Clock clock_ = Clock::GpuTimestamps;
+  std::function<void()> afterMark_;
+  double pausedMs_ = 0;  // in afterMark_ since begin()
 };
 
 }  // namespace epivol::gl
