@@ -3,6 +3,8 @@
 #include <malloc.h>
 #include <spdlog/spdlog.h>
 
+#include <condition_variable>
+#include <mutex>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -34,6 +36,14 @@ double msSince(Clock::time_point start) {
 constexpr std::uint64_t kKeepFrameBytes = 256ull << 20;
 // Float images that may wait for the encoder before the render thread waits for it.
 constexpr std::uint64_t kEncoderBudgetBytes = 256ull << 20;
+
+// While the small lane runs a job, the main thread waits between the stages of its frame and
+// between the views it reads back (the renderer's stages end with the rasterizer drained on
+// llvmpipe), so the small render has the cores and the driver to itself: llvmpipe's two
+// rasterizer threads serve both contexts from one queue, and beside a 48-view stream's frame a
+// 4-view 420x560 render took 3-4.5 times as long as alone. The main thread waits at most this
+// long for one small job; a longer one shares the machine with it.
+constexpr std::chrono::milliseconds kMaxYield{1000};
 
 void throwIfStopped(const Job& job) {
   if (const StopReason reason = job.stop->load(); reason != StopReason::None) {
@@ -103,10 +113,12 @@ class JobRunner {
   // `local` maps a resident scene to this thread's renderer's id for it.
   using LocalScene = std::function<Renderer::SceneId(const ResidentScene&)>;
   // `smallLane`: whether loads offer their scenes to the small lane (main thread only).
+  // `yield`: called between the views it reads back (the main thread steps aside there).
   JobRunner(Renderer& renderer, OutputStage& output, const Config& config,
-            RenderWorker::Shared shared, Lane lane, LocalScene local = {}, bool smallLane = false)
+            RenderWorker::Shared shared, Lane lane, LocalScene local = {}, bool smallLane = false,
+            std::function<void()> yield = {})
       : renderer_(renderer), output_(output), config_(config), shared_(shared), lane_(lane),
-        local_(std::move(local)), smallLane_(smallLane) {}
+        local_(std::move(local)), smallLane_(smallLane), yield_(std::move(yield)) {}
 
   void run(Job& job) {
     std::string detail;
@@ -220,6 +232,7 @@ class JobRunner {
     const auto outputStart = Clock::now();
     const protocol::ImageFormat format = request.output.format;
     const int messages = plan.quilt || plan.native ? 1 : rail.views();
+    if (yield_) yield_();
     if (plan.quilt) {
       throwIfStopped(job);
       const QuiltLayout& quilt = *plan.quilt;
@@ -232,6 +245,7 @@ class JobRunner {
                    renderer_.readNative(*plan.native, plan.read), format, messages);
     } else {
       for (int view = 0; view < rail.views(); ++view) {
+        if (yield_ && view > 0) yield_();
         throwIfStopped(job);
         sendProgress(job, protocol::SliceReply{view, request.width, request.height, format},
                      renderer_.readView(view, plan.read), format, messages);
@@ -309,9 +323,38 @@ class JobRunner {
   const Lane lane_;
   const LocalScene local_;
   const bool smallLane_;
+  const std::function<void()> yield_;
 };
 
 }  // namespace
+
+// Whether the small lane is running a job.
+class SmallLaneActivity {
+ public:
+  void started() {
+    std::lock_guard lock(mutex_);
+    busy_ = true;
+    since_ = Clock::now();
+  }
+  void ended() {
+    {
+      std::lock_guard lock(mutex_);
+      busy_ = false;
+    }
+    idle_.notify_all();
+  }
+  // Main thread: waits while the small lane runs a job that started less than kMaxYield ago.
+  void yield() {
+    std::unique_lock lock(mutex_);
+    if (busy_) idle_.wait_until(lock, since_ + kMaxYield, [&] { return !busy_; });
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable idle_;
+  bool busy_ = false;
+  Clock::time_point since_;
+};
 
 RenderWorker::RenderWorker(zmq::context_t& context, const Config& config, Shared shared)
     : queue_(shared.queue) {
@@ -336,24 +379,35 @@ RenderWorker::~RenderWorker() {
 
 void RenderWorker::run(zmq::context_t& context, const Config& config, Shared shared,
                        std::promise<Ready> ready) {
+  // The encoder and the small lane start first, at the daemon's priority; then this thread
+  // lowers its own, and the main renderer's driver threads (llvmpipe's rasterizers, created with
+  // its context) inherit it.
+  OutputStage output(context, shared.window, shared.queue, kEncoderBudgetBytes);
+  std::promise<bool> smallReady;
+  std::future<bool> smallUp = smallReady.get_future();
+  SmallLaneActivity activity;
+  std::thread small(&RenderWorker::runSmallLane, this, std::cref(config), shared,
+                    std::ref(output), std::ref(activity), std::move(smallReady));
+  // The small lane's context is made before the daemon takes requests, so which lane a job
+  // takes never changes while it runs.
+  smallLaneUp_ = smallUp.get();
   std::optional<Renderer> renderer;
   try {
     renderer.emplace();
   } catch (...) {
+    shared.queue.close();
+    small.join();
     ready.set_exception(std::current_exception());
     return;
   }
-  OutputStage output(context, shared.window, shared.queue, kEncoderBudgetBytes);
-  // The small lane's context is made before the daemon takes requests, so which lane a job
-  // takes never changes while it runs.
-  std::promise<bool> smallReady;
-  std::future<bool> smallUp = smallReady.get_future();
-  std::thread small(&RenderWorker::runSmallLane, this, std::cref(config), shared,
-                    std::ref(output), std::move(smallReady));
-  smallLaneUp_ = smallUp.get();
   ready.set_value({renderer->info(), renderer->limits()});
 
-  JobRunner runner(*renderer, output, config, shared, Lane::Main, {}, smallLaneUp_);
+  std::function<void()> yield;
+  if (smallLaneUp_) {
+    yield = [&activity] { activity.yield(); };
+    renderer->setBetweenStages(yield);
+  }
+  JobRunner runner(*renderer, output, config, shared, Lane::Main, {}, smallLaneUp_, yield);
   while (std::optional<Job> job = shared.queue.pop(popOptions(shared, Lane::Main, smallLaneUp_))) {
     logStart(*job, Lane::Main);
     runner.run(*job);
@@ -390,7 +444,7 @@ void RenderWorker::logStart(const Job& job, Lane lane) {
 }
 
 void RenderWorker::runSmallLane(const Config& config, Shared shared, OutputStage& output,
-                                std::promise<bool> ready) {
+                                SmallLaneActivity& activity, std::promise<bool> ready) {
   std::optional<Renderer> renderer;
   try {
     renderer.emplace();
@@ -411,7 +465,9 @@ void RenderWorker::runSmallLane(const Config& config, Shared shared, OutputStage
       continue;
     }
     logStart(*job, Lane::Small);
+    activity.started();
     runner.run(*job);
+    activity.ended();
   }
   copies.clear();
 }

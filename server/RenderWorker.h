@@ -6,7 +6,10 @@
 // a 48-view 420x560 stream alone, 2 s and more under load). The small lane renders from its own
 // copy of each scene (uploaded from the host data the load kept, then freed), so a scene
 // costs its GPU bytes twice; scenes over 256 MiB get no copy and their small renders take
-// the main thread. Each thread takes jobs from the RequestQueue one at a time, runs them, and
+// the main thread. Both share the machine (on llvmpipe even the rasterizer threads), so while
+// the small lane runs a job the main thread waits between the stages of its frame and between
+// the views it reads back, at most 1 s per small job. Each thread takes jobs from the
+// RequestQueue one at a time, runs them, and
 // pushes every reply through the one OutputStage (whose encoder thread encodes them and passes
 // them on); neither touches the ROUTER or waits for a client. Stop checks sit between views and
 // messages, so a cancel, a vanished client, a full reply queue or shutdown takes effect after
@@ -27,6 +30,7 @@ class context_t;
 namespace epivol::server {
 
 class OutputStage;
+class SmallLaneActivity;
 
 class RenderWorker {
  public:
@@ -56,7 +60,7 @@ class RenderWorker {
   void run(zmq::context_t& context, const Config& config, Shared shared,
            std::promise<Ready> ready);
   void runSmallLane(const Config& config, Shared shared, OutputStage& output,
-                    std::promise<bool> ready);
+                    SmallLaneActivity& activity, std::promise<bool> ready);
   static RequestQueue::PopOptions popOptions(Shared shared, Lane lane, bool smallLane);
   static void logStart(const Job& job, Lane lane);
 

@@ -147,13 +147,21 @@ double median(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
-// Wall time of one small render (4 views of 32 x 24) from send to `done`.
-double smallRenderSeconds(Client& client, const std::string& id) {
+// Wall time of one small render (4 views, 32 x 24 unless told) from send to `done`. Each
+// `variant` is another field of view, so it renders rather than reading the last frame again.
+double smallRenderSeconds(Client& client, const std::string& id, int variant = 0, int width = 32,
+                          int height = 24) {
+  protocol::RenderRequest request = tinyRender("atrium", 4);
+  request.width = width;
+  request.height = height;
+  request.rail.fovDeg = 30 + 0.25 * variant;
   const auto start = Clock::now();
-  client.send(id, tinyRender("atrium", 4));
+  client.send(id, request);
   const RenderResult result = collectRender(client, id, 60s);
   if (result.error()) throw std::runtime_error(id + ": " + result.error()->message);
   if (result.slices.size() != 4) throw std::runtime_error(id + ": not 4 slices");
+  const auto* done = std::get_if<protocol::DoneReply>(&*result.final.message);
+  if (!done || done->stagesMs.size() < 2) throw std::runtime_error(id + ": not rendered");
   return seconds(Clock::now() - start);
 }
 
@@ -180,7 +188,8 @@ double medianPingSeconds(Client& client, const std::string& prefix, int count) {
 // streams are queued or running ends within 1 s of the small render's median alone. That the
 // main thread was still busy with a stream when the first of them ended is checked too, so the
 // bound cannot pass because the streams were over.
-void expectSmallRenderUnharmedBy(int stuckCount) {
+// `width` x `height`: the small render's view size (4 views).
+void expectSmallRenderUnharmedBy(int stuckCount, int width = 32, int height = 24) {
   // EPIVOL_E2E_SCHEDULE_LOG=1 prints the daemon's debug log (what the render threads ran, when).
   const bool showLog = std::getenv("EPIVOL_E2E_SCHEDULE_LOG") != nullptr;
   Daemon daemon{{.logLevel = showLog ? "debug" : "warn", .tcp = true}};
@@ -196,7 +205,10 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
     holdS = as<protocol::DoneReply>(alone.final).frameMs / 1e3;
   }
   std::vector<double> alone;
-  for (int i = 0; i < 3; ++i) alone.push_back(smallRenderSeconds(client, "alone" + std::to_string(i)));
+  int smallVariant = 0;
+  for (int i = 0; i < 3; ++i)
+    alone.push_back(
+        smallRenderSeconds(client, "alone" + std::to_string(i), smallVariant++, width, height));
   const double aloneS = median(alone);
   const double pingAlone = medianPingSeconds(pinger, "ping-alone", 21);
 
@@ -212,7 +224,8 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
   std::vector<double> behind;
   std::uint64_t streamsLeft = 0;
   for (int i = 0; i < 3; ++i) {
-    behind.push_back(smallRenderSeconds(client, "behind" + std::to_string(i)));
+    behind.push_back(
+        smallRenderSeconds(client, "behind" + std::to_string(i), smallVariant++, width, height));
     if (i == 0) {
       const auto s = as<protocol::StatsReply>(pinger.call("busy", protocol::StatsRequest{}));
       streamsLeft = s.queueDepth + s.active;
@@ -237,7 +250,8 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
     holds += " " + std::to_string(done.frameMs / 1e3) + " s (readback " +
              std::to_string(output / 1e3) + " s)";
   }
-  std::cout << stuckCount << " stuck: a stream alone holds the render thread " << holdS
+  std::cout << stuckCount << " stuck, small render 4 x " << width << "x" << height
+            << ": a stream alone holds the render thread " << holdS
             << " s, the stuck streams' shortest hold " << hold << " s; small render alone "
             << aloneS << " s, behind " << behind[0] << ", " << behind[1] << ", " << behind[2]
             << " s; ping median alone " << pingAlone * 1e3 << " ms, behind " << pingBehind * 1e3
@@ -253,6 +267,11 @@ void expectSmallRenderUnharmedBy(int stuckCount) {
 
 TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
 TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
+// A small render at a display's view size: 4 views of 420 x 560 (the small lane's frames go up
+// to 8 such views).
+TEST(Delivery, DisplaySizedSmallRenderBehindThreeStuckStreams) {
+  expectSmallRenderUnharmedBy(3, 420, 560);
+}
 
 // Small renders have their own render thread (the small lane), but one connection's requests
 // still run in the order it sent them: its small render waits for its own stream. Another
@@ -267,7 +286,7 @@ TEST(Delivery, SmallRendersOvertakeOnlyOtherConnections) {
   client.send("stream", displayStream());
   client.send("small", tinyRender("atrium", 4));
   waitForStats(other, [](const protocol::StatsReply& s) { return s.active >= 1; });
-  smallRenderSeconds(other, "overtaking");
+  smallRenderSeconds(other, "overtaking", 1);
   const auto after = as<protocol::StatsReply>(other.call("after", protocol::StatsRequest{}));
   EXPECT_EQ(after.queueDepth, 1u) << "the first connection's small render is not still waiting";
   const Finals finals = collectFinals(client, {"stream", "small"}, 120s);
