@@ -333,27 +333,31 @@ class SmallLaneActivity {
  public:
   void started() {
     std::lock_guard lock(mutex_);
-    busy_ = true;
+    ++started_;
     since_ = Clock::now();
   }
   void ended() {
     {
       std::lock_guard lock(mutex_);
-      busy_ = false;
+      ++ended_;
     }
     idle_.notify_all();
   }
-  // Main thread: waits while the small lane runs a job that started less than kMaxYield ago.
+  // Main thread: waits while the small lane runs a job that started less than kMaxYield ago,
+  // until that job ends (not until the lane is idle: between two small jobs the main thread
+  // gets at least one stage, so a flood of them slows it but cannot stop it).
   void yield() {
     std::unique_lock lock(mutex_);
-    if (busy_) idle_.wait_until(lock, since_ + kMaxYield, [&] { return !busy_; });
+    if (ended_ == started_) return;
+    const std::uint64_t running = started_;
+    idle_.wait_until(lock, since_ + kMaxYield, [&] { return ended_ >= running; });
   }
 
  private:
   std::mutex mutex_;
   std::condition_variable idle_;
-  bool busy_ = false;
-  Clock::time_point since_;
+  std::uint64_t started_ = 0, ended_ = 0;  // small jobs
+  Clock::time_point since_;                // when the last one started
 };
 
 RenderWorker::RenderWorker(zmq::context_t& context, const Config& config, Shared shared)
