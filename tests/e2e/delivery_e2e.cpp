@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <iostream>
 #include <map>
 
@@ -189,7 +190,7 @@ double medianPingSeconds(Client& client, const std::string& prefix, int count) {
 // main thread was still busy with a stream when the first of them ended is checked too, so the
 // bound cannot pass because the streams were over.
 // `width` x `height`: the small render's view size (4 views).
-void expectSmallRenderUnharmedBy(int stuckCount, int width = 32, int height = 24) {
+void expectSmallRenderUnharmedBy(int stuckCount, int width, int height) {
   // EPIVOL_E2E_SCHEDULE_LOG=1 prints the daemon's debug log (what the render threads ran, when).
   const bool showLog = std::getenv("EPIVOL_E2E_SCHEDULE_LOG") != nullptr;
   Daemon daemon{{.logLevel = showLog ? "debug" : "warn", .tcp = true}};
@@ -265,13 +266,19 @@ void expectSmallRenderUnharmedBy(int stuckCount, int width = 32, int height = 24
   EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
 }
 
+// EPIVOL_E2E_SMALL_SIZE=WxH measures a larger small render, e.g. 420x560 (docs/BENCHMARKS.md,
+// 2026-12-16 (c)). Not a test of its own: such a render costs 0.4-1 s of the CPU alone, so
+// whatever else runs on the machine (another test beside it under ctest -j2, other builds)
+// stretches it by a multiple, and 1 s over alone measures the machine more than the daemon.
+void expectSmallRenderUnharmedBy(int stuckCount) {
+  int width = 32, height = 24;
+  if (const char* size = std::getenv("EPIVOL_E2E_SMALL_SIZE"))
+    std::sscanf(size, "%dx%d", &width, &height);
+  expectSmallRenderUnharmedBy(stuckCount, width, height);
+}
+
 TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
 TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
-// A small render at a display's view size: 4 views of 420 x 560 (the small lane's frames go up
-// to 8 such views).
-TEST(Delivery, DisplaySizedSmallRenderBehindThreeStuckStreams) {
-  expectSmallRenderUnharmedBy(3, 420, 560);
-}
 
 // Small renders have their own render thread (the small lane), but one connection's requests
 // still run in the order it sent them: its small render waits for its own stream. Another
