@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <iostream>
 #include <map>
 
@@ -126,13 +127,17 @@ TEST(Delivery, StuckReadersDelayNobodyAndReadTheirFinalReplyLate) {
 }
 
 // The issue's stream: 48 views of 420 x 560 as PNG slices, the atrium through `dual` (the main
-// job's render, about 0.8 s per frame here on llvmpipe, plus 48 PNG encodes).
-protocol::RenderRequest displayStream() {
+// job's render, about 0.6 s per frame here on llvmpipe alone, plus 48 readbacks and PNG
+// encodes). Streams of different `variant`s differ in the field of view, so each renders its
+// frame: the same stream again only reads the kept frame back (server/README.md, "The last
+// frame").
+protocol::RenderRequest displayStream(int variant = 0) {
   protocol::RenderRequest request = tinyRender("atrium", 48, protocol::OutputKind::Slices,
                                                protocol::ImageFormat::Png);
   request.pipeline = protocol::Pipeline::Dual;
   request.width = 420;
   request.height = 560;
+  request.rail.fovDeg = 40 + 0.5 * variant;
   return request;
 }
 
@@ -143,13 +148,21 @@ double median(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
-// Wall time of one small render (4 views of 32 x 24) from send to `done`.
-double smallRenderSeconds(Client& client, const std::string& id) {
+// Wall time of one small render (4 views, 32 x 24 unless told) from send to `done`. Each
+// `variant` is another field of view, so it renders rather than reading the last frame again.
+double smallRenderSeconds(Client& client, const std::string& id, int variant = 0, int width = 32,
+                          int height = 24) {
+  protocol::RenderRequest request = tinyRender("atrium", 4);
+  request.width = width;
+  request.height = height;
+  request.rail.fovDeg = 30 + 0.25 * variant;
   const auto start = Clock::now();
-  client.send(id, tinyRender("atrium", 4));
+  client.send(id, request);
   const RenderResult result = collectRender(client, id, 60s);
   if (result.error()) throw std::runtime_error(id + ": " + result.error()->message);
   if (result.slices.size() != 4) throw std::runtime_error(id + ": not 4 slices");
+  const auto* done = std::get_if<protocol::DoneReply>(&*result.final.message);
+  if (!done || done->stagesMs.size() < 2) throw std::runtime_error(id + ": not rendered");
   return seconds(Clock::now() - start);
 }
 
@@ -163,69 +176,133 @@ double medianPingSeconds(Client& client, const std::string& prefix, int count) {
   return median(times);
 }
 
-// Before: one FIFO for the render thread and one for the encoder, so a small render sent after
-// three stuck clients' 48-view 420x560 streams waited for their three frames and 144 PNG
-// encodes (7.9-8.4 s measured). Now the render thread takes the job with the least virtual
-// finish time between connections and the encoder shares itself by pixels, so the small render
-// waits for at most the stream the render thread is already on (a frame is never interrupted;
-// a stream's frame and readback hold the render thread about 0.8 s unloaded, 2-5 s on this
-// loaded 2-core llvmpipe box) and then for nothing. The bound is the shortest hold the stuck
-// streams report (their `done` frame_ms, under this very load) plus 1 s, the issue's target for
-// what comes on top: with FIFO three streams are three holds, which it cannot pass. With one
-// stream both schedules wait for its hold, so that case guards the encoder's fairness (a FIFO
-// encoder put the small render's slices behind the stream's remaining PNGs) and the stuck
-// client's whole stream.
-void expectSmallRenderUnharmedBy(int stuckCount) {
-  Daemon daemon{{.tcp = true}};
+// The issue's target: while one, and while three, clients never read a 48-view 420x560 slice
+// stream, another client's small render completes within 1 s of when it would alone, and its
+// ping within 50 ms (median).
+//
+// Before (one FIFO for the render thread and the encoder) the small render waited for every
+// stream's frame and PNGs: 7.9-8.4 s behind three. Fair queuing between connections (2026-12-16)
+// left it waiting for the stream the render thread was in, frame and readback, which cannot be
+// interrupted: 3.3-4.6 s behind one, 4.0-6.4 s behind three on this loaded 2-core llvmpipe box.
+// Now small renders have a render thread and GL context of their own (RenderWorker's small
+// lane), so the bound is the target itself: every one of three small renders sent while the
+// streams are queued or running ends within 1 s of the small render's median alone. That the
+// main thread was still busy with a stream when the first of them ended is checked too, so the
+// bound cannot pass because the streams were over.
+// `width` x `height`: the small render's view size (4 views).
+void expectSmallRenderUnharmedBy(int stuckCount, int width, int height) {
+  // EPIVOL_E2E_SCHEDULE_LOG=1 prints the daemon's debug log (what the render threads ran, when).
+  const bool showLog = std::getenv("EPIVOL_E2E_SCHEDULE_LOG") != nullptr;
+  Daemon daemon{{.logLevel = showLog ? "debug" : "warn", .tcp = true}};
   Client client(daemon.endpoint());
   Client pinger(daemon.endpoint());
   as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("atrium", "atrium", 1)));
   double holdS = 0;
+  int variant = 0;
   for (const std::string id : {"warm-stream", "stream-alone"}) {  // the first compiles programs
-    client.send(id, displayStream());
+    client.send(id, displayStream(variant++));
     const RenderResult alone = collectRender(client, id, 120s);
     ASSERT_EQ(alone.error(), nullptr) << alone.error()->message;
     holdS = as<protocol::DoneReply>(alone.final).frameMs / 1e3;
   }
   std::vector<double> alone;
-  for (int i = 0; i < 3; ++i) alone.push_back(smallRenderSeconds(client, "alone" + std::to_string(i)));
+  int smallVariant = 0;
+  for (int i = 0; i < 3; ++i)
+    alone.push_back(
+        smallRenderSeconds(client, "alone" + std::to_string(i), smallVariant++, width, height));
   const double aloneS = median(alone);
   const double pingAlone = medianPingSeconds(pinger, "ping-alone", 21);
 
   std::vector<std::unique_ptr<StuckClient>> stuck;
   for (int i = 0; i < stuckCount; ++i) {
     stuck.push_back(std::make_unique<StuckClient>(daemon.endpoint()));
-    stuck.back()->send("stream", displayStream());
+    stuck.back()->send("stream", displayStream(variant++));
   }
   // Until the streams are queued (or running): the small render comes after all of them.
   waitForStats(pinger, [&](const protocol::StatsReply& s) {
     return s.queueDepth + s.active >= static_cast<std::uint64_t>(stuckCount);
   });
-  const double behind = smallRenderSeconds(client, "behind");
+  std::vector<double> behind;
+  std::uint64_t streamsLeft = 0;
+  for (int i = 0; i < 3; ++i) {
+    behind.push_back(
+        smallRenderSeconds(client, "behind" + std::to_string(i), smallVariant++, width, height));
+    if (i == 0) {
+      const auto s = as<protocol::StatsReply>(pinger.call("busy", protocol::StatsRequest{}));
+      streamsLeft = s.queueDepth + s.active;
+    }
+  }
   // While the streams still render or encode.
   const double pingBehind = medianPingSeconds(pinger, "ping-behind", 21);
-  EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
   // The stuck clients were never harmed either: each finds its whole stream once it reads. Its
-  // `done` says how long it held the render thread under this load (frame, readback, and for
-  // the later ones waits for the encoder); the small render may wait for the first stream's
-  // hold, the shortest (it had the encoder to itself), and never for several.
+  // `done` says how long it held the main render thread under this load (frame, readback, and
+  // for the later ones waits for the encoder).
   double hold = 1e9;
+  std::string holds;  // per stream: its hold, of which readback (the `output` stage)
   for (auto& late : stuck) {
     const LateRead read = readAll(*late, "stream");
     EXPECT_EQ(read.slices, 48);
     ASSERT_TRUE(read.final);
-    hold = std::min(hold, as<protocol::DoneReply>(*read.final).frameMs / 1e3);
+    const protocol::DoneReply& done = as<protocol::DoneReply>(*read.final);
+    hold = std::min(hold, done.frameMs / 1e3);
+    double output = 0;
+    for (const auto& [stage, ms] : done.stagesMs)
+      if (stage == "output") output = ms;
+    holds += " " + std::to_string(done.frameMs / 1e3) + " s (readback " +
+             std::to_string(output / 1e3) + " s)";
   }
-  std::cout << stuckCount << " stuck: a stream alone holds the render thread " << holdS
+  std::cout << stuckCount << " stuck, small render 4 x " << width << "x" << height
+            << ": a stream alone holds the render thread " << holdS
             << " s, the stuck streams' shortest hold " << hold << " s; small render alone "
-            << aloneS << " s, behind " << behind << " s; ping median alone " << pingAlone * 1e3
-            << " ms, behind " << pingBehind * 1e3 << " ms\n";
-  EXPECT_LT(behind, aloneS + hold + 1.0)
-      << "alone " << aloneS << " s, behind " << behind << " s, one stream's hold " << hold << " s";
+            << aloneS << " s, behind " << behind[0] << ", " << behind[1] << ", " << behind[2]
+            << " s; ping median alone " << pingAlone * 1e3 << " ms, behind " << pingBehind * 1e3
+            << " ms; streams queued or running after the first small render: " << streamsLeft
+            << "; the stuck streams' holds:" << holds << "\n";
+  if (showLog) std::cout << daemon.log();
+  EXPECT_GE(streamsLeft, 1u) << "the streams were over before the small render: nothing measured";
+  EXPECT_LT(*std::max_element(behind.begin(), behind.end()), aloneS + 1.0)
+      << "alone " << aloneS << " s, behind " << behind[0] << ", " << behind[1] << ", "
+      << behind[2] << " s";
+  EXPECT_LT(pingBehind, pingAlone + 0.05) << "alone " << pingAlone << " s, behind " << pingBehind;
+}
+
+// EPIVOL_E2E_SMALL_SIZE=WxH measures a larger small render, e.g. 420x560 (docs/BENCHMARKS.md,
+// 2026-12-16 (c)). Not a test of its own: such a render costs 0.4-1 s of the CPU alone, so
+// whatever else runs on the machine (another test beside it under ctest -j2, other builds)
+// stretches it by a multiple, and 1 s over alone measures the machine more than the daemon.
+void expectSmallRenderUnharmedBy(int stuckCount) {
+  int width = 32, height = 24;
+  if (const char* size = std::getenv("EPIVOL_E2E_SMALL_SIZE"))
+    std::sscanf(size, "%dx%d", &width, &height);
+  expectSmallRenderUnharmedBy(stuckCount, width, height);
 }
 
 TEST(Delivery, SmallRenderBehindOneStuckStream) { expectSmallRenderUnharmedBy(1); }
 TEST(Delivery, SmallRenderBehindThreeStuckStreams) { expectSmallRenderUnharmedBy(3); }
+
+// Small renders have their own render thread (the small lane), but one connection's requests
+// still run in the order it sent them: its small render waits for its own stream. Another
+// connection's small render does not wait: it ends while the stream renders, and the first
+// connection's small render is still queued then (it can only start once the stream is done).
+TEST(Delivery, SmallRendersOvertakeOnlyOtherConnections) {
+  Daemon daemon{{.tcp = true}};
+  Client client(daemon.endpoint());
+  Client other(daemon.endpoint());
+  as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("atrium", "atrium", 1)));
+  smallRenderSeconds(other, "warm");  // the small lane compiles its programs
+  client.send("stream", displayStream());
+  client.send("small", tinyRender("atrium", 4));
+  waitForStats(other, [](const protocol::StatsReply& s) { return s.active >= 1; });
+  smallRenderSeconds(other, "overtaking", 1);
+  const auto after = as<protocol::StatsReply>(other.call("after", protocol::StatsRequest{}));
+  EXPECT_EQ(after.queueDepth, 1u) << "the first connection's small render is not still waiting";
+  const Finals finals = collectFinals(client, {"stream", "small"}, 120s);
+  EXPECT_EQ(finals.order, (std::vector<std::string>{"stream", "small"}));
+  ASSERT_EQ(finals.error("stream"), nullptr) << finals.error("stream")->message;
+  ASSERT_EQ(finals.error("small"), nullptr) << finals.error("small")->message;
+  EXPECT_EQ(finals.progress.at("stream"), 1 + 48);
+  EXPECT_EQ(finals.progress.at("small"), 1 + 4);
+}
 
 // A connection with more than half its window unread gets nothing new started: its second
 // stream stays queued (not rendered into certain overflow) while another client is served, and
