@@ -92,9 +92,10 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     glGenerateMipmap(GL_TEXTURE_2D_ARRAY);
     setSampling(GL_TEXTURE_2D_ARRAY);
     glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
-    textureBytes += static_cast<std::uint64_t>(w) * h * layers * 4 * 4 / 3;
     groups_.push_back(std::move(group));
   }
+  // Per texture, as SceneData::estimatedGpuBytes counts them (the daemon checks that estimate).
+  for (const auto& t : scene.textures) textureBytes += static_cast<std::uint64_t>(t.width) * t.height * 4 * 4 / 3;
   for (const auto& [group, layer] : textureLayer_) {
     const TextureGroup& g = groups_[static_cast<size_t>(group)];
     gl::Texture tex;
