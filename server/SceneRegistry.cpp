@@ -41,7 +41,7 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
     }
     std::uint64_t kept = 0;
     for (const auto& [sceneName, resident] : scenes_) {
-      if (keep.contains(sceneName)) kept += resident.info.gpuBytes;
+      if (keep.contains(sceneName)) kept += resident.bytes();
     }
     if (kept + needed > budget_) {
       throw RequestError(
@@ -67,8 +67,8 @@ protocol::SceneInfo SceneRegistry::add(Renderer& renderer, const std::string& na
         if (victim == scenes_.end() || it->second.lastUse < victim->second.lastUse) victim = it;
       }
       spdlog::info("evicting scene \"{}\" ({} bytes, least recently used) to fit \"{}\"",
-                   victim->first, victim->second.info.gpuBytes, name);
-      used_ -= victim->second.info.gpuBytes;
+                   victim->first, victim->second.bytes(), name);
+      used_ -= victim->second.bytes();
       evicted.push_back(std::move(victim->second));
       scenes_.erase(victim);
     }
@@ -95,6 +95,10 @@ bool SceneRegistry::offerToSmallLane(const std::string& name,
   std::lock_guard lock(mutex_);
   const auto it = scenes_.find(name);
   if (it == scenes_.end()) return false;
+  const std::uint64_t copy = scene->estimatedGpuBytes();
+  if (used_ + framesBytes() + copy > budget_) return false;  // the main thread renders it
+  used_ += copy;
+  it->second.copyBytes = copy;
   it->second.smallLane = true;
   it->second.hostCopy = std::move(scene);
   return true;
@@ -119,8 +123,12 @@ SceneRegistry::takeHostCopies() {
 
 void SceneRegistry::leaveSmallLane(Renderer::SceneId id) {
   std::lock_guard lock(mutex_);
-  for (auto& [name, resident] : scenes_)
-    if (resident.id == id) resident.smallLane = false;
+  for (auto& [name, resident] : scenes_) {
+    if (resident.id != id) continue;
+    resident.smallLane = false;
+    used_ -= resident.copyBytes;
+    resident.copyBytes = 0;
+  }
 }
 
 std::set<Renderer::SceneId> SceneRegistry::residentIds() const {
@@ -173,7 +181,7 @@ bool SceneRegistry::remove(Renderer& renderer, const std::string& name) {
     const auto it = scenes_.find(name);
     if (it == scenes_.end()) return false;
     id = it->second.id;
-    used_ -= it->second.info.gpuBytes;
+    used_ -= it->second.bytes();
     scenes_.erase(it);
   }
   renderer.release(id);

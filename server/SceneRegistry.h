@@ -30,6 +30,8 @@ struct ResidentScene {
   // main thread only.
   bool smallLane = false;
   std::shared_ptr<const SceneData> hostCopy;
+  std::uint64_t copyBytes = 0;  // the small lane's copy on the GPU, counted in the budget
+  std::uint64_t bytes() const { return info.gpuBytes + copyBytes; }
 };
 
 class SceneRegistry {
@@ -60,7 +62,8 @@ class SceneRegistry {
   bool takeFrameDrop();
 
   // The small lane may render `name` from a copy of `scene`, which it uploads later
-  // (takeHostCopy). False, and nothing kept, when the scene is larger than `maxBytes`.
+  // (takeHostCopy); the copy counts in the budget. False, and nothing kept, when the scene is
+  // larger than `maxBytes` or its copy does not fit the budget beside what is resident.
   bool offerToSmallLane(const std::string& name, std::shared_ptr<const SceneData> scene,
                         std::uint64_t maxBytes);
   // Whether the small lane may render `name`: it has or will have a copy, or there is no such
