@@ -98,6 +98,7 @@ shared uvec2 sColour[kSamples];  // half4 (RESOLVE: u, v unorm16; material)
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
 shared uint sActive;
+shared uint sAny;  // the segment has a sample in this layer
 
 int gSeg0 = 0;  // first pixel of the current segment
 // Per sample of the segment: hidden from the other source by a nearer sample of this layer.
@@ -285,6 +286,7 @@ void main() {
     gSeg0 = (rightward ? segIndex : segments - 1 - segIndex) * SEGMENT;
     int segW = min(SEGMENT, w - gSeg0);
     int blocks = (segW + EPI_RUN_LIMIT - 1) / EPI_RUN_LIMIT;
+    if (lane == 0) sAny = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
       int x = gSeg0 - 1 + i;
@@ -292,6 +294,7 @@ void main() {
       ivec2 p = ivec2(clamp(x, 0, w - 1), y);
       float z = inside ? texelFetch(uLayerDepth, p, 0).r : 0.0;
       sDepth[i] = z;
+      if (z > 0.0) sAny = 1u;
       if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
         sNormal[i] = texelFetch(uLayerNormal, p, 0);
         vec4 c = texelFetch(uLayerColor, p, 0);
@@ -311,6 +314,9 @@ void main() {
       }
     }
     barrier();
+    // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
+    // occlusion scan's carry by nothing).
+    if (sAny == 0u) continue;
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
       // other source to the left (shift > 0) a sample is hidden there when some sample left of
