@@ -158,6 +158,7 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
+  const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
   for (const auto& d : draws_) {
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
@@ -169,7 +170,7 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
                                   : m.alphaMode == AlphaMode::Mask ? m.alphaCutoff
                                                                    : 0.5f);
       program.set("uSpecular", glm::vec4(m.specularColor, m.specularExponent));
-      if (program.declares("uMaterialIndex")) program.set("uMaterialIndex", d.material);
+      if (materialIndex) program.set("uMaterialIndex", d.material);
       if (m.doubleSided)
         glDisable(GL_CULL_FACE);
       else

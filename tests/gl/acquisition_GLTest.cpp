@@ -9,6 +9,7 @@
 #include <string>
 
 #include "epivol/Renderer.h"
+#include "support/Frames.h"
 #include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
@@ -18,43 +19,12 @@ namespace {
 
 using epivol::test::renderer;
 
-struct Frame {
-  FrameStats stats;
-  std::vector<ImageF> views;
-};
-
+using test::counter;
+using test::Difference;
+using test::difference;
+using test::Frame;
 Frame render(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
-  Frame f;
-  f.stats = renderer().renderFrame(id, rail, opt);
-  for (int v = 0; v < rail.views(); ++v) f.views.push_back(renderer().readView(v));
-  return f;
-}
-
-struct Difference {
-  double maxAbs = 0;
-  long pixels = 0;  // pixels with any channel different
-};
-
-Difference difference(const Frame& a, const Frame& b) {
-  Difference d;
-  for (size_t v = 0; v < a.views.size(); ++v) {
-    const auto& x = a.views[v].rgba;
-    const auto& y = b.views[v].rgba;
-    EXPECT_EQ(x.size(), y.size());
-    for (size_t i = 0; i + 3 < x.size() && i + 3 < y.size(); i += 4) {
-      double m = 0;
-      for (size_t c = 0; c < 4; ++c) m = std::max(m, static_cast<double>(std::abs(x[i + c] - y[i + c])));
-      d.maxAbs = std::max(d.maxAbs, m);
-      d.pixels += m > 0;
-    }
-  }
-  return d;
-}
-
-double counter(const FrameStats& s, const std::string& name) {
-  auto it = s.counters.find(name);
-  EXPECT_NE(it, s.counters.end()) << "no counter " << name;
-  return it == s.counters.end() ? -1.0 : it->second;
+  return test::renderViews(id, rail, opt);
 }
 
 void expectNoGlError() { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }

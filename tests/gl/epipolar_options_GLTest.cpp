@@ -12,6 +12,7 @@
 #include "epivol/ImageIO.h"
 #include "epivol/Metrics.h"
 #include "epivol/Renderer.h"
+#include "support/Frames.h"
 #include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
@@ -23,24 +24,13 @@ using epivol::test::renderer;
 
 constexpr int kW = 64, kH = 48, kViews = 8;
 
-struct Frame {
-  FrameStats stats;
-  std::vector<ImageF> views;
-};
+using test::counter;
+using test::Frame;
 
 Frame render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt) {
   opt.width = kW;
   opt.height = kH;
-  Frame f;
-  f.stats = renderer().renderFrame(id, rail, opt);
-  for (int v = 0; v < rail.views(); ++v) f.views.push_back(renderer().readView(v));
-  return f;
-}
-
-double counter(const FrameStats& s, const std::string& name) {
-  auto it = s.counters.find(name);
-  EXPECT_NE(it, s.counters.end()) << "no counter " << name;
-  return it == s.counters.end() ? -1.0 : it->second;
+  return test::renderViews(id, rail, opt);
 }
 
 double meanPsnr(const Frame& test, const Frame& ref) {

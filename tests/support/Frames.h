@@ -1,0 +1,54 @@
+#pragma once
+// A rendered frame as GL tests compare it: the report and every view read back, the difference
+// of two such frames, and a report counter that must be there.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "support/NoGlErrors.h"
+
+namespace epivol::test {
+
+struct Frame {
+  FrameStats stats;
+  std::vector<ImageF> views;
+};
+
+inline Frame renderViews(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
+  Frame f;
+  f.stats = renderer().renderFrame(id, rail, opt);
+  for (int v = 0; v < rail.views(); ++v) f.views.push_back(renderer().readView(v));
+  return f;
+}
+
+struct Difference {
+  double maxAbs = 0;
+  long pixels = 0;  // pixels with any channel different
+};
+
+inline Difference difference(const Frame& a, const Frame& b) {
+  Difference d;
+  for (size_t v = 0; v < a.views.size(); ++v) {
+    const auto& x = a.views[v].rgba;
+    const auto& y = b.views[v].rgba;
+    EXPECT_EQ(x.size(), y.size());
+    for (size_t i = 0; i + 3 < x.size() && i + 3 < y.size(); i += 4) {
+      double m = 0;
+      for (size_t c = 0; c < 4; ++c) m = std::max(m, static_cast<double>(std::abs(x[i + c] - y[i + c])));
+      d.maxAbs = std::max(d.maxAbs, m);
+      d.pixels += m > 0;
+    }
+  }
+  return d;
+}
+
+inline double counter(const FrameStats& s, const std::string& name) {
+  auto it = s.counters.find(name);
+  EXPECT_NE(it, s.counters.end()) << "no counter " << name;
+  return it == s.counters.end() ? -1.0 : it->second;
+}
+
+}  // namespace epivol::test
