@@ -73,6 +73,15 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
     o.layerReduction = false;
   } else if (word == "specular") {
     o.specular = true;
+  } else if (auto m = parseSpecularMode(word)) {
+    o.specularMode = *m;
+    if (*m == SpecularMode::Piecewise) o.specular = true;
+  } else if (word.rfind("splits=", 0) == 0) {
+    const std::string value(word.substr(7));
+    char* end = nullptr;
+    const long v = std::strtol(value.c_str(), &end, 10);
+    if (value.empty() || *end != '\0' || v < 0 || v > 1000000) return false;
+    o.specularSplits = static_cast<int>(v);  // estimateFrame checks the range
   } else if (word == "visibility-on" || word == "visibility-off") {
     o.visibility = word == "visibility-on";
   } else {
@@ -105,6 +114,16 @@ std::string_view acquisitionName(Acquisition a) {
 std::optional<Acquisition> parseAcquisition(std::string_view name) {
   for (Acquisition a : {Acquisition::Auto, Acquisition::Peel, Acquisition::SinglePass})
     if (acquisitionName(a) == name) return a;
+  return std::nullopt;
+}
+
+std::string_view specularModeName(SpecularMode m) {
+  return m == SpecularMode::Piecewise ? "piecewise" : "fragment";
+}
+
+std::optional<SpecularMode> parseSpecularMode(std::string_view name) {
+  for (SpecularMode m : {SpecularMode::Fragment, SpecularMode::Piecewise})
+    if (specularModeName(m) == name) return m;
   return std::nullopt;
 }
 
@@ -181,6 +200,11 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
   if (options.maxLayers < 1 || options.maxLayers > 64)
     throw Error("max layers must be in 1..64 (got " + std::to_string(options.maxLayers) + ")",
                 ErrorKind::BadInput);
+  if (options.specularMode == SpecularMode::Piecewise &&
+      (options.specularSplits < 1 || options.specularSplits > kMaxSpecularSplits))
+    throw Error("specular splits must be in 1.." + std::to_string(kMaxSpecularSplits) + " (got " +
+                    std::to_string(options.specularSplits) + ")",
+                ErrorKind::BadInput);
   const std::uint64_t maxTex = static_cast<std::uint64_t>(std::max(limits.maxTextureSize, 0));
   const std::uint64_t maxLayers = static_cast<std::uint64_t>(std::max(limits.maxArrayLayers, 0));
   checkAtMost("view width", w, maxTex, "pixels", "GL_MAX_TEXTURE_SIZE");
@@ -238,6 +262,20 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                       "--specular on", ErrorKind::BadInput);
         if (!compute)
           throw Error("--shading resolve needs the compute interpolator, whose volume of " +
+                          std::to_string(px * n) + " texels exceeds this context's storage "
+                          "block or texture buffer limit",
+                      ErrorKind::TooLarge);
+      }
+      if (options.specular && options.specularMode == SpecularMode::Piecewise) {
+        // Piecewise specular lives in the compute interpolator's shared memory; the geometry
+        // path shades per fragment only.
+        if (options.interpolator != Interpolator::Compute)
+          throw Error("--spec-mode piecewise needs the compute interpolator (got --interpolator " +
+                          std::string(interpolatorName(options.interpolator)) +
+                          "; the geometry interpolator shades specular per fragment only)",
+                      ErrorKind::BadInput);
+        if (!compute)
+          throw Error("--spec-mode piecewise needs the compute interpolator, whose volume of " +
                           std::to_string(px * n) + " texels exceeds this context's storage "
                           "block or texture buffer limit",
                       ErrorKind::TooLarge);

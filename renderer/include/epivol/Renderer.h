@@ -76,12 +76,27 @@ enum class Shading {
 std::string_view shadingName(Shading s);  // "source", "resolve"
 std::optional<Shading> parseShading(std::string_view name);
 
+// How the epipolar pipelines evaluate the Blinn-Phong term (--specular on). The reference
+// pipelines (deferred, multiview) always shade per fragment.
+enum class SpecularMode {
+  Fragment,   // per output texel at its own view (beyond the thesis; see DESIGN.md)
+  Piecewise,  // thesis 3.5: per source sample at specularSplits + 2 rail positions, one at its
+              // highlight's peak view, linear in between (compute interpolator only)
+};
+std::string_view specularModeName(SpecularMode m);  // "fragment", "piecewise"
+std::optional<SpecularMode> parseSpecularMode(std::string_view name);
+inline constexpr int kMaxSpecularSplits = 32;
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
   int height = 560;
   bool ssao = false;         // deferred (and epipolar acquisition) only
   bool specular = false;     // Blinn-Phong term
+  // Epipolar, with specular: how it is evaluated, and piecewise's splits between the rail's
+  // ends (1..kMaxSpecularSplits). Without specular neither has an effect.
+  SpecularMode specularMode = SpecularMode::Fragment;
+  int specularSplits = 4;
   bool depth = false;        // keep per-view depth for readback (EXR Z)
   int maxLayers = 10;        // epipolar: depth-peeling layers per source camera
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
@@ -111,8 +126,8 @@ struct RenderOptions {
 // (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
 // `coalesce-off`, `layer-reduction-off`, `specular`, `visibility-on`, `visibility-off`, a
 // heuristic (`erosion`, `reprojection`), `holes=P` (hole threshold, percent) or `sources=N` (most
-// source views). False when
-// the word is unknown.
+// source views), `piecewise` (piecewise specular; turns specular on), `fragment` (per-fragment
+// specular) or `splits=N` (piecewise specular's splits). False when the word is unknown.
 bool applyOptionWord(RenderOptions& options, std::string_view word);
 
 // The interpolator a frame really uses: compute when asked for and its Lines volume fits one
