@@ -29,11 +29,16 @@ vec3 shadeDiffuse(vec3 albedo, vec3 n, float ao) {
   return shadeLambert(albedo, max(dot(n, uLightDir), 0.0), ao);
 }
 
-// posView: the fragment in the view space of the camera that sees it.
-vec3 shadeSpecular(vec4 specular, vec3 n, vec3 posView) {
+// posView: the fragment in the view space of the camera that sees it. The lobe alone (without
+// colours) is what piecewise specular evaluates at its splits (interpolate.comp.glsl).
+float specularLobe(float exponent, vec3 n, vec3 posView) {
   float nl = dot(n, uLightDir);
-  if (nl <= 0.0 || specular.w <= 0.0) return vec3(0.0);
+  if (nl <= 0.0 || exponent <= 0.0) return 0.0;
   vec3 v = normalize(-posView);
   vec3 h = normalize(uLightDir + v);
-  return specular.rgb * uLightColor * pow(max(dot(n, h), 0.0), specular.w);
+  return pow(max(dot(n, h), 0.0), exponent);
+}
+
+vec3 shadeSpecular(vec4 specular, vec3 n, vec3 posView) {
+  return specular.rgb * uLightColor * specularLobe(specular.w, n, posView);
 }

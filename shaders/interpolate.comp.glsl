@@ -106,6 +106,92 @@ shared int sHidden[kSamples];
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
 int sampleIndex(int x) { return x - gSeg0 + 1; }
+
+#ifdef SPEC_PIECEWISE
+// Piecewise specular (thesis 3.5, listings 3.15-3.17; epipolar/SpecularSplits.h is the same on the
+// CPU, tested there). Each sample's Blinn-Phong lobe is evaluated once per layer at both ends of
+// the rail and at SPEC_SPLITS positions between them, one of them at the view nearest the peak of
+// its highlight (where its reflected light ray comes nearest the rail), and interpolated linearly
+// along the rail in between, as the thesis's split quads let the rasterizer do. Across the source
+// row the value is blended between the two nearest samples as the colour is, so a coalesced run
+// keeps its samples' highlights (the thesis could not combine the two).
+const int kSpecPoints = SPEC_SPLITS + 2;
+const int kSpecWords = (kSpecPoints + 1) / 2;
+shared uint sSpec[kSamples * kSpecWords];  // the lobe at each position, two halves a word
+// Specular colour x light colour as three halves; the peak view + 1 (0: none) in the top 16 bits.
+shared uvec2 sSpecColour[kSamples];
+
+// The peak's index among the positions: round(t_peak (splits + 1)) in 1..splits.
+int specPeakIndex(float tp) { return clamp(int(floor(tp * float(SPEC_SPLITS + 1) + 0.5)), 1, SPEC_SPLITS); }
+
+// Position k (0..SPEC_SPLITS + 1) on the rail, t in [0, 1], for a sample whose peak is `peak`.
+float specPosition(int peak, int k) {
+  const int pieces = SPEC_SPLITS + 1;
+  if (peak < 0) return float(k) / float(pieces);
+  float tp = float(peak) / float(uViews - 1);
+  int c = specPeakIndex(tp);
+  if (k <= c) return tp * float(k) / float(c);
+  return tp + (1.0 - tp) * float(k - c) / float(pieces - c);
+}
+
+// The lobes of sample i (source pixel p at view-space position pos, normal n, exponent e).
+void prepareSpecular(int i, ivec2 p, vec3 pos, vec3 n, float e) {
+  vec3 c = texelFetch(uLayerSpecular, p, 0).rgb * uLightColor;
+  int peak = -1;
+  float nl = dot(n, uLightDir);
+  if (nl > 0.0 && uViews >= 3 && uViewStep != 0.0) {
+    vec3 r = 2.0 * nl * n - uLightDir;  // the reflected light ray
+    float q = pos.y * pos.y + pos.z * pos.z;
+    float towards = -(r.y * pos.y + r.z * pos.z);
+    if (towards > 1e-12 * sqrt(q)) {
+      float b = r.x * q / towards + uSrcOffset + pos.x;
+      float v = floor((b - uViewOffset0) / uViewStep + 0.5);
+      if (v >= 1.0 && v <= float(uViews - 2)) peak = int(v);
+    }
+  }
+  sSpecColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(vec2(c.b, 0.0)) | (uint(peak + 1) << 16));
+  float span = uViewStep * float(uViews - 1);
+  for (int k = 0; k < kSpecPoints; k += 2) {
+    vec2 lobes = vec2(0.0);
+    for (int j = 0; j < 2 && k + j < kSpecPoints; ++j) {
+      float b = uViewOffset0 + specPosition(peak, k + j) * span;
+      lobes[j] = specularLobe(e, n, pos + vec3(uSrcOffset - b, 0.0, 0.0));
+    }
+    sSpec[i * kSpecWords + k / 2] = packHalf2x16(lobes);
+  }
+}
+
+float specLobe(int i, int k) {
+  vec2 w = unpackHalf2x16(sSpec[i * kSpecWords + k / 2]);
+  return (k & 1) == 0 ? w.x : w.y;
+}
+
+// Sample i's specular term at rail position tv (view / (N - 1)): linear between the positions
+// around tv.
+vec3 specularAt(int i, float tv) {
+  const int pieces = SPEC_SPLITS + 1;
+  uvec2 c = sSpecColour[i];
+  int peak = int(c.y >> 16) - 1;
+  int k;
+  float s;
+  if (peak < 0) {
+    s = tv * float(pieces);
+    k = min(int(s), pieces - 1);
+  } else {
+    float tp = float(peak) / float(uViews - 1);
+    int ci = specPeakIndex(tp);
+    if (tv <= tp) {
+      s = tv * float(ci) / tp;
+      k = min(int(s), ci - 1);
+    } else {
+      s = float(ci) + (tv - tp) * float(pieces - ci) / (1.0 - tp);
+      k = min(int(s), pieces - 1);
+    }
+  }
+  float lobe = mix(specLobe(i, k), specLobe(i, k + 1), clamp(s - float(k), 0.0, 1.0));
+  return vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x) * lobe;
+}
+#endif
 shared float sChunkMax[LOCAL_SIZE];
 // Scan position k of the segment moved into the other source's row, negated when the scan runs
 // leftward, so that a nearer sample crossing over is always a larger value; empty: -3e38.
@@ -310,6 +396,10 @@ void main() {
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
 #else
         sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
+#ifdef SPEC_PIECEWISE
+        if (uSpecularOn != 0)
+          prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
+#endif
 #endif
       }
     }
@@ -359,6 +449,9 @@ void main() {
       float dist = abs(bv - uSrcOffset) * uBiasNorm;
       int line = (y * uViews + v) * w;
       bool primary = v >= uPrimaryFirst && v <= uPrimaryLast;
+#ifdef SPEC_PIECEWISE
+      float tv = uViews > 1 ? float(v) / float(uViews - 1) : 0.0;
+#endif
       // The other source's own view is its first layer exactly: nothing of this one belongs there.
       if (!primary && v == uOtherView) continue;
       for (int b = 0; b < blocks; ++b) {
@@ -422,7 +515,16 @@ void main() {
             else
               colour = mix(colourA, colourB, clamp(xs - 0.5 - float(pa), 0.0, 1.0));
             float invZ = mix(qx.y, qx.w, u) + uInvFocus;
-#ifdef SPECULAR
+#if defined(SPEC_PIECEWISE)
+            if (uSpecularOn != 0) {
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              float ts = fx - float(sx);
+              vec3 spec = specularAt(sampleIndex(sx), tv);
+              if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
+              colour += spec;
+            }
+#elif defined(SPECULAR)
             if (uSpecularOn != 0) {
               int sx = clamp(int(xs), pixels & 0x7FFF, (pixels >> 15) & 0x7FFF);
               vec4 nrm = sNormal[sampleIndex(sx)];

@@ -70,9 +70,14 @@ class ComputeInterpolator {
     const int n = rail.views();
     // Invocations own view lines: as many as the views, in whole SIMD groups, at most 64.
     const int local = std::min(64, std::max(8, (n + 7) / 8 * 8));
+    const bool piecewise = in.options.specular && in.options.specularMode == SpecularMode::Piecewise;
     std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
-                                        "SEGMENT " + std::to_string(kSegment)};
+                                        "SEGMENT " + std::to_string(segmentFor(in.options))};
     if (in.options.specular) defines.push_back("SPECULAR");
+    if (piecewise) {
+      defines.push_back("SPEC_PIECEWISE");
+      defines.push_back("SPEC_SPLITS " + std::to_string(in.options.specularSplits));
+    }
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (resolve_.attributes) {
@@ -144,6 +149,14 @@ class ComputeInterpolator {
 
  private:
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
+  // Piecewise specular keeps splits + 2 half lobes and a colour per sample in shared memory
+  // beside the 27 KiB the segment of 256 already takes; llvmpipe allows 32 KiB (GL 4.3's
+  // minimum), which holds up to 4 splits. More splits halve the segment (13.5 KiB freed; 32
+  // splits then take 9.9 KiB), so memory follows the request rather than the worst case.
+  static int segmentFor(const RenderOptions& o) {
+    const bool piecewise = o.specular && o.specularMode == SpecularMode::Piecewise;
+    return piecewise && o.specularSplits > 4 ? kSegment / 2 : kSegment;
+  }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;
   gl::Buffer keys_{gl::NoCreate}, counters_;
