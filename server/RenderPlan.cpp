@@ -59,6 +59,10 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.maxSourceViews = settings.maxSourceViews;
   // The decoder bounds the budget to 2^20 MiB, so the product is exact in 64 bits.
   options.fragmentBudget = static_cast<std::uint64_t>(settings.fragmentBudgetMiB * 1048576.0);
+  static_assert(protocol::kMaxSpecSplits == kMaxSpecularSplits, "the wire bounds spec_splits as the renderer does");
+  options.specularMode = settings.specMode == protocol::SpecMode::Piecewise ? SpecularMode::Piecewise
+                                                                            : SpecularMode::Fragment;
+  options.specularSplits = settings.specSplits;
 }
 
 // Bytes per pixel of the encoder's buffers for one image: the 8-bit (or half) copy, the encoded

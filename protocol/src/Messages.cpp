@@ -54,6 +54,10 @@ std::string_view wireName(Heuristic value) { return nameOf<Heuristic>(detail::kH
 std::optional<Heuristic> parseHeuristic(std::string_view name) {
   return detail::findByName<Heuristic>(detail::kHeuristicNames, name);
 }
+std::string_view wireName(SpecMode value) { return nameOf<SpecMode>(detail::kSpecModeNames, value); }
+std::optional<SpecMode> parseSpecMode(std::string_view name) {
+  return detail::findByName<SpecMode>(detail::kSpecModeNames, name);
+}
 std::string_view wireName(Shading value) { return nameOf<Shading>(detail::kShadingNames, value); }
 std::optional<Shading> parseShading(std::string_view name) {
   return detail::findByName<Shading>(detail::kShadingNames, name);

@@ -269,6 +269,16 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
   if (const auto field = header.find("heuristic")) {
     out.heuristic = asEnum<Heuristic>(*field, kHeuristicNames);
   }
+  if (const auto field = header.find("spec_mode")) {
+    out.specMode = asEnum<SpecMode>(*field, kSpecModeNames);
+    if (out.specMode == SpecMode::Piecewise && !out.specular) {
+      fail(ErrorCode::BadRequest, field->path + " \"piecewise\" needs specular true (it says how the "
+                                                "specular term is evaluated)");
+    }
+  }
+  if (const auto field = header.find("spec_splits")) {
+    out.specSplits = static_cast<int>(asInteger(*field, 1, kMaxSpecSplits));
+  }
   if (const auto field = header.find("hole_threshold")) {
     out.holeThreshold = asNumber(*field);
     if (!(out.holeThreshold >= 0 && out.holeThreshold <= 100)) badField(*field, "a percentage in [0, 100]");
@@ -378,6 +388,8 @@ void write(Json& header, const RenderRequest& request) {
   header["max_source_views"] = settings.maxSourceViews;
   header["fragment_budget"] = settings.fragmentBudgetMiB;
   header["visibility"] = settings.visibility;
+  header["spec_mode"] = wireName(settings.specMode);
+  header["spec_splits"] = settings.specSplits;
   if (request.refocus) header["refocus"] = *request.refocus;
 }
 

@@ -49,6 +49,8 @@ inline constexpr NameEntry<Acquisition> kAcquisitionNames[] = {
     {Acquisition::Auto, "auto"}, {Acquisition::Peel, "peel"}, {Acquisition::SinglePass, "single-pass"}};
 inline constexpr NameEntry<Heuristic> kHeuristicNames[] = {{Heuristic::Erosion, "erosion"},
                                                            {Heuristic::Reprojection, "reprojection"}};
+inline constexpr NameEntry<SpecMode> kSpecModeNames[] = {{SpecMode::Fragment, "fragment"},
+                                                         {SpecMode::Piecewise, "piecewise"}};
 inline constexpr NameEntry<Shading> kShadingNames[] = {{Shading::Source, "source"},
                                                        {Shading::Resolve, "resolve"}};
 

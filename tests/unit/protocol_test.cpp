@@ -1167,5 +1167,39 @@ TEST(ProtocolDevices, UnknownDeviceListsThePresets) {
   expectBadField(header, "missing field rail.views");
 }
 
+// Piecewise specular on the wire: spec_mode and spec_splits are read, written back and bounded,
+// and piecewise without specular is refused naming the field.
+TEST(ProtocolSettings, SpecularModeAndSplits) {
+  Json render = fullRender();
+  EXPECT_EQ(decodeRender(render).settings.specMode, SpecMode::Fragment);
+  EXPECT_EQ(decodeRender(render).settings.specSplits, 4);
+  render["specular"] = true;
+  render["spec_mode"] = "piecewise";
+  render["spec_splits"] = 8;
+  const RenderRequest decoded = decodeRender(render);
+  EXPECT_EQ(decoded.settings.specMode, SpecMode::Piecewise);
+  EXPECT_EQ(decoded.settings.specSplits, 8);
+  const Json again = headerOf(encodeRequest("r1", decoded));
+  EXPECT_EQ(again.at("spec_mode"), "piecewise");
+  EXPECT_EQ(again.at("spec_splits"), 8);
+  EXPECT_EQ(decodeRender(again).settings, decoded.settings);
+  for (int splits : {0, 33, -1}) {
+    render["spec_splits"] = splits;
+    expectBadField(render, "spec_splits must be");
+  }
+  render["spec_splits"] = 32;
+  EXPECT_EQ(decodeRender(render).settings.specSplits, 32);
+  render["spec_splits"] = 2.5;
+  expectBadField(render, "spec_splits must be");
+  render["spec_splits"] = 8;
+  render["spec_mode"] = "vertex";
+  expectBadField(render, "spec_mode must be");
+  render["spec_mode"] = "piecewise";
+  render["specular"] = false;
+  expectBadField(render, "spec_mode \"piecewise\" needs specular true");
+  render.erase("specular");
+  expectBadField(render, "needs specular true");
+}
+
 }  // namespace
 }  // namespace epivol::protocol

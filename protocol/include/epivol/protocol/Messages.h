@@ -27,6 +27,7 @@ enum class Interpolator { Compute, Geometry };
 enum class Acquisition { Auto, Peel, SinglePass };
 enum class Shading { Source, Resolve };
 enum class Heuristic { Erosion, Reprojection };
+enum class SpecMode { Fragment, Piecewise };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -42,6 +43,11 @@ std::string_view wireName(Shading value);
 std::optional<Shading> parseShading(std::string_view name);
 std::string_view wireName(Heuristic value);
 std::optional<Heuristic> parseHeuristic(std::string_view name);
+std::string_view wireName(SpecMode value);
+std::optional<SpecMode> parseSpecMode(std::string_view name);
+// Piecewise specular's splits between the rail's ends: 1..kMaxSpecSplits (the renderer's
+// kMaxSpecularSplits; server/RenderPlan.cpp checks that they agree).
+inline constexpr int kMaxSpecSplits = 32;
 
 // ---- Requests (client -> server) ------------------------------------------------------------
 
@@ -135,6 +141,10 @@ struct RenderSettings {
   int maxSourceViews = 6;                        // hierarchical, 2..64
   double fragmentBudgetMiB = 256;  // >= 0
   bool visibility = false;
+  // With specular: per fragment, or piecewise along the rail with spec_splits splits (1..32).
+  // spec_mode piecewise without specular is refused.
+  SpecMode specMode = SpecMode::Fragment;
+  int specSplits = 4;
   bool operator==(const RenderSettings&) const = default;
 };
 
