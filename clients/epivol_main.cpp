@@ -495,6 +495,8 @@ int runRender(RenderArgs a) {
                     {"max_layers", opt.maxLayers}, {"depth_offset", opt.depthOffset},
                     {"layer_reduction", opt.layerReduction}, {"coalesce", opt.coalesce},
                     {"visibility", opt.visibility},
+                    {"spec_mode", specularModeName(opt.specularMode)},
+                    {"spec_splits", opt.specularSplits},
                     {"interpolator", interpolatorName(opt.interpolator)},
                     {"acquisition", a.render.acquisition}, {"shading", shadingName(opt.shading)},
                     {"fragment_budget_bytes", opt.fragmentBudget},

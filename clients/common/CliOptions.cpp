@@ -103,6 +103,13 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "with --focus, view cone; explicit flags override it");
   app.add_option("--ssao", f.ssao, "Screen-space ambient occlusion on|off (default off)");
   app.add_option("--specular", f.specular, "Blinn-Phong specular term on|off (default off)");
+  app.add_option("--spec-mode", f.specMode,
+                 "Epipolar, with --specular on: fragment (default: per output texel at its own "
+                 "view) or piecewise (thesis 3.5: per source sample at the rail's ends and "
+                 "--spec-splits views between, one at its highlight's peak, linear in between; "
+                 "compute interpolator only)");
+  app.add_option("--spec-splits", f.specSplits,
+                 "Piecewise specular: splits between the rail's ends, 1..32 (default 4)");
   app.add_flag("--depth", f.depth, "Add a Z channel to EXR output");
   app.add_option("--max-layers", f.maxLayers,
                  "Epipolar: depth-peeling layers per source camera, 1..64 (default 10)");
@@ -202,6 +209,21 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
     throw Error("--fragment-budget: must be in [0, 1048576] MiB");
   s.fragmentBudgetMiB = f.fragmentBudgetMiB;
   s.visibility = parseOnOff("--visibility", f.visibility);
+  const auto specMode = protocol::parseSpecMode(f.specMode);
+  if (!specMode) throw Error("--spec-mode: unknown '" + f.specMode + "' (fragment, piecewise)");
+  s.specMode = *specMode;
+  // Explicit rather than implied: piecewise says how the specular term is evaluated, so asking
+  // for it without the term is more likely a forgotten flag than a wish.
+  if (s.specMode == protocol::SpecMode::Piecewise && !s.specular)
+    throw Error("--spec-mode piecewise needs --specular on");
+  if (f.specSplits) {
+    if (s.specMode != protocol::SpecMode::Piecewise)
+      throw Error("--spec-splits is for --spec-mode piecewise (got --spec-mode " + f.specMode + ")");
+    if (*f.specSplits < 1 || *f.specSplits > protocol::kMaxSpecSplits)
+      throw Error("--spec-splits: must be in 1.." + std::to_string(protocol::kMaxSpecSplits) +
+                  " (got " + std::to_string(*f.specSplits) + ")");
+    s.specSplits = *f.specSplits;
+  }
   return s;
 }
 
@@ -225,6 +247,8 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
   opt.maxSourceViews = s.maxSourceViews;
   opt.fragmentBudget = static_cast<std::uint64_t>(s.fragmentBudgetMiB * 1048576.0);
   opt.visibility = s.visibility;
+  opt.specularMode = s.specMode == protocol::SpecMode::Piecewise ? SpecularMode::Piecewise : SpecularMode::Fragment;
+  opt.specularSplits = s.specSplits;
 }
 
 const protocol::DevicePreset* deviceFromFlags(const RenderFlags& f) {

@@ -43,6 +43,8 @@ struct RenderFlags {
   double holeThreshold = 0.5;
   int maxSourceViews = 6;
   std::string visibility = "off";
+  std::string specMode = "fragment";
+  std::optional<int> specSplits;  // only with --spec-mode piecewise (default 4)
   double fragmentBudgetMiB = 256;
   std::string device;  // a preset of protocol/Devices.h; empty: none
   // Read options: refocus after render, and the lenticular panel's native image (wire:

@@ -138,6 +138,13 @@ TEST(Cli, BadArgumentsAreNamed) {
       {"bench --visibility maybe --no-real-scenes --views 2 --sizes 8x8", "--visibility"},
       {"render --device hololamp", "--device"},
       {"render --max-layers 0", "--max-layers"},
+      {"render --spec-mode piecewise", "--spec-mode piecewise needs --specular on"},
+      {"render --specular on --spec-mode vertex", "--spec-mode"},
+      {"render --specular on --spec-mode piecewise --spec-splits 0", "--spec-splits"},
+      {"render --specular on --spec-mode piecewise --spec-splits 33", "--spec-splits"},
+      {"render --specular on --spec-splits 8", "--spec-splits is for --spec-mode piecewise"},
+      {"render --specular on --spec-mode piecewise --interpolator geometry --pipeline dual --size 8x8 --views 2",
+       "needs the compute interpolator"},
       {"info --quilt missing.png", "missing.png"},
   };
   for (const auto& [args, needle] : cases) {
