@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -162,14 +163,24 @@ int runBench(const BenchArgs& a) {
             opt.height = h;
             timeFrames(renderer, id, rail, opt, a.frames, group[i].run);
           }
-        // Quality: every pipeline against the reference, views read back as 8-bit sRGB.
-        RenderOptions refOpt;
-        refOpt.pipeline = *ref;
-        refOpt.acquisition = *acquisition;  // only the epipolar pipelines below read it
-        refOpt.width = w;
-        refOpt.height = h;
-        renderer.renderFrame(id, rail, refOpt);
-        const auto refViews = readViews8(renderer, n);
+        // Quality: every pipeline against the reference, views read back as 8-bit sRGB. A
+        // configuration with specular is compared with the reference with specular (rendered
+        // only when some configuration asks for it): against one without, the error would be
+        // the highlights themselves, however well they were interpolated.
+        auto referenceViews = [&](bool specular) {
+          RenderOptions refOpt;
+          refOpt.pipeline = *ref;
+          refOpt.acquisition = *acquisition;  // only the epipolar pipelines below read it
+          refOpt.width = w;
+          refOpt.height = h;
+          refOpt.specular = specular;
+          renderer.renderFrame(id, rail, refOpt);
+          return readViews8(renderer, n);
+        };
+        const auto refViews = referenceViews(false);
+        const bool anySpecular = std::any_of(pipelines.begin(), pipelines.end(),
+                                             [](const Config& c) { return c.options.specular; });
+        const auto refViewsSpecular = anySpecular ? referenceViews(true) : std::vector<Image8>{};
         const double f0 = renderer.measureFillFloor(w, h, n);
         for (size_t i = 0; i < pipelines.size(); ++i) {
           Row& r = group[i];
@@ -185,7 +196,7 @@ int runBench(const BenchArgs& a) {
             opt.width = w;
             opt.height = h;
             renderer.renderFrame(id, rail, opt);
-            r.quality = evaluate(readViews8(renderer, n), refViews);
+            r.quality = evaluate(readViews8(renderer, n), opt.specular ? refViewsSpecular : refViews);
             r.hasQuality = true;
           }
           if (!a.quiet)
