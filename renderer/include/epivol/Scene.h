@@ -70,6 +70,7 @@ struct Bounds {
 struct ViewHint {
   glm::dvec3 eye{0};
   glm::dvec3 target{0, 0, -1};
+  double baseline = 0;  // the default rail's; 0: defaultBaseline (a tenth of the distance)
 };
 
 // The node hierarchy behind the instances, kept so animations can re-pose them. Nodes are in

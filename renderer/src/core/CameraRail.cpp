@@ -94,7 +94,7 @@ RailParams defaultRailFor(const Bounds& bounds, int views, double aspect,
     p.target = c;
     p.center = c + glm::dvec3(0, 0, radius / std::sin(halfFovMin));
   }
-  p.baseline = defaultBaseline(p);
+  p.baseline = hint && hint->baseline > 0 ? hint->baseline : defaultBaseline(p);
   const double distance = glm::length(p.target - p.center);
   p.nearPlane = distance * 1e-3;
   p.farPlane = distance * 2.0;

@@ -592,11 +592,57 @@ SceneData pickets(int detail) {
   return s;
 }
 
+// Strong highlights that move along the rail (thesis 3.5's test scenes were chosen for their
+// specular materials): a row of glossy balls with dark diffuse colours and exponents 64 to 2048,
+// two chrome spheres and a lacquered ring above them, and two tilted glossy panels turned so that
+// their reflected light meets the default rail, in front of a matte backdrop, seen from a wide
+// rail. The light is the renderer's (towards (0.35, 0.9, 0.45)).
+SceneData highlights(int detail) {
+  Builder b("highlights", detail);
+  const int backdrop = b.material(makeMaterial("backdrop", glm::vec3(0.18f), glm::vec3(0.02f), 8));
+  const std::array<float, 5> exponents{64, 192, 512, 1024, 2048};
+  const std::array<glm::vec3, 5> colors{
+      {{0.30f, 0.04f, 0.04f}, {0.04f, 0.22f, 0.06f}, {0.05f, 0.08f, 0.30f}, {0.25f, 0.20f, 0.04f}, {0.12f, 0.12f, 0.12f}}};
+  std::array<int, 5> balls{};
+  for (int i = 0; i < 5; ++i) {
+    Material m = makeMaterial("ball", colors[i], glm::vec3(0.9f), exponents[i]);
+    m.name += std::to_string(i);
+    balls[i] = b.material(m);
+  }
+  const int chrome = b.material(makeMaterial("chrome", glm::vec3(0.06f), glm::vec3(1.0f), 768));
+  const int lacquer = b.material(makeMaterial("lacquer", {0.35f, 0.05f, 0.20f}, glm::vec3(0.8f), 256));
+  const int panel = b.material(makeMaterial("panel", {0.05f, 0.06f, 0.08f}, glm::vec3(0.9f), 1536));
+  const glm::vec3 eye(0.0f, 1.8f, 6.0f);
+  const glm::vec3 towardLight = glm::normalize(glm::vec3(0.35f, 0.9f, 0.45f));
+  SceneData s = b.build([&] {
+    box(b, backdrop, {-4.0f, 0.0f, -3.2f}, {4.0f, 3.5f, -3.0f}, 2, 1);
+    box(b, backdrop, {-4.0f, -0.1f, -3.0f}, {4.0f, 0.0f, 2.0f}, 2, 1);
+    for (int i = 0; i < 5; ++i)
+      sphere(b, balls[i], {-1.6f + 0.8f * static_cast<float>(i), 0.36f, 0.3f}, 0.36f);
+    sphere(b, chrome, {-1.2f, 1.5f, -1.4f}, 0.45f);
+    sphere(b, chrome, {1.2f, 1.5f, -1.4f}, 0.45f);
+    torus(b, lacquer, {0.0f, 1.5f, -1.0f}, 0.45f, 0.14f);
+    // Each panel faces the half vector between the light and the rail's centre seen from its own
+    // centre, so its highlight peaks at the middle views and sweeps across it along the rail.
+    for (const glm::vec3 c : {glm::vec3(-2.6f, 1.9f, -2.2f), glm::vec3(2.6f, 1.9f, -2.2f)}) {
+      const glm::vec3 n = glm::normalize(towardLight + glm::normalize(eye - c));
+      const glm::vec3 eu = glm::normalize(glm::cross(glm::vec3(0, 1, 0), n)) * 1.4f;
+      const glm::vec3 ev = glm::normalize(glm::cross(n, eu)) * 1.0f;
+      quad(b, panel, c - 0.5f * eu - 0.5f * ev, eu, ev, n, 8.0f, 1.0f);
+    }
+  });
+  // A rail of 2 at 7.2 from the target (a 16 degree cone; light-field displays span 35-50): the
+  // default tenth of the distance (0.7) moves a highlight of exponent 512 by about its own width.
+  s.viewHint = ViewHint{{eye.x, eye.y, eye.z}, {0.0, 0.9, -1.0}, 2.0};
+  return s;
+}
+
 struct Builtin {
   const char* name;
   SceneData (*build)(int detail);
 };
-constexpr std::array<Builtin, 3> kBuiltins{{{"atrium", &atrium}, {"cube", &cube}, {"pickets", &pickets}}};
+constexpr std::array<Builtin, 4> kBuiltins{
+    {{"atrium", &atrium}, {"cube", &cube}, {"highlights", &highlights}, {"pickets", &pickets}}};
 
 }  // namespace
 
