@@ -108,6 +108,31 @@ TEST_F(Settings, ResolveShadingRunsItsPassOrIsRefusedBeforeAccepted) {
   EXPECT_FALSE(refused.accepted);
 }
 
+// spec_mode and spec_splits reach the renderer (piecewise changes the highlight's pixels, and a
+// changed split count is a new frame, not a reused one), and piecewise with the geometry
+// interpolator is refused before accepted.
+TEST_F(Settings, PiecewiseSpecularReachesTheRendererOrIsRefusedBeforeAccepted) {
+  protocol::RenderRequest request = tinyRender("cube", 9);
+  request.rail.baseline = 0.8;
+  request.settings.specular = true;
+  const RenderResult fragment = render(request);
+  request.settings.specMode = protocol::SpecMode::Piecewise;
+  request.settings.specSplits = 1;
+  const RenderResult one = render(request);
+  request.settings.specSplits = 8;
+  const RenderResult eight = render(request);
+  EXPECT_GT(differingBytes(fragment, one), 0u) << "spec_mode did not reach the renderer";
+  EXPECT_GT(differingBytes(one, eight), 0u) << "spec_splits did not reach the renderer";
+
+  request.settings.interpolator = protocol::Interpolator::Geometry;
+  client.send("piecewise-geometry", request);
+  const RenderResult refused = collectRender(client, "piecewise-geometry");
+  ASSERT_NE(refused.error(), nullptr);
+  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
+  EXPECT_NE(refused.error()->message.find("compute interpolator"), std::string::npos) << refused.error()->message;
+  EXPECT_FALSE(refused.accepted);
+}
+
 TEST_F(Settings, MaxLayersLimitsWhatTheEndViewsSee) {
   // A convex cube has one layer from any camera; the atrium's columns hide the walls behind them
   // from the centre camera, and only later layers fill them in the end views.

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "epivol/CameraRail.h"
 #include "epivol/Error.h"
 #include "epivol/Scene.h"
 
@@ -191,6 +192,19 @@ TEST(ProceduralScenes, NamesAndErrors) {
   }
   EXPECT_EQ(loadSceneSpec("builtin:atrium", 0).triangleCount(),
             builtinScene("atrium", 0).triangleCount());
+}
+
+// builtin:highlights is the piecewise-specular benchmark scene: glossy materials of high exponent
+// and a default rail wide enough to move them (a tenth of the distance would be 0.7).
+TEST(Procedural, HighlightsHasStrongSpecularAndAWideRail) {
+  const SceneData s = builtinScene("highlights", 0);
+  int glossy = 0;
+  for (const Material& m : s.materials) glossy += m.specularExponent >= 512 && m.specularColor.r >= 0.8f;
+  EXPECT_GE(glossy, 5);
+  ASSERT_TRUE(s.viewHint.has_value());
+  const RailParams p = defaultRailFor(s.worldBounds(), 32, 1.0, s.viewHint);
+  EXPECT_DOUBLE_EQ(p.baseline, 2.0);
+  EXPECT_GT(s.triangleCount(), 1000u);
 }
 
 }  // namespace
