@@ -526,11 +526,17 @@ void main() {
             }
 #elif defined(SPECULAR)
             if (uSpecularOn != 0) {
-              int sx = clamp(int(xs), pixels & 0x7FFF, (pixels >> 15) & 0x7FFF);
-              vec4 nrm = sNormal[sampleIndex(sx)];
-              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(sx, y), 0).rgb, nrm.w);
+              // The normal blended between the two source pixels around the fragment's source
+              // column, as the colour is (and as the reference interpolates it across a
+              // triangle); the material's specular colour and exponent from the nearer one.
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              float ts = fx - float(sx);
+              int near = ts < 0.5 ? sx : min(sx + 1, pb);
+              vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
+              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
               vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
-              colour += shadeSpecular(spec, normalize(nrm.xyz), pos);
+              colour += shadeSpecular(spec, normalize(n), pos);
             }
 #endif
             uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
