@@ -23,11 +23,10 @@ using test::counter;
 using test::Difference;
 using test::difference;
 using test::Frame;
+using test::expectNoGlError;
 Frame render(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
   return test::renderViews(id, rail, opt);
 }
-
-void expectNoGlError() { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }
 
 RailParams atriumRail(int views, double aspect) {
   return defaultRailFor(builtinScene("atrium", 0).worldBounds(), views, aspect);

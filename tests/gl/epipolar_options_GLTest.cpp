@@ -26,18 +26,12 @@ constexpr int kW = 64, kH = 48, kViews = 8;
 
 using test::counter;
 using test::Frame;
+using test::meanPsnr;
 
 Frame render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt) {
   opt.width = kW;
   opt.height = kH;
   return test::renderViews(id, rail, opt);
-}
-
-double meanPsnr(const Frame& test, const Frame& ref) {
-  double sum = 0;
-  for (size_t v = 0; v < test.views.size(); ++v)
-    sum += std::min(99.0, psnr(toSrgb8(test.views[v]), toSrgb8(ref.views[v])));
-  return sum / static_cast<double>(test.views.size());
 }
 
 bool sameViews(const Frame& a, const Frame& b) {

@@ -30,6 +30,7 @@ namespace {
 
 using epivol::test::renderer;
 using test::Frame;
+using test::meanPsnr;
 
 constexpr int kW = 64, kH = 48, kViews = 16;
 
@@ -37,14 +38,6 @@ Frame render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt) {
   opt.width = kW;
   opt.height = kH;
   return test::renderViews(id, rail, opt);
-}
-
-// Mean over the views of PSNR on 8-bit sRGB (as bench measures), capped at 99 dB.
-double meanPsnr(const Frame& test, const Frame& ref) {
-  double sum = 0;
-  for (size_t v = 0; v < test.views.size(); ++v)
-    sum += std::min(99.0, psnr(toSrgb8(test.views[v]), toSrgb8(ref.views[v])));
-  return sum / static_cast<double>(test.views.size());
 }
 
 RenderOptions dual(SpecularMode mode, int splits = 4) {
@@ -170,7 +163,7 @@ TEST(PiecewiseSpecular, EverySegmentVariantRenders) {
       EXPECT_GT(test::difference(f, none).pixels, 100) << splits << " splits, coalesce " << coalesce;
     }
   }
-  EXPECT_EQ(renderer().glErrors(), 0u);
+  test::expectNoGlError();
   renderer().release(h.id);
 }
 

@@ -32,11 +32,10 @@ using test::counter;
 using test::Difference;
 using test::difference;
 using test::Frame;
+using test::expectNoGlError;
 Frame render(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
   return test::renderViews(id, rail, opt);
 }
-
-void expectNoGlError() { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }
 
 // A quad like test::addQuad, placed by `world` (its local plane z = 0, normal +z).
 void addPlacedQuad(SceneData& s, const glm::dmat4& world, double x0, double x1, double halfH, int material) {

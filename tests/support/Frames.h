@@ -1,6 +1,6 @@
 #pragma once
 // A rendered frame as GL tests compare it: the report and every view read back, the difference
-// of two such frames, and a report counter that must be there.
+// of two such frames, their mean PSNR, and a report counter that must be there.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "epivol/ImageIO.h"
+#include "epivol/Metrics.h"
 #include "support/NoGlErrors.h"
 
 namespace epivol::test {
@@ -43,6 +45,14 @@ inline Difference difference(const Frame& a, const Frame& b) {
     }
   }
   return d;
+}
+
+// Mean over the views of PSNR on 8-bit sRGB (as bench measures), capped at 99 dB.
+inline double meanPsnr(const Frame& test, const Frame& ref) {
+  double sum = 0;
+  for (size_t v = 0; v < test.views.size(); ++v)
+    sum += std::min(99.0, psnr(toSrgb8(test.views[v]), toSrgb8(ref.views[v])));
+  return sum / static_cast<double>(test.views.size());
 }
 
 inline double counter(const FrameStats& s, const std::string& name) {

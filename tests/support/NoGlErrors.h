@@ -13,9 +13,12 @@ inline Renderer& renderer() {
   return r;
 }
 
+// The same check inside a test, at a point of its own.
+inline void expectNoGlError() { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }
+
 class NoGlErrors : public ::testing::Environment {
  public:
-  void TearDown() override { EXPECT_EQ(renderer().glErrors(), 0u) << "GL errors were raised"; }
+  void TearDown() override { expectNoGlError(); }
 };
 
 inline ::testing::Environment* const kNoGlErrors =

@@ -90,12 +90,7 @@ class ComputeInterpolator {
     const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
     const double b0 = rail.offset(0);
     const double reach = std::max(std::abs(b0 - step - cam.offset), std::abs(b0 + n * step - cam.offset));
-    prog.set("uSize", glm::vec2(in.options.width, in.options.height));
-    prog.set("uP00", static_cast<float>(rail.p00()));
-    prog.set("uP11", static_cast<float>(rail.p11()));
-    prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
-    prog.set("uViewStep", static_cast<float>(step));
-    prog.set("uViews", n);
+    setEpipolarRail(prog, in, cam);
     prog.set("uRunLimit", in.options.coalesce ? contract::kRunLimit : 1);
     prog.set("uInvFocus", static_cast<float>(rail.params().focus ? 1.0 / *rail.params().focus : 0.0));
     prog.set("uSrcOffset", static_cast<float>(cam.offset));

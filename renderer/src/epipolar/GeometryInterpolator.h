@@ -143,14 +143,7 @@ class GeometryInterpolator {
  private:
   // The uniforms of shaders/epipolar.glsl, shared by capture and drawing.
   static void setRailUniforms(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam) {
-    const CameraRail& rail = in.rail;
-    const int n = rail.views();
-    prog.set("uSize", glm::vec2(in.options.width, in.options.height));
-    prog.set("uP00", static_cast<float>(rail.p00()));
-    prog.set("uP11", static_cast<float>(rail.p11()));
-    prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
-    prog.set("uViewStep", static_cast<float>(n > 1 ? rail.offset(1) - rail.offset(0) : 0.0));
-    prog.set("uViews", n);
+    setEpipolarRail(prog, in, cam);
     prog.set("uRunLimit", in.options.coalesce ? kRunLimit : 1);  // <= capture's max_vertices
   }
 

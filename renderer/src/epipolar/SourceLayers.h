@@ -99,4 +99,17 @@ void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in);
 // uView of shaders/scene.vert.glsl for a source camera: (offset b, NDC shift of the focus plane).
 void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam);
 
+// The rail as shaders/epipolar.glsl declares it for a source camera's rows (uSize, uP00, uP11,
+// uSrcShift, uViewStep, uViews): one place for every pass that includes it.
+inline void setEpipolarRail(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam) {
+  const CameraRail& rail = in.rail;
+  const int n = rail.views();
+  prog.set("uSize", glm::vec2(in.options.width, in.options.height));
+  prog.set("uP00", static_cast<float>(rail.p00()));
+  prog.set("uP11", static_cast<float>(rail.p11()));
+  prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
+  prog.set("uViewStep", static_cast<float>(n > 1 ? rail.offset(1) - rail.offset(0) : 0.0));
+  prog.set("uViews", n);
+}
+
 }  // namespace epivol

@@ -56,19 +56,13 @@ void VisibilityEstimation::dispatch(FrameInputs& in, const gl::Program& prog, co
                 std::to_string(kMaxLayers) + " layers)");
   const CameraRail& rail = in.rail;
   const int n = rail.views();
-  const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
   const double halfW = 0.5 * in.options.width * rail.p00();
   // The farthest camera on each side of the source: the views of the rail (the geometry
   // interpolator's virtual views are not output).
   const double right = std::max(0.0, rail.offset(n - 1) - cam.offset);
   const double left = std::max(0.0, cam.offset - rail.offset(0));
   prog.use();
-  prog.set("uSize", glm::vec2(in.options.width, in.options.height));
-  prog.set("uP00", static_cast<float>(rail.p00()));
-  prog.set("uP11", static_cast<float>(rail.p11()));
-  prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
-  prog.set("uViewStep", static_cast<float>(step));
-  prog.set("uViews", n);
+  setEpipolarRail(prog, in, cam);
   prog.set("uReachRight", static_cast<float>(halfW * right));
   prog.set("uReachLeft", static_cast<float>(halfW * left));
   prog.set("uMargin", kMarginPixels);
