@@ -8,11 +8,38 @@ uniform int uDepthOffset;   // extended depth offset on/off (for measurement)
 uniform float uPixelScale;  // s / d: twice the pixel footprint per unit depth
 uniform float uRailLength;  // E
 
-bool behindLayer(float z, float prev) {
+// With `cover` the fraction of its pixel the surface at prev covers (1: all of it): a narrower
+// occluder hides less, so its offset is that of a pixel footprint shrunk to it.
+bool behindLayerCovering(float z, float prev, float cover) {
   float delta = 0.0;
   if (uDepthOffset != 0) {
-    float s = uPixelScale * prev;
+    float s = uPixelScale * prev * cover;
     delta = s >= uRailLength ? 3.0e38 : prev * s / (uRailLength - s);
   }
   return z > prev + max(delta, prev * 1.0e-6);
+}
+
+bool behindLayer(float z, float prev) { return behindLayerCovering(z, prev, 1.0); }
+
+// With coverage extent (coverage.geom.glsl), layer k + 1 of a pixel follows layer k, whose
+// colour alpha `prevAlpha` (source_sample.glsl) tells a thin sample (|alpha| > 1.5, with the
+// extent it covers) and a band's (alpha < 0). The ordinary layers come first and the bands'
+// after them, whatever their depths:
+//   - after an ordinary sample, the extended depth offset as without the sweep; after a thin
+//     one, the offset of an occluder as wide as its extent (what lies behind it shows beside it
+//     from cameras nearer than a whole pixel's offset would say);
+//   - the nearest band follows the last ordinary layer at any depth, and nothing follows it: one
+//     band layer a pixel (the nearest thin thing beside its centre; more measured 50 % slower on
+//     the main job for the arches' and columns' grazing facets stacked behind it).
+bool followsLayer(float z, bool band, float prev, float prevAlpha) {
+  bool prevBand = prevAlpha < 0.0;
+  if (prevBand) return false;
+  if (band) return true;
+  float a = abs(prevAlpha);
+  float cover = 1.0;
+  if (a > 1.5) {
+    int code = int(a + 0.5) - 2;
+    cover = max(float((code & 31) - (code >> 5)), 1.0) / 31.0;
+  }
+  return behindLayerCovering(z, prev, cover);
 }

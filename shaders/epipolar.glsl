@@ -48,6 +48,14 @@ float disparityScale() { return 0.5 * uSize.x * uP00 * abs(uViewStep) * float(uV
 // only their disparities differ by under a pixel over the whole rail (joining cannot tear anything visible, but they may be two thin objects
 // with a gap between them, so the join is treated like a silhouette for the bias); 0 otherwise.
 // Symmetric, so both pixels agree.
+#ifdef COVERAGE_EXTENT
+// With coverage extent (the compute interpolator): whether the samples at column x and x + 1 are
+// apart although their depths would join them. Thin samples that do not both cover their common
+// pixel edge are two thin objects with a gap between them, unless they are one surface (kind 1)
+// and both cover their pixel centres (the surface's next triangle covers the rest of the pixel);
+// a band's sample (one that misses its centre) joins only across the edge it covers.
+bool coverageApart(int x, bool oneSurface);
+#endif
 int joinKind(Sample l, Sample r, float ys) {
   if (l.z <= 0.0 || r.z <= 0.0) return 0;
   vec3 pl = sourcePosition(l.xs, ys, l.z), pr = sourcePosition(r.xs, ys, r.z);
@@ -55,8 +63,12 @@ int joinKind(Sample l, Sample r, float ys) {
   float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
   bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
   bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
-  if ((okL || okR) && dot(l.normal, r.normal) > 0.0) return 1;
-  return disparityScale() * abs(1.0 / l.z - 1.0 / r.z) < 1.0 ? 2 : 0;
+  bool oneSurface = (okL || okR) && dot(l.normal, r.normal) > 0.0;
+  if (!oneSurface && disparityScale() * abs(1.0 / l.z - 1.0 / r.z) >= 1.0) return 0;
+#ifdef COVERAGE_EXTENT
+  if (coverageApart(int(l.xs), oneSurface)) return 0;
+#endif
+  return oneSurface ? 1 : 2;
 }
 
 // Primitive coalescing (thesis 3.4.3). A run is a chain of pixels s .. e joined as one surface

@@ -51,6 +51,17 @@ void storeLayer(ivec2 p, int k, uint node) {
 #endif
 }
 
+float nodeAlpha(uint node) { return unpackHalf2x16(uNodes[node * NODE_UINTS + NODE_COLOR + 1u]).y; }
+
+// Whether node i may form the layer after one at depth prev (peel.frag.glsl's discard).
+bool follows(uint i, float z, float prev, float prevAlpha) {
+#ifdef COVERAGE_EXTENT
+  return followsLayer(z, nodeAlpha(i) < 0.0, prev, prevAlpha);
+#else
+  return behindLayer(z, prev);
+#endif
+}
+
 // Peeling's depth test as an order: key a before key b when a < b (keys are window depths,
 // negated under reversed-Z); ties go to the node drawn first.
 float sortKey(uint node) {
@@ -69,13 +80,14 @@ void main() {
     uint head = imageLoad(uHeads, p).r;
 
     float prev = 0.0;
+    float prevAlpha = 1.0;  // coverage extent: the colour's alpha tells thin samples and bands
     for (int k = 0; k < uMaxLayers; ++k) {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
       for (uint i = head; i != NODE_END; i = uNodes[i * NODE_UINTS + NODE_NEXT]) {
         float key = sortKey(i);
         float z = uintBitsToFloat(uNodes[i * NODE_UINTS + NODE_DEPTH]);
-        if (key < clearKey && (k == 0 || behindLayer(z, prev)) &&
+        if (key < clearKey && (k == 0 || follows(i, z, prev, prevAlpha)) &&
             (best == NODE_END || key < bestKey || (key == bestKey && i < best))) {
           best = i;
           bestKey = key;
@@ -85,6 +97,7 @@ void main() {
       if (best == NODE_END) break;
       if (k < uStoredLayers) storeLayer(p, k, best);
       prev = bestZ;
+      prevAlpha = nodeAlpha(best);
       ++layers;
     }
     atomicAdd(sHist[layers], 1u);

@@ -243,6 +243,29 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 
 // The quads of the record starting at source pixel x (stride = pixels its run spans), as
 // interpolate.geom.glsl emits them.
+#ifdef COVERAGE_EXTENT
+// Coverage extent (coverage.geom.glsl, source_sample.glsl): the part [lo, hi] of its pixel a
+// sample of a thin triangle covers, from the colour's alpha; z = 1 when it was recorded, 0 for an
+// ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden as before); w = 1
+// for a band's sample, which misses its pixel centre.
+vec4 coverageOf(int x) {
+  float a = unpackHalf2x16(sColour[sampleIndex(x)].y).y;
+  if (abs(a) < 1.5) return vec4(0.0, 1.0, 0.0, 0.0);
+  int code = int(abs(a) + 0.5) - 2;
+  return vec4(float(code >> 5) / 31.0, float(code & 31) / 31.0, 1.0, a < 0.0 ? 1.0 : 0.0);
+}
+bool coverageApart(int x, bool oneSurface) {
+  vec4 l = coverageOf(x), r = coverageOf(x + 1);
+  bool contiguous = l.y >= 1.0 && r.x <= 0.0;
+  return !contiguous && (!oneSurface || l.w > 0.0 || r.w > 0.0);
+}
+// Where a quad of the sample at x starts or ends: its centre, moved into its extent.
+float anchorOf(int x) {
+  vec4 e = coverageOf(x);
+  return clamp(float(x) + 0.5, float(x) + e.x, float(x) + e.y);
+}
+#endif
+
 void buildQuads(int x, int y, int stride) {
   int w = int(uSize.x);
   float ys = float(y) + 0.5;
@@ -254,17 +277,33 @@ void buildQuads(int x, int y, int stride) {
   int right = x + 1 < w ? joinKind(c, r, ys) : 0;
   bool joinLeft = left != 0, joinRight = right != 0;
   float slope = max(joinLeft ? abs(c.z - l.z) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
+  float loneLeft = c.xs - 0.5 - uWiden, loneRight = c.xs + 0.5 + uWiden;
+#ifdef COVERAGE_EXTENT
+  // A thin sample's quads end at its extent: lone sides span exactly it, and a join between two
+  // samples of one thin strip meets where the strip crosses their common pixel edge.
+  vec4 extent = coverageOf(x);
+  if (extent.z > 0.0) {
+    loneLeft = float(x) + extent.x;
+    loneRight = float(x) + extent.y;
+  }
+  c.xs = anchorOf(x);
+  if (x + 1 < w) r.xs = anchorOf(x + 1);
+#endif
   Sample edge = c;
   if (!joinLeft) {
-    edge.xs = c.xs - 0.5 - uWiden;
+    edge.xs = loneLeft;
     addQuad(edge, c, x, x, 1.0, slope);
   }
   if (stride > 0) {
-    addQuad(c, fetch(p + ivec2(stride, 0)), x, x + stride, 0.0, slope);
+    Sample end = fetch(p + ivec2(stride, 0));
+#ifdef COVERAGE_EXTENT
+    end.xs = anchorOf(x + stride);
+#endif
+    addQuad(c, end, x, x + stride, 0.0, slope);
   } else if (joinRight) {
     addQuad(c, r, x, x + 1, right == 2 ? 1.0 : 0.0, slope);
   } else {
-    edge.xs = c.xs + 0.5 + uWiden;
+    edge.xs = loneRight;
     addQuad(c, edge, x, x, 1.0, slope);
   }
 }

@@ -8,6 +8,9 @@
 
 layout(binding = 1) uniform sampler2D uPrevDepth;
 uniform int uPeel;  // 0 for the first layer
+#ifdef COVERAGE_EXTENT
+layout(binding = 2) uniform sampler2D uPrevColor;  // its alpha tells thin samples and bands
+#endif
 
 layout(location = 0) out vec4 oColor;   // albedo * (ambient + diffuse), alpha 1
 layout(location = 1) out float oDepth;  // distance along the view axis; 0 = empty
@@ -21,7 +24,12 @@ void main() {
   if (uPeel != 0) {
     float prev = texelFetch(uPrevDepth, ivec2(gl_FragCoord.xy), 0).r;
     if (prev <= 0.0) discard;  // nothing was there in front: nothing can be behind
+#ifdef COVERAGE_EXTENT
+    float prevAlpha = texelFetch(uPrevColor, ivec2(gl_FragCoord.xy), 0).a;
+    if (!followsLayer(-fi.pos.z, coverR.z > 1.5, prev, prevAlpha)) discard;
+#else
     if (!behindLayer(-fi.pos.z, prev)) discard;
+#endif
   }
   SourceSample s = shadeSourceSample();
   oColor = s.color;

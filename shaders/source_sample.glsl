@@ -21,6 +21,51 @@ const float kFootprintLow = -24.0, kFootprintRange = 32.0;
 void takeDerivatives() {}
 #endif
 
+#ifdef COVERAGE_EXTENT
+// Coverage extent, stage 2 of 2 (stage 1: coverage.geom.glsl). For a swept thin triangle, the
+// part of this pixel its chord on the row centre covers, completed across the triangle's longest
+// edge to the parallelogram (a strip's other half), stored in the colour's alpha, which source
+// shading leaves at 1: 2 + 32 lo + hi, with the extent [lo / 31, hi / 31] of the pixel, negated
+// for a band's fragment (coverage.geom.glsl; its layers follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is discarded. The
+// compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side over exactly it.
+flat in vec4 coverPQ;
+flat in vec3 coverR;
+
+// The chord of triangle (a, b, c) on the row at height y: (lo, hi), empty when lo > hi.
+vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
+  vec2 span = vec2(3.0e38, -3.0e38);
+  vec2 v[3] = vec2[3](a, b, c);
+  for (int k = 0; k < 3; ++k) {
+    vec2 p = v[k], q = v[(k + 1) % 3];
+    if ((y < min(p.y, q.y)) || (y > max(p.y, q.y))) continue;
+    float x = p.y == q.y ? p.x : mix(p.x, q.x, (y - p.y) / (q.y - p.y));
+    float x2 = p.y == q.y ? q.x : x;
+    span = vec2(min(span.x, min(x, x2)), max(span.y, max(x, x2)));
+  }
+  return span;
+}
+
+float coverageCode() {
+  if (coverR.z <= 0.0) return 1.0;
+  vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy;
+  float y = gl_FragCoord.y, x0 = floor(gl_FragCoord.x), centre = gl_FragCoord.x;
+  vec2 own = rowChord(p, q, r, y), span = own;
+  if (y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
+    vec2 other = rowChord(p, q, p + q - r, y);
+    span = vec2(min(span.x, other.x), max(span.y, other.y));
+  }
+  vec2 e = clamp(span - x0, 0.0, 1.0);
+  // Whether the extent holds the pixel centre is the rasterizer's call, not this arithmetic's:
+  // the triangle itself (coverR.z 1) covers it, its bands (2) do not. A lone side spans [lo, hi)
+  // of 31sts of the pixel, so the centre is in it exactly when lo <= 15 < hi.
+  vec2 q31 = floor(e * 31.0 + 0.5);
+  if (coverR.z < 1.5) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
+  if (span.x > span.y || span.y < x0 || span.x > x0 + 1.0) discard;
+  if (own.x > centre) return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
+  return -(2.0 + 32.0 * q31.x + min(q31.y, 15.0));
+}
+#endif
+
 struct SourceSample {
   vec4 color;     // albedo * (ambient + diffuse), alpha 1
   float depth;    // distance along the view axis (> 0)
@@ -36,6 +81,9 @@ SourceSample shadeSourceSample() {
   s.depth = -fi.pos.z;
   s.normal = vec4(n, uSpecular.w);
   s.specular = vec4(uSpecular.rgb, 1.0);
+#ifdef COVERAGE_EXTENT
+  s.color.a = coverageCode();
+#endif
 #ifdef RESOLVE
   // Resolve shading (epipolar/ResolveShading.h) shades each output texel itself: the layer
   // carries what that needs instead of a colour. The texture coordinates wrapped into [0, 1)

@@ -67,6 +67,10 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
       o.holeThreshold = v;
     else
       o.maxSourceViews = static_cast<int>(v);
+  } else if (word.rfind("coverage=", 0) == 0) {
+    const auto c = parseCoverage(word.substr(9));
+    if (!c) return false;
+    o.coverage = *c;
   } else if (word == "coalesce-off") {
     o.coalesce = false;
   } else if (word == "layer-reduction-off") {
@@ -125,6 +129,34 @@ std::optional<SpecularMode> parseSpecularMode(std::string_view name) {
   for (SpecularMode m : {SpecularMode::Fragment, SpecularMode::Piecewise})
     if (specularModeName(m) == name) return m;
   return std::nullopt;
+}
+
+std::string_view coverageName(Coverage c) {
+  switch (c) {
+    case Coverage::Auto: return "auto";
+    case Coverage::Point: return "point";
+    case Coverage::Extent: return "extent";
+  }
+  return "?";
+}
+
+std::optional<Coverage> parseCoverage(std::string_view name) {
+  for (Coverage c : {Coverage::Auto, Coverage::Point, Coverage::Extent})
+    if (coverageName(c) == name) return c;
+  return std::nullopt;
+}
+
+bool coverageExtentApplies(const RenderOptions& o) {
+  return isEpipolar(o.pipeline) && o.interpolator == Interpolator::Compute &&
+         o.shading == Shading::Source && !o.visibility;
+}
+
+Coverage resolveCoverage(const RenderOptions& o, std::uint64_t thinTriangles,
+                         std::uint64_t sceneTriangles) {
+  if (o.coverage != Coverage::Auto) return o.coverage;
+  const bool enough = thinTriangles >= kAutoThinTriangles &&
+                      static_cast<double>(thinTriangles) >= kAutoThinShare * static_cast<double>(sceneTriangles);
+  return coverageExtentApplies(o) && enough ? Coverage::Extent : Coverage::Point;
 }
 
 std::string_view shadingName(Shading s) { return s == Shading::Resolve ? "resolve" : "source"; }
@@ -262,6 +294,28 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                       "--specular on", ErrorKind::BadInput);
         if (!compute)
           throw Error("--shading resolve needs the compute interpolator, whose volume of " +
+                          std::to_string(px * n) + " texels exceeds this context's storage "
+                          "block or texture buffer limit",
+                      ErrorKind::TooLarge);
+      }
+      if (options.coverage == Coverage::Extent) {
+        // Only the compute interpolator reads a sample's extent; resolve shading's layers use
+        // the colour's alpha for texture coordinates.
+        if (options.interpolator != Interpolator::Compute)
+          throw Error("--coverage extent needs the compute interpolator (got --interpolator " +
+                          std::string(interpolatorName(options.interpolator)) + ")",
+                      ErrorKind::BadInput);
+        if (options.shading == Shading::Resolve)
+          throw Error("--coverage extent needs --shading source (resolve shading's layers have "
+                      "no room for the extent): use --coverage point or auto",
+                      ErrorKind::BadInput);
+        if (options.visibility)
+          throw Error("--coverage extent does not combine with --visibility on yet (visibility "
+                      "masks each layer by the one before, and the swept bands' layers follow "
+                      "the ordinary ones): use --coverage point or auto",
+                      ErrorKind::BadInput);
+        if (!compute)
+          throw Error("--coverage extent needs the compute interpolator, whose volume of " +
                           std::to_string(px * n) + " texels exceeds this context's storage "
                           "block or texture buffer limit",
                       ErrorKind::TooLarge);
@@ -605,6 +659,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       options.shading = Shading::Source;
     }
   }
+  const std::uint64_t thin = options.coverage == Coverage::Auto && coverageExtentApplies(options)
+                                 ? scene.thinTriangles(rail, options.width)
+                                 : 0;
+  options.coverage = resolveCoverage(options, thin, scene.stats().triangles);
   const auto& caps = im.context.caps();
   // As asked: the estimate works out the interpolator itself and names a fallback's cause.
   estimateFrame(im.limits, requested, rail.views(), std::nullopt, im.readbackPieceBytes);
@@ -623,6 +681,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   stats.counters["stage_clock_wall"] = im.timer.clock() == gl::StageTimer::Clock::WallAfterFinish;
   if (isEpipolar(options.pipeline))
     stats.counters["interpolator_compute"] = options.interpolator == Interpolator::Compute;
+  if (isEpipolar(options.pipeline))
+    stats.counters["coverage_extent"] = options.coverage == Coverage::Extent;
+  if (isEpipolar(options.pipeline) && requested.coverage == Coverage::Auto)
+    stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
   // CPU time of the whole process over the frame: on a software rasterizer this is the frame's
   // work in core-milliseconds, steady when other processes compete for the cores.
   stats.counters["process_cpu_ms"] = processCpuMs() - cpu0;

@@ -119,8 +119,24 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     draws_.push_back({static_cast<GLsizei>(p.indices.size()), firstIndex[inst.primitive],
                       baseVertex[inst.primitive],
                       std::clamp(p.material, 0, static_cast<int>(materials_.size()) - 1),
-                      inst.world, static_cast<int>(draws_.size())});
+                      inst.world, static_cast<int>(draws_.size()), inst.primitive});
   }
+  // Which triangles may be a thin object's (epipolar/ThinGeometry.h): one bit each, numbered
+  // as the index buffer holds them, for coverage.geom.glsl; and per primitive their histogram.
+  std::vector<std::uint32_t> thinBits((ni / 3 + 31) / 32 + 1, 0);
+  for (size_t i = 0; i < scene.primitives.size(); ++i) {
+    const auto& p = scene.primitives[i];
+    const std::vector<std::uint8_t> capable = thinCapable(p);
+    const std::uint64_t base = firstIndex[i] / 3;
+    for (size_t t = 0; t < capable.size(); ++t)
+      if (capable[t]) thinBits[(base + t) >> 5] |= 1u << ((base + t) & 31);
+    needles_.push_back(NeedleHistogram::of(p, capable));
+    bounds_.emplace_back(p.boundsMin, p.boundsMax);
+  }
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, thinTriangles_.id());
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>((ni / 3 + 31) / 32 * 4 + 4),
+               thinBits.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   // Group draws by material so state changes stay few.
   std::stable_sort(draws_.begin(), draws_.end(),
                    [](const Draw& a, const Draw& b) { return a.material < b.material; });
@@ -130,7 +146,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   stats_.bounds = scene.worldBounds();
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
-  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes;
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + (ni / 3 + 31) / 32 * 4 + textureBytes;
 }
 
 bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
@@ -159,6 +175,8 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
   const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
+  const bool thinBits = program.declares("uTriangleBase");        // coverage.geom.glsl
+  if (thinBits) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kThinTrianglesBinding, thinTriangles_.id());
   for (const auto& d : draws_) {
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
@@ -183,11 +201,46 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     const glm::dmat4 mv = viewRelative * world;
     program.set("uModelView", glm::mat4(mv));
     program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
+    if (thinBits) program.set("uTriangleBase", static_cast<int>(d.firstIndex / 3));
     glDrawElementsInstancedBaseVertex(
         GL_TRIANGLES, d.count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>(d.firstIndex * sizeof(std::uint32_t)), instances, d.baseVertex);
   }
   glBindVertexArray(0);
+}
+
+}  // namespace epivol
+
+namespace epivol {
+
+std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width) const {
+  const double focal = 0.5 * width * rail.p00();  // pixels per unit at unit depth
+  const glm::dmat4 view = rail.viewRelative();
+  const glm::dvec3 centre = rail.params().center;
+  const double nearPlane = std::max(rail.params().nearPlane, 1e-9);
+  std::uint64_t n = 0;
+  for (const Draw& d : draws_) {
+    const NeedleHistogram& h = needles_[static_cast<size_t>(d.primitive)];
+    if (h.needles() == 0) continue;
+    const auto& [lo, hi] = bounds_[static_cast<size_t>(d.primitive)];
+    double dMin = 1e300, dMax = 0;
+    for (int c = 0; c < 8; ++c) {
+      const glm::dvec3 local(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
+      const glm::dvec4 world = d.world * glm::dvec4(local, 1.0);
+      const double depth = -(view * glm::dvec4(glm::dvec3(world) - centre, 1.0)).z;
+      dMin = std::min(dMin, depth);
+      dMax = std::max(dMax, depth);
+    }
+    if (dMax < nearPlane) continue;  // behind every camera
+    double sMin = 1e300, sMax = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double s = glm::length(glm::dvec3(d.world[c]));
+      sMin = std::min(sMin, s);
+      sMax = std::max(sMax, s);
+    }
+    n += h.thinWithin(focal / dMax * sMin, focal / std::max(dMin, nearPlane) * sMax);
+  }
+  return n;
 }
 
 }  // namespace epivol

@@ -11,10 +11,14 @@
 
 #include "epivol/Renderer.h"
 #include "epivol/Scene.h"
+#include "epipolar/ThinGeometry.h"
 #include "gl/Objects.h"
 #include "gl/Program.h"
 
 namespace epivol {
+
+// The storage buffer binding of the bit per triangle that coverage.geom.glsl reads.
+inline constexpr int kThinTrianglesBinding = 5;
 
 class ResidentScene {
  public:
@@ -26,6 +30,11 @@ class ResidentScene {
   // New world transforms, one per SceneData::instances entry in that order (an animation's
   // pose). Returns whether any changed. Throws epivol::Error on a count mismatch or NaN/Inf.
   bool setWorld(std::span<const glm::dmat4> worlds);
+
+  // Triangles that coverage extent's sweep may take from the cameras of `rail` at `width`
+  // pixels a view (epipolar/ThinGeometry.h): over each instance the scale in pixels per unit
+  // its bounds span from the rail centre, times its transform's least and largest stretch.
+  std::uint64_t thinTriangles(const CameraRail& rail, int width) const;
 
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
@@ -56,15 +65,19 @@ class ResidentScene {
     int material;
     glm::dmat4 world;
     int instance;  // index into SceneData::instances (draws are sorted by material)
+    int primitive;
   };
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;
+  gl::Buffer thinTriangles_;  // a bit per triangle: thinCapable (coverage.geom.glsl's ThinTriangles)
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
   std::vector<gl::Texture> textures_;              // per texture: a view of its layer
   gl::Texture white_;
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
+  std::vector<NeedleHistogram> needles_;  // per primitive
+  std::vector<std::pair<glm::vec3, glm::vec3>> bounds_;  // per primitive, local
   SceneStats stats_;
 };
 

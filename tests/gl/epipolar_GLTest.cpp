@@ -26,11 +26,12 @@ struct Comparison {
 
 // Renders `pipeline` and the deferred reference on the same rail and compares every view.
 Comparison compare(Renderer::SceneId id, const CameraRail& rail, Pipeline pipeline, int w, int h,
-                   bool specular = false) {
+                   bool specular = false, Coverage coverage = Coverage::Auto) {
   RenderOptions opt;
   opt.width = w;
   opt.height = h;
   opt.specular = specular;
+  opt.coverage = coverage;
   opt.pipeline = pipeline;
   Comparison c;
   c.stats = renderer().renderFrame(id, rail, opt);
@@ -265,8 +266,10 @@ TEST(EpipolarHardCases, CameraInsideGeometry) {
 }
 
 // Thin dense geometry (a comb of 40 sub-pixel strips): no crash; the source views stay exact
-// (>= 38 dB: sub-pixel strips are where silhouette splats cost most) and the strips (3 px apart,
-// a quarter pixel wide, 2 units before the background) make exactly two layers: no more.
+// and the strips (3 px apart, a quarter pixel wide, 2 units before the background) make exactly
+// two layers with point coverage (>= 38 dB there: sub-pixel strips are where silhouette splats
+// cost most), and with coverage extent, auto's choice for it, one more: the strips' swept bands
+// (coverage_GLTest.cpp has their middle views), with the source views exact (>= 45 dB).
 TEST(EpipolarHardCases, ThinDenseGeometry) {
   SceneData s;
   s.name = "comb";
@@ -276,10 +279,19 @@ TEST(EpipolarHardCases, ThinDenseGeometry) {
   for (int i = 0; i < 40; ++i) test::addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
   const auto id = renderer().makeResident(s);
   const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20);
-  const auto c = compare(id, CameraRail(p), Pipeline::Dual, 96, 64);
+  const auto c = compare(id, CameraRail(p), Pipeline::Dual, 96, 64, false, Coverage::Point);
   EXPECT_GE(c.quality.perView.front().q.psnr_db, 38.0);
   EXPECT_EQ(c.stats.counters.at("layers_source0"), 2);
   EXPECT_EQ(c.stats.counters.at("layers_source1"), 2);
+  const auto e = compare(id, CameraRail(p), Pipeline::Dual, 96, 64);
+  EXPECT_EQ(e.stats.counters.at("coverage_extent"), 1);
+  EXPECT_GE(e.quality.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(e.quality.perView.back().q.psnr_db, 45.0);
+  EXPECT_EQ(e.stats.counters.at("layers_source0"), 3);
+  EXPECT_EQ(e.stats.counters.at("layers_source1"), 3);
+  std::printf("comb, 8 views: middle views point %.2f dB, extent %.2f dB\n",
+              [&] { double m = 0; for (int v = 1; v < 7; ++v) m += c.quality.perView[v].q.psnr_db; return m / 6; }(),
+              [&] { double m = 0; for (int v = 1; v < 7; ++v) m += e.quality.perView[v].q.psnr_db; return m / 6; }());
   renderer().release(id);
 }
 

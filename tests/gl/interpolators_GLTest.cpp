@@ -54,6 +54,7 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
       const CameraRail rail(p);
       RenderOptions o = options(Pipeline::Center, 96, 72);
       o.coalesce = coalesce;
+      o.coverage = Coverage::Point;  // the geometry interpolator has no coverage extent
       const Frame g = render(id, rail, o, Interpolator::Geometry);
       const Frame c = render(id, rail, o, Interpolator::Compute);
       const auto q = bench::evaluate(c.views, g.views);

@@ -262,6 +262,8 @@ TEST(VisibilityEstimation, AtriumViewsUnchanged) {
       for (bool specular : {false, true}) {
         RenderOptions o = options(pipe, Acquisition::SinglePass, false, 128, 96);
         o.interpolator = interp;
+        // Visibility estimation takes point coverage (auto's choice with it on; extent refuses it).
+        o.coverage = Coverage::Point;
         o.specular = specular;
         const Frame off = render(id, rail, o);
         o.visibility = true;

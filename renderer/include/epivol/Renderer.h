@@ -87,6 +87,16 @@ std::string_view specularModeName(SpecularMode m);  // "fragment", "piecewise"
 std::optional<SpecularMode> parseSpecularMode(std::string_view name);
 inline constexpr int kMaxSpecularSplits = 32;
 
+// How the epipolar source cameras sample geometry thinner than a pixel (beyond the thesis).
+enum class Coverage {
+  Auto,    // extent where the frame allows it and has thin triangles (resolveCoverage)
+  Point,   // one sample per pixel centre, as every raster pass: lone sides span half a pixel
+  Extent,  // thin triangles swept along the row, each sample's extent within its pixel kept
+           // and a lone side spanning exactly it (compute interpolator, source shading)
+};
+std::string_view coverageName(Coverage c);  // "auto", "point", "extent"
+std::optional<Coverage> parseCoverage(std::string_view name);
+
 struct RenderOptions {
   Pipeline pipeline = Pipeline::Deferred;
   int width = 420;           // per view
@@ -108,6 +118,7 @@ struct RenderOptions {
   // Epipolar: where colour is shaded. Resolve needs the compute interpolator and has no
   // specular term yet (estimateFrame refuses both).
   Shading shading = Shading::Source;
+  Coverage coverage = Coverage::Auto;  // epipolar: sub-pixel thin geometry in the sources
   // Hierarchical: split a range while its estimate exceeds holeThreshold percent of a view, up
   // to maxSourceViews source views (one depth layer each, as in the thesis).
   Heuristic heuristic = Heuristic::Reprojection;
@@ -124,7 +135,7 @@ struct RenderOptions {
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
 // (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
-// `coalesce-off`, `layer-reduction-off`, `specular`, `visibility-on`, `visibility-off`, a
+// `coalesce-off`, `layer-reduction-off`, `coverage=auto|point|extent`, `specular`, `visibility-on`, `visibility-off`, a
 // heuristic (`erosion`, `reprojection`), `holes=P` (hole threshold, percent) or `sources=N` (most
 // source views), `piecewise` (piecewise specular; turns specular on), `fragment` (per-fragment
 // specular) or `splits=N` (piecewise specular's splits). False when the word is unknown.
@@ -135,6 +146,18 @@ bool applyOptionWord(RenderOptions& options, std::string_view word);
 // 90 MiB), otherwise geometry. Reports say which (counter interpolator_compute).
 struct RenderLimits;
 Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptions& options, int views);
+// What Coverage::Auto means for a frame whose interpolator and shading are already effective,
+// given how many of its triangles the sweep may take (ResidentScene::thinTriangles): extent with
+// the compute interpolator and source shading (the only path that reads it), without visibility
+// estimation, and when at least kAutoThinTriangles and a kAutoThinShare of the scene's triangles
+// may be thin; point otherwise. The sweep's geometry shader costs about a fifth of the
+// acquisition even where it sweeps nothing (docs/BENCHMARKS.md). Point and Extent stay as asked
+// (estimateFrame refuses Extent where it cannot be).
+inline constexpr std::uint64_t kAutoThinTriangles = 16;
+inline constexpr double kAutoThinShare = 0.001;
+bool coverageExtentApplies(const RenderOptions& effective);
+Coverage resolveCoverage(const RenderOptions& effective, std::uint64_t thinTriangles,
+                         std::uint64_t sceneTriangles);
 
 struct ContextInfo {
   std::string platform;  // "device" or "surfaceless"

@@ -79,6 +79,7 @@ class ComputeInterpolator {
       defines.push_back("SPEC_SPLITS " + std::to_string(in.options.specularSplits));
     }
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
+    if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");

@@ -44,9 +44,7 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   const LayerTextures& prev = layers_[1 - slot_];
 
   const std::vector<std::string> defines = sourceDefines(in.options);
-  const auto& prog = programs_.get({{{GL_VERTEX_SHADER, "scene.vert.glsl"},
-                                     {GL_FRAGMENT_SHADER, "peel.frag.glsl"}},
-                                    defines});
+  const auto& prog = programs_.get(sourceProgram(in.options, "peel.frag.glsl", defines));
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, cur.color.id(), 0);
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, cur.depth.id(), 0);
@@ -68,10 +66,15 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   prog.use();
   in.setShading(prog);
   setSourceView(prog, in, cam);
+  setCoverageUniforms(prog, in);
   prog.set("uPeel", k);
   setDepthOffsetUniforms(prog, in);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, occluders ? occluders->id() : prev.depth ? prev.depth.id() : cur.depth.id());
+  if (in.options.coverage == Coverage::Extent) {
+    glActiveTexture(GL_TEXTURE2);  // uPrevColor: which of its samples are thin
+    glBindTexture(GL_TEXTURE_2D, prev.color ? prev.color.id() : cur.color.id());
+  }
 
   while (queries_.size() <= query) queries_.emplace_back();
   glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());

@@ -36,7 +36,8 @@ struct LayerPlan {
            a.fovDeg == b.fovDeg && a.aspect == b.aspect && a.nearPlane == b.nearPlane &&
            a.farPlane == b.farPlane && a.focus == b.focus && options.width == o.width &&
            options.height == o.height && options.maxLayers == o.maxLayers &&
-           options.depthOffset == o.depthOffset && options.visibility == o.visibility;
+           options.depthOffset == o.depthOffset && options.visibility == o.visibility &&
+           options.coverage == o.coverage;  // extent sweeps thin triangles: other layers
   }
 
   void remember(const FrameInputs& in, const std::vector<std::vector<std::uint64_t>>& measured,

@@ -193,9 +193,7 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
 void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam) {
   std::vector<std::string> defines = sourceDefines(in.options);
   if (halfRounding_ == HalfRounding::TowardZero) defines.push_back("HALF_TOWARD_ZERO");
-  const auto& prog = programs_.get({{{GL_VERTEX_SHADER, "scene.vert.glsl"},
-                                     {GL_FRAGMENT_SHADER, "fraglist.frag.glsl"}},
-                                    defines});
+  const auto& prog = programs_.get(sourceProgram(in.options, "fraglist.frag.glsl", defines));
   const GLuint end = kNodeEnd, zero = 0;
   glClearTexImage(heads_.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &end);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
@@ -208,6 +206,7 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
   prog.use();
   in.setShading(prog);
   setSourceView(prog, in, cam);
+  setCoverageUniforms(prog, in);
   prog.set("uCapacity", static_cast<int>(std::min<std::uint64_t>(capacity_, 0x7fffffff)));
   glBindBufferBase(GL_ATOMIC_COUNTER_BUFFER, 0, counters_.id());
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
@@ -223,6 +222,7 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
 void SinglePassAcquisition::resolve(FrameInputs& in) {
   std::vector<std::string> defines{"MAX_LAYERS " + std::to_string(kMaxLayers)};
   if (layerExtra(in.options)) defines.push_back("LAYER_EXTRA");
+  if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
   const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "fraglist_resolve.comp.glsl"}}, defines});
   // Only the layer counts restart (a second resolve keeps the node count of the pass).
   const GLuint zero = 0;

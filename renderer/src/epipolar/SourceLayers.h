@@ -44,7 +44,29 @@ inline std::vector<std::string> sourceDefines(const RenderOptions& o) {
   if (o.specular) d.push_back("SPECULAR");
   if (o.shading == Shading::Resolve) d.push_back("RESOLVE");
   if (layerExtra(o)) d.push_back("LAYER_EXTRA");
+  if (o.coverage == Coverage::Extent) d.push_back("COVERAGE_EXTENT");
   return d;
+}
+
+// The stages of a pass that writes source layers with fragment shader `fragment`: the scene's
+// vertex shader and, with coverage extent, the sweep of thin triangles (coverage.geom.glsl).
+inline gl::ProgramDesc sourceProgram(const RenderOptions& o, const char* fragment,
+                                     std::vector<std::string> defines) {
+  gl::ProgramDesc desc{{{GL_VERTEX_SHADER, "scene.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}},
+                       std::move(defines)};
+  if (o.coverage == Coverage::Extent) desc.stages.push_back({GL_GEOMETRY_SHADER, "coverage.geom.glsl"});
+  return desc;
+}
+// The uniforms of coverage.geom.glsl, where the program has them.
+// The bands behind every triangle (coverage.geom.glsl): with reversed-Z (NDC z in [0, 1], nearer
+// larger, far 0) triangles as drawn and bands scaled by 2^-64 (exact in float, relative
+// precision kept); otherwise NDC z in [-1, 1] halved, triangles in the near half
+// (z' = z / 2 - 1/2) and bands in the far one (z / 2 + 1/2).
+inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in) {
+  if (in.options.coverage != Coverage::Extent) return;
+  prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
+  prog.set("uCoverageDepth", in.depth.reversed ? glm::vec4(1.0f, 0.0f, 0x1p-64f, 0.0f)
+                                               : glm::vec4(0.5f, -0.5f, 0.5f, 0.5f));
 }
 
 // Binds a source layer to the texture units of the contract.

@@ -1,0 +1,127 @@
+#version 430 core
+// Coverage extent (beyond the thesis; docs/PIPELINES.md "Thin geometry"), stage 1 of 2: the
+// source passes rasterize thin triangles conservatively along the row.
+//
+// A source pixel point-samples its centre, so a strip or needle thinner than a pixel is seen by
+// the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
+// where within its pixel it lies; interpolated views then show it in every view or in none,
+// where the reference shows it in exactly the views whose pixel centres fall on it. Here every
+// triangle that is thin along x (its widest horizontal chord under kThinChord pixels), long
+// along y (at least kThinLength pixels: a needle, not a speck of a dense mesh) and turned
+// towards the camera (kFacing: thin in itself, not a wide facet seen edge-on) is drawn as it is
+// and, beside it, the band its two side chains sweep over half a pixel outwards, so every pixel its
+// chord on the row centre touches gets a fragment. The fragment shader (source_sample.glsl,
+// coverageCode) records that chord within the pixel. The bands share the triangle's edges exactly,
+// so the rasterizer's own rule decides which pixel centres the triangle covers (the source view
+// stays exact). The swept copies of a vertex carry its own attributes, so depth and shading stay
+// inside the triangle's range (no extrapolation across a sliver seen edge-on), and every piece
+// keeps the triangle's winding (gl_FrontFacing).
+//
+// The bands must not take a pixel from the surface whose centre it is: that would cut the
+// surface's joins to its neighbours in the layer. So the bands' window depth lies behind every
+// triangle's: with reversed-Z (nearer is larger, the far plane 0) it is scaled by 2^-64, which
+// keeps its relative precision and leaves every triangle's own depth as it was; without, window
+// depth is split into a near half for the triangles and a far one for the bands. A pixel's
+// layers are then its ordinary layers first, exactly as without the sweep, and after them its
+// nearest band (depth_offset.glsl, followsLayer). The interpolator resolves depth itself, so
+// the order of the layers is free.
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 13) out;
+
+uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
+// A bit per triangle of the scene (ResidentScene, epipolar/ThinGeometry.h): whether it may be a
+// thin object's (needle-shaped, with a long edge open or a crease), numbered from uTriangleBase
+// for this draw.
+layout(std430, binding = 5) readonly buffer ThinTriangles { uint uThinTriangles[]; };
+uniform int uTriangleBase;
+// Clip z of triangles (xy) and of bands (zw): z * x + w * y (SourceLayers.h, setCoverageUniforms).
+uniform vec4 uCoverageDepth;
+
+in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } gi[];
+out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
+// The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is 0
+// for a triangle that is not thin, 1 for a thin one, 2 for its bands.
+flat out vec4 coverPQ;
+flat out vec3 coverR;
+
+const float kThinChord = 1.0;
+const float kThinLength = 2.0;
+const float kFacing = 0.3;  // cosine to the line of sight: within about 73 degrees of facing
+
+vec2 gWindow[3];
+
+vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
+
+void emitVertex(int k, float dx, bool band) {
+  go.pos = gi[k].pos;
+  go.normal = gi[k].normal;
+  go.uv = gi[k].uv;
+  go.view = gi[k].view;
+  vec4 c = gl_in[k].gl_Position;
+  c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
+  vec2 depthHalf = band ? uCoverageDepth.zw : uCoverageDepth.xy;
+  c.z = c.z * depthHalf.x + c.w * depthHalf.y;
+  gl_Position = c;
+  EmitVertex();
+}
+
+// One band as a strip over `n` chain vertices (rising in y), each beside its copy moved by dx.
+// Unswapped, every triangle of it turns with the sign of dx (its first may be degenerate, where
+// the chain starts along a flat edge; a strip keeps the winding throughout); the pairs are
+// swapped where that differs from the triangle's own (area2's sign).
+void emitBand(int chain[3], int n, float dx, float area2) {
+  bool swap = (dx > 0.0) != (area2 > 0.0);
+  for (int k = 0; k < n; ++k) {
+    emitVertex(chain[k], swap ? dx : 0.0, true);
+    emitVertex(chain[k], swap ? 0.0 : dx, true);
+  }
+  EndPrimitive();
+}
+
+void main() {
+  bool inFront = true;
+  for (int k = 0; k < 3; ++k) {
+    inFront = inFront && gl_in[k].gl_Position.w > 1e-6;
+    gWindow[k] = inFront ? windowOf(gl_in[k].gl_Position) : vec2(0.0);
+  }
+  vec2 w[3] = gWindow;
+  float area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
+  float yLow = min(w[0].y, min(w[1].y, w[2].y)), yHigh = max(w[0].y, max(w[1].y, w[2].y));
+  float height = yHigh - yLow;
+  // The widest horizontal chord of a triangle is twice its area over its height. A triangle
+  // seen nearly edge-on is thin on screen only: a facet of a wider surface (a column's side, an
+  // arch's soffit), whose neighbours cover what it does not.
+  vec3 n = cross(gi[1].pos - gi[0].pos, gi[2].pos - gi[0].pos);
+  vec3 toward = gi[0].pos + gi[1].pos + gi[2].pos;
+  bool facing = abs(dot(n, toward)) >= kFacing * length(n) * length(toward);
+  int id = uTriangleBase + gl_PrimitiveIDIn;
+  bool capable = ((uThinTriangles[id >> 5] >> uint(id & 31)) & 1u) != 0u;
+  bool thin = capable && inFront && facing && height >= kThinLength && abs(area2) < kThinChord * height;
+
+  // Its longest edge: a strip or a slat is two such triangles sharing it as the diagonal, and
+  // the fragment shader completes each to the parallelogram across it.
+  int e = 0;
+  float longest = -1.0;
+  for (int k = 0; k < 3; ++k) {
+    vec2 d = w[(k + 1) % 3] - w[k];
+    if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
+  }
+  coverPQ = vec4(w[e], w[(e + 1) % 3]);
+  coverR = vec3(w[(e + 2) % 3], thin ? 1.0 : 0.0);
+  for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
+  EndPrimitive();
+  if (!thin) return;
+
+  // The bands: with a (lowest), b, c (highest) by window y, the left chain runs a b c when b lies
+  // left of the edge a c, else a c; the right chain is the other one.
+  int a = 0, b = 1, c = 2;
+  if (w[b].y < w[a].y) { int t = a; a = b; b = t; }
+  if (w[c].y < w[b].y) { int t = b; b = c; c = t; }
+  if (w[b].y < w[a].y) { int t = a; a = b; b = t; }
+  float side = (w[c].x - w[a].x) * (w[b].y - w[a].y) - (w[c].y - w[a].y) * (w[b].x - w[a].x);
+  bool bLeft = side > 0.0;
+  coverR.z = 2.0;
+  int three[3] = int[3](a, b, c), two[3] = int[3](a, c, c);
+  emitBand(bLeft ? three : two, bLeft ? 3 : 2, -0.5, area2);
+  emitBand(bLeft ? two : three, bLeft ? 2 : 3, 0.5, area2);
+}

@@ -1,0 +1,210 @@
+// Coverage extent (--coverage extent, the default with the compute interpolator): thin geometry
+// swept along the row in the sources, each sample's extent within its pixel kept, lone sides
+// spanning exactly it. Checked against the brute-force reference on sub-pixel combs and needles,
+// and against point coverage where nothing is thin (identical views).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "Evaluation.h"
+#include "epivol/Error.h"
+#include "epivol/Renderer.h"
+#include "support/NoGlErrors.h"
+#include "support/TestScenes.h"
+
+using namespace epivol;
+
+namespace {
+
+using epivol::test::renderer;
+
+struct Run {
+  std::vector<Image8> views;
+  FrameStats stats;
+};
+
+Run render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt) {
+  Run r;
+  r.stats = renderer().renderFrame(id, rail, opt);
+  r.views = bench::readViews8(renderer(), rail.views());
+  return r;
+}
+
+RenderOptions options(Pipeline p, int w, int h, Coverage c) {
+  RenderOptions o;
+  o.pipeline = p;
+  o.width = w;
+  o.height = h;
+  o.coverage = c;
+  return o;
+}
+
+int differingViews(const std::vector<Image8>& a, const std::vector<Image8>& b) {
+  int n = 0;
+  for (size_t v = 0; v < a.size() && v < b.size(); ++v) n += a[v].rgba != b[v].rgba;
+  return n + static_cast<int>(std::max(a.size(), b.size()) - std::min(a.size(), b.size()));
+}
+
+// The comb of epipolar_GLTest's ThinDenseGeometry: 40 strips a quarter pixel wide, 3 px apart,
+// at five depths, 2 units before a wall.
+SceneData comb() {
+  SceneData s;
+  s.name = "comb";
+  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.9f}));
+  s.materials.push_back(test::flatMaterial({0.9f, 0.3f, 0.1f}));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  for (int i = 0; i < 40; ++i) test::addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
+  return s;
+}
+
+// Mean PSNR of the views strictly between the two end (source) views.
+double middlePsnr(const bench::QualityReport& q) {
+  double sum = 0;
+  int n = 0;
+  for (size_t v = 1; v + 1 < q.perView.size(); ++v, ++n) sum += q.perView[v].q.psnr_db;
+  return sum / n;
+}
+
+// The comb on 16 views: with point coverage a strip a source's pixel centre hits shows in every
+// middle view and one it misses in none (18.1 dB measured); with the extent each strip shows in
+// the views whose pixel centres fall on it (23.6 dB; what is left is the wall's own silhouette
+// at the frame's right edge, a half-pixel lone side, not the strips). The source views stay exact.
+TEST(Coverage, SubPixelCombMiddleViews) {
+  const auto id = renderer().makeResident(comb());
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 16, 1.0, 96.0 / 64.0, 1, 20));
+  const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  peelOptions.acquisition = Acquisition::Peel;
+  const auto peeled = render(id, rail, peelOptions);
+  test::expectNoGlError();
+  const auto qp = bench::evaluate(point.views, ref.views);
+  const auto qe = bench::evaluate(extent.views, ref.views);
+  EXPECT_EQ(extent.stats.counters.at("coverage_extent"), 1);
+  EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
+  EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
+  EXPECT_EQ(peeled.stats.counters.at("acquisition_single_pass"), 0);
+  EXPECT_GE(middlePsnr(qe), 22.5) << "point: " << middlePsnr(qp);
+  EXPECT_GT(middlePsnr(qe), middlePsnr(qp) + 4.0);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  // Both acquisitions form the same layers from the same fragments.
+  EXPECT_EQ(differingViews(peeled.views, extent.views), 0);
+  renderer().release(id);
+}
+
+// One strip at a time, across widths from a sixth to four fifths of a pixel and sub-pixel
+// offsets, on three views (the middle one interpolated): every view matches the reference
+// (measured exact, infinite PSNR), where point coverage misses the strips' middle view.
+TEST(Coverage, LoneStripsMatchEveryView) {
+  for (double halfWidth : {0.004, 0.008, 0.012, 0.016}) {
+    SceneData s;
+    s.name = "strips";
+    s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.9f}));
+    s.materials.push_back(test::flatMaterial({0.9f, 0.3f, 0.1f}));
+    test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+    for (int i = 0; i < 10; ++i) test::addQuad(s, {-1.0 + 0.2037 * i, 0, 0.5}, halfWidth, 1.5, 1);
+    const auto id = renderer().makeResident(s);
+    const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 3, 1.0, 96.0 / 64.0, 1, 20));
+    const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+    const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+    const auto q = bench::evaluate(extent.views, ref.views);
+    for (size_t v = 0; v < q.perView.size(); ++v)
+      EXPECT_GE(q.perView[v].q.psnr_db, 45.0) << "half width " << halfWidth << ", view " << v;
+    renderer().release(id);
+  }
+}
+
+// Needles: single thin triangles (no second half to complete them) at many angles before a sky
+// of nothing, the foliage case. The reference covers a needle's pixels only where their centres
+// fall on it; point-sampled sources miss the needles their centres miss, and those leave holes.
+TEST(Coverage, NeedlesLeaveFewerHoles) {
+  SceneData s;
+  s.name = "needles";
+  s.materials.push_back(test::flatMaterial({0.2f, 0.6f, 0.2f}));
+  Primitive p;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int i = 0; i < 60; ++i) {
+    const glm::vec3 c(1.6f * u(rng), 1.0f * u(rng), 0.5f * u(rng));
+    const float a = 1.2f * u(rng);  // radians from vertical
+    const glm::vec3 along(std::sin(a), std::cos(a), 0), across(std::cos(a), -std::sin(a), 0);
+    const auto base = static_cast<std::uint32_t>(p.vertices.size());
+    const float len = 0.4f, width = 0.01f;
+    p.vertices.push_back({c - along * len - across * width, {0, 0, 1}, {0, 0}});
+    p.vertices.push_back({c - along * len + across * width, {0, 0, 1}, {1, 0}});
+    p.vertices.push_back({c + along * len, {0, 0, 1}, {0.5f, 1}});
+    p.indices.insert(p.indices.end(), {base, base + 1, base + 2});
+  }
+  p.boundsMin = {-2.2f, -1.6f, -0.6f};
+  p.boundsMax = {2.2f, 1.6f, 0.6f};
+  s.primitives.push_back(std::move(p));
+  s.instances.push_back(Instance{});
+  s.instances.back().primitive = 0;
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 12, 1.0, 96.0 / 64.0, 1, 20));
+  const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  const auto qp = bench::evaluate(point.views, ref.views);
+  const auto qe = bench::evaluate(extent.views, ref.views);
+  std::printf("needles: holes %.4f -> %.4f, PSNR %.2f -> %.2f dB, middle %.2f -> %.2f\n", qp.holes.mean,
+              qe.holes.mean, qp.psnr.mean, qe.psnr.mean, middlePsnr(qp), middlePsnr(qe));
+  EXPECT_LT(qe.holes.mean, 0.5 * qp.holes.mean);
+  EXPECT_GT(middlePsnr(qe), middlePsnr(qp));
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  renderer().release(id);
+}
+
+// Where nothing is thin the sweep draws nothing more and every sample spans its pixel: the views
+// are those of point coverage, bit for bit (panels at three depths, none seen edge-on).
+TEST(Coverage, NothingThinRendersAsPoint) {
+  SceneData s;
+  s.name = "panels";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.8f}));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  test::addQuad(s, {-0.8, 0, 0}, 0.4, 0.6, 1);
+  test::addQuad(s, {0.9, 0.2, 0.6}, 0.3, 0.3, 1);
+  test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  EXPECT_EQ(differingViews(point.views, extent.views), 0);
+  EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
+  renderer().release(id);
+}
+
+// Auto means extent where the compute interpolator shades at the source, point otherwise; an
+// explicit extent where it cannot be is refused, naming why.
+TEST(Coverage, AutoAndRefusals) {
+  const auto id = renderer().makeResident(comb());
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 4, 1.0, 96.0 / 64.0, 1, 20));
+  auto o = options(Pipeline::Dual, 48, 32, Coverage::Auto);
+  const FrameStats autoStats = renderer().renderFrame(id, rail, o);
+  EXPECT_EQ(autoStats.counters.at("coverage_extent"), 1);
+  EXPECT_EQ(autoStats.counters.at("coverage_thin_triangles"), 80) << "40 strips of two triangles";
+  o.interpolator = Interpolator::Geometry;
+  EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 0);
+  o.coverage = Coverage::Extent;
+  try {
+    renderer().renderFrame(id, rail, o);
+    ADD_FAILURE() << "extent with the geometry interpolator was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::BadInput);
+    EXPECT_NE(std::string(e.what()).find("--coverage extent"), std::string::npos) << e.what();
+  }
+  o.interpolator = Interpolator::Compute;
+  o.shading = Shading::Resolve;
+  EXPECT_THROW(renderer().renderFrame(id, rail, o), Error);
+  o.coverage = Coverage::Auto;
+  EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 0);
+  test::expectNoGlError();
+  renderer().release(id);
+}
+
+}  // namespace
