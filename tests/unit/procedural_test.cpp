@@ -2,6 +2,8 @@
 // orientation (unit outward normals, counter-clockwise winding seen from the front).
 #include <gtest/gtest.h>
 
+#include "epipolar/ThinGeometry.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -205,6 +207,21 @@ TEST(Procedural, HighlightsHasStrongSpecularAndAWideRail) {
   const RailParams p = defaultRailFor(s.worldBounds(), 32, 1.0, s.viewHint);
   EXPECT_DOUBLE_EQ(p.baseline, 2.0);
   EXPECT_GT(s.triangleCount(), 1000u);
+}
+
+// builtin:wires is coverage extent's benchmark scene: a fifth of its triangles are needles (wires'
+// pieces and blades) that the automatic choice counts as possibly thin.
+TEST(Procedural, WiresAreNeedles) {
+  const SceneData s = builtinScene("wires", 0);
+  ASSERT_TRUE(s.viewHint.has_value());
+  std::uint64_t needles = 0, triangles = 0;
+  for (const Primitive& p : s.primitives) {
+    const auto capable = thinCapable(p);
+    needles += static_cast<std::uint64_t>(std::count(capable.begin(), capable.end(), 1));
+    triangles += capable.size();
+  }
+  EXPECT_GE(needles, 48u * 10 * 2 + 240) << "every wire piece and blade";
+  EXPECT_GT(static_cast<double>(needles), 0.15 * static_cast<double>(triangles));  // 1200 of 6448
 }
 
 }  // namespace

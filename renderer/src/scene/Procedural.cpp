@@ -637,12 +637,54 @@ SceneData highlights(int detail) {
   return s;
 }
 
+// Geometry thinner than a pixel in front of a textured wall (issue 9; coverage extent): 48 wires,
+// flat strips 6 mm wide facing the rail at three depths, 1.5-3 m before a brick wall, and 240
+// blades of grass, single tapering triangles 12 mm at the base, leaning either way. At 5 m from a
+// rail of 256 or 420 pixels across they are a third to two thirds of a pixel wide: each view's
+// pixel centres fall on a wire in some views and not in others. Nothing moves with detail but
+// the segmentation.
+SceneData wires(int detail) {
+  Builder b("wires", detail);
+  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
+  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
+  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const int steel = b.material(makeMaterial("wires", {0.9f, 0.88f, 0.8f}, glm::vec3(0.2f), 64));
+  const int grass = b.material(makeMaterial("grass", {0.25f, 0.55f, 0.15f}, glm::vec3(0.02f), 8));
+  SceneData s = b.build([&] {
+    box(b, wall, {-4.0f, 0.0f, -3.2f}, {4.0f, 4.0f, -3.0f}, 4, 2);
+    box(b, floor, {-4.0f, -0.1f, -3.0f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    for (int i = 0; i < 48; ++i) {
+      const float x = -2.35f + 0.1f * static_cast<float>(i), z = -0.6f * static_cast<float>(i % 3);
+      quad(b, steel, {x, 0.0f, z}, {0.006f, 0.0f, 0.0f}, {0.0f, 2.4f, 0.0f}, {0, 0, 1}, 4, 1);
+    }
+    std::uint32_t seed = 12345u;
+    const auto next = [&seed] {
+      seed = seed * 1664525u + 1013904223u;
+      return static_cast<float>(seed >> 8) / 16777216.0f;
+    };
+    for (int i = 0; i < 240; ++i) {
+      const glm::vec3 root(-2.5f + 5.0f * next(), 0.0f, 0.2f + 1.2f * next());
+      const float height = 0.25f + 0.2f * next(), lean = 0.3f * (next() - 0.5f);
+      b.patch(grass, 1, 1, [&](float u, float v) {
+        const float w = 0.012f * (1.0f - v);
+        return Vertex{root + glm::vec3((u - 0.5f) * w + lean * v, height * v, 0.0f), {0, 0, 1},
+                      glm::vec2(u, v)};
+      });
+    }
+  });
+  s.viewHint = ViewHint{{0.0, 1.2, 5.0}, {0.0, 1.0, -3.0}};
+  return s;
+}
+
 struct Builtin {
   const char* name;
   SceneData (*build)(int detail);
 };
-constexpr std::array<Builtin, 4> kBuiltins{
-    {{"atrium", &atrium}, {"cube", &cube}, {"highlights", &highlights}, {"pickets", &pickets}}};
+constexpr std::array<Builtin, 5> kBuiltins{{{"atrium", &atrium},
+                                            {"cube", &cube},
+                                            {"highlights", &highlights},
+                                            {"pickets", &pickets},
+                                            {"wires", &wires}}};
 
 }  // namespace
 
