@@ -34,6 +34,12 @@ Shading toRenderer(protocol::Shading shading) {
   return shading == protocol::Shading::Resolve ? Shading::Resolve : Shading::Source;
 }
 
+Coverage toRenderer(protocol::Coverage coverage) {
+  return coverage == protocol::Coverage::Extent  ? Coverage::Extent
+         : coverage == protocol::Coverage::Point ? Coverage::Point
+                                                 : Coverage::Auto;
+}
+
 Acquisition toRenderer(protocol::Acquisition acquisition) {
   return acquisition == protocol::Acquisition::SinglePass ? Acquisition::SinglePass
          : acquisition == protocol::Acquisition::Peel     ? Acquisition::Peel
@@ -53,6 +59,7 @@ void applySettings(const protocol::RenderSettings& settings, RenderOptions& opti
   options.interpolator = toRenderer(settings.interpolator);
   options.acquisition = toRenderer(settings.acquisition);
   options.shading = toRenderer(settings.shading);
+  options.coverage = toRenderer(settings.coverage);
   options.heuristic = settings.heuristic == protocol::Heuristic::Erosion ? Heuristic::Erosion
                                                                         : Heuristic::Reprojection;
   options.holeThreshold = settings.holeThreshold;

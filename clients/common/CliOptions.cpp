@@ -125,6 +125,11 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "Epipolar: extended depth offset on|off (default on)");
   app.add_option("--coalesce", f.coalesce,
                  "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
+  app.add_option("--coverage", f.coverage,
+                 "Epipolar: sub-pixel thin geometry in the sources: point (each pixel centre, as "
+                 "any raster pass), extent (thin triangles swept along the row, each sample's "
+                 "extent in its pixel kept; compute interpolator, source shading) or auto "
+                 "(default: extent where it applies)");
   app.add_option("--visibility", f.visibility,
                  "Epipolar: conservative visibility estimation: deeper layers keep nothing behind "
                  "source pixels through which no camera of the rail can see, on|off (default off)");
@@ -196,6 +201,9 @@ protocol::RenderSettings renderSettings(const RenderFlags& f) {
   const auto shading = protocol::parseShading(f.shading);
   if (!shading) throw Error("--shading: unknown '" + f.shading + "' (source, resolve)");
   s.shading = *shading;
+  const auto coverage = protocol::parseCoverage(f.coverage);
+  if (!coverage) throw Error("--coverage: unknown '" + f.coverage + "' (auto, point, extent)");
+  s.coverage = *coverage;
   const auto heuristic = protocol::parseHeuristic(f.heuristic);
   if (!heuristic) throw Error("--heuristic: unknown '" + f.heuristic + "' (reprojection, erosion)");
   s.heuristic = *heuristic;
@@ -242,6 +250,9 @@ void applyRenderFlags(const RenderFlags& f, RenderOptions& opt) {
                     : s.acquisition == protocol::Acquisition::Peel       ? Acquisition::Peel
                                                                          : Acquisition::Auto;
   opt.shading = s.shading == protocol::Shading::Resolve ? Shading::Resolve : Shading::Source;
+  opt.coverage = s.coverage == protocol::Coverage::Extent  ? Coverage::Extent
+                 : s.coverage == protocol::Coverage::Point ? Coverage::Point
+                                                           : Coverage::Auto;
   opt.heuristic = s.heuristic == protocol::Heuristic::Erosion ? Heuristic::Erosion : Heuristic::Reprojection;
   opt.holeThreshold = s.holeThreshold;
   opt.maxSourceViews = s.maxSourceViews;

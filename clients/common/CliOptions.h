@@ -39,6 +39,7 @@ struct RenderFlags {
   std::string interpolator = "compute";
   std::string acquisition = "auto";
   std::string shading = "source";
+  std::string coverage = "auto";
   std::string heuristic = "reprojection";
   double holeThreshold = 0.5;
   int maxSourceViews = 6;

@@ -58,6 +58,10 @@ std::string_view wireName(SpecMode value) { return nameOf<SpecMode>(detail::kSpe
 std::optional<SpecMode> parseSpecMode(std::string_view name) {
   return detail::findByName<SpecMode>(detail::kSpecModeNames, name);
 }
+std::string_view wireName(Coverage value) { return nameOf<Coverage>(detail::kCoverageNames, value); }
+std::optional<Coverage> parseCoverage(std::string_view name) {
+  return detail::findByName<Coverage>(detail::kCoverageNames, name);
+}
 std::string_view wireName(Shading value) { return nameOf<Shading>(detail::kShadingNames, value); }
 std::optional<Shading> parseShading(std::string_view name) {
   return detail::findByName<Shading>(detail::kShadingNames, name);

@@ -266,6 +266,9 @@ RenderSettings readSettings(ObjectReader& header, const OutputSpec& output) {
   if (const auto field = header.find("shading")) {
     out.shading = asEnum<Shading>(*field, kShadingNames);
   }
+  if (const auto field = header.find("coverage")) {
+    out.coverage = asEnum<Coverage>(*field, kCoverageNames);
+  }
   if (const auto field = header.find("heuristic")) {
     out.heuristic = asEnum<Heuristic>(*field, kHeuristicNames);
   }
@@ -390,6 +393,7 @@ void write(Json& header, const RenderRequest& request) {
   header["visibility"] = settings.visibility;
   header["spec_mode"] = wireName(settings.specMode);
   header["spec_splits"] = settings.specSplits;
+  header["coverage"] = wireName(settings.coverage);
   if (request.refocus) header["refocus"] = *request.refocus;
 }
 

@@ -51,6 +51,8 @@ inline constexpr NameEntry<Heuristic> kHeuristicNames[] = {{Heuristic::Erosion, 
                                                            {Heuristic::Reprojection, "reprojection"}};
 inline constexpr NameEntry<SpecMode> kSpecModeNames[] = {{SpecMode::Fragment, "fragment"},
                                                          {SpecMode::Piecewise, "piecewise"}};
+inline constexpr NameEntry<Coverage> kCoverageNames[] = {
+    {Coverage::Auto, "auto"}, {Coverage::Point, "point"}, {Coverage::Extent, "extent"}};
 inline constexpr NameEntry<Shading> kShadingNames[] = {{Shading::Source, "source"},
                                                        {Shading::Resolve, "resolve"}};
 

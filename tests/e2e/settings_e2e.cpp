@@ -133,6 +133,21 @@ TEST_F(Settings, PiecewiseSpecularReachesTheRendererOrIsRefusedBeforeAccepted) {
   EXPECT_FALSE(refused.accepted);
 }
 
+// coverage reaches the renderer: extent with the geometry interpolator is refused before
+// accepted, naming the flag, and with the compute interpolator it renders.
+TEST_F(Settings, CoverageExtentIsRefusedWithTheGeometryInterpolatorBeforeAccepted) {
+  protocol::RenderRequest request = tinyRender("cube");
+  request.settings.coverage = protocol::Coverage::Extent;
+  EXPECT_EQ(render(request).slices.size(), 4u);
+  request.settings.interpolator = protocol::Interpolator::Geometry;
+  client.send("extent-geometry", request);
+  const RenderResult refused = collectRender(client, "extent-geometry");
+  ASSERT_NE(refused.error(), nullptr);
+  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
+  EXPECT_NE(refused.error()->message.find("--coverage extent"), std::string::npos) << refused.error()->message;
+  EXPECT_FALSE(refused.accepted);
+}
+
 TEST_F(Settings, MaxLayersLimitsWhatTheEndViewsSee) {
   // A convex cube has one layer from any camera; the atrium's columns hide the walls behind them
   // from the centre camera, and only later layers fill them in the end views.

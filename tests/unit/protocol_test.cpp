@@ -1201,5 +1201,25 @@ TEST(ProtocolSettings, SpecularModeAndSplits) {
   expectBadField(render, "needs specular true");
 }
 
+// Coverage extent on the wire: coverage is read, written back, defaults to auto and names its
+// values when wrong.
+TEST(ProtocolSettings, Coverage) {
+  Json render = fullRender();
+  EXPECT_EQ(decodeRender(render).settings.coverage, Coverage::Auto);
+  for (const auto& [name, value] : {std::pair{"point", Coverage::Point}, std::pair{"extent", Coverage::Extent},
+                                    std::pair{"auto", Coverage::Auto}}) {
+    render["coverage"] = name;
+    const RenderRequest decoded = decodeRender(render);
+    EXPECT_EQ(decoded.settings.coverage, value) << name;
+    const Json again = headerOf(encodeRequest("r1", decoded));
+    EXPECT_EQ(again.at("coverage"), name);
+    EXPECT_EQ(decodeRender(again).settings, decoded.settings);
+  }
+  render["coverage"] = "edges";
+  expectBadField(render, "coverage must be");
+  render["coverage"] = 1;
+  expectBadField(render, "coverage must be");
+}
+
 }  // namespace
 }  // namespace epivol::protocol

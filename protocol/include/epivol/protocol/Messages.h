@@ -28,6 +28,7 @@ enum class Acquisition { Auto, Peel, SinglePass };
 enum class Shading { Source, Resolve };
 enum class Heuristic { Erosion, Reprojection };
 enum class SpecMode { Fragment, Piecewise };
+enum class Coverage { Auto, Point, Extent };
 
 std::string_view wireName(Pipeline value);
 std::string_view wireName(OutputKind value);
@@ -45,6 +46,8 @@ std::string_view wireName(Heuristic value);
 std::optional<Heuristic> parseHeuristic(std::string_view name);
 std::string_view wireName(SpecMode value);
 std::optional<SpecMode> parseSpecMode(std::string_view name);
+std::string_view wireName(Coverage value);
+std::optional<Coverage> parseCoverage(std::string_view name);
 // Piecewise specular's splits between the rail's ends: 1..kMaxSpecSplits (the renderer's
 // kMaxSpecularSplits; server/RenderPlan.cpp checks that they agree).
 inline constexpr int kMaxSpecSplits = 32;
@@ -145,6 +148,9 @@ struct RenderSettings {
   // spec_mode piecewise without specular is refused.
   SpecMode specMode = SpecMode::Fragment;
   int specSplits = 4;
+  // Epipolar: sub-pixel thin geometry sampled at pixel centres, or with each sample's extent
+  // (compute interpolator, source shading); auto: extent where it applies.
+  Coverage coverage = Coverage::Auto;
   bool operator==(const RenderSettings&) const = default;
 };
 
