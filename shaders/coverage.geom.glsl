@@ -49,6 +49,8 @@ const float kThinLength = 2.0;
 const float kFacing = 0.3;  // cosine to the line of sight: within about 73 degrees of facing
 
 vec2 gWindow[3];
+vec4 gCoverPQ;  // what coverPQ and coverR say, written before every vertex (outputs are
+vec3 gCoverR;   // undefined after EmitVertex)
 
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
@@ -57,6 +59,8 @@ void emitVertex(int k, float dx, bool band) {
   go.normal = gi[k].normal;
   go.uv = gi[k].uv;
   go.view = gi[k].view;
+  coverPQ = gCoverPQ;
+  coverR = gCoverR;
   vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   vec2 depthHalf = band ? uCoverageDepth.zw : uCoverageDepth.xy;
@@ -106,8 +110,8 @@ void main() {
     vec2 d = w[(k + 1) % 3] - w[k];
     if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
   }
-  coverPQ = vec4(w[e], w[(e + 1) % 3]);
-  coverR = vec3(w[(e + 2) % 3], thin ? 1.0 : 0.0);
+  gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
+  gCoverR = vec3(w[(e + 2) % 3], thin ? 1.0 : 0.0);
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();
   if (!thin) return;
@@ -120,7 +124,7 @@ void main() {
   if (w[b].y < w[a].y) { int t = a; a = b; b = t; }
   float side = (w[c].x - w[a].x) * (w[b].y - w[a].y) - (w[c].y - w[a].y) * (w[b].x - w[a].x);
   bool bLeft = side > 0.0;
-  coverR.z = 2.0;
+  gCoverR.z = 2.0;
   int three[3] = int[3](a, b, c), two[3] = int[3](a, c, c);
   emitBand(bLeft ? three : two, bLeft ? 3 : 2, -0.5, area2);
   emitBand(bLeft ? two : three, bLeft ? 2 : 3, 0.5, area2);

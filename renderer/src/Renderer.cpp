@@ -660,7 +660,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
     }
   }
   const std::uint64_t thin = options.coverage == Coverage::Auto && coverageExtentApplies(options)
-                                 ? scene.thinTriangles(rail, options.width)
+                                 ? scene.thinTriangles(rail, options.width, options.height)
                                  : 0;
   options.coverage = resolveCoverage(options, thin, scene.stats().triangles);
   const auto& caps = im.context.caps();

@@ -130,8 +130,10 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     const std::uint64_t base = firstIndex[i] / 3;
     for (size_t t = 0; t < capable.size(); ++t)
       if (capable[t]) thinBits[(base + t) >> 5] |= 1u << ((base + t) & 31);
-    needles_.push_back(NeedleHistogram::of(p, capable));
-    bounds_.emplace_back(p.boundsMin, p.boundsMax);
+    auto& corners = thinCorners_.emplace_back();
+    for (size_t t = 0; t < capable.size(); ++t)
+      if (capable[t])
+        for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
   }
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, thinTriangles_.id());
   glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>((ni / 3 + 31) / 32 * 4 + 4),
@@ -213,34 +215,38 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
 
 namespace epivol {
 
-std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width) const {
-  const double focal = 0.5 * width * rail.p00();  // pixels per unit at unit depth
+std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {
+  std::size_t capable = 0;
+  for (const Draw& d : draws_) capable += thinCorners_[static_cast<size_t>(d.primitive)].size() / 3;
+  if (capable == 0) return 0;
+  const std::size_t stride = (capable + kThinSample - 1) / kThinSample;
   const glm::dmat4 view = rail.viewRelative();
   const glm::dvec3 centre = rail.params().center;
-  const double nearPlane = std::max(rail.params().nearPlane, 1e-9);
-  std::uint64_t n = 0;
+  const double p00 = rail.p00(), p11 = rail.p11(), nearPlane = rail.params().nearPlane;
+  std::uint64_t swept = 0, tested = 0;
+  std::size_t next = 0, index = 0;
   for (const Draw& d : draws_) {
-    const NeedleHistogram& h = needles_[static_cast<size_t>(d.primitive)];
-    if (h.needles() == 0) continue;
-    const auto& [lo, hi] = bounds_[static_cast<size_t>(d.primitive)];
-    double dMin = 1e300, dMax = 0;
-    for (int c = 0; c < 8; ++c) {
-      const glm::dvec3 local(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
-      const glm::dvec4 world = d.world * glm::dvec4(local, 1.0);
-      const double depth = -(view * glm::dvec4(glm::dvec3(world) - centre, 1.0)).z;
-      dMin = std::min(dMin, depth);
-      dMax = std::max(dMax, depth);
+    const std::vector<glm::vec3>& corners = thinCorners_[static_cast<size_t>(d.primitive)];
+    if (corners.empty()) continue;
+    glm::dmat4 world = d.world;
+    world[3] -= glm::dvec4(centre, 0.0);
+    const glm::dmat4 mv = view * world;
+    for (std::size_t t = 0; t < corners.size() / 3; ++t, ++index) {
+      if (index != next) continue;
+      next += stride;
+      ++tested;
+      glm::dvec3 v[3];
+      glm::dvec2 w[3];
+      bool inFront = true;
+      for (int k = 0; k < 3; ++k) {
+        v[k] = glm::dvec3(mv * glm::dvec4(glm::dvec3(corners[3 * t + k]), 1.0));
+        inFront = inFront && -v[k].z > nearPlane;
+        w[k] = glm::dvec2((p00 * v[k].x / -v[k].z * 0.5 + 0.5) * width, (p11 * v[k].y / -v[k].z * 0.5 + 0.5) * height);
+      }
+      if (inFront && sweptOnScreen(w, v)) ++swept;
     }
-    if (dMax < nearPlane) continue;  // behind every camera
-    double sMin = 1e300, sMax = 0;
-    for (int c = 0; c < 3; ++c) {
-      const double s = glm::length(glm::dvec3(d.world[c]));
-      sMin = std::min(sMin, s);
-      sMax = std::max(sMax, s);
-    }
-    n += h.thinWithin(focal / dMax * sMin, focal / std::max(dMin, nearPlane) * sMax);
   }
-  return n;
+  return tested == capable ? swept : swept * capable / std::max<std::uint64_t>(tested, 1);
 }
 
 }  // namespace epivol

@@ -31,10 +31,12 @@ class ResidentScene {
   // pose). Returns whether any changed. Throws epivol::Error on a count mismatch or NaN/Inf.
   bool setWorld(std::span<const glm::dmat4> worlds);
 
-  // Triangles that coverage extent's sweep may take from the cameras of `rail` at `width`
-  // pixels a view (epipolar/ThinGeometry.h): over each instance the scale in pixels per unit
-  // its bounds span from the rail centre, times its transform's least and largest stretch.
-  std::uint64_t thinTriangles(const CameraRail& rail, int width) const;
+  // Triangles that coverage extent's sweep takes from the rail's centre camera at width x
+  // height pixels a view: the capable ones (epipolar/ThinGeometry.h) that pass sweptOnScreen
+  // there, as coverage.geom.glsl tests them. At most kThinSample triangles are tested and the
+  // count scaled, so a frame's cost stays bounded.
+  static constexpr std::size_t kThinSample = 32768;
+  std::uint64_t thinTriangles(const CameraRail& rail, int width, int height) const;
 
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
@@ -76,8 +78,7 @@ class ResidentScene {
   gl::Texture white_;
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
-  std::vector<NeedleHistogram> needles_;  // per primitive
-  std::vector<std::pair<glm::vec3, glm::vec3>> bounds_;  // per primitive, local
+  std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: its capable triangles' corners
   SceneStats stats_;
 };
 

@@ -1,6 +1,6 @@
-// Coverage extent's automatic choice counts the triangles that may be thin on screen
-// (epipolar/ThinGeometry.h): narrower than a pixel and at least two pixels long at some scale
-// of the frame. Checked on shapes whose answer is known, without GL.
+// Which triangles coverage extent sweeps (epipolar/ThinGeometry.h): needle-shaped ones with an
+// open or creased long edge, and of those the ones narrower than a pixel, at least two pixels
+// tall and facing the camera. Checked on shapes whose answer is known, without GL.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -23,27 +23,32 @@ Primitive rectangle(float w, float h) {
   return p;
 }
 
-TEST(NeedleHistogram, AStripIsThinOnlyWhereItIsUnderAPixelAndTwoPixelsLong) {
-  // 0.01 x 1: its halves' altitude to the diagonal is just under 0.01, the diagonal just over 1.
-  const NeedleHistogram h = NeedleHistogram::of(rectangle(0.01f, 1.0f), thinCapable(rectangle(0.01f, 1.0f)));
-  EXPECT_EQ(h.needles(), 2u);
-  EXPECT_EQ(h.thinWithin(10, 50), 2u);     // 0.1-0.5 px wide, 10-50 px long
-  EXPECT_EQ(h.thinWithin(400, 1000), 0u);  // 4-10 px wide
-  EXPECT_EQ(h.thinWithin(0.1, 0.5), 0u);   // under a pixel long: a speck
+TEST(ThinCapable, AStripsHalvesAreASquaresAreNot) {
+  const auto strip = thinCapable(rectangle(0.01f, 1.0f));
+  EXPECT_EQ(strip, (std::vector<std::uint8_t>{1, 1}));  // open long sides, the diagonal shared
+  const auto square = thinCapable(rectangle(1.0f, 1.0f));
+  EXPECT_EQ(square, (std::vector<std::uint8_t>{0, 0}));  // no needle (L = 2a)
 }
 
-TEST(NeedleHistogram, ASquareIsNeverANeedle) {
-  const NeedleHistogram h = NeedleHistogram::of(rectangle(1.0f, 1.0f), thinCapable(rectangle(1.0f, 1.0f)));
-  EXPECT_EQ(h.needles(), 0u);
-  EXPECT_EQ(h.thinWithin(1e-6, 1e6), 0u);
-}
-
-TEST(NeedleHistogram, DegenerateTrianglesAreSkipped) {
+TEST(ThinCapable, DegenerateTrianglesAreSkipped) {
   Primitive p = rectangle(1.0f, 1.0f);
   p.indices = {0, 0, 0, 0, 1, 1};  // no area, then a segment
-  const NeedleHistogram h = NeedleHistogram::of(p, thinCapable(p));
-  EXPECT_EQ(h.thinWithin(1e-6, 1e6), h.needles());  // whatever it kept, no crash and consistent
-  EXPECT_LE(h.needles(), 1u);
+  EXPECT_EQ(thinCapable(p), (std::vector<std::uint8_t>{0, 0}));
+}
+
+// The on-screen test: a triangle facing the camera, 0.5 px across and 10 px tall, is swept;
+// 2 px across, 1.5 px tall, or seen edge-on (its normal at 80 degrees to the line of sight), not.
+TEST(SweptOnScreen, NarrowTallAndFacing) {
+  const glm::dvec3 facing[3] = {{0, 0, -5}, {0.01, 0, -5}, {0, 0.2, -5}};
+  const glm::dvec2 thin[3] = {{10, 10}, {10.5, 10}, {10, 20}};
+  EXPECT_TRUE(sweptOnScreen(thin, facing));
+  const glm::dvec2 wide[3] = {{10, 10}, {12, 10}, {10, 20}};
+  EXPECT_FALSE(sweptOnScreen(wide, facing));
+  const glm::dvec2 short_[3] = {{10, 10}, {10.5, 10}, {10, 11.5}};
+  EXPECT_FALSE(sweptOnScreen(short_, facing));
+  const double a = 80.0 * 3.14159265358979 / 180.0;
+  const glm::dvec3 edgeOn[3] = {{0, 0, -5}, {0.01 * std::cos(a), 0, -5 - 0.01 * std::sin(a)}, {0, 0.2, -5}};
+  EXPECT_FALSE(sweptOnScreen(thin, edgeOn));
 }
 
 // A column of 64 facets 1 tall around a radius of 0.1: every facet is a needle (0.0098 wide),
@@ -63,7 +68,6 @@ TEST(ThinCapable, AColumnsFacetsAreNotAFinsFacesAre) {
   }
   const auto c = thinCapable(column);
   EXPECT_EQ(std::count(c.begin(), c.end(), 1), 0);
-  EXPECT_EQ(NeedleHistogram::of(column, c).thinWithin(1, 1000), 0u);
 
   Primitive fin;
   const float hx = 0.005f, hy = 0.5f, hz = 0.5f;

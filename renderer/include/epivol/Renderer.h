@@ -149,12 +149,14 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // What Coverage::Auto means for a frame whose interpolator and shading are already effective,
 // given how many of its triangles the sweep may take (ResidentScene::thinTriangles): extent with
 // the compute interpolator and source shading (the only path that reads it), without visibility
-// estimation, and when at least kAutoThinTriangles and a kAutoThinShare of the scene's triangles
-// may be thin; point otherwise. The sweep's geometry shader costs about a fifth of the
-// acquisition even where it sweeps nothing (docs/BENCHMARKS.md). Point and Extent stay as asked
-// (estimateFrame refuses Extent where it cannot be).
+// estimation, and when the sweep would take at least kAutoThinTriangles triangles and a
+// kAutoThinShare of the scene's; point otherwise. The sweep costs 20-60 % of the frame on
+// llvmpipe (its geometry shader doubles the acquisition, and the band layer adds to the
+// interpolation), for +2.5-2.7 dB on builtin:wires (11 % of its triangles swept) but +0.01-0.1
+// dB on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Point and Extent
+// stay as asked (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
-inline constexpr double kAutoThinShare = 0.001;
+inline constexpr double kAutoThinShare = 0.05;
 bool coverageExtentApplies(const RenderOptions& effective);
 Coverage resolveCoverage(const RenderOptions& effective, std::uint64_t thinTriangles,
                          std::uint64_t sceneTriangles);

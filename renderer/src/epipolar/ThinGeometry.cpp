@@ -10,13 +10,6 @@
 namespace epivol {
 
 namespace {
-int binOf(double length) {
-  const int b = static_cast<int>(std::floor(std::log2(length))) - NeedleHistogram::kLowest;
-  return std::clamp(b, 0, NeedleHistogram::kBins - 1);
-}
-}  // namespace
-
-namespace {
 // A triangle's corners, its longest edge L and its altitude over it (0 when degenerate).
 struct Shape {
   glm::dvec3 v[3];
@@ -99,34 +92,12 @@ std::vector<std::uint8_t> thinCapable(const Primitive& p) {
   return out;
 }
 
-NeedleHistogram NeedleHistogram::of(const Primitive& p, const std::vector<std::uint8_t>& capable) {
-  NeedleHistogram h;
-  for (size_t i = 0; i + 2 < p.indices.size(); i += 3) {
-    if (!capable.at(i / 3)) continue;  // capable triangles are needle-shaped
-    const Shape shape = shapeOf(p, i);
-    const double longest = shape.longest, altitude = shape.altitude;
-    ++h.counts_[static_cast<size_t>(binOf(altitude) * kBins + binOf(longest))];
-    ++h.needles_;
-  }
-  return h;
-}
-
-std::uint64_t NeedleHistogram::thinWithin(double kLow, double kHigh) const {
-  if (!(kHigh > 0) || needles_ == 0) return 0;
-  std::uint64_t n = 0;
-  for (int a = 0; a < kBins; ++a)
-    for (int l = 0; l < kBins; ++l) {
-      const std::uint32_t c = counts_[static_cast<size_t>(a * kBins + l)];
-      if (c == 0) continue;
-      // Within the bins: a >= 2^(a + lowest), L < 2^(l + lowest + 1). Thin at k when
-      // 2 / L <= k < 1 / a, for some k in [kLow, kHigh].
-      const double aLow = a == 0 ? 0.0 : std::ldexp(1.0, a + kLowest);
-      const double lHigh = l == kBins - 1 ? 1e300 : std::ldexp(1.0, l + kLowest + 1);
-      const double from = std::max(2.0 / lHigh, kLow);
-      const double to = aLow > 0 ? std::min(1.0 / aLow, kHigh) : kHigh;
-      if (from <= to) n += c;
-    }
-  return n;
+bool sweptOnScreen(const glm::dvec2 w[3], const glm::dvec3 v[3]) {
+  const double area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
+  const double height = std::max({w[0].y, w[1].y, w[2].y}) - std::min({w[0].y, w[1].y, w[2].y});
+  const glm::dvec3 n = glm::cross(v[1] - v[0], v[2] - v[0]), toward = v[0] + v[1] + v[2];
+  const bool facing = std::abs(glm::dot(n, toward)) >= kFacing * glm::length(n) * glm::length(toward);
+  return facing && height >= kThinLength && std::abs(area2) < kThinChord * height;
 }
 
 }  // namespace epivol
