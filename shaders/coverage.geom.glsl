@@ -6,7 +6,8 @@
 // the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
 // where within its pixel it lies; interpolated views then show it in every view or in none,
 // where the reference shows it in exactly the views whose pixel centres fall on it. Here every
-// triangle that is thin along x (its widest horizontal chord under kThinChord pixels), long
+// triangle it is given (only those that may be a thin object's: ResidentScene draws them apart,
+// epipolar/ThinGeometry.h) that is thin along x (its widest horizontal chord under kThinChord pixels), long
 // along y (at least kThinLength pixels: a needle, not a speck of a dense mesh) and turned
 // towards the camera (kFacing: thin in itself, not a wide facet seen edge-on) is drawn as it is
 // and, beside it, the band its two side chains sweep over half a pixel outwards, so every pixel its
@@ -29,11 +30,6 @@ layout(triangles) in;
 layout(triangle_strip, max_vertices = 13) out;
 
 uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
-// A bit per triangle of the scene (ResidentScene, epipolar/ThinGeometry.h): whether it may be a
-// thin object's (needle-shaped, with a long edge open or a crease), numbered from uTriangleBase
-// for this draw.
-layout(std430, binding = 5) readonly buffer ThinTriangles { uint uThinTriangles[]; };
-uniform int uTriangleBase;
 // Clip z of triangles (xy) and of bands (zw): z * x + w * y (SourceLayers.h, setCoverageUniforms).
 uniform vec4 uCoverageDepth;
 
@@ -98,9 +94,7 @@ void main() {
   vec3 n = cross(gi[1].pos - gi[0].pos, gi[2].pos - gi[0].pos);
   vec3 toward = gi[0].pos + gi[1].pos + gi[2].pos;
   bool facing = abs(dot(n, toward)) >= kFacing * length(n) * length(toward);
-  int id = uTriangleBase + gl_PrimitiveIDIn;
-  bool capable = ((uThinTriangles[id >> 5] >> uint(id & 31)) & 1u) != 0u;
-  bool thin = capable && inFront && facing && height >= kThinLength && abs(area2) < kThinChord * height;
+  bool thin = inFront && facing && height >= kThinLength && abs(area2) < kThinChord * height;
 
   // Its longest edge: a strip or a slat is two such triangles sharing it as the diagonal, and
   // the fragment shader completes each to the parallelogram across it.

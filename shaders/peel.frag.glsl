@@ -26,7 +26,7 @@ void main() {
     if (prev <= 0.0) discard;  // nothing was there in front: nothing can be behind
 #ifdef COVERAGE_EXTENT
     float prevAlpha = texelFetch(uPrevColor, ivec2(gl_FragCoord.xy), 0).a;
-    if (!followsLayer(-fi.pos.z, coverR.z > 1.5, prev, prevAlpha)) discard;
+    if (!followsLayer(-fi.pos.z, sweptBand(), prev, prevAlpha)) discard;
 #else
     if (!behindLayer(-fi.pos.z, prev)) discard;
 #endif

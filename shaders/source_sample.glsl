@@ -28,8 +28,17 @@ void takeDerivatives() {}
 // shading leaves at 1: 2 + 32 lo + hi, with the extent [lo / 31, hi / 31] of the pixel, negated
 // for a band's fragment (coverage.geom.glsl; its layers follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is discarded. The
 // compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side over exactly it.
+// Without COVERAGE_SWEPT the draw has no sweep (its primitive has no capable triangle): every
+// fragment is an ordinary one.
+#ifdef COVERAGE_SWEPT
 flat in vec4 coverPQ;
 flat in vec3 coverR;
+#else
+const vec4 coverPQ = vec4(0.0);
+const vec3 coverR = vec3(0.0);
+#endif
+// Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
+bool sweptBand() { return coverR.z > 1.5; }
 
 // The chord of triangle (a, b, c) on the row at height y: (lo, hi), empty when lo > hi.
 vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {

@@ -44,10 +44,24 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
                     static_cast<GLsizeiptr>(p.vertices.size() * sizeof(Vertex)),
                     p.vertices.data());
+    // The triangles that may be a thin object's (epipolar/ThinGeometry.h) last, in their order,
+    // so that coverage extent sweeps one range of each draw and the rest skips its geometry
+    // shader; their corners stay on the CPU for --coverage auto's count.
+    const std::vector<std::uint8_t> capable = thinCapable(p);
+    std::vector<std::uint32_t> ordered;
+    ordered.reserve(p.indices.size());
+    auto& corners = thinCorners_.emplace_back();
+    for (int pass = 0; pass < 2; ++pass)
+      for (size_t t = 0; t < capable.size(); ++t)
+        if ((capable[t] != 0) == (pass == 1))
+          for (int k = 0; k < 3; ++k) {
+            ordered.push_back(p.indices[3 * t + k]);
+            if (pass == 1) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
+          }
+    thinFirst_.push_back(static_cast<GLsizei>(ordered.size() - corners.size()));
     glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
                     static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
-                    static_cast<GLsizeiptr>(p.indices.size() * sizeof(std::uint32_t)),
-                    p.indices.data());
+                    static_cast<GLsizeiptr>(ordered.size() * sizeof(std::uint32_t)), ordered.data());
   }
   glEnableVertexAttribArray(0);
   glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
@@ -121,24 +135,6 @@ ResidentScene::ResidentScene(const SceneData& scene) {
                       std::clamp(p.material, 0, static_cast<int>(materials_.size()) - 1),
                       inst.world, static_cast<int>(draws_.size()), inst.primitive});
   }
-  // Which triangles may be a thin object's (epipolar/ThinGeometry.h): one bit each, numbered
-  // as the index buffer holds them, for coverage.geom.glsl; and per primitive their histogram.
-  std::vector<std::uint32_t> thinBits((ni / 3 + 31) / 32 + 1, 0);
-  for (size_t i = 0; i < scene.primitives.size(); ++i) {
-    const auto& p = scene.primitives[i];
-    const std::vector<std::uint8_t> capable = thinCapable(p);
-    const std::uint64_t base = firstIndex[i] / 3;
-    for (size_t t = 0; t < capable.size(); ++t)
-      if (capable[t]) thinBits[(base + t) >> 5] |= 1u << ((base + t) & 31);
-    auto& corners = thinCorners_.emplace_back();
-    for (size_t t = 0; t < capable.size(); ++t)
-      if (capable[t])
-        for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
-  }
-  glBindBuffer(GL_SHADER_STORAGE_BUFFER, thinTriangles_.id());
-  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>((ni / 3 + 31) / 32 * 4 + 4),
-               thinBits.data(), GL_STATIC_DRAW);
-  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   // Group draws by material so state changes stay few.
   std::stable_sort(draws_.begin(), draws_.end(),
                    [](const Draw& a, const Draw& b) { return a.material < b.material; });
@@ -148,7 +144,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   stats_.bounds = scene.worldBounds();
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
-  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + (ni / 3 + 31) / 32 * 4 + textureBytes;
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes;
 }
 
 bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
@@ -170,16 +166,25 @@ bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
   return changed;
 }
 
+bool ResidentScene::hasThin() const {
+  for (const auto& c : thinCorners_)
+    if (!c.empty()) return true;
+  return false;
+}
+
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
-                         const glm::dvec3& railCenter, int instances) const {
+                         const glm::dvec3& railCenter, int instances, DrawSet set) const {
   glBindVertexArray(vao_.id());
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
   const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
-  const bool thinBits = program.declares("uTriangleBase");        // coverage.geom.glsl
-  if (thinBits) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kThinTrianglesBinding, thinTriangles_.id());
   for (const auto& d : draws_) {
+    // The draw's triangles, or those of them coverage extent sweeps (the last ones) or not.
+    const GLsizei thin = thinFirst_[static_cast<size_t>(d.primitive)];
+    const GLsizei first = set == DrawSet::WithThin ? thin : 0;
+    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::WithThin ? d.count - thin : thin;
+    if (count == 0) continue;
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
       const bool textured =
@@ -203,10 +208,10 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     const glm::dmat4 mv = viewRelative * world;
     program.set("uModelView", glm::mat4(mv));
     program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
-    if (thinBits) program.set("uTriangleBase", static_cast<int>(d.firstIndex / 3));
     glDrawElementsInstancedBaseVertex(
-        GL_TRIANGLES, d.count, GL_UNSIGNED_INT,
-        reinterpret_cast<void*>(d.firstIndex * sizeof(std::uint32_t)), instances, d.baseVertex);
+        GL_TRIANGLES, count, GL_UNSIGNED_INT,
+        reinterpret_cast<void*>((d.firstIndex + static_cast<std::uint64_t>(first)) * sizeof(std::uint32_t)),
+        instances, d.baseVertex);
   }
   glBindVertexArray(0);
 }

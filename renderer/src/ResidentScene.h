@@ -17,9 +17,6 @@
 
 namespace epivol {
 
-// The storage buffer binding of the bit per triangle that coverage.geom.glsl reads.
-inline constexpr int kThinTrianglesBinding = 5;
-
 class ResidentScene {
  public:
   explicit ResidentScene(const SceneData& scene);
@@ -41,8 +38,13 @@ class ResidentScene {
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
   // the instance count of each draw (the number of views for layered rendering).
+  // `set` limits each draw to its triangles that may be a thin object's (WithThin; they come last
+  // in its index range) or to the others (WithoutThin): coverage extent sweeps only the former,
+  // so the rest skip its geometry shader.
+  enum class DrawSet { All, WithThin, WithoutThin };
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
-            const glm::dvec3& railCenter, int instances) const;
+            const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All) const;
+  bool hasThin() const;  // some primitive has capable triangles
 
   // Base colour textures as resolve shading samples them: one 2-D array per texture size (sRGB,
   // full mip chain, repeating), and per material the array and layer of its texture.
@@ -71,7 +73,6 @@ class ResidentScene {
   };
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;
-  gl::Buffer thinTriangles_;  // a bit per triangle: thinCapable (coverage.geom.glsl's ThinTriangles)
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
   std::vector<gl::Texture> textures_;              // per texture: a view of its layer
@@ -79,6 +80,7 @@ class ResidentScene {
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
   std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: its capable triangles' corners
+  std::vector<GLsizei> thinFirst_;  // per primitive: the index where its capable triangles start
   SceneStats stats_;
 };
 

@@ -508,7 +508,7 @@ TEST(SceneData, BoundsAreExactUnderRotationAndCountInstances) {
   Texture t;
   t.rgba.resize(3 * 1024);
   s.textures.push_back(t);
-  EXPECT_EQ(s.estimatedGpuBytes(), 3 * sizeof(Vertex) + 3 * 4 + 4 + 3 * 1024 + 1024);
+  EXPECT_EQ(s.estimatedGpuBytes(), 3 * sizeof(Vertex) + 3 * 4 + 3 * 1024 + 1024);
 
   Bounds empty;
   EXPECT_TRUE(empty.empty);

@@ -150,10 +150,9 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // given how many of its triangles the sweep may take (ResidentScene::thinTriangles): extent with
 // the compute interpolator and source shading (the only path that reads it), without visibility
 // estimation, and when the sweep would take at least kAutoThinTriangles triangles and a
-// kAutoThinShare of the scene's; point otherwise. The sweep costs 20-60 % of the frame on
-// llvmpipe (its geometry shader doubles the acquisition, and the band layer adds to the
-// interpolation), for +2.5-2.7 dB on builtin:wires (11 % of its triangles swept) but +0.01-0.1
-// dB on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Point and Extent
+// kAutoThinShare of the scene's; point otherwise. On llvmpipe extent costs 18-52 % of the frame
+// where much is swept, for +2.5-2.7 dB on builtin:wires (11 % of its triangles) but +0.01-0.1 dB
+// on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Point and Extent
 // stay as asked (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;

@@ -44,7 +44,6 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   const LayerTextures& prev = layers_[1 - slot_];
 
   const std::vector<std::string> defines = sourceDefines(in.options);
-  const auto& prog = programs_.get(sourceProgram(in.options, "peel.frag.glsl", defines));
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, cur.color.id(), 0);
   glFramebufferTexture(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, cur.depth.id(), 0);
@@ -63,12 +62,6 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   glDepthFunc(in.depth.func());
   glDepthMask(GL_TRUE);
 
-  prog.use();
-  in.setShading(prog);
-  setSourceView(prog, in, cam);
-  setCoverageUniforms(prog, in);
-  prog.set("uPeel", k);
-  setDepthOffsetUniforms(prog, in);
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, occluders ? occluders->id() : prev.depth ? prev.depth.id() : cur.depth.id());
   if (in.options.coverage == Coverage::Extent) {
@@ -78,7 +71,12 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
 
   while (queries_.size() <= query) queries_.emplace_back();
   glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());
-  in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1);
+  drawSourceScene(programs_, in, "peel.frag.glsl", defines, [&](const gl::Program& prog) {
+    in.setShading(prog);
+    setSourceView(prog, in, cam);
+    prog.set("uPeel", k);
+    setDepthOffsetUniforms(prog, in);
+  });
   glEndQuery(GL_SAMPLES_PASSED);
   glDisable(GL_DEPTH_TEST);
   glDisable(GL_CULL_FACE);

@@ -193,7 +193,6 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
 void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam) {
   std::vector<std::string> defines = sourceDefines(in.options);
   if (halfRounding_ == HalfRounding::TowardZero) defines.push_back("HALF_TOWARD_ZERO");
-  const auto& prog = programs_.get(sourceProgram(in.options, "fraglist.frag.glsl", defines));
   const GLuint end = kNodeEnd, zero = 0;
   glClearTexImage(heads_.id(), 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &end);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
@@ -203,16 +202,15 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
   glBindFramebuffer(GL_FRAMEBUFFER, fbo_.id());
   glViewport(0, 0, in.options.width, in.options.height);
   glDisable(GL_DEPTH_TEST);
-  prog.use();
-  in.setShading(prog);
-  setSourceView(prog, in, cam);
-  setCoverageUniforms(prog, in);
-  prog.set("uCapacity", static_cast<int>(std::min<std::uint64_t>(capacity_, 0x7fffffff)));
   glBindBufferBase(GL_ATOMIC_COUNTER_BUFFER, 0, counters_.id());
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
   glBindImageTexture(0, heads_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
-  in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1);
+  drawSourceScene(programs_, in, "fraglist.frag.glsl", defines, [&](const gl::Program& prog) {
+    in.setShading(prog);
+    setSourceView(prog, in, cam);
+    prog.set("uCapacity", static_cast<int>(std::min<std::uint64_t>(capacity_, 0x7fffffff)));
+  });
   glDisable(GL_CULL_FACE);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT |

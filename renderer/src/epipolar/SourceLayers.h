@@ -49,12 +49,14 @@ inline std::vector<std::string> sourceDefines(const RenderOptions& o) {
 }
 
 // The stages of a pass that writes source layers with fragment shader `fragment`: the scene's
-// vertex shader and, with coverage extent, the sweep of thin triangles (coverage.geom.glsl).
-inline gl::ProgramDesc sourceProgram(const RenderOptions& o, const char* fragment,
-                                     std::vector<std::string> defines) {
+// vertex shader and, for the draws coverage extent sweeps, the sweep (coverage.geom.glsl).
+inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::string> defines, bool swept) {
   gl::ProgramDesc desc{{{GL_VERTEX_SHADER, "scene.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}},
                        std::move(defines)};
-  if (o.coverage == Coverage::Extent) desc.stages.push_back({GL_GEOMETRY_SHADER, "coverage.geom.glsl"});
+  if (swept) {
+    desc.stages.push_back({GL_GEOMETRY_SHADER, "coverage.geom.glsl"});
+    desc.defines.push_back("COVERAGE_SWEPT");
+  }
   return desc;
 }
 // The uniforms of coverage.geom.glsl, where the program has them.
@@ -63,10 +65,30 @@ inline gl::ProgramDesc sourceProgram(const RenderOptions& o, const char* fragmen
 // precision kept); otherwise NDC z in [-1, 1] halved, triangles in the near half
 // (z' = z / 2 - 1/2) and bands in the far one (z / 2 + 1/2).
 inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in) {
-  if (in.options.coverage != Coverage::Extent) return;
   prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
   prog.set("uCoverageDepth", in.depth.reversed ? glm::vec4(1.0f, 0.0f, 0x1p-64f, 0.0f)
                                                : glm::vec4(0.5f, -0.5f, 0.5f, 0.5f));
+}
+
+// Draws the scene for a pass that writes source layers with fragment shader `fragment`, with
+// `setup(program)` setting the pass's own uniforms on each program used. With coverage extent
+// the draws of primitives with capable triangles go through the sweep and the rest do not (its
+// geometry shader costs as much as the rest of the pass on llvmpipe); both acquisitions draw in
+// the same order, so their layers stay the same.
+template <class Setup>
+void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragment,
+                     const std::vector<std::string>& defines, Setup&& setup) {
+  using Set = ResidentScene::DrawSet;
+  const auto pass = [&](bool swept, Set set) {
+    const auto& prog = programs.get(sourceProgram(fragment, defines, swept));
+    prog.use();
+    setup(prog);
+    if (swept) setCoverageUniforms(prog, in);
+    in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set);
+  };
+  if (in.options.coverage != Coverage::Extent || !in.scene.hasThin()) return pass(false, Set::All);
+  pass(false, Set::WithoutThin);
+  pass(true, Set::WithThin);
 }
 
 // Binds a source layer to the texture units of the contract.

@@ -38,13 +38,10 @@ Bounds SceneData::worldBounds() const {
 }
 
 std::uint64_t SceneData::estimatedGpuBytes() const {
-  std::uint64_t bytes = 0, triangles = 0;
+  std::uint64_t bytes = 0;
   for (const Primitive& p : primitives) {
     bytes += p.vertices.size() * sizeof(Vertex) + p.indices.size() * sizeof(std::uint32_t);
-    triangles += p.indices.size() / 3;
   }
-  // One bit per triangle: whether it may be a thin object's (ResidentScene, coverage extent).
-  bytes += (triangles + 31) / 32 * 4;
   // Textures are sampled with a full mip chain, which adds a third to the base level.
   for (const Texture& t : textures) bytes += t.rgba.size() + t.rgba.size() / 3;
   return bytes;
