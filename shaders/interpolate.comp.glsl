@@ -259,11 +259,9 @@ bool coverageApart(int x, bool oneSurface) {
   bool contiguous = l.y >= 1.0 && r.x <= 0.0;
   return !contiguous && (!oneSurface || l.w > 0.0 || r.w > 0.0);
 }
-// Where a quad of the sample at x starts or ends: its centre, moved into its extent.
-float anchorOf(int x) {
-  vec4 e = coverageOf(x);
-  return clamp(float(x) + 0.5, float(x) + e.x, float(x) + e.y);
-}
+// Where a quad of the sample at x starts or ends: its centre, moved into its extent e.
+float anchorIn(int x, vec4 e) { return clamp(float(x) + 0.5, float(x) + e.x, float(x) + e.y); }
+float anchorOf(int x) { return anchorIn(x, coverageOf(x)); }
 #endif
 
 void buildQuads(int x, int y, int stride) {
@@ -286,7 +284,7 @@ void buildQuads(int x, int y, int stride) {
     loneLeft = float(x) + extent.x;
     loneRight = float(x) + extent.y;
   }
-  c.xs = anchorOf(x);
+  c.xs = anchorIn(x, extent);
   if (x + 1 < w) r.xs = anchorOf(x + 1);
 #endif
   Sample edge = c;

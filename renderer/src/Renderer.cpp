@@ -270,11 +270,23 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
     case Pipeline::Center:
     case Pipeline::Dual:
     case Pipeline::Hierarchical: {
-      if (options.pipeline == Pipeline::Hierarchical) {
+      // What only the compute interpolator does: refused when another is asked for (BadInput,
+      // `why` added to the message), or when its volume does not fit this context (TooLarge).
+      const bool compute = effectiveInterpolator(limits, options, views) == Interpolator::Compute;
+      const auto askedCompute = [&](const std::string& what, const std::string& why = "") {
         if (options.interpolator != Interpolator::Compute)
-          throw Error("--pipeline hierarchical needs the compute interpolator (got --interpolator " +
-                          std::string(interpolatorName(options.interpolator)) + ")",
+          throw Error(what + " needs the compute interpolator (got --interpolator " +
+                          std::string(interpolatorName(options.interpolator)) + why + ")",
                       ErrorKind::BadInput);
+      };
+      const auto fitsCompute = [&](const std::string& what) {
+        if (!compute)
+          throw Error(what + " needs the compute interpolator, whose volume of " + std::to_string(px * n) +
+                          " texels exceeds this context's storage block or texture buffer limit",
+                      ErrorKind::TooLarge);
+      };
+      if (options.pipeline == Pipeline::Hierarchical) {
+        askedCompute("--pipeline hierarchical");
         if (options.maxSourceViews < 2 || options.maxSourceViews > 64)
           throw Error("max source views must be in 2..64 (got " + std::to_string(options.maxSourceViews) + ")",
                       ErrorKind::BadInput);
@@ -283,28 +295,17 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                           std::to_string(options.holeThreshold) + ")",
                       ErrorKind::BadInput);
       }
-      const bool compute = effectiveInterpolator(limits, options, views) == Interpolator::Compute;
       if (options.shading == Shading::Resolve) {
-        if (options.interpolator != Interpolator::Compute)
-          throw Error("--shading resolve needs the compute interpolator (got --interpolator " +
-                          std::string(interpolatorName(options.interpolator)) + ")",
-                      ErrorKind::BadInput);
+        askedCompute("--shading resolve");
         if (options.specular)
           throw Error("--shading resolve has no specular term yet: use --shading source with "
                       "--specular on", ErrorKind::BadInput);
-        if (!compute)
-          throw Error("--shading resolve needs the compute interpolator, whose volume of " +
-                          std::to_string(px * n) + " texels exceeds this context's storage "
-                          "block or texture buffer limit",
-                      ErrorKind::TooLarge);
+        fitsCompute("--shading resolve");
       }
       if (options.coverage == Coverage::Extent) {
         // Only the compute interpolator reads a sample's extent; resolve shading's layers use
         // the colour's alpha for texture coordinates.
-        if (options.interpolator != Interpolator::Compute)
-          throw Error("--coverage extent needs the compute interpolator (got --interpolator " +
-                          std::string(interpolatorName(options.interpolator)) + ")",
-                      ErrorKind::BadInput);
+        askedCompute("--coverage extent");
         if (options.shading == Shading::Resolve)
           throw Error("--coverage extent needs --shading source (resolve shading's layers have "
                       "no room for the extent): use --coverage point or auto",
@@ -314,25 +315,13 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                       "masks each layer by the one before, and the swept bands' layers follow "
                       "the ordinary ones): use --coverage point or auto",
                       ErrorKind::BadInput);
-        if (!compute)
-          throw Error("--coverage extent needs the compute interpolator, whose volume of " +
-                          std::to_string(px * n) + " texels exceeds this context's storage "
-                          "block or texture buffer limit",
-                      ErrorKind::TooLarge);
+        fitsCompute("--coverage extent");
       }
       if (options.specular && options.specularMode == SpecularMode::Piecewise) {
         // Piecewise specular lives in the compute interpolator's shared memory; the geometry
         // path shades per fragment only.
-        if (options.interpolator != Interpolator::Compute)
-          throw Error("--spec-mode piecewise needs the compute interpolator (got --interpolator " +
-                          std::string(interpolatorName(options.interpolator)) +
-                          "; the geometry interpolator shades specular per fragment only)",
-                      ErrorKind::BadInput);
-        if (!compute)
-          throw Error("--spec-mode piecewise needs the compute interpolator, whose volume of " +
-                          std::to_string(px * n) + " texels exceeds this context's storage "
-                          "block or texture buffer limit",
-                      ErrorKind::TooLarge);
+        askedCompute("--spec-mode piecewise", "; the geometry interpolator shades specular per fragment only");
+        fitsCompute("--spec-mode piecewise");
       }
       if (compute) {
         // Lines in storage buffers (no virtual views): key + colour in 8 bytes, optional depth
@@ -679,12 +668,11 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   glFinish();
   stats.stagesMs = im.timer.resolve(stats.gpuMs);
   stats.counters["stage_clock_wall"] = im.timer.clock() == gl::StageTimer::Clock::WallAfterFinish;
-  if (isEpipolar(options.pipeline))
+  if (isEpipolar(options.pipeline)) {
     stats.counters["interpolator_compute"] = options.interpolator == Interpolator::Compute;
-  if (isEpipolar(options.pipeline))
     stats.counters["coverage_extent"] = options.coverage == Coverage::Extent;
-  if (isEpipolar(options.pipeline) && requested.coverage == Coverage::Auto)
-    stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
+    if (requested.coverage == Coverage::Auto) stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
+  }
   // CPU time of the whole process over the frame: on a software rasterizer this is the frame's
   // work in core-milliseconds, steady when other processes compete for the cores.
   stats.counters["process_cpu_ms"] = processCpuMs() - cpu0;

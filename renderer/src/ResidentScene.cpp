@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <string>
 
+#include "epipolar/ThinGeometry.h"
 #include "epivol/Error.h"
 
 namespace epivol {

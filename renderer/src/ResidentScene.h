@@ -11,7 +11,6 @@
 
 #include "epivol/Renderer.h"
 #include "epivol/Scene.h"
-#include "epipolar/ThinGeometry.h"
 #include "gl/Objects.h"
 #include "gl/Program.h"
 

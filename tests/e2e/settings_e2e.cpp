@@ -30,6 +30,17 @@ class Settings : public ::testing::Test {
     return result;
   }
 
+  // A request the daemon must refuse as BAD_REQUEST before `accepted`, saying `says`.
+  void expectRefusedBeforeAccepted(const protocol::RenderRequest& request, const std::string& id,
+                                   const std::string& says) {
+    client.send(id, request);
+    const RenderResult refused = collectRender(client, id);
+    ASSERT_NE(refused.error(), nullptr) << id;
+    EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest) << id;
+    EXPECT_NE(refused.error()->message.find(says), std::string::npos) << refused.error()->message;
+    EXPECT_FALSE(refused.accepted) << id;
+  }
+
   static bool hasStage(const RenderResult& result, const std::string& name) {
     const auto& stages = as<protocol::DoneReply>(result.final).stagesMs;
     return std::any_of(stages.begin(), stages.end(),
@@ -100,12 +111,7 @@ TEST_F(Settings, ResolveShadingRunsItsPassOrIsRefusedBeforeAccepted) {
   EXPECT_EQ(resolved.slices.size(), 4u);
 
   request.settings.specular = true;  // resolve has no specular term: the client's mistake
-  client.send("resolve-specular", request);
-  const RenderResult refused = collectRender(client, "resolve-specular");
-  ASSERT_NE(refused.error(), nullptr);
-  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
-  EXPECT_NE(refused.error()->message.find("specular"), std::string::npos) << refused.error()->message;
-  EXPECT_FALSE(refused.accepted);
+  expectRefusedBeforeAccepted(request, "resolve-specular", "specular");
 }
 
 // spec_mode and spec_splits reach the renderer (piecewise changes the highlight's pixels, and a
@@ -125,12 +131,7 @@ TEST_F(Settings, PiecewiseSpecularReachesTheRendererOrIsRefusedBeforeAccepted) {
   EXPECT_GT(differingBytes(one, eight), 0u) << "spec_splits did not reach the renderer";
 
   request.settings.interpolator = protocol::Interpolator::Geometry;
-  client.send("piecewise-geometry", request);
-  const RenderResult refused = collectRender(client, "piecewise-geometry");
-  ASSERT_NE(refused.error(), nullptr);
-  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
-  EXPECT_NE(refused.error()->message.find("compute interpolator"), std::string::npos) << refused.error()->message;
-  EXPECT_FALSE(refused.accepted);
+  expectRefusedBeforeAccepted(request, "piecewise-geometry", "compute interpolator");
 }
 
 // coverage reaches the renderer: extent with the geometry interpolator is refused before
@@ -140,12 +141,7 @@ TEST_F(Settings, CoverageExtentIsRefusedWithTheGeometryInterpolatorBeforeAccepte
   request.settings.coverage = protocol::Coverage::Extent;
   EXPECT_EQ(render(request).slices.size(), 4u);
   request.settings.interpolator = protocol::Interpolator::Geometry;
-  client.send("extent-geometry", request);
-  const RenderResult refused = collectRender(client, "extent-geometry");
-  ASSERT_NE(refused.error(), nullptr);
-  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
-  EXPECT_NE(refused.error()->message.find("--coverage extent"), std::string::npos) << refused.error()->message;
-  EXPECT_FALSE(refused.accepted);
+  expectRefusedBeforeAccepted(request, "extent-geometry", "--coverage extent");
 }
 
 TEST_F(Settings, MaxLayersLimitsWhatTheEndViewsSee) {
@@ -191,12 +187,7 @@ TEST_F(Settings, DepthIsAZChannelInExrQuiltsAndSlices) {
   EXPECT_TRUE(decodeExr(slices.slices[0].second).hasDepth());
 
   request.output.format = ImageFormat::Png;  // no Z channel: refused before accepted
-  client.send("png-depth", request);
-  const RenderResult refused = collectRender(client, "png-depth");
-  ASSERT_NE(refused.error(), nullptr);
-  EXPECT_EQ(refused.error()->code, protocol::ErrorCode::BadRequest);
-  EXPECT_NE(refused.error()->message.find("depth needs output.format exr"), std::string::npos);
-  EXPECT_FALSE(refused.accepted);
+  expectRefusedBeforeAccepted(request, "png-depth", "depth needs output.format exr");
 }
 
 TEST_F(Settings, DevicePresetGivesTheDisplaysQuilt) {

@@ -10,6 +10,7 @@
 #include "Evaluation.h"
 #include "epivol/Error.h"
 #include "epivol/Renderer.h"
+#include "support/Frames.h"
 #include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
@@ -18,18 +19,6 @@ using namespace epivol;
 namespace {
 
 using epivol::test::renderer;
-
-struct Run {
-  std::vector<Image8> views;
-  FrameStats stats;
-};
-
-Run render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt) {
-  Run r;
-  r.stats = renderer().renderFrame(id, rail, opt);
-  r.views = bench::readViews8(renderer(), rail.views());
-  return r;
-}
 
 RenderOptions options(Pipeline p, int w, int h, Coverage c) {
   RenderOptions o;
@@ -46,39 +35,19 @@ int differingViews(const std::vector<Image8>& a, const std::vector<Image8>& b) {
   return n + static_cast<int>(std::max(a.size(), b.size()) - std::min(a.size(), b.size()));
 }
 
-// The comb of epipolar_GLTest's ThinDenseGeometry: 40 strips a quarter pixel wide, 3 px apart,
-// at five depths, 2 units before a wall.
-SceneData comb() {
-  SceneData s;
-  s.name = "comb";
-  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.9f}));
-  s.materials.push_back(test::flatMaterial({0.9f, 0.3f, 0.1f}));
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
-  for (int i = 0; i < 40; ++i) test::addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
-  return s;
-}
-
-// Mean PSNR of the views strictly between the two end (source) views.
-double middlePsnr(const bench::QualityReport& q) {
-  double sum = 0;
-  int n = 0;
-  for (size_t v = 1; v + 1 < q.perView.size(); ++v, ++n) sum += q.perView[v].q.psnr_db;
-  return sum / n;
-}
-
 // The comb on 16 views: with point coverage a strip a source's pixel centre hits shows in every
 // middle view and one it misses in none (18.1 dB measured); with the extent each strip shows in
 // the views whose pixel centres fall on it (23.6 dB; what is left is the wall's own silhouette
 // at the frame's right edge, a half-pixel lone side, not the strips). The source views stay exact.
 TEST(Coverage, SubPixelCombMiddleViews) {
-  const auto id = renderer().makeResident(comb());
+  const auto id = renderer().makeResident(test::subPixelComb());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 16, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
   auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
   peelOptions.acquisition = Acquisition::Peel;
-  const auto peeled = render(id, rail, peelOptions);
+  const auto peeled = test::renderViews8(id, rail, peelOptions);
   test::expectNoGlError();
   const auto qp = bench::evaluate(point.views, ref.views);
   const auto qe = bench::evaluate(extent.views, ref.views);
@@ -86,8 +55,8 @@ TEST(Coverage, SubPixelCombMiddleViews) {
   EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
   EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
   EXPECT_EQ(peeled.stats.counters.at("acquisition_single_pass"), 0);
-  EXPECT_GE(middlePsnr(qe), 22.5) << "point: " << middlePsnr(qp);
-  EXPECT_GT(middlePsnr(qe), middlePsnr(qp) + 4.0);
+  EXPECT_GE(test::middlePsnr(qe), 22.5) << "point: " << test::middlePsnr(qp);
+  EXPECT_GT(test::middlePsnr(qe), test::middlePsnr(qp) + 4.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
   // Both acquisitions form the same layers from the same fragments.
@@ -108,8 +77,8 @@ TEST(Coverage, LoneStripsMatchEveryView) {
     for (int i = 0; i < 10; ++i) test::addQuad(s, {-1.0 + 0.2037 * i, 0, 0.5}, halfWidth, 1.5, 1);
     const auto id = renderer().makeResident(s);
     const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 3, 1.0, 96.0 / 64.0, 1, 20));
-    const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-    const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+    const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+    const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
     const auto q = bench::evaluate(extent.views, ref.views);
     for (size_t v = 0; v < q.perView.size(); ++v)
       EXPECT_GE(q.perView[v].q.psnr_db, 45.0) << "half width " << halfWidth << ", view " << v;
@@ -145,15 +114,15 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   s.instances.back().primitive = 0;
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 12, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = render(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
   const auto qp = bench::evaluate(point.views, ref.views);
   const auto qe = bench::evaluate(extent.views, ref.views);
   std::printf("needles: holes %.4f -> %.4f, PSNR %.2f -> %.2f dB, middle %.2f -> %.2f\n", qp.holes.mean,
-              qe.holes.mean, qp.psnr.mean, qe.psnr.mean, middlePsnr(qp), middlePsnr(qe));
+              qe.holes.mean, qp.psnr.mean, qe.psnr.mean, test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_LT(qe.holes.mean, 0.5 * qp.holes.mean);
-  EXPECT_GT(middlePsnr(qe), middlePsnr(qp));
+  EXPECT_GT(test::middlePsnr(qe), test::middlePsnr(qp));
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
   renderer().release(id);
@@ -172,8 +141,8 @@ TEST(Coverage, NothingThinRendersAsPoint) {
   test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto point = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = render(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
   EXPECT_EQ(differingViews(point.views, extent.views), 0);
   EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
   renderer().release(id);
@@ -182,7 +151,7 @@ TEST(Coverage, NothingThinRendersAsPoint) {
 // Auto means extent where the compute interpolator shades at the source, point otherwise; an
 // explicit extent where it cannot be is refused, naming why.
 TEST(Coverage, AutoAndRefusals) {
-  const auto id = renderer().makeResident(comb());
+  const auto id = renderer().makeResident(test::subPixelComb());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 4, 1.0, 96.0 / 64.0, 1, 20));
   auto o = options(Pipeline::Dual, 48, 32, Coverage::Auto);
   const FrameStats autoStats = renderer().renderFrame(id, rail, o);

@@ -10,6 +10,7 @@
 #include "Evaluation.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Renderer.h"
+#include "support/Frames.h"
 #include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
@@ -271,13 +272,7 @@ TEST(EpipolarHardCases, CameraInsideGeometry) {
 // cost most), and with coverage extent, auto's choice for it, one more: the strips' swept bands
 // (coverage_GLTest.cpp has their middle views), with the source views exact (>= 45 dB).
 TEST(EpipolarHardCases, ThinDenseGeometry) {
-  SceneData s;
-  s.name = "comb";
-  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.9f}));
-  s.materials.push_back(test::flatMaterial({0.9f, 0.3f, 0.1f}));
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
-  for (int i = 0; i < 40; ++i) test::addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
-  const auto id = renderer().makeResident(s);
+  const auto id = renderer().makeResident(test::subPixelComb());
   const RailParams p = test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20);
   const auto c = compare(id, CameraRail(p), Pipeline::Dual, 96, 64, false, Coverage::Point);
   EXPECT_GE(c.quality.perView.front().q.psnr_db, 38.0);
@@ -289,9 +284,8 @@ TEST(EpipolarHardCases, ThinDenseGeometry) {
   EXPECT_GE(e.quality.perView.back().q.psnr_db, 45.0);
   EXPECT_EQ(e.stats.counters.at("layers_source0"), 3);
   EXPECT_EQ(e.stats.counters.at("layers_source1"), 3);
-  std::printf("comb, 8 views: middle views point %.2f dB, extent %.2f dB\n",
-              [&] { double m = 0; for (int v = 1; v < 7; ++v) m += c.quality.perView[v].q.psnr_db; return m / 6; }(),
-              [&] { double m = 0; for (int v = 1; v < 7; ++v) m += e.quality.perView[v].q.psnr_db; return m / 6; }());
+  std::printf("comb, 8 views: middle views point %.2f dB, extent %.2f dB\n", test::middlePsnr(c.quality),
+              test::middlePsnr(e.quality));
   renderer().release(id);
 }
 

@@ -9,6 +9,7 @@
 
 #include "Evaluation.h"
 #include "epivol/Renderer.h"
+#include "support/Frames.h"
 #include "support/NoGlErrors.h"
 #include "support/TestScenes.h"
 
@@ -18,17 +19,11 @@ namespace {
 
 using epivol::test::renderer;
 
-struct Frame {
-  std::vector<Image8> views;
-  FrameStats stats;
-};
+using test::Frame8;
 
-Frame render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt, Interpolator i) {
+Frame8 render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt, Interpolator i) {
   opt.interpolator = i;
-  Frame f;
-  f.stats = renderer().renderFrame(id, rail, opt);
-  f.views = bench::readViews8(renderer(), rail.views());
-  return f;
+  return test::renderViews8(id, rail, opt);
 }
 
 RenderOptions options(Pipeline p, int w, int h) {
@@ -55,8 +50,8 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
       RenderOptions o = options(Pipeline::Center, 96, 72);
       o.coalesce = coalesce;
       o.coverage = Coverage::Point;  // the geometry interpolator has no coverage extent
-      const Frame g = render(id, rail, o, Interpolator::Geometry);
-      const Frame c = render(id, rail, o, Interpolator::Compute);
+      const Frame8 g = render(id, rail, o, Interpolator::Geometry);
+      const Frame8 c = render(id, rail, o, Interpolator::Compute);
       const auto q = bench::evaluate(c.views, g.views);
       SCOPED_TRACE(std::string(coalesce ? "coalesced" : "per pixel") + (focus ? " off-axis" : " parallel"));
       EXPECT_GE(q.psnr.mean, 42.0);

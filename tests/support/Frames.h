@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "Evaluation.h"
 #include "epivol/ImageIO.h"
 #include "epivol/Metrics.h"
 #include "support/NoGlErrors.h"
@@ -24,6 +25,27 @@ inline Frame renderViews(Renderer::SceneId id, const CameraRail& rail, const Ren
   f.stats = renderer().renderFrame(id, rail, opt);
   for (int v = 0; v < rail.views(); ++v) f.views.push_back(renderer().readView(v));
   return f;
+}
+
+// The same as 8-bit sRGB views, as bench compares them (bench::evaluate).
+struct Frame8 {
+  FrameStats stats;
+  std::vector<Image8> views;
+};
+
+inline Frame8 renderViews8(Renderer::SceneId id, const CameraRail& rail, const RenderOptions& opt) {
+  Frame8 f;
+  f.stats = renderer().renderFrame(id, rail, opt);
+  f.views = bench::readViews8(renderer(), rail.views());
+  return f;
+}
+
+// Mean PSNR of the views strictly between the two end views (a dual rail's source views).
+inline double middlePsnr(const bench::QualityReport& q) {
+  double sum = 0;
+  int n = 0;
+  for (size_t v = 1; v + 1 < q.perView.size(); ++v, ++n) sum += q.perView[v].q.psnr_db;
+  return n > 0 ? sum / n : 0.0;
 }
 
 struct Difference {

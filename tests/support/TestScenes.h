@@ -73,6 +73,20 @@ inline RailParams testRail(const glm::dvec3& center, const glm::dvec3& target, i
   return p;
 }
 
+inline Material flatMaterial(const glm::vec3& colour);
+
+// The sub-pixel comb of the thin-geometry tests: 40 strips 0.016 wide (a quarter to half a pixel
+// at 96x64 from (0, 0, 6)), 0.1 apart at five depths 0 .. 0.8, before a wall at z = -2.
+inline SceneData subPixelComb() {
+  SceneData s;
+  s.name = "comb";
+  s.materials.push_back(flatMaterial({0.9f, 0.9f, 0.9f}));
+  s.materials.push_back(flatMaterial({0.9f, 0.3f, 0.1f}));
+  addQuad(s, {0, 0, -2}, 4, 3, 0);
+  for (int i = 0; i < 40; ++i) addQuad(s, {-2.0 + 0.1 * i, 0, 0.2 * (i % 5)}, 0.008, 1.5, 1);
+  return s;
+}
+
 inline Material flatMaterial(const glm::vec3& colour) {
   Material m;
   m.baseColor = glm::vec4(colour, 1.0f);

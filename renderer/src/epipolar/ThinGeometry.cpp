@@ -50,42 +50,44 @@ EdgeKey edgeKey(glm::vec3 a, glm::vec3 b) {
 std::vector<std::uint8_t> thinCapable(const Primitive& p) {
   const size_t n = p.indices.size() / 3;
   std::vector<std::uint8_t> out(n, 0);
-  std::vector<Shape> shapes(n);
-  std::vector<glm::dvec3> normals(n, glm::dvec3(0));
-  // The triangles around each edge of a needle-shaped triangle (only those are asked about).
-  std::unordered_map<EdgeKey, std::vector<std::uint32_t>, EdgeHash> around;
+  // The faces around each edge of a needle-shaped triangle, by triangle and unit normal. Only
+  // those edges are kept, and shapes are recomputed rather than stored: a million-triangle mesh
+  // has few needles, and per-triangle arrays would cost a hundred megabytes at load.
+  struct Face {
+    std::uint32_t triangle;
+    glm::vec3 normal;
+  };
+  std::unordered_map<EdgeKey, std::vector<Face>, EdgeHash> around;
+  const auto edgeOf = [](const Shape& s, int k) { return edgeKey(glm::vec3(s.v[k]), glm::vec3(s.v[(k + 1) % 3])); };
+  const auto normalOf = [](const Shape& s) { return glm::normalize(glm::cross(s.v[1] - s.v[0], s.v[2] - s.v[0])); };
   for (size_t t = 0; t < n; ++t) {
-    shapes[t] = shapeOf(p, 3 * t);
-    const Shape& s = shapes[t];
-    if (s.altitude > 0) normals[t] = glm::normalize(glm::cross(s.v[1] - s.v[0], s.v[2] - s.v[0]));
+    const Shape s = shapeOf(p, 3 * t);
     if (needleShaped(s))
-      for (int k = 0; k < 3; ++k) around[edgeKey(glm::vec3(s.v[k]), glm::vec3(s.v[(k + 1) % 3]))];
+      for (int k = 0; k < 3; ++k) around[edgeOf(s, k)];
   }
   if (around.empty()) return out;
   for (size_t t = 0; t < n; ++t) {
-    if (!(shapes[t].altitude > 0)) continue;
-    for (int k = 0; k < 3; ++k) {
-      auto it = around.find(edgeKey(glm::vec3(shapes[t].v[k]), glm::vec3(shapes[t].v[(k + 1) % 3])));
-      if (it != around.end()) it->second.push_back(static_cast<std::uint32_t>(t));
-    }
+    const Shape s = shapeOf(p, 3 * t);
+    if (!(s.altitude > 0)) continue;
+    for (int k = 0; k < 3; ++k)
+      if (auto it = around.find(edgeOf(s, k)); it != around.end())
+        it->second.push_back({static_cast<std::uint32_t>(t), glm::vec3(normalOf(s))});
   }
   const double crease = std::cos(kCreaseDegrees * 3.14159265358979323846 / 180.0);
   for (size_t t = 0; t < n; ++t) {
-    const Shape& s = shapes[t];
+    const Shape s = shapeOf(p, 3 * t);
     if (!needleShaped(s)) continue;
+    const glm::dvec3 normal = normalOf(s);
     int shortest = 0;  // its two long edges are the other two
-    double len[3];
-    for (int k = 0; k < 3; ++k) {
-      len[k] = glm::length(s.v[(k + 1) % 3] - s.v[k]);
-      if (len[k] < len[shortest]) shortest = k;
-    }
+    for (int k = 1; k < 3; ++k)
+      if (glm::length(s.v[(k + 1) % 3] - s.v[k]) < glm::length(s.v[(shortest + 1) % 3] - s.v[shortest])) shortest = k;
     for (int k = 0; k < 3 && !out[t]; ++k) {
       if (k == shortest) continue;
       // Open when no other triangle has the edge; a crease when every other one turns away by
       // more than kCreaseDegrees (either winding: double-sided geometry may face either way).
       bool smooth = false;
-      for (std::uint32_t u : around.at(edgeKey(glm::vec3(s.v[k]), glm::vec3(s.v[(k + 1) % 3]))))
-        if (u != t && std::abs(glm::dot(normals[u], normals[t])) >= crease) smooth = true;
+      for (const Face& f : around.at(edgeOf(s, k)))
+        if (f.triangle != t && std::abs(glm::dot(glm::dvec3(f.normal), normal)) >= crease) smooth = true;
       if (!smooth) out[t] = 1;
     }
   }
