@@ -14,7 +14,9 @@
 // chord on the row centre touches gets a fragment. The fragment shader (source_sample.glsl,
 // coverageCode) records that chord within the pixel. The bands share the triangle's edges exactly,
 // so the rasterizer's own rule decides which pixel centres the triangle covers (the source view
-// stays exact). The swept copies of a vertex carry its own attributes, so depth and shading stay
+// stays exact). Any other triangle it is given is drawn as it is and, beside each of its open
+// edges (where its surface ends: uEdgeFlags), the band that edge sweeps over half a pixel
+// outwards, so a silhouette's samples say where in their pixels the surface ends. The swept copies of a vertex carry its own attributes, so depth and shading stay
 // inside the triangle's range (no extrapolation across a sliver seen edge-on), and every piece
 // keeps the triangle's winding (gl_FrontFacing).
 //
@@ -27,26 +29,34 @@
 // nearest band (depth_offset.glsl, followsLayer). The interpolator resolves depth itself, so
 // the order of the layers is free.
 layout(triangles) in;
-layout(triangle_strip, max_vertices = 13) out;
+layout(triangle_strip, max_vertices = 15) out;
 
 uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
 // Clip z of triangles (xy) and of bands (zw): z * x + w * y (SourceLayers.h, setCoverageUniforms).
 uniform vec4 uCoverageDepth;
 
+// The triangles' open edges (epipolar/ThinGeometry.h, openEdges; ResidentScene::draw): bit k for
+// the edge from corner k to corner k + 1, one byte per triangle of the draw.
+layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
+uniform int uEdgeFlagBase;
+
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } gi[];
 out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
-// The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is 0
-// for a triangle that is not thin, 1 for a thin one, 2 for its bands.
+// The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is
+// kind + 4 * open: kind 0 for a triangle that is not thin, 1 for a thin one, 2 for a thin one's
+// bands, 3 for the bands along a wide one's open edges; open (kind 0 and 3) the open edges,
+// bit 0 for p q, 1 for q r, 2 for r p.
 flat out vec4 coverPQ;
 flat out vec3 coverR;
 
 const float kThinChord = 1.0;
 const float kThinLength = 2.0;
 const float kFacing = 0.3;  // cosine to the line of sight: within about 73 degrees of facing
+const float kOpenRise = 0.5;  // an open edge rising less than this many pixels gets no band
 
 vec2 gWindow[3];
-vec4 gCoverPQ;  // what coverPQ and coverR say, written before every vertex (outputs are
-vec3 gCoverR;   // undefined after EmitVertex)
+vec4 gCoverPQ = vec4(0.0);  // what coverPQ and coverR say, written before every vertex (outputs are
+vec3 gCoverR = vec3(0.0);   // undefined after EmitVertex)
 
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
@@ -104,11 +114,28 @@ void main() {
     vec2 d = w[(k + 1) % 3] - w[k];
     if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
   }
+  // A wide triangle's open edges (where its surface ends): the fragment shader bounds each
+  // sample's extent by them, and a band half a pixel outwards along each one that rises gives
+  // the pixels beside it whose centres it misses a sample of how far into them the surface
+  // reaches. A thin triangle is completed across its longest edge instead.
+  uint open = thin || !inFront ? 0u : texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r;
+  uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
-  gCoverR = vec3(w[(e + 2) % 3], thin ? 1.0 : 0.0);
+  gCoverR = vec3(w[(e + 2) % 3], thin ? 1.0 : float(4u * openPQR));
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();
-  if (!thin) return;
+  if (!thin) {
+    gCoverR.z = float(3u + 4u * openPQR);
+    for (int k = 0; k < 3; ++k) {
+      vec2 a = w[k], b = w[(k + 1) % 3], r = w[(k + 2) % 3];
+      if ((open & (1u << k)) == 0u || abs(b.y - a.y) < kOpenRise) continue;
+      // Outwards: away from the third corner, along the row.
+      float xLine = mix(a.x, b.x, (r.y - a.y) / (b.y - a.y));
+      int chain[3] = a.y < b.y ? int[3](k, (k + 1) % 3, 0) : int[3]((k + 1) % 3, k, 0);
+      emitBand(chain, 2, r.x > xLine ? -0.5 : 0.5, area2);
+    }
+    return;
+  }
 
   // The bands: with a (lowest), b, c (highest) by window y, the left chain runs a b c when b lies
   // left of the edge a c, else a c; the right chain is the other one.

@@ -24,12 +24,14 @@ void takeDerivatives() {}
 #ifdef COVERAGE_EXTENT
 // Coverage extent, stage 2 of 2 (stage 1: coverage.geom.glsl). For a swept thin triangle, the
 // part of this pixel its chord on the row centre covers, completed across the triangle's longest
-// edge to the parallelogram (a strip's other half), stored in the colour's alpha, which source
-// shading leaves at 1: 2 + 32 lo + hi, with the extent [lo / 31, hi / 31] of the pixel, negated
-// for a band's fragment (coverage.geom.glsl; its layers follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is discarded. The
-// compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side over exactly it.
-// Without COVERAGE_SWEPT the draw has no sweep (its primitive has no capable triangle): every
-// fragment is an ordinary one.
+// edge to the parallelogram (a strip's other half); for a wide one, the part on the inner side
+// of its open edges (openSpan), where an open edge crosses the pixel on the row centre. Stored
+// in the colour's alpha, which source shading leaves at 1: 2 + 32 lo + hi, with the extent
+// [lo / 31, hi / 31] of the pixel, negated for a band's fragment (coverage.geom.glsl; its layers
+// follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is
+// discarded. The compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side
+// over exactly it. Without COVERAGE_SWEPT the draw has no sweep (its primitive has no swept
+// triangle): every fragment is an ordinary one.
 #ifdef COVERAGE_SWEPT
 flat in vec4 coverPQ;
 flat in vec3 coverR;
@@ -37,8 +39,30 @@ flat in vec3 coverR;
 const vec4 coverPQ = vec4(0.0);
 const vec3 coverR = vec3(0.0);
 #endif
+// What coverage.geom.glsl says of this fragment's triangle: its kind (0 wide, 1 thin, 2 a thin
+// one's band, 3 a wide one's band) and its open edges (bit 0 p q, 1 q r, 2 r p).
+int coverKind() { return int(coverR.z + 0.5) & 3; }
+int coverOpen() { return int(coverR.z + 0.5) >> 2; }
 // Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
-bool sweptBand() { return coverR.z > 1.5; }
+bool sweptBand() { return coverKind() >= 2; }
+
+// The part of the row through y within [x0, x0 + 1] on the inner side of every open edge of
+// triangle v that crosses the row (lo, hi; empty when lo > hi). Its other edges do not bound
+// it: a neighbour of the same surface goes on across them.
+vec2 openSpan(vec2 v[3], int open, float y, float x0) {
+  vec2 span = vec2(x0, x0 + 1.0);
+  for (int k = 0; k < 3; ++k) {
+    vec2 a = v[k], b = v[(k + 1) % 3], c = v[(k + 2) % 3];
+    if ((open & (1 << k)) == 0 || a.y == b.y || y < min(a.y, b.y) || y > max(a.y, b.y)) continue;
+    float x = mix(a.x, b.x, (y - a.y) / (b.y - a.y));
+    float xc = mix(a.x, b.x, (c.y - a.y) / (b.y - a.y));  // the edge's line at c's height
+    if (c.x > xc)
+      span.x = max(span.x, x);
+    else
+      span.y = min(span.y, x);
+  }
+  return span;
+}
 
 // The chord of triangle (a, b, c) on the row at height y: (lo, hi), empty when lo > hi.
 vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
@@ -55,22 +79,33 @@ vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
 }
 
 float coverageCode() {
-  if (coverR.z <= 0.0) return 1.0;
+  int kind = coverKind(), open = coverOpen();
+  if (kind == 0 && open == 0) return 1.0;
   vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy;
   float y = gl_FragCoord.y, x0 = floor(gl_FragCoord.x), centre = gl_FragCoord.x;
-  vec2 own = rowChord(p, q, r, y), span = own;
-  if (y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
-    vec2 other = rowChord(p, q, p + q - r, y);
-    span = vec2(min(span.x, other.x), max(span.y, other.y));
+  vec2 own, span;
+  if (kind == 1 || kind == 2) {
+    own = rowChord(p, q, r, y);
+    span = own;
+    if (y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
+      vec2 other = rowChord(p, q, p + q - r, y);
+      span = vec2(min(span.x, other.x), max(span.y, other.y));
+    }
+  } else {
+    // A wide triangle: its surface ends only at its open edges.
+    span = openSpan(vec2[3](p, q, r), open, y, x0);
+    own = span;
+    if (kind == 0 && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // no open edge in this pixel
   }
   vec2 e = clamp(span - x0, 0.0, 1.0);
   // Whether the extent holds the pixel centre is the rasterizer's call, not this arithmetic's:
-  // the triangle itself (coverR.z 1) covers it, its bands (2) do not. A lone side spans [lo, hi)
-  // of 31sts of the pixel, so the centre is in it exactly when lo <= 15 < hi.
+  // the triangle itself (kinds 0 and 1) covers it, its bands (2 and 3) do not. A lone side spans
+  // [lo, hi) of 31sts of the pixel, so the centre is in it exactly when lo <= 15 < hi.
   vec2 q31 = floor(e * 31.0 + 0.5);
-  if (coverR.z < 1.5) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
+  if (kind < 2) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
   if (span.x > span.y || span.y < x0 || span.x > x0 + 1.0) discard;
-  if (own.x > centre) return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
+  if ((kind == 2 && own.x > centre) || (kind == 3 && span.x + span.y > 2.0 * centre))
+    return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
   return -(2.0 + 32.0 * q31.x + min(q31.y, 15.0));
 }
 #endif

@@ -672,6 +672,8 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
     stats.counters["interpolator_compute"] = options.interpolator == Interpolator::Compute;
     stats.counters["coverage_extent"] = options.coverage == Coverage::Extent;
     if (requested.coverage == Coverage::Auto) stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
+    if (options.coverage == Coverage::Extent)
+      stats.counters["coverage_swept_triangles"] = static_cast<double>(scene.sweptTriangles());
   }
   // CPU time of the whole process over the frame: on a software rasterizer this is the frame's
   // work in core-milliseconds, steady when other processes compete for the cores.

@@ -6,6 +6,8 @@
 #include <string>
 
 #include "epipolar/ThinGeometry.h"
+#include "epipolar/VolumeContract.h"
+#include "gl/Textures.h"
 #include "epivol/Error.h"
 
 namespace epivol {
@@ -40,30 +42,40 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.id());
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
                nullptr, GL_STATIC_DRAW);
+  std::vector<std::uint8_t> flags;  // open edges of the swept triangles, in draw order
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
     const auto& p = scene.primitives[i];
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
                     static_cast<GLsizeiptr>(p.vertices.size() * sizeof(Vertex)),
                     p.vertices.data());
-    // The triangles that may be a thin object's (epipolar/ThinGeometry.h) last, in their order,
-    // so that coverage extent sweeps one range of each draw and the rest skips its geometry
-    // shader; their corners stay on the CPU for --coverage auto's count.
-    const std::vector<std::uint8_t> capable = thinCapable(p);
+    // The triangles coverage extent sweeps (epipolar/ThinGeometry.h: those that may be a thin
+    // object's, and those with an open edge) last, in their order, so that it sweeps one range
+    // of each draw and the rest skips its geometry shader; their corners stay on the CPU for
+    // --coverage auto's count, and their open edges go to the GPU, a byte each.
+    const std::vector<std::uint8_t> capable = thinCapable(p), open = openEdges(p);
     std::vector<std::uint32_t> ordered;
     ordered.reserve(p.indices.size());
-    auto& corners = thinCorners_.emplace_back();
+    auto& corners = sweptCorners_.emplace_back();
+    edgeFlagBase_.push_back(static_cast<GLint>(flags.size()));
     for (int pass = 0; pass < 2; ++pass)
       for (size_t t = 0; t < capable.size(); ++t)
-        if ((capable[t] != 0) == (pass == 1))
+        if ((capable[t] != 0 || open[t] != 0) == (pass == 1)) {
+          if (pass == 1) flags.push_back(open[t]);
           for (int k = 0; k < 3; ++k) {
             ordered.push_back(p.indices[3 * t + k]);
             if (pass == 1) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
           }
-    thinFirst_.push_back(static_cast<GLsizei>(ordered.size() - corners.size()));
+        }
+    sweptFirst_.push_back(static_cast<GLsizei>(ordered.size() - corners.size()));
     glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
                     static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
                     static_cast<GLsizeiptr>(ordered.size() * sizeof(std::uint32_t)), ordered.data());
   }
+  if (flags.empty()) flags.push_back(0);  // a buffer texture needs storage
+  glBindBuffer(GL_TEXTURE_BUFFER, edgeFlagBytes_.id());
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(flags.size()), flags.data(), GL_STATIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R8UI);
   glEnableVertexAttribArray(0);
   glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                         reinterpret_cast<void*>(offsetof(Vertex, position)));
@@ -167,8 +179,14 @@ bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
   return changed;
 }
 
-bool ResidentScene::hasThin() const {
-  for (const auto& c : thinCorners_)
+std::uint64_t ResidentScene::sweptTriangles() const {
+  std::uint64_t n = 0;
+  for (const Draw& d : draws_) n += sweptCorners_[static_cast<size_t>(d.primitive)].size() / 3;
+  return n;
+}
+
+bool ResidentScene::hasSwept() const {
+  for (const auto& c : sweptCorners_)
     if (!c.empty()) return true;
   return false;
 }
@@ -180,11 +198,17 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
   const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
+  const bool edgeFlags = program.declares("uEdgeFlagBase");        // coverage extent's sweep
+  if (edgeFlags) {
+    glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
+    glBindTexture(GL_TEXTURE_BUFFER, edgeFlags_.id());
+    glActiveTexture(GL_TEXTURE0);
+  }
   for (const auto& d : draws_) {
     // The draw's triangles, or those of them coverage extent sweeps (the last ones) or not.
-    const GLsizei thin = thinFirst_[static_cast<size_t>(d.primitive)];
-    const GLsizei first = set == DrawSet::WithThin ? thin : 0;
-    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::WithThin ? d.count - thin : thin;
+    const GLsizei swept = sweptFirst_[static_cast<size_t>(d.primitive)];
+    const GLsizei first = set == DrawSet::Swept ? swept : 0;
+    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? d.count - swept : swept;
     if (count == 0) continue;
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
@@ -209,6 +233,8 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     const glm::dmat4 mv = viewRelative * world;
     program.set("uModelView", glm::mat4(mv));
     program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
+    // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's byte.
+    if (edgeFlags) program.set("uEdgeFlagBase", edgeFlagBase_[static_cast<size_t>(d.primitive)]);
     glDrawElementsInstancedBaseVertex(
         GL_TRIANGLES, count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>((d.firstIndex + static_cast<std::uint64_t>(first)) * sizeof(std::uint32_t)),
@@ -223,7 +249,7 @@ namespace epivol {
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {
   std::size_t capable = 0;
-  for (const Draw& d : draws_) capable += thinCorners_[static_cast<size_t>(d.primitive)].size() / 3;
+  for (const Draw& d : draws_) capable += sweptCorners_[static_cast<size_t>(d.primitive)].size() / 3;
   if (capable == 0) return 0;
   const std::size_t stride = (capable + kThinSample - 1) / kThinSample;
   const glm::dmat4 view = rail.viewRelative();
@@ -232,7 +258,7 @@ std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, in
   std::uint64_t swept = 0, tested = 0;
   std::size_t next = 0, index = 0;
   for (const Draw& d : draws_) {
-    const std::vector<glm::vec3>& corners = thinCorners_[static_cast<size_t>(d.primitive)];
+    const std::vector<glm::vec3>& corners = sweptCorners_[static_cast<size_t>(d.primitive)];
     if (corners.empty()) continue;
     glm::dmat4 world = d.world;
     world[3] -= glm::dvec4(centre, 0.0);

@@ -28,7 +28,7 @@ class ResidentScene {
   bool setWorld(std::span<const glm::dmat4> worlds);
 
   // Triangles that coverage extent's sweep takes from the rail's centre camera at width x
-  // height pixels a view: the capable ones (epipolar/ThinGeometry.h) that pass sweptOnScreen
+  // height pixels a view: the swept ones (epipolar/ThinGeometry.h) that pass sweptOnScreen
   // there, as coverage.geom.glsl tests them. At most kThinSample triangles are tested and the
   // count scaled, so a frame's cost stays bounded.
   static constexpr std::size_t kThinSample = 32768;
@@ -37,13 +37,16 @@ class ResidentScene {
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
   // the instance count of each draw (the number of views for layered rendering).
-  // `set` limits each draw to its triangles that may be a thin object's (WithThin; they come last
-  // in its index range) or to the others (WithoutThin): coverage extent sweeps only the former,
-  // so the rest skip its geometry shader.
-  enum class DrawSet { All, WithThin, WithoutThin };
+  // `set` limits each draw to the triangles coverage extent sweeps (Swept: those that may be a
+  // thin object's and those with an open edge, epipolar/ThinGeometry.h; they come last in its
+  // index range) or to the others (Unswept), so the rest skip its geometry shader. A program
+  // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
+  // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order.
+  enum class DrawSet { All, Swept, Unswept };
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
             const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All) const;
-  bool hasThin() const;  // some primitive has capable triangles
+  bool hasSwept() const;  // some primitive has triangles the sweep takes
+  std::uint64_t sweptTriangles() const;  // over all draws (instances count again)
 
   // Base colour textures as resolve shading samples them: one 2-D array per texture size (sRGB,
   // full mip chain, repeating), and per material the array and layer of its texture.
@@ -78,8 +81,11 @@ class ResidentScene {
   gl::Texture white_;
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
-  std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: its capable triangles' corners
-  std::vector<GLsizei> thinFirst_;  // per primitive: the index where its capable triangles start
+  std::vector<std::vector<glm::vec3>> sweptCorners_;  // per primitive: its swept triangles' corners
+  std::vector<GLsizei> sweptFirst_;  // per primitive: the index where its swept triangles start
+  std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
+  gl::Buffer edgeFlagBytes_;
+  gl::Texture edgeFlags_;  // R8UI buffer texture: open-edge bits per swept triangle
   SceneStats stats_;
 };
 

@@ -35,32 +35,35 @@ int differingViews(const std::vector<Image8>& a, const std::vector<Image8>& b) {
   return n + static_cast<int>(std::max(a.size(), b.size()) - std::min(a.size(), b.size()));
 }
 
-// The comb on 16 views: with point coverage a strip a source's pixel centre hits shows in every
-// middle view and one it misses in none (18.1 dB measured); with the extent each strip shows in
-// the views whose pixel centres fall on it (23.6 dB; what is left is the wall's own silhouette
-// at the frame's right edge, a half-pixel lone side, not the strips). The source views stay exact.
+// The comb on 8 and 16 views: with point coverage a strip a source's pixel centre hits shows in
+// every middle view and one it misses in none, and the wall's own edges land up to half a pixel
+// off (16.7 and 18.1 dB measured); with the extent each strip shows in the views whose pixel
+// centres fall on it and the wall's open edges land where they are: every middle view matched
+// the reference exactly (infinite PSNR) when measured. The source views stay exact.
 TEST(Coverage, SubPixelCombMiddleViews) {
   const auto id = renderer().makeResident(test::subPixelComb());
-  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 16, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
-  peelOptions.acquisition = Acquisition::Peel;
-  const auto peeled = test::renderViews8(id, rail, peelOptions);
-  test::expectNoGlError();
-  const auto qp = bench::evaluate(point.views, ref.views);
-  const auto qe = bench::evaluate(extent.views, ref.views);
-  EXPECT_EQ(extent.stats.counters.at("coverage_extent"), 1);
-  EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
-  EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
-  EXPECT_EQ(peeled.stats.counters.at("acquisition_single_pass"), 0);
-  EXPECT_GE(test::middlePsnr(qe), 22.5) << "point: " << test::middlePsnr(qp);
-  EXPECT_GT(test::middlePsnr(qe), test::middlePsnr(qp) + 4.0);
-  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
-  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
-  // Both acquisitions form the same layers from the same fragments.
-  EXPECT_EQ(differingViews(peeled.views, extent.views), 0);
+  for (int views : {8, 16}) {
+    const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, views, 1.0, 96.0 / 64.0, 1, 20));
+    const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+    const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+    const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+    auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+    peelOptions.acquisition = Acquisition::Peel;
+    const auto peeled = test::renderViews8(id, rail, peelOptions);
+    test::expectNoGlError();
+    const auto qp = bench::evaluate(point.views, ref.views);
+    const auto qe = bench::evaluate(extent.views, ref.views);
+    EXPECT_EQ(extent.stats.counters.at("coverage_extent"), 1);
+    EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
+    EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
+    EXPECT_EQ(peeled.stats.counters.at("acquisition_single_pass"), 0);
+    EXPECT_GE(test::middlePsnr(qe), 30.0) << views << " views; point: " << test::middlePsnr(qp);
+    EXPECT_LT(test::middlePsnr(qp), 25.0) << views << " views: the comb no longer tests the extent";
+    EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+    EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+    // Both acquisitions form the same layers from the same fragments.
+    EXPECT_EQ(differingViews(peeled.views, extent.views), 0) << views << " views";
+  }
   renderer().release(id);
 }
 
@@ -128,9 +131,31 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   renderer().release(id);
 }
 
-// Where nothing is thin the sweep draws nothing more and every sample spans its pixel: the views
-// are those of point coverage, bit for bit (panels at three depths, none seen edge-on).
-TEST(Coverage, NothingThinRendersAsPoint) {
+// Where nothing is thin and no surface ends (closed boxes at three depths, none seen edge-on) the
+// sweep takes nothing and every sample spans its pixel: the views are those of point coverage,
+// bit for bit.
+TEST(Coverage, ClosedSolidsRenderAsPoint) {
+  SceneData s;
+  s.name = "boxes";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.8f}));
+  test::addBox(s, {0, 0, -2.2}, {2, 1.5, 0.2}, 0);
+  test::addBox(s, {-0.8, 0, 0}, {0.4, 0.6, 0.2}, 1);
+  test::addBox(s, {0.9, 0.2, 0.6}, {0.3, 0.3, 0.3}, 1);
+  test::addBox(s, {0.1, -0.5, 1.0}, {0.2, 0.5, 0.1}, 0);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  EXPECT_EQ(differingViews(point.views, extent.views), 0);
+  EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
+  renderer().release(id);
+}
+
+// Panels (single quads: their edges are open) at three depths before a wall: each silhouette
+// that moves across a middle view lands where the surface ends, not half a pixel from the
+// sample's centre, so the middle views come closer to the reference; the source views stay exact.
+TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   SceneData s;
   s.name = "panels";
   s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
@@ -141,10 +166,16 @@ TEST(Coverage, NothingThinRendersAsPoint) {
   test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
   const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
   const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  EXPECT_EQ(differingViews(point.views, extent.views), 0);
-  EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
+  const auto qp = bench::evaluate(point.views, ref.views);
+  const auto qe = bench::evaluate(extent.views, ref.views);
+  std::printf("panels: middle %.2f -> %.2f dB\n", test::middlePsnr(qp), test::middlePsnr(qe));
+  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  test::expectNoGlError();
   renderer().release(id);
 }
 

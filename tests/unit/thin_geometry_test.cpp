@@ -1,6 +1,6 @@
-// Which triangles coverage extent sweeps (epipolar/ThinGeometry.h): needle-shaped ones with an
-// open or creased long edge, and of those the ones narrower than a pixel, at least two pixels
-// tall and facing the camera. Checked on shapes whose answer is known, without GL.
+// Which triangles coverage extent sweeps (epipolar/ThinGeometry.h): those with an open edge, and
+// needle-shaped ones with an open or creased long edge, and of those the ones narrower than a
+// pixel, at least two pixels tall and facing the camera as thin ones. Checked on shapes whose answer is known, without GL.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -82,6 +82,37 @@ TEST(ThinCapable, AColumnsFacetsAreNotAFinsFacesAre) {
   // The x = +-hx faces (0.01 x 1 squares' halves are not needles: 1 x 1), the z faces are
   // 0.01 x 1 needles whose long edges are creases with the x faces.
   EXPECT_EQ(f[0] + f[1] + f[2] + f[3], 4);
+}
+
+// Open edges: a rectangle's four sides are open and its diagonal is not (bit k: corner k to
+// k + 1; triangle 0 is 0 1 2, triangle 1 is 0 2 3). Repeated vertices at one position (a mesh
+// split for UVs) still share their edges; a closed box has none; degenerate triangles none.
+TEST(OpenEdges, ARectanglesSidesNotItsDiagonal) {
+  EXPECT_EQ(openEdges(rectangle(1.0f, 1.0f)), (std::vector<std::uint8_t>{0b011, 0b110}));
+  Primitive split = rectangle(1.0f, 1.0f);
+  split.vertices.push_back(split.vertices[0]);
+  split.vertices.push_back(split.vertices[2]);
+  split.indices = {0, 1, 2, 4, 5, 3};  // the second triangle from copies of corners 0 and 2
+  EXPECT_EQ(openEdges(split), (std::vector<std::uint8_t>{0b011, 0b110}));
+  Primitive degenerate = rectangle(1.0f, 1.0f);
+  degenerate.indices = {0, 1, 1, 0, 2, 3};
+  EXPECT_EQ(openEdges(degenerate), (std::vector<std::uint8_t>{0, 0b111}));
+}
+
+TEST(OpenEdges, AClosedBoxHasNone) {
+  Primitive box;
+  const glm::vec3 corners[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  for (const auto& v : corners) box.vertices.push_back({v, {0, 0, 1}, {0, 0}});
+  box.indices = {4, 5, 6, 4, 6, 7, 0, 2, 1, 0, 3, 2, 1, 2, 6, 1, 6, 5, 0, 4, 7, 0, 7, 3,
+                 3, 7, 6, 3, 6, 2, 0, 1, 5, 0, 5, 4};
+  const auto open = openEdges(box);
+  EXPECT_EQ(std::count(open.begin(), open.end(), 0), 12);
+  box.indices.resize(30);  // one face missing: the four triangles around the hole gain an edge
+  const auto holed = openEdges(box);
+  int edges = 0;
+  for (auto b : holed) edges += (b & 1) + ((b >> 1) & 1) + ((b >> 2) & 1);
+  EXPECT_EQ(edges, 4);
 }
 
 }  // namespace

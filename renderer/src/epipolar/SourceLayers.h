@@ -86,9 +86,9 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragme
     if (swept) setCoverageUniforms(prog, in);
     in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set);
   };
-  if (in.options.coverage != Coverage::Extent || !in.scene.hasThin()) return pass(false, Set::All);
-  pass(false, Set::WithoutThin);
-  pass(true, Set::WithThin);
+  if (in.options.coverage != Coverage::Extent || !in.scene.hasSwept()) return pass(false, Set::All);
+  pass(false, Set::Unswept);
+  pass(true, Set::Swept);
 }
 
 // Binds a source layer to the texture units of the contract.

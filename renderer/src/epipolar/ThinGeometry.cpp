@@ -94,6 +94,50 @@ std::vector<std::uint8_t> thinCapable(const Primitive& p) {
   return out;
 }
 
+std::vector<std::uint8_t> openEdges(const Primitive& p) {
+  const size_t n = p.indices.size() / 3;
+  std::vector<std::uint8_t> out(n, 0);
+  if (n == 0) return out;
+  // Corners by position (meshes repeat vertices for normals and UVs): each vertex gets the
+  // smallest index among those at its position, from a sort rather than a map (a million-
+  // triangle mesh: a few megabytes, not a hundred).
+  const auto& v = p.vertices;
+  std::vector<std::uint32_t> order(v.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<std::uint32_t>(i);
+  const auto less = [&](std::uint32_t a, std::uint32_t b) {
+    const glm::vec3 &x = v[a].position, &y = v[b].position;
+    return x.x != y.x ? x.x < y.x : x.y != y.y ? x.y < y.y : x.z != y.z ? x.z < y.z : a < b;
+  };
+  std::sort(order.begin(), order.end(), less);
+  std::vector<std::uint32_t> corner(v.size());
+  for (size_t i = 0; i < order.size(); ++i)
+    corner[order[i]] = i > 0 && v[order[i]].position == v[order[i - 1]].position ? corner[order[i - 1]] : order[i];
+  // Every edge of a triangle with area, as the pair of its corners; an edge is open when it
+  // appears once.
+  const auto keyOf = [&](size_t t, int k) {
+    std::uint64_t a = corner[p.indices[3 * t + k]], b = corner[p.indices[3 * t + (k + 1) % 3]];
+    return a < b ? (a << 32) | b : (b << 32) | a;
+  };
+  std::vector<std::uint64_t> edges;
+  edges.reserve(3 * n);
+  std::vector<std::uint8_t> solid(n, 0);
+  for (size_t t = 0; t < n; ++t) {
+    const Shape s = shapeOf(p, 3 * t);
+    if (!(s.altitude > 0)) continue;
+    solid[t] = 1;
+    for (int k = 0; k < 3; ++k) edges.push_back(keyOf(t, k));
+  }
+  std::sort(edges.begin(), edges.end());
+  for (size_t t = 0; t < n; ++t) {
+    if (!solid[t]) continue;
+    for (int k = 0; k < 3; ++k) {
+      const auto [lo, hi] = std::equal_range(edges.begin(), edges.end(), keyOf(t, k));
+      if (hi - lo == 1) out[t] |= static_cast<std::uint8_t>(1u << k);
+    }
+  }
+  return out;
+}
+
 bool sweptOnScreen(const glm::dvec2 w[3], const glm::dvec3 v[3]) {
   const double area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
   const double height = std::max({w[0].y, w[1].y, w[2].y}) - std::min({w[0].y, w[1].y, w[2].y});

@@ -1,6 +1,7 @@
 #pragma once
 // Coverage extent's triangles (--coverage; docs/PIPELINES.md "Coverage extent"), CPU only and
-// tested without GL (tests/unit/thin_geometry_test.cpp).
+// tested without GL (tests/unit/thin_geometry_test.cpp): the sweep takes those that may be a
+// thin object's (thinCapable) and those with an open edge (openEdges).
 //
 // Shape alone does not make a thin object: the facets of a dense column are as narrow as a
 // comb's strips, but each one's neighbours cover what it does not. thinCapable() keeps the
@@ -24,6 +25,13 @@ inline constexpr double kCreaseDegrees = 45.0;
 
 // Per triangle of `primitive` (indices / 3 of them): 1 where it may be a thin object's, else 0.
 std::vector<std::uint8_t> thinCapable(const Primitive& primitive);
+
+// Per triangle of `primitive`: bit k set where its edge from corner k to corner k + 1 is open
+// (no other triangle of the primitive has it, by position): where a surface ends, so where its
+// silhouette is exact only if a sample records where within its pixel the edge passes. Coverage
+// extent sweeps these edges of every triangle (coverage.geom.glsl), wide or thin: a wall's edge,
+// a card's, a strip's sides. Degenerate triangles have none.
+std::vector<std::uint8_t> openEdges(const Primitive& primitive);
 
 // The sweep's test (coverage.geom.glsl, which this mirrors): a triangle with window positions
 // w[3] (pixels) and view-space corners v[3] is swept when its widest horizontal chord is under
