@@ -44,8 +44,8 @@ in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } gi[];
 out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
 // The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is
 // kind + 4 * open: kind 0 for a triangle that is not thin, 1 for a thin one, 2 for a thin one's
-// bands, 3 for the bands along a wide one's open edges; open (kind 0 and 3) the open edges,
-// bit 0 for p q, 1 for q r, 2 for r p.
+// bands, 3 for the bands along a wide one's open edges; open the open edges, bit 0 for p q, 1
+// for q r, 2 for r p.
 flat out vec4 coverPQ;
 flat out vec3 coverR;
 
@@ -118,10 +118,10 @@ void main() {
   // sample's extent by them, and a band half a pixel outwards along each one that rises gives
   // the pixels beside it whose centres it misses a sample of how far into them the surface
   // reaches. A thin triangle is completed across its longest edge instead.
-  uint open = thin || !inFront ? 0u : texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r;
+  uint open = inFront ? texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r : 0u;
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
-  gCoverR = vec3(w[(e + 2) % 3], thin ? 1.0 : float(4u * openPQR));
+  gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + 4u * openPQR));
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();
   if (!thin) {
@@ -145,7 +145,7 @@ void main() {
   if (w[b].y < w[a].y) { int t = a; a = b; b = t; }
   float side = (w[c].x - w[a].x) * (w[b].y - w[a].y) - (w[c].y - w[a].y) * (w[b].x - w[a].x);
   bool bLeft = side > 0.0;
-  gCoverR.z = 2.0;
+  gCoverR.z = float(2u + 4u * openPQR);
   int three[3] = int[3](a, b, c), two[3] = int[3](a, c, c);
   emitBand(bLeft ? three : two, bLeft ? 3 : 2, -0.5, area2);
   emitBand(bLeft ? two : three, bLeft ? 2 : 3, 0.5, area2);

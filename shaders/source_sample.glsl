@@ -24,7 +24,7 @@ void takeDerivatives() {}
 #ifdef COVERAGE_EXTENT
 // Coverage extent, stage 2 of 2 (stage 1: coverage.geom.glsl). For a swept thin triangle, the
 // part of this pixel its chord on the row centre covers, completed across the triangle's longest
-// edge to the parallelogram (a strip's other half); for a wide one, the part on the inner side
+// edge, where that edge is shared, to the parallelogram (a strip's other half); for a wide one, the part on the inner side
 // of its open edges (openSpan), where an open edge crosses the pixel on the row centre. Stored
 // in the colour's alpha, which source shading leaves at 1: 2 + 32 lo + hi, with the extent
 // [lo / 31, hi / 31] of the pixel, negated for a band's fragment (coverage.geom.glsl; its layers
@@ -87,7 +87,8 @@ float coverageCode() {
   if (kind == 1 || kind == 2) {
     own = rowChord(p, q, r, y);
     span = own;
-    if (y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
+    // Completed only across a shared longest edge: a lone needle has no other half.
+    if ((open & 1) == 0 && y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
       vec2 other = rowChord(p, q, p + q - r, y);
       span = vec2(min(span.x, other.x), max(span.y, other.y));
     }

@@ -91,7 +91,9 @@ TEST(Coverage, LoneStripsMatchEveryView) {
 
 // Needles: single thin triangles (no second half to complete them) at many angles before a sky
 // of nothing, the foliage case. The reference covers a needle's pixels only where their centres
-// fall on it; point-sampled sources miss the needles their centres miss, and those leave holes.
+// fall on it; point-sampled sources miss the needles their centres miss, and those leave holes
+// (63 % of the covered pixels measured, 22.1 dB). With the extent a needle's chord is its own
+// (its longest edge is open: no other half to complete it across): 6.6 % holes, 32.5 dB.
 TEST(Coverage, NeedlesLeaveFewerHoles) {
   SceneData s;
   s.name = "needles";
@@ -125,7 +127,7 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   std::printf("needles: holes %.4f -> %.4f, PSNR %.2f -> %.2f dB, middle %.2f -> %.2f\n", qp.holes.mean,
               qe.holes.mean, qp.psnr.mean, qe.psnr.mean, test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_LT(qe.holes.mean, 0.5 * qp.holes.mean);
-  EXPECT_GT(test::middlePsnr(qe), test::middlePsnr(qp));
+  EXPECT_GT(test::middlePsnr(qe), test::middlePsnr(qp) + 6.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
   renderer().release(id);
