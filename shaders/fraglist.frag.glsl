@@ -21,7 +21,11 @@ void main() {
   uint b = i * NODE_UINTS;
   uNodes[b + NODE_NEXT] = next;
   uNodes[b + NODE_DEPTH] = floatBitsToUint(s.depth);
+#ifdef COVERAGE_EXTENT
+  uNodes[b + NODE_WINDOW_Z] = floatBitsToUint(sourceWindowDepth());
+#else
   uNodes[b + NODE_WINDOW_Z] = floatBitsToUint(gl_FragCoord.z);
+#endif
   uNodes[b + NODE_COLOR] = packHalfLikeTarget(s.color.rg);
   uNodes[b + NODE_COLOR + 1] = packHalfLikeTarget(s.color.ba);
   uNodes[b + NODE_NORMAL] = packHalfLikeTarget(s.normal.xy);

@@ -38,4 +38,7 @@ void main() {
 #ifdef LAYER_EXTRA
   oSpecular = s.specular;
 #endif
+#ifdef COVERAGE_EXTENT
+  gl_FragDepth = sourceWindowDepth();  // an alpha band's behind every triangle's
+#endif
 }

@@ -10,13 +10,17 @@ uniform int uMaterialIndex;  // set per draw (ResidentScene::draw)
 // texture units; the resolve pass adds log2 of the texture's size): the level of detail hardware
 // would pick here, per axis, so the interpolator can stretch the x part for each view and tell
 // a UV seam from a continuing surface. Taken at the top of main, before any discard
-// (derivatives need the whole pixel quad); takeDerivatives() does nothing without RESOLVE.
+// (derivatives need the whole pixel quad); with COVERAGE_EXTENT it takes the alpha extent
+// (takeAlphaExtent), else it does nothing.
 vec2 gFootprint;
 void takeDerivatives() {
   gFootprint = log2(max(vec2(length(dFdx(fi.uv)), length(dFdy(fi.uv))), vec2(1e-12)));
 }
 // Stored over [-24, 8] in two unorm8 each (coarse, fine: f = hi + lo / 255).
 const float kFootprintLow = -24.0, kFootprintRange = 32.0;
+#elif defined(COVERAGE_EXTENT)
+void takeAlphaExtent();
+void takeDerivatives() { takeAlphaExtent(); }
 #else
 void takeDerivatives() {}
 #endif
@@ -39,12 +43,52 @@ flat in vec3 coverR;
 const vec4 coverPQ = vec4(0.0);
 const vec3 coverR = vec3(0.0);
 #endif
+// Alpha extent: a material with an alpha cut-off (mask, or blend taken at 0.5) ends where its
+// texture's alpha crosses the cut-off, as a surface ends at an open edge; at a pixel centre
+// that is point sampling again. Here the crossing is found along the row from the alpha's
+// change over the pixel (dFdx, taken at the top of main): a sample over the cut-off keeps the
+// part of its pixel on its side of a crossing within the pixel (gAlphaSpan), and one under it
+// whose crossing lies within half a pixel is kept as an alpha band (gAlphaBand): its extent the
+// part beyond the crossing, its colour the texture's just inside it, its layer after the
+// ordinary ones as a band's (its window depth as uBandDepth says: sourceWindowDepth). Any other
+// fragment under the cut-off is discarded, as materialAlbedo discards it.
+uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
+vec4 gAlbedo;
+vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
+bool gAlphaBand = false;
+void takeAlphaExtent() {
+  gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
+  if (uAlphaCutoff < 0.0) return;  // uniform: opaque materials take no derivatives
+  float slope = dFdx(gAlbedo.a);
+  vec2 uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
+  // The crossing, in pixels from the centre along the row.
+  float t = abs(slope) > 1e-6 ? (uAlphaCutoff - gAlbedo.a) / slope : 1e9;
+  if (gAlbedo.a >= uAlphaCutoff) {
+    if (abs(t) < 0.5) {
+      if (slope > 0.0)
+        gAlphaSpan.x = 0.5 + t;
+      else
+        gAlphaSpan.y = 0.5 + t;
+    }
+    return;
+  }
+  if (abs(t) >= 0.5) discard;
+  gAlphaBand = true;
+  gAlphaSpan = slope > 0.0 ? vec2(0.5 + t, 1.0) : vec2(0.0, 0.5 + t);
+  vec2 inside = fi.uv + uvDx * (t + (slope > 0.0 ? 0.25 : -0.25));
+  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, inside, uvDx, uvDy)).rgb;
+}
+// The window depth this fragment is ordered by: an alpha band's behind every triangle.
+float sourceWindowDepth() {
+  return gAlphaBand ? gl_FragCoord.z * uBandDepth.x + uBandDepth.y : gl_FragCoord.z;
+}
+
 // What coverage.geom.glsl says of this fragment's triangle: its kind (0 wide, 1 thin, 2 a thin
 // one's band, 3 a wide one's band) and its open edges (bit 0 p q, 1 q r, 2 r p).
 int coverKind() { return int(coverR.z + 0.5) & 3; }
 int coverOpen() { return int(coverR.z + 0.5) >> 2; }
 // Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
-bool sweptBand() { return coverKind() >= 2; }
+bool sweptBand() { return coverKind() >= 2 || gAlphaBand; }
 
 // The part of the row through y within [x0, x0 + 1] on the inner side of every open edge of
 // triangle v that crosses the row (lo, hi; empty when lo > hi). Its other edges do not bound
@@ -80,33 +124,38 @@ vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
 
 float coverageCode() {
   int kind = coverKind(), open = coverOpen();
-  if (kind == 0 && open == 0) return 1.0;
+  if (kind >= 2 && gAlphaBand) discard;  // beside a band: nothing of the surface is near
+  bool band = kind >= 2 || gAlphaBand;
   vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy;
   float y = gl_FragCoord.y, x0 = floor(gl_FragCoord.x), centre = gl_FragCoord.x;
-  vec2 own, span;
+  vec2 span = vec2(x0, x0 + 1.0);
+  bool right = false;  // a band's extent lies right of the pixel centre
   if (kind == 1 || kind == 2) {
-    own = rowChord(p, q, r, y);
+    vec2 own = rowChord(p, q, r, y);
     span = own;
     // Completed only across a shared longest edge: a lone needle has no other half.
     if ((open & 1) == 0 && y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
       vec2 other = rowChord(p, q, p + q - r, y);
       span = vec2(min(span.x, other.x), max(span.y, other.y));
     }
-  } else {
+    right = own.x > centre;
+  } else if (open != 0) {
     // A wide triangle: its surface ends only at its open edges.
     span = openSpan(vec2[3](p, q, r), open, y, x0);
-    own = span;
-    if (kind == 0 && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // no open edge in this pixel
+    right = span.x + span.y > 2.0 * centre;
   }
+  span = vec2(max(span.x, x0 + gAlphaSpan.x), min(span.y, x0 + gAlphaSpan.y));
+  if (gAlphaBand) right = gAlphaSpan.x > 0.0;
+  if (kind == 0 && !band && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // nothing ends here
   vec2 e = clamp(span - x0, 0.0, 1.0);
   // Whether the extent holds the pixel centre is the rasterizer's call, not this arithmetic's:
-  // the triangle itself (kinds 0 and 1) covers it, its bands (2 and 3) do not. A lone side spans
-  // [lo, hi) of 31sts of the pixel, so the centre is in it exactly when lo <= 15 < hi.
+  // the triangle itself (kinds 0 and 1) covers it, its bands (2 and 3) and an alpha band do
+  // not. A lone side spans [lo, hi) of 31sts of the pixel, so the centre is in it exactly when
+  // lo <= 15 < hi.
   vec2 q31 = floor(e * 31.0 + 0.5);
-  if (kind < 2) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
+  if (!band) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
   if (span.x > span.y || span.y < x0 || span.x > x0 + 1.0) discard;
-  if ((kind == 2 && own.x > centre) || (kind == 3 && span.x + span.y > 2.0 * centre))
-    return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
+  if (right) return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
   return -(2.0 + 32.0 * q31.x + min(q31.y, 15.0));
 }
 #endif
@@ -120,7 +169,11 @@ struct SourceSample {
 
 SourceSample shadeSourceSample() {
   SourceSample s;
+#ifdef COVERAGE_EXTENT
+  vec4 albedo = gAlbedo;  // takeAlphaExtent has discarded what it does not keep
+#else
   vec4 albedo = materialAlbedo(fi.uv);
+#endif
   vec3 n = normalize(gl_FrontFacing ? fi.normal : -fi.normal);
   s.color = vec4(shadeDiffuse(albedo.rgb, n, 1.0), 1.0);
   s.depth = -fi.pos.z;

@@ -4,6 +4,7 @@
 // and against point coverage where nothing is thin (identical views).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -177,6 +178,59 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  test::expectNoGlError();
+  renderer().release(id);
+}
+
+// A card with an alpha mask (wavy stripes whose alpha ramps over a few texels, the texture a
+// little magnified) before a wall: the stripes' edges are where the texture's alpha crosses the
+// cut-off. With the extent a sample says where along the row that crossing lies (alpha extent,
+// source_sample.glsl), and the pixel beside it whose centre misses the stripe keeps an alpha
+// band, so the stripes' edges land where the reference has them (measured: middle views 21.35
+// -> 35.06 dB, holes 0.85 % -> none of the covered pixels).
+TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
+  SceneData s;
+  s.name = "alpha card";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
+  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
+  card.alphaMode = AlphaMode::Mask;
+  card.alphaCutoff = 0.5f;
+  card.baseColorTexture = 0;
+  s.materials.push_back(card);
+  Texture t;
+  t.name = "stripes";
+  t.width = t.height = 64;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const double u = (x + 0.5) / 64.0, v = (y + 0.5) / 64.0;
+      const double wave = std::sin(2 * 3.14159265358979 * (5 * u + 0.3 * std::sin(2 * 3.14159265358979 * v)));
+      // Transparent near the card's border: its open edges are not what is tested here.
+      const bool border = std::min({x, y, 63 - x, 63 - y}) < 4;
+      const auto a = border ? std::uint8_t{0}
+                            : static_cast<std::uint8_t>(std::clamp(0.5 + 1.5 * wave, 0.0, 1.0) * 255.0 + 0.5);
+      t.rgba.insert(t.rgba.end(), {230, 120, 40, a});
+    }
+  s.textures.push_back(t);
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  test::addQuad(s, {0, 0, 0.5}, 1.0, 0.9, 1);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  peelOptions.acquisition = Acquisition::Peel;
+  const auto peeled = test::renderViews8(id, rail, peelOptions);
+  const auto qp = bench::evaluate(point.views, ref.views);
+  const auto qe = bench::evaluate(extent.views, ref.views);
+  std::printf("alpha card: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
+              test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
+  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
+  EXPECT_LE(qe.holes.mean, 0.1 * qp.holes.mean);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  // Peeling orders an alpha band by its window depth as the fragment lists do.
+  EXPECT_EQ(differingViews(peeled.views, extent.views), 0);
   test::expectNoGlError();
   renderer().release(id);
 }

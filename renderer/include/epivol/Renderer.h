@@ -87,12 +87,14 @@ std::string_view specularModeName(SpecularMode m);  // "fragment", "piecewise"
 std::optional<SpecularMode> parseSpecularMode(std::string_view name);
 inline constexpr int kMaxSpecularSplits = 32;
 
-// How the epipolar source cameras sample geometry thinner than a pixel (beyond the thesis).
+// How the epipolar source cameras sample geometry thinner than a pixel and the edges where a
+// surface ends (beyond the thesis; docs/PIPELINES.md "Coverage extent").
 enum class Coverage {
   Auto,    // extent where the frame allows it and has thin triangles (resolveCoverage)
   Point,   // one sample per pixel centre, as every raster pass: lone sides span half a pixel
-  Extent,  // thin triangles swept along the row, each sample's extent within its pixel kept
-           // and a lone side spanning exactly it (compute interpolator, source shading)
+  Extent,  // thin triangles and open edges swept along the row, alpha cut-off edges found in
+           // the texture, each sample's extent within its pixel kept and a lone side spanning
+           // exactly it (compute interpolator, source shading)
 };
 std::string_view coverageName(Coverage c);  // "auto", "point", "extent"
 std::optional<Coverage> parseCoverage(std::string_view name);
@@ -152,8 +154,10 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // estimation, and when the sweep would take at least kAutoThinTriangles triangles and a
 // kAutoThinShare of the scene's; point otherwise. On llvmpipe extent costs 18-52 % of the frame
 // where much is swept, for +2.5-2.7 dB on builtin:wires (11 % of its triangles) but +0.01-0.1 dB
-// on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Point and Extent
-// stay as asked (estimateFrame refuses Extent where it cannot be).
+// on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Open and alpha
+// edges alone do not make it extent: +0.9 dB on the atrium for 17 % more, +1.75 dB on PineTree
+// for 36 % (docs/BENCHMARKS.md (k), (l)). Point and Extent stay as asked (estimateFrame
+// refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;
 bool coverageExtentApplies(const RenderOptions& effective);

@@ -70,6 +70,13 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in) 
                                                : glm::vec4(0.5f, -0.5f, 0.5f, 0.5f));
 }
 
+// An alpha band's window depth (source_sample.glsl, takeAlphaExtent) from its own, w * x + y:
+// behind every triangle's as coverage.geom.glsl puts its bands, 2^-64 w under reversed-Z,
+// the far half otherwise.
+inline glm::vec2 bandWindowDepth(const FrameInputs& in) {
+  return in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(0.5f, 0.5f);
+}
+
 // Draws the scene for a pass that writes source layers with fragment shader `fragment`, with
 // `setup(program)` setting the pass's own uniforms on each program used. With coverage extent
 // the draws of primitives with capable triangles go through the sweep and the rest do not (its
@@ -84,6 +91,7 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragme
     prog.use();
     setup(prog);
     if (swept) setCoverageUniforms(prog, in);
+    if (in.options.coverage == Coverage::Extent) prog.set("uBandDepth", bandWindowDepth(in));
     in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set);
   };
   if (in.options.coverage != Coverage::Extent || !in.scene.hasSwept()) return pass(false, Set::All);
