@@ -45,38 +45,60 @@ const vec3 coverR = vec3(0.0);
 #endif
 // Alpha extent: a material with an alpha cut-off (mask, or blend taken at 0.5) ends where its
 // texture's alpha crosses the cut-off, as a surface ends at an open edge; at a pixel centre
-// that is point sampling again. Here the crossing is found along the row from the alpha's
-// change over the pixel (dFdx, taken at the top of main): a sample over the cut-off keeps the
-// part of its pixel on its side of a crossing within the pixel (gAlphaSpan), and one under it
-// whose crossing lies within half a pixel is kept as an alpha band (gAlphaBand): its extent the
-// part beyond the crossing, its colour the texture's just inside it, its layer after the
-// ordinary ones as a band's (its window depth as uBandDepth says: sourceWindowDepth). Any other
-// fragment under the cut-off is discarded, as materialAlbedo discards it.
+// that is point sampling again. Here the alpha is also sampled a quarter and half a pixel to
+// either side along the row (textureGrad with the pixel's own derivatives, so at the centre's
+// level of detail) and taken as linear between the five: a sample over the cut-off keeps the
+// part of its pixel around its centre that stays over it (gAlphaSpan); a fragment under it with
+// a part over it (a needle of the texture between pixel centres, or an edge within half a
+// pixel) is kept as an alpha band (gAlphaBand): its extent that part (the larger, if there
+// are two), its colour the texture's at the part's middle, its layer after the ordinary ones
+// as a band's (its window depth as uBandDepth says: sourceWindowDepth). Any other fragment
+// under the cut-off is discarded, as materialAlbedo discards it.
 uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
 vec4 gAlbedo;
 vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
 bool gAlphaBand = false;
+// Where between samples i and i + 1 (at offsets (i - 2) / 4 of a pixel) alpha crosses c.
+float alphaCrossing(float a[5], int i, float c) {
+  return 0.5 + (float(i - 2) + (c - a[i]) / (a[i + 1] - a[i])) * 0.25;
+}
 void takeAlphaExtent() {
   gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
   if (uAlphaCutoff < 0.0) return;  // uniform: opaque materials take no derivatives
-  float slope = dFdx(gAlbedo.a);
   vec2 uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
-  // The crossing, in pixels from the centre along the row.
-  float t = abs(slope) > 1e-6 ? (uAlphaCutoff - gAlbedo.a) / slope : 1e9;
-  if (gAlbedo.a >= uAlphaCutoff) {
-    if (abs(t) < 0.5) {
-      if (slope > 0.0)
-        gAlphaSpan.x = 0.5 + t;
-      else
-        gAlphaSpan.y = 0.5 + t;
-    }
+  float c = uAlphaCutoff;
+  float a[5];
+  for (int k = 0; k < 5; ++k)
+    a[k] = k == 2 ? gAlbedo.a
+                  : uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + uvDx * (float(k - 2) * 0.25), uvDx, uvDy).a;
+  if (a[2] >= c) {
+    int lo = 2, hi = 2;
+    while (lo > 0 && a[lo - 1] >= c) --lo;
+    while (hi < 4 && a[hi + 1] >= c) ++hi;
+    gAlphaSpan = vec2(lo > 0 ? alphaCrossing(a, lo - 1, c) : 0.0, hi < 4 ? alphaCrossing(a, hi, c) : 1.0);
     return;
   }
-  if (abs(t) >= 0.5) discard;
+  // The parts over the cut-off right and left of the centre, each from its nearest sample over
+  // it outwards (empty: lo >= hi).
+  vec2 right = vec2(1.0, 1.0), left = vec2(0.0, 0.0);
+  for (int k = 3; k <= 4 && right.x >= 1.0; ++k)
+    if (a[k] >= c) {
+      int e = k;
+      while (e < 4 && a[e + 1] >= c) ++e;
+      right = vec2(alphaCrossing(a, k - 1, c), e < 4 ? alphaCrossing(a, e, c) : 1.0);
+    }
+  for (int k = 1; k >= 0 && left.y <= 0.0; --k)
+    if (a[k] >= c) {
+      int e = k;
+      while (e > 0 && a[e - 1] >= c) --e;
+      left = vec2(e > 0 ? alphaCrossing(a, e - 1, c) : 0.0, alphaCrossing(a, k, c));
+    }
+  float wr = right.y - right.x, wl = left.y - left.x;
+  if (wr <= 0.0 && wl <= 0.0) discard;
   gAlphaBand = true;
-  gAlphaSpan = slope > 0.0 ? vec2(0.5 + t, 1.0) : vec2(0.0, 0.5 + t);
-  vec2 inside = fi.uv + uvDx * (t + (slope > 0.0 ? 0.25 : -0.25));
-  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, inside, uvDx, uvDy)).rgb;
+  gAlphaSpan = wr >= wl ? right : left;
+  vec2 at = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
+  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
 }
 // The window depth this fragment is ordered by: an alpha band's behind every triangle.
 float sourceWindowDepth() {

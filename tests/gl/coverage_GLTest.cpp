@@ -187,7 +187,7 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
 // cut-off. With the extent a sample says where along the row that crossing lies (alpha extent,
 // source_sample.glsl), and the pixel beside it whose centre misses the stripe keeps an alpha
 // band, so the stripes' edges land where the reference has them (measured: middle views 21.35
-// -> 35.06 dB, holes 0.85 % -> none of the covered pixels).
+// dB -> exact, holes 0.85 % -> none of the covered pixels).
 TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
   SceneData s;
   s.name = "alpha card";
