@@ -36,7 +36,8 @@ uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
 uniform vec4 uCoverageDepth;
 
 // The triangles' open edges (epipolar/ThinGeometry.h, openEdges; ResidentScene::draw): bit k for
-// the edge from corner k to corner k + 1, one byte per triangle of the draw.
+// the edge from corner k to corner k + 1, and bit 3 when it may be a thin object's
+// (thinCapable), one byte per triangle of the draw.
 layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
 uniform int uEdgeFlagBase;
 
@@ -69,8 +70,9 @@ void emitVertex(int k, float dx, bool band) {
   coverR = gCoverR;
   vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
-  vec2 depthHalf = band ? uCoverageDepth.zw : uCoverageDepth.xy;
-  c.z = c.z * depthHalf.x + c.w * depthHalf.y;
+  // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
+  // a band's is the original depth mapped by uCoverageDepth.zw.
+  if (band) c.z = (c.z - c.w * uCoverageDepth.y) / uCoverageDepth.x * uCoverageDepth.z + c.w * uCoverageDepth.w;
   gl_Position = c;
   EmitVertex();
 }
@@ -104,7 +106,10 @@ void main() {
   vec3 n = cross(gi[1].pos - gi[0].pos, gi[2].pos - gi[0].pos);
   vec3 toward = gi[0].pos + gi[1].pos + gi[2].pos;
   bool facing = abs(dot(n, toward)) >= kFacing * length(n) * length(toward);
-  bool thin = inFront && facing && height >= kThinLength && abs(area2) < kThinChord * height;
+  uint flags = inFront ? texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r : 0u;
+  // Only a triangle that may be a thin object's: a wide surface's facet along its open edge is
+  // narrow on screen too, but its neighbours cover what it does not.
+  bool thin = (flags & 8u) != 0u && facing && height >= kThinLength && abs(area2) < kThinChord * height;
 
   // Its longest edge: a strip or a slat is two such triangles sharing it as the diagonal, and
   // the fragment shader completes each to the parallelogram across it.
@@ -118,7 +123,7 @@ void main() {
   // sample's extent by them, and a band half a pixel outwards along each one that rises gives
   // the pixels beside it whose centres it misses a sample of how far into them the surface
   // reaches. A thin triangle is completed across its longest edge instead.
-  uint open = inFront ? texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r : 0u;
+  uint open = flags & 7u;
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
   gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + 4u * openPQR));

@@ -22,12 +22,13 @@ bool behindLayerCovering(float z, float prev, float cover) {
 bool behindLayer(float z, float prev) { return behindLayerCovering(z, prev, 1.0); }
 
 // With coverage extent (coverage.geom.glsl), layer k + 1 of a pixel follows layer k, whose
-// colour alpha `prevAlpha` (source_sample.glsl) tells a thin sample (|alpha| > 1.5, with the
-// extent it covers) and a band's (alpha < 0). The ordinary layers come first and the bands'
+// colour alpha `prevAlpha` (source_sample.glsl) tells a sample with an extent (|alpha| > 1.5:
+// a thin triangle's, or one where an open edge or an alpha edge crosses its pixel) and a band's
+// (alpha < 0: the sweep's or an alpha band). The ordinary layers come first and the bands'
 // after them, whatever their depths:
-//   - after an ordinary sample, the extended depth offset as without the sweep; after a thin
-//     one, the offset of an occluder as wide as its extent (what lies behind it shows beside it
-//     from cameras nearer than a whole pixel's offset would say);
+//   - after a sample without an extent, the extended depth offset as without the sweep; after
+//     one with, the offset of an occluder as wide as its extent (what lies behind it shows
+//     beside it from cameras nearer than a whole pixel's offset would say);
 //   - the nearest band follows the last ordinary layer at any depth, and nothing follows it: one
 //     band layer a pixel (the nearest thin thing beside its centre; more measured 50 % slower on
 //     the main job for the arches' and columns' grazing facets stacked behind it).

@@ -17,6 +17,11 @@ out Vary {
   flat int view;
 } vo;
 
+#ifdef COVERAGE_EXTENT
+// Clip z of triangles (xy) and of bands (zw): z * x + w * y (SourceLayers.h, setCoverageUniforms).
+uniform vec4 uCoverageDepth;
+#endif
+
 #ifdef LAYERED
 uniform int uFirstView;
 #else
@@ -37,5 +42,10 @@ void main() {
   vo.pos = p - vec3(uView.x, 0.0, 0.0);
   gl_Position = uProj * vec4(vo.pos, 1.0);
   gl_Position.x += uView.y * gl_Position.w;
+#ifdef COVERAGE_EXTENT
+  // Coverage extent's sources: triangles where its bands cannot reach (SourceLayers.h,
+  // setCoverageUniforms; coverage.geom.glsl).
+  gl_Position.z = gl_Position.z * uCoverageDepth.x + gl_Position.w * uCoverageDepth.y;
+#endif
 #endif
 }

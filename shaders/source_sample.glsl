@@ -4,14 +4,17 @@
 #include "common.glsl"
 
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } fi;
+#if defined(RESOLVE) && defined(COVERAGE_EXTENT)
+#error "coverage extent keeps its extent in the colour's alpha, which resolve shading uses"
+#endif
 #ifdef RESOLVE
 uniform int uMaterialIndex;  // set per draw (ResidentScene::draw)
 // How far the texture coordinates move over one source pixel along x and along y, log2 (in
 // texture units; the resolve pass adds log2 of the texture's size): the level of detail hardware
 // would pick here, per axis, so the interpolator can stretch the x part for each view and tell
-// a UV seam from a continuing surface. Taken at the top of main, before any discard
-// (derivatives need the whole pixel quad); with COVERAGE_EXTENT it takes the alpha extent
-// (takeAlphaExtent), else it does nothing.
+// a UV seam from a continuing surface. takeDerivatives() runs at the top of main, before any
+// discard (derivatives need the whole pixel quad); with COVERAGE_EXTENT instead it takes the
+// alpha extent (takeAlphaExtent), and otherwise it does nothing.
 vec2 gFootprint;
 void takeDerivatives() {
   gFootprint = log2(max(vec2(length(dFdx(fi.uv)), length(dFdy(fi.uv))), vec2(1e-12)));
@@ -167,7 +170,7 @@ float coverageCode() {
     right = span.x + span.y > 2.0 * centre;
   }
   span = vec2(max(span.x, x0 + gAlphaSpan.x), min(span.y, x0 + gAlphaSpan.y));
-  if (gAlphaBand) right = gAlphaSpan.x > 0.0;
+  if (gAlphaBand) right = gAlphaSpan.x + gAlphaSpan.y > 1.0;  // its part lies beside the centre
   if (kind == 0 && !band && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // nothing ends here
   vec2 e = clamp(span - x0, 0.0, 1.0);
   // Whether the extent holds the pixel centre is the rasterizer's call, not this arithmetic's:

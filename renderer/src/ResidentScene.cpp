@@ -50,23 +50,25 @@ ResidentScene::ResidentScene(const SceneData& scene) {
                     p.vertices.data());
     // The triangles coverage extent sweeps (epipolar/ThinGeometry.h: those that may be a thin
     // object's, and those with an open edge) last, in their order, so that it sweeps one range
-    // of each draw and the rest skips its geometry shader; their corners stay on the CPU for
-    // --coverage auto's count, and their open edges go to the GPU, a byte each.
+    // of each draw and the rest skips its geometry shader; their open edges (bits 0-2) and
+    // whether they may be thin (bit 3) go to the GPU, a byte each, and the corners of those that
+    // may be thin stay on the CPU for --coverage auto's count.
     const std::vector<std::uint8_t> capable = thinCapable(p), open = openEdges(p);
     std::vector<std::uint32_t> ordered;
     ordered.reserve(p.indices.size());
-    auto& corners = sweptCorners_.emplace_back();
+    auto& corners = thinCorners_.emplace_back();
     edgeFlagBase_.push_back(static_cast<GLint>(flags.size()));
     for (int pass = 0; pass < 2; ++pass)
       for (size_t t = 0; t < capable.size(); ++t)
         if ((capable[t] != 0 || open[t] != 0) == (pass == 1)) {
-          if (pass == 1) flags.push_back(open[t]);
-          for (int k = 0; k < 3; ++k) {
-            ordered.push_back(p.indices[3 * t + k]);
-            if (pass == 1) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
-          }
+          for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
+          if (pass == 0) continue;
+          flags.push_back(static_cast<std::uint8_t>(open[t] | (capable[t] != 0 ? 8u : 0u)));
+          if (capable[t] != 0)
+            for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
         }
-    sweptFirst_.push_back(static_cast<GLsizei>(ordered.size() - corners.size()));
+    sweptCount_.push_back(static_cast<GLsizei>(flags.size() - static_cast<size_t>(edgeFlagBase_.back())));
+    sweptFirst_.push_back(static_cast<GLsizei>(ordered.size()) - 3 * sweptCount_.back());
     glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
                     static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
                     static_cast<GLsizeiptr>(ordered.size() * sizeof(std::uint32_t)), ordered.data());
@@ -181,13 +183,13 @@ bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
 
 std::uint64_t ResidentScene::sweptTriangles() const {
   std::uint64_t n = 0;
-  for (const Draw& d : draws_) n += sweptCorners_[static_cast<size_t>(d.primitive)].size() / 3;
+  for (const Draw& d : draws_) n += static_cast<std::uint64_t>(sweptCount_[static_cast<size_t>(d.primitive)]);
   return n;
 }
 
 bool ResidentScene::hasSwept() const {
-  for (const auto& c : sweptCorners_)
-    if (!c.empty()) return true;
+  for (const auto& c : sweptCount_)
+    if (c > 0) return true;
   return false;
 }
 
@@ -249,7 +251,7 @@ namespace epivol {
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {
   std::size_t capable = 0;
-  for (const Draw& d : draws_) capable += sweptCorners_[static_cast<size_t>(d.primitive)].size() / 3;
+  for (const Draw& d : draws_) capable += thinCorners_[static_cast<size_t>(d.primitive)].size() / 3;
   if (capable == 0) return 0;
   const std::size_t stride = (capable + kThinSample - 1) / kThinSample;
   const glm::dmat4 view = rail.viewRelative();
@@ -258,7 +260,7 @@ std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, in
   std::uint64_t swept = 0, tested = 0;
   std::size_t next = 0, index = 0;
   for (const Draw& d : draws_) {
-    const std::vector<glm::vec3>& corners = sweptCorners_[static_cast<size_t>(d.primitive)];
+    const std::vector<glm::vec3>& corners = thinCorners_[static_cast<size_t>(d.primitive)];
     if (corners.empty()) continue;
     glm::dmat4 world = d.world;
     world[3] -= glm::dvec4(centre, 0.0);

@@ -27,9 +27,9 @@ class ResidentScene {
   // pose). Returns whether any changed. Throws epivol::Error on a count mismatch or NaN/Inf.
   bool setWorld(std::span<const glm::dmat4> worlds);
 
-  // Triangles that coverage extent's sweep takes from the rail's centre camera at width x
-  // height pixels a view: the swept ones (epipolar/ThinGeometry.h) that pass sweptOnScreen
-  // there, as coverage.geom.glsl tests them. At most kThinSample triangles are tested and the
+  // Triangles that coverage extent's sweep takes as thin from the rail's centre camera at width
+  // x height pixels a view: those that may be thin (epipolar/ThinGeometry.h) and pass
+  // sweptOnScreen there, as coverage.geom.glsl tests them. At most kThinSample triangles are tested and the
   // count scaled, so a frame's cost stays bounded.
   static constexpr std::size_t kThinSample = 32768;
   std::uint64_t thinTriangles(const CameraRail& rail, int width, int height) const;
@@ -41,7 +41,8 @@ class ResidentScene {
   // thin object's and those with an open edge, epipolar/ThinGeometry.h; they come last in its
   // index range) or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
-  // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order.
+  // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order (bits
+  // 0-2 its open edges, bit 3 whether it may be a thin object's).
   enum class DrawSet { All, Swept, Unswept };
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
             const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All) const;
@@ -81,7 +82,8 @@ class ResidentScene {
   gl::Texture white_;
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
-  std::vector<std::vector<glm::vec3>> sweptCorners_;  // per primitive: its swept triangles' corners
+  std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: corners of those that may be thin
+  std::vector<GLsizei> sweptCount_;  // per primitive: how many triangles the sweep takes
   std::vector<GLsizei> sweptFirst_;  // per primitive: the index where its swept triangles start
   std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
   gl::Buffer edgeFlagBytes_;

@@ -59,27 +59,23 @@ inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::stri
   }
   return desc;
 }
-// The uniforms of coverage.geom.glsl, where the program has them.
-// The bands behind every triangle (coverage.geom.glsl): with reversed-Z (NDC z in [0, 1], nearer
-// larger, far 0) triangles as drawn and bands scaled by 2^-64 (exact in float, relative
+// The uniforms of coverage extent's source programs (scene.vert.glsl, coverage.geom.glsl,
+// source_sample.glsl): triangles' and bands' clip z and alpha bands' window depth, and for the
+// sweep the layer's size. The bands lie behind every triangle: with reversed-Z (NDC z in [0, 1],
+// nearer larger, far 0) triangles as drawn and bands scaled by 2^-64 (exact in float, relative
 // precision kept); otherwise NDC z in [-1, 1] halved, triangles in the near half
-// (z' = z / 2 - 1/2) and bands in the far one (z / 2 + 1/2).
-inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in) {
-  prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
+// (z' = z / 2 - 1/2) and bands in the far one (z / 2 + 1/2), window depth w' = w + 1/2 from a
+// triangle's.
+inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, bool swept) {
+  if (swept) prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
   prog.set("uCoverageDepth", in.depth.reversed ? glm::vec4(1.0f, 0.0f, 0x1p-64f, 0.0f)
                                                : glm::vec4(0.5f, -0.5f, 0.5f, 0.5f));
-}
-
-// An alpha band's window depth (source_sample.glsl, takeAlphaExtent) from its own, w * x + y:
-// behind every triangle's as coverage.geom.glsl puts its bands, 2^-64 w under reversed-Z,
-// the far half otherwise.
-inline glm::vec2 bandWindowDepth(const FrameInputs& in) {
-  return in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(0.5f, 0.5f);
+  prog.set("uBandDepth", in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(1.0f, 0.5f));
 }
 
 // Draws the scene for a pass that writes source layers with fragment shader `fragment`, with
 // `setup(program)` setting the pass's own uniforms on each program used. With coverage extent
-// the draws of primitives with capable triangles go through the sweep and the rest do not (its
+// the triangles it sweeps (ResidentScene::DrawSet::Swept) go through the sweep and the rest do not (its
 // geometry shader costs as much as the rest of the pass on llvmpipe); both acquisitions draw in
 // the same order, so their layers stay the same.
 template <class Setup>
@@ -90,8 +86,7 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragme
     const auto& prog = programs.get(sourceProgram(fragment, defines, swept));
     prog.use();
     setup(prog);
-    if (swept) setCoverageUniforms(prog, in);
-    if (in.options.coverage == Coverage::Extent) prog.set("uBandDepth", bandWindowDepth(in));
+    if (in.options.coverage == Coverage::Extent) setCoverageUniforms(prog, in, swept);
     in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set);
   };
   if (in.options.coverage != Coverage::Extent || !in.scene.hasSwept()) return pass(false, Set::All);
