@@ -235,6 +235,50 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
   renderer().release(id);
 }
 
+// Needles in a texture: lines of one texel whose alpha peaks at 0.56, magnified to 1.37 pixels
+// a texel, so that bilinear filtering leaves each over the cut-off for about a quarter of a
+// pixel, at every sub-pixel offset. A needle between two pixel centres is seen by no point
+// sample; with the extent the pixel it crosses keeps it as an alpha band. Measured: middle
+// views 17.4 dB with point, exact with the extent, 22.1 dB with the extent but no alpha bands.
+TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
+  SceneData s;
+  s.name = "alpha needles";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
+  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
+  card.alphaMode = AlphaMode::Mask;
+  card.alphaCutoff = 0.5f;
+  card.baseColorTexture = 0;
+  s.materials.push_back(card);
+  Texture t;
+  t.name = "needles";
+  t.width = 48;
+  t.height = 4;
+  for (int y = 0; y < t.height; ++y)
+    for (int x = 0; x < t.width; ++x) {
+      const bool line = x % 3 == 1;
+      t.rgba.insert(t.rgba.end(), {40, 160, 60, static_cast<std::uint8_t>(line ? 142 : 0)});
+    }
+  s.textures.push_back(t);
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  // About 66 of the 96 pixels across (the frame is about 6.5 units wide there): 48 texels at
+  // 1.37 pixels each, so the needles, 4.1 pixels apart, fall at every sub-pixel offset.
+  test::addQuad(s, {0.1, 0, 0.5}, 2.226, 1.2, 1);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  const auto qp = bench::evaluate(point.views, ref.views);
+  const auto qe = bench::evaluate(extent.views, ref.views);
+  std::printf("alpha needles: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
+              test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
+  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  test::expectNoGlError();
+  renderer().release(id);
+}
+
 // Auto means extent where the compute interpolator shades at the source, point otherwise; an
 // explicit extent where it cannot be is refused, naming why.
 TEST(Coverage, AutoAndRefusals) {
