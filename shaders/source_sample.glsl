@@ -61,47 +61,49 @@ uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.
 vec4 gAlbedo;
 vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
 bool gAlphaBand = false;
-// Where between samples i and i + 1 (at offsets (i - 2) / 4 of a pixel) alpha crosses c.
-float alphaCrossing(float a[5], int i, float c) {
-  return 0.5 + (float(i - 2) + (c - a[i]) / (a[i + 1] - a[i])) * 0.25;
-}
-void takeAlphaExtent() {
-  gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
-  if (uAlphaCutoff < 0.0) return;  // uniform: opaque materials take no derivatives
+// Where alpha crosses the cut-off c between a sample at offset o (pixels from the centre) and
+// the next, a quarter pixel on, as a fraction of the pixel.
+float alphaCrossing(float a, float b, float o, float c) { return 0.5 + o + (c - a) / (b - a) * 0.25; }
+void alphaExtent() {
   vec2 uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
   float c = uAlphaCutoff;
-  float a[5];
-  for (int k = 0; k < 5; ++k)
-    a[k] = k == 2 ? gAlbedo.a
-                  : uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + uvDx * (float(k - 2) * 0.25), uvDx, uvDy).a;
-  if (a[2] >= c) {
-    int lo = 2, hi = 2;
-    while (lo > 0 && a[lo - 1] >= c) --lo;
-    while (hi < 4 && a[hi + 1] >= c) ++hi;
-    gAlphaSpan = vec2(lo > 0 ? alphaCrossing(a, lo - 1, c) : 0.0, hi < 4 ? alphaCrossing(a, hi, c) : 1.0);
+  // Named, not an array: llvmpipe keeps a dynamically indexed array in memory for every
+  // fragment, taken or not.
+  float a0 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.5 * uvDx, uvDx, uvDy).a;
+  float a1 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.25 * uvDx, uvDx, uvDy).a;
+  float a2 = gAlbedo.a;
+  float a3 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.25 * uvDx, uvDx, uvDy).a;
+  float a4 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.5 * uvDx, uvDx, uvDy).a;
+  if (a2 >= c) {
+    gAlphaSpan.x = a1 < c ? alphaCrossing(a1, a2, -0.25, c) : a0 < c ? alphaCrossing(a0, a1, -0.5, c) : 0.0;
+    gAlphaSpan.y = a3 < c ? alphaCrossing(a2, a3, 0.0, c) : a4 < c ? alphaCrossing(a3, a4, 0.25, c) : 1.0;
     return;
   }
   // The parts over the cut-off right and left of the centre, each from its nearest sample over
   // it outwards (empty: lo >= hi).
-  vec2 right = vec2(1.0, 1.0), left = vec2(0.0, 0.0);
-  for (int k = 3; k <= 4 && right.x >= 1.0; ++k)
-    if (a[k] >= c) {
-      int e = k;
-      while (e < 4 && a[e + 1] >= c) ++e;
-      right = vec2(alphaCrossing(a, k - 1, c), e < 4 ? alphaCrossing(a, e, c) : 1.0);
-    }
-  for (int k = 1; k >= 0 && left.y <= 0.0; --k)
-    if (a[k] >= c) {
-      int e = k;
-      while (e > 0 && a[e - 1] >= c) --e;
-      left = vec2(e > 0 ? alphaCrossing(a, e - 1, c) : 0.0, alphaCrossing(a, k, c));
-    }
+  vec2 right = a3 >= c ? vec2(alphaCrossing(a2, a3, 0.0, c), a4 >= c ? 1.0 : alphaCrossing(a3, a4, 0.25, c))
+             : a4 >= c ? vec2(alphaCrossing(a3, a4, 0.25, c), 1.0)
+                       : vec2(1.0);
+  vec2 left = a1 >= c ? vec2(a0 >= c ? 0.0 : alphaCrossing(a0, a1, -0.5, c), alphaCrossing(a1, a2, -0.25, c))
+            : a0 >= c ? vec2(0.0, alphaCrossing(a0, a1, -0.5, c))
+                      : vec2(0.0);
   float wr = right.y - right.x, wl = left.y - left.x;
   if (wr <= 0.0 && wl <= 0.0) discard;
   gAlphaBand = true;
   gAlphaSpan = wr >= wl ? right : left;
   vec2 at = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
   gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
+}
+// Only programs for materials with a cut-off have it (ALPHA_EXTENT: SourceLayers.h,
+// drawSourceScene): llvmpipe runs its samples for every fragment of a program that has them,
+// whether a branch takes them or not.
+void takeAlphaExtent() {
+  gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
+#ifdef ALPHA_EXTENT
+  if (uAlphaCutoff >= 0.0) alphaExtent();
+#else
+  if (uAlphaCutoff >= 0.0 && gAlbedo.a < uAlphaCutoff) discard;
+#endif
 }
 // The window depth this fragment is ordered by: an alpha band's behind every triangle.
 float sourceWindowDepth() {

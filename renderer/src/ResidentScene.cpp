@@ -193,8 +193,15 @@ bool ResidentScene::hasSwept() const {
   return false;
 }
 
+bool ResidentScene::hasCutOff() const {
+  for (const Draw& d : draws_)
+    if (materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque) return true;
+  return false;
+}
+
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
-                         const glm::dvec3& railCenter, int instances, DrawSet set) const {
+                         const glm::dvec3& railCenter, int instances, DrawSet set,
+                         MaterialSet materials) const {
   glBindVertexArray(vao_.id());
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
@@ -212,6 +219,9 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     const GLsizei first = set == DrawSet::Swept ? swept : 0;
     const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? d.count - swept : swept;
     if (count == 0) continue;
+    if (materials != MaterialSet::All &&
+        (materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque) != (materials == MaterialSet::CutOff))
+      continue;
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
       const bool textured =

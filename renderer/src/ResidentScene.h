@@ -43,9 +43,14 @@ class ResidentScene {
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order (bits
   // 0-2 its open edges, bit 3 whether it may be a thin object's).
+  // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
+  // blend): coverage extent's alpha extent is compiled only into the programs for the latter.
   enum class DrawSet { All, Swept, Unswept };
+  enum class MaterialSet { All, Opaque, CutOff };
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
-            const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All) const;
+            const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All,
+            MaterialSet materials = MaterialSet::All) const;
+  bool hasCutOff() const;  // some draw's material has an alpha cut-off
   bool hasSwept() const;  // some primitive has triangles the sweep takes
   std::uint64_t sweptTriangles() const;  // over all draws (instances count again)
 

@@ -49,14 +49,18 @@ inline std::vector<std::string> sourceDefines(const RenderOptions& o) {
 }
 
 // The stages of a pass that writes source layers with fragment shader `fragment`: the scene's
-// vertex shader and, for the draws coverage extent sweeps, the sweep (coverage.geom.glsl).
-inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::string> defines, bool swept) {
+// vertex shader and, for the draws coverage extent sweeps, the sweep (coverage.geom.glsl);
+// `alpha` for the draws of materials with an alpha cut-off under coverage extent (their alpha
+// extent, source_sample.glsl).
+inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::string> defines, bool swept,
+                                     bool alpha) {
   gl::ProgramDesc desc{{{GL_VERTEX_SHADER, "scene.vert.glsl"}, {GL_FRAGMENT_SHADER, fragment}},
                        std::move(defines)};
   if (swept) {
     desc.stages.push_back({GL_GEOMETRY_SHADER, "coverage.geom.glsl"});
     desc.defines.push_back("COVERAGE_SWEPT");
   }
+  if (alpha) desc.defines.push_back("ALPHA_EXTENT");
   return desc;
 }
 // The uniforms of coverage extent's source programs (scene.vert.glsl, coverage.geom.glsl,
@@ -75,23 +79,32 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, 
 
 // Draws the scene for a pass that writes source layers with fragment shader `fragment`, with
 // `setup(program)` setting the pass's own uniforms on each program used. With coverage extent
-// the triangles it sweeps (ResidentScene::DrawSet::Swept) go through the sweep and the rest do not (its
-// geometry shader costs as much as the rest of the pass on llvmpipe); both acquisitions draw in
-// the same order, so their layers stay the same.
+// the triangles it sweeps (ResidentScene::DrawSet::Swept) go through the sweep and the rest do
+// not (its geometry shader costs as much as the rest of the pass on llvmpipe), and only the
+// materials with an alpha cut-off get the alpha extent (llvmpipe runs its samples for every
+// fragment of a program that has them, taken or not: a third more on the atrium's sources);
+// both acquisitions draw in the same order, so their layers stay the same.
 template <class Setup>
 void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragment,
                      const std::vector<std::string>& defines, Setup&& setup) {
   using Set = ResidentScene::DrawSet;
-  const auto pass = [&](bool swept, Set set) {
-    const auto& prog = programs.get(sourceProgram(fragment, defines, swept));
+  using Materials = ResidentScene::MaterialSet;
+  const bool extent = in.options.coverage == Coverage::Extent;
+  const auto pass = [&](bool swept, Set set, Materials materials) {
+    const auto& prog = programs.get(sourceProgram(fragment, defines, swept, materials == Materials::CutOff));
     prog.use();
     setup(prog);
-    if (in.options.coverage == Coverage::Extent) setCoverageUniforms(prog, in, swept);
-    in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set);
+    if (extent) setCoverageUniforms(prog, in, swept);
+    in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set, materials);
   };
-  if (in.options.coverage != Coverage::Extent || !in.scene.hasSwept()) return pass(false, Set::All);
-  pass(false, Set::Unswept);
-  pass(true, Set::Swept);
+  if (!extent) return pass(false, Set::All, Materials::All);
+  const bool cutOff = in.scene.hasCutOff();
+  for (const Set set : {Set::Unswept, Set::Swept}) {
+    if (set == Set::Swept && !in.scene.hasSwept()) continue;
+    const bool swept = set == Set::Swept;
+    pass(swept, in.scene.hasSwept() ? set : Set::All, cutOff ? Materials::Opaque : Materials::All);
+    if (cutOff) pass(swept, in.scene.hasSwept() ? set : Set::All, Materials::CutOff);
+  }
 }
 
 // Binds a source layer to the texture units of the contract.
