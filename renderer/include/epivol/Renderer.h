@@ -156,7 +156,7 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // where much is swept, for +2.5-2.7 dB on builtin:wires (11 % of its triangles) but +0.01-0.1 dB
 // on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Open and alpha
 // edges alone do not make it extent: +0.9 dB on the atrium for 17 % more, +3.1 dB on PineTree
-// for 51 % (docs/BENCHMARKS.md (k), (l)). Point and Extent stay as asked (estimateFrame
+// for 48 % (docs/BENCHMARKS.md (m)). Point and Extent stay as asked (estimateFrame
 // refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;
