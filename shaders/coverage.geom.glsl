@@ -1,30 +1,33 @@
 #version 430 core
-// Coverage extent (beyond the thesis; docs/PIPELINES.md "Thin geometry"), stage 1 of 2: the
-// source passes rasterize thin triangles conservatively along the row.
+// Coverage extent (beyond the thesis; docs/PIPELINES.md "Coverage extent"), stage 1 of 2: the
+// source passes rasterize thin triangles and surfaces' open edges conservatively along the row.
 //
 // A source pixel point-samples its centre, so a strip or needle thinner than a pixel is seen by
 // the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
 // where within its pixel it lies; interpolated views then show it in every view or in none,
-// where the reference shows it in exactly the views whose pixel centres fall on it. Here every
-// triangle it is given (only those that may be a thin object's: ResidentScene draws them apart,
-// epipolar/ThinGeometry.h) that is thin along x (its widest horizontal chord under kThinChord pixels), long
-// along y (at least kThinLength pixels: a needle, not a speck of a dense mesh) and turned
-// towards the camera (kFacing: thin in itself, not a wide facet seen edge-on) is drawn as it is
-// and, beside it, the band its two side chains sweep over half a pixel outwards, so every pixel its
-// chord on the row centre touches gets a fragment. The fragment shader (source_sample.glsl,
-// coverageCode) records that chord within the pixel. The bands share the triangle's edges exactly,
-// so the rasterizer's own rule decides which pixel centres the triangle covers (the source view
-// stays exact). Any other triangle it is given is drawn as it is and, beside each of its open
-// edges (where its surface ends: uEdgeFlags), the band that edge sweeps over half a pixel
-// outwards, so a silhouette's samples say where in their pixels the surface ends. The swept copies of a vertex carry its own attributes, so depth and shading stay
-// inside the triangle's range (no extrapolation across a sliver seen edge-on), and every piece
-// keeps the triangle's winding (gl_FrontFacing).
+// where the reference shows it in exactly the views whose pixel centres fall on it. The same
+// holds for any edge where a surface ends. This shader is given only the triangles that may be
+// a thin object's or have an open edge (ResidentScene draws them apart, epipolar/ThinGeometry.h;
+// uEdgeFlags says which). One that may be thin, is thin along x (its widest horizontal chord
+// under kThinChord pixels), long along y (at least kThinLength pixels: a needle, not a speck of
+// a dense mesh) and turned towards the camera (kFacing: thin in itself, not a wide facet seen
+// edge-on) is drawn as it is and, beside it, the band its two side chains sweep over half a
+// pixel outwards, so every pixel its chord on the row centre touches gets a fragment. Any other
+// is drawn as it is and, beside each of its open edges, the band that edge sweeps over half a
+// pixel outwards, so a silhouette's samples say where in their pixels the surface ends. The
+// fragment shader (source_sample.glsl, coverageCode) records the extent within the pixel. The
+// bands share the triangle's edges exactly, so the rasterizer's own rule decides which pixel
+// centres the triangle covers (the source view stays exact). The swept copies of a vertex
+// carry its own attributes, so depth and shading stay inside the triangle's range (no
+// extrapolation across a sliver seen edge-on), and every piece keeps the triangle's winding
+// (gl_FrontFacing).
 //
 // The bands must not take a pixel from the surface whose centre it is: that would cut the
 // surface's joins to its neighbours in the layer. So the bands' window depth lies behind every
 // triangle's: with reversed-Z (nearer is larger, the far plane 0) it is scaled by 2^-64, which
 // keeps its relative precision and leaves every triangle's own depth as it was; without, window
-// depth is split into a near half for the triangles and a far one for the bands. A pixel's
+// depth is split into a near half for the triangles (scene.vert.glsl puts every extent source
+// triangle there, swept or not) and a far one for the bands. A pixel's
 // layers are then its ordinary layers first, exactly as without the sweep, and after them its
 // nearest band (depth_offset.glsl, followsLayer). The interpolator resolves depth itself, so
 // the order of the layers is free.

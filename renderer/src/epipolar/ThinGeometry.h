@@ -9,9 +9,10 @@
 // long edges is open (no other triangle shares it) or a crease (the faces turn by more than
 // kCreaseDegrees): an edge where the object can end on screen. A strip's halves (the shared
 // diagonal is coplanar, the sides open), a needle, a thin box's faces qualify; a smooth mesh's
-// slivers do not. shaders/coverage.geom.glsl sweeps only these, and only when sweptOnScreen()
-// holds for them in the source camera; --coverage auto counts them with the same test on the
-// CPU (ResidentScene::thinTriangles) to decide whether a frame is worth the sweep.
+// slivers do not. shaders/coverage.geom.glsl sweeps only these as thin, and only when
+// sweptOnScreen() holds for them in the source camera (the others with an open edge get bands
+// along those edges only); --coverage auto counts them with the same test on the CPU
+// (ResidentScene::thinTriangles) to decide whether a frame is worth the sweep.
 #include <cstdint>
 #include <vector>
 
