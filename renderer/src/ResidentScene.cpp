@@ -42,7 +42,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.id());
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
                nullptr, GL_STATIC_DRAW);
-  std::vector<std::uint8_t> flags;  // open edges of the swept triangles, in draw order
+  std::vector<std::uint8_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
     const auto& p = scene.primitives[i];
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
@@ -68,7 +68,6 @@ ResidentScene::ResidentScene(const SceneData& scene) {
             for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
         }
     sweptCount_.push_back(static_cast<GLsizei>(flags.size() - static_cast<size_t>(edgeFlagBase_.back())));
-    sweptFirst_.push_back(static_cast<GLsizei>(ordered.size()) - 3 * sweptCount_.back());
     glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
                     static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
                     static_cast<GLsizeiptr>(ordered.size() * sizeof(std::uint32_t)), ordered.data());
@@ -193,10 +192,12 @@ bool ResidentScene::hasSwept() const {
   return false;
 }
 
+bool ResidentScene::cutOff(const Draw& d) const {
+  return materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque;
+}
+
 bool ResidentScene::hasCutOff() const {
-  for (const Draw& d : draws_)
-    if (materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque) return true;
-  return false;
+  return std::any_of(draws_.begin(), draws_.end(), [&](const Draw& d) { return cutOff(d); });
 }
 
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
@@ -215,13 +216,11 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   }
   for (const auto& d : draws_) {
     // The draw's triangles, or those of them coverage extent sweeps (the last ones) or not.
-    const GLsizei swept = sweptFirst_[static_cast<size_t>(d.primitive)];
+    const GLsizei swept = d.count - 3 * sweptCount_[static_cast<size_t>(d.primitive)];
     const GLsizei first = set == DrawSet::Swept ? swept : 0;
     const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? d.count - swept : swept;
     if (count == 0) continue;
-    if (materials != MaterialSet::All &&
-        (materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque) != (materials == MaterialSet::CutOff))
-      continue;
+    if (materials != MaterialSet::All && cutOff(d) != (materials == MaterialSet::CutOff)) continue;
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
       const bool textured =
@@ -254,10 +253,6 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   }
   glBindVertexArray(0);
 }
-
-}  // namespace epivol
-
-namespace epivol {
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {
   std::size_t capable = 0;

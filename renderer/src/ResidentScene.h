@@ -79,6 +79,7 @@ class ResidentScene {
     int instance;  // index into SceneData::instances (draws are sorted by material)
     int primitive;
   };
+  bool cutOff(const Draw& d) const;  // its material has an alpha cut-off
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;
   std::vector<TextureGroup> groups_;
@@ -88,8 +89,7 @@ class ResidentScene {
   std::vector<Material> materials_;
   std::vector<Draw> draws_;
   std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: corners of those that may be thin
-  std::vector<GLsizei> sweptCount_;  // per primitive: how many triangles the sweep takes
-  std::vector<GLsizei> sweptFirst_;  // per primitive: the index where its swept triangles start
+  std::vector<GLsizei> sweptCount_;  // per primitive: how many triangles the sweep takes (its last)
   std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
   gl::Buffer edgeFlagBytes_;
   gl::Texture edgeFlags_;  // R8UI buffer texture: open-edge bits per swept triangle

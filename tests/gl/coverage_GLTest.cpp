@@ -36,6 +36,43 @@ int differingViews(const std::vector<Image8>& a, const std::vector<Image8>& b) {
   return n + static_cast<int>(std::max(a.size(), b.size()) - std::min(a.size(), b.size()));
 }
 
+// A scene's views at 96x64 with point coverage and with the extent, each against the
+// brute-force reference (deferred), and with the extent acquired by peeling.
+struct PointAndExtent {
+  test::Frame8 point, extent, peeled;
+  bench::QualityReport qp, qe;  // point's and extent's quality against the reference
+};
+PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail) {
+  PointAndExtent r;
+  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
+  r.point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
+  r.extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
+  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  peelOptions.acquisition = Acquisition::Peel;
+  r.peeled = test::renderViews8(id, rail, peelOptions);
+  test::expectNoGlError();
+  r.qp = bench::evaluate(r.point.views, ref.views);
+  r.qe = bench::evaluate(r.extent.views, ref.views);
+  return r;
+}
+
+// A card with `texture` and an alpha mask (cut-off 0.5), centred at `center`, before a wall.
+SceneData alphaCard(const char* name, Texture texture, const glm::dvec3& center, double halfW,
+                    double halfH) {
+  SceneData s;
+  s.name = name;
+  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
+  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
+  card.alphaMode = AlphaMode::Mask;
+  card.alphaCutoff = 0.5f;
+  card.baseColorTexture = 0;
+  s.materials.push_back(card);
+  s.textures.push_back(std::move(texture));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  test::addQuad(s, center, halfW, halfH, 1);
+  return s;
+}
+
 // The comb on 8 and 16 views: with point coverage a strip a source's pixel centre hits shows in
 // every middle view and one it misses in none, and the wall's own edges land up to half a pixel
 // off (16.7 and 18.1 dB measured); with the extent each strip shows in the views whose pixel
@@ -45,15 +82,7 @@ TEST(Coverage, SubPixelCombMiddleViews) {
   const auto id = renderer().makeResident(test::subPixelComb());
   for (int views : {8, 16}) {
     const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, views, 1.0, 96.0 / 64.0, 1, 20));
-    const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-    const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-    const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-    auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
-    peelOptions.acquisition = Acquisition::Peel;
-    const auto peeled = test::renderViews8(id, rail, peelOptions);
-    test::expectNoGlError();
-    const auto qp = bench::evaluate(point.views, ref.views);
-    const auto qe = bench::evaluate(extent.views, ref.views);
+    const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
     EXPECT_EQ(extent.stats.counters.at("coverage_extent"), 1);
     EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
     EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
@@ -120,11 +149,7 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   s.instances.back().primitive = 0;
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 12, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  const auto qp = bench::evaluate(point.views, ref.views);
-  const auto qe = bench::evaluate(extent.views, ref.views);
+  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
   std::printf("needles: holes %.4f -> %.4f, PSNR %.2f -> %.2f dB, middle %.2f -> %.2f\n", qp.holes.mean,
               qe.holes.mean, qp.psnr.mean, qe.psnr.mean, test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_LT(qe.holes.mean, 0.5 * qp.holes.mean);
@@ -169,16 +194,11 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  const auto qp = bench::evaluate(point.views, ref.views);
-  const auto qe = bench::evaluate(extent.views, ref.views);
+  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
   std::printf("panels: middle %.2f -> %.2f dB\n", test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
-  test::expectNoGlError();
   renderer().release(id);
 }
 
@@ -189,14 +209,6 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
 // band, so the stripes' edges land where the reference has them (measured: middle views 21.35
 // dB -> exact, holes 0.85 % -> none of the covered pixels).
 TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
-  SceneData s;
-  s.name = "alpha card";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
-  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
-  card.alphaMode = AlphaMode::Mask;
-  card.alphaCutoff = 0.5f;
-  card.baseColorTexture = 0;
-  s.materials.push_back(card);
   Texture t;
   t.name = "stripes";
   t.width = t.height = 64;
@@ -210,19 +222,9 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
                             : static_cast<std::uint8_t>(std::clamp(0.5 + 1.5 * wave, 0.0, 1.0) * 255.0 + 0.5);
       t.rgba.insert(t.rgba.end(), {230, 120, 40, a});
     }
-  s.textures.push_back(t);
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
-  test::addQuad(s, {0, 0, 0.5}, 1.0, 0.9, 1);
-  const auto id = renderer().makeResident(s);
+  const auto id = renderer().makeResident(alphaCard("alpha card", std::move(t), {0, 0, 0.5}, 1.0, 0.9));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
-  peelOptions.acquisition = Acquisition::Peel;
-  const auto peeled = test::renderViews8(id, rail, peelOptions);
-  const auto qp = bench::evaluate(point.views, ref.views);
-  const auto qe = bench::evaluate(extent.views, ref.views);
+  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
   std::printf("alpha card: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
               test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
@@ -231,7 +233,6 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
   // Peeling orders an alpha band by its window depth as the fragment lists do.
   EXPECT_EQ(differingViews(peeled.views, extent.views), 0);
-  test::expectNoGlError();
   renderer().release(id);
 }
 
@@ -241,14 +242,6 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
 // sample; with the extent the pixel it crosses keeps it as an alpha band. Measured: middle
 // views 17.4 dB with point, exact with the extent, 22.1 dB with the extent but no alpha bands.
 TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
-  SceneData s;
-  s.name = "alpha needles";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
-  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
-  card.alphaMode = AlphaMode::Mask;
-  card.alphaCutoff = 0.5f;
-  card.baseColorTexture = 0;
-  s.materials.push_back(card);
   Texture t;
   t.name = "needles";
   t.width = 48;
@@ -258,24 +251,16 @@ TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
       const bool line = x % 3 == 1;
       t.rgba.insert(t.rgba.end(), {40, 160, 60, static_cast<std::uint8_t>(line ? 142 : 0)});
     }
-  s.textures.push_back(t);
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
   // About 66 of the 96 pixels across (the frame is about 6.5 units wide there): 48 texels at
   // 1.37 pixels each, so the needles, 4.1 pixels apart, fall at every sub-pixel offset.
-  test::addQuad(s, {0.1, 0, 0.5}, 2.226, 1.2, 1);
-  const auto id = renderer().makeResident(s);
+  const auto id = renderer().makeResident(alphaCard("alpha needles", std::move(t), {0.1, 0, 0.5}, 2.226, 1.2));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  const auto qp = bench::evaluate(point.views, ref.views);
-  const auto qe = bench::evaluate(extent.views, ref.views);
+  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
   std::printf("alpha needles: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
               test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
-  test::expectNoGlError();
   renderer().release(id);
 }
 

@@ -99,12 +99,13 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragme
   };
   if (!extent) return pass(false, Set::All, Materials::All);
   const bool cutOff = in.scene.hasCutOff();
-  for (const Set set : {Set::Unswept, Set::Swept}) {
-    if (set == Set::Swept && !in.scene.hasSwept()) continue;
-    const bool swept = set == Set::Swept;
-    pass(swept, in.scene.hasSwept() ? set : Set::All, cutOff ? Materials::Opaque : Materials::All);
-    if (cutOff) pass(swept, in.scene.hasSwept() ? set : Set::All, Materials::CutOff);
-  }
+  const auto passes = [&](bool swept, Set set) {
+    pass(swept, set, cutOff ? Materials::Opaque : Materials::All);
+    if (cutOff) pass(swept, set, Materials::CutOff);
+  };
+  if (!in.scene.hasSwept()) return passes(false, Set::All);
+  passes(false, Set::Unswept);
+  passes(true, Set::Swept);
 }
 
 // Binds a source layer to the texture units of the contract.
