@@ -6,15 +6,19 @@
 // the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
 // where within its pixel it lies; interpolated views then show it in every view or in none,
 // where the reference shows it in exactly the views whose pixel centres fall on it. The same
-// holds for any edge where a surface ends. This shader is given only the triangles that may be
-// a thin object's or have an open edge (ResidentScene draws them apart, epipolar/ThinGeometry.h;
-// uEdgeFlags says which). One that may be thin, is thin along x (its widest horizontal chord
+// holds for any edge where a surface ends on screen: an open edge (a wall's, a card's side), or
+// a contour, a shared edge where the surface turns away from the camera (a box's or a trunk's
+// silhouette, a folded card's), which this shader finds from the triangle's adjacency: the
+// neighbour across the edge lies on the same side of it on screen. This shader is given the
+// triangles that may be a thin object's, have an open edge or have a neighbour (ResidentScene
+// draws them apart, with their adjacency, epipolar/ThinGeometry.h; uEdgeFlags says which). One that may be thin, is thin along x (its widest horizontal chord
 // under kThinChord pixels), long along y (at least kThinLength pixels: a needle, not a speck of
 // a dense mesh) and turned towards the camera (kFacing: thin in itself, not a wide facet seen
 // edge-on) is drawn as it is and, beside it, the band its two side chains sweep over half a
 // pixel outwards, so every pixel its chord on the row centre touches gets a fragment. Any other
-// is drawn as it is and, beside each of its open edges, the band that edge sweeps over half a
-// pixel outwards, so a silhouette's samples say where in their pixels the surface ends. The
+// is drawn as it is and, beside each of its open edges and contours, the band that edge sweeps
+// over half a pixel outwards, so a silhouette's samples say where in their pixels the surface
+// ends. The
 // fragment shader (source_sample.glsl, coverageCode) records the extent within the pixel. The
 // bands share the triangle's edges exactly, so the rasterizer's own rule decides which pixel
 // centres the triangle covers (the source view stays exact). The swept copies of a vertex
@@ -31,7 +35,9 @@
 // layers are then its ordinary layers first, exactly as without the sweep, and after them its
 // nearest band (depth_offset.glsl, followsLayer). The interpolator resolves depth itself, so
 // the order of the layers is free.
-layout(triangles) in;
+// Each triangle comes with its adjacency (ResidentScene: corner k is vertex 2k, and vertex
+// 2k + 1 is the far corner of the neighbour across the edge from corner k to k + 1).
+layout(triangles_adjacency) in;
 layout(triangle_strip, max_vertices = 15) out;
 
 uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
@@ -52,11 +58,21 @@ out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
 // for q r, 2 for r p.
 flat out vec4 coverPQ;
 flat out vec3 coverR;
+#ifdef ALPHA_EXTENT
+// The triangle's texture coordinates over the window, for its bands' alpha extent: a band's own
+// are its edge's (the swept copies carry their vertex's), so the fragment shader takes them from
+// the triangle's: u / w, v / w and 1 / w are linear in window coordinates, each a plane
+// (d/dx, d/dy, value at p).
+flat out vec3 coverU, coverV, coverQ;
+vec3 gCoverU = vec3(0.0), gCoverV = vec3(0.0), gCoverQ = vec3(0.0, 0.0, 1.0);
+#endif
 
 const float kThinChord = 1.0;
 const float kThinLength = 2.0;
 const float kFacing = 0.3;  // cosine to the line of sight: within about 73 degrees of facing
-const float kOpenRise = 0.5;  // an open edge rising less than this many pixels gets no band
+// An edge that rises at all can cross a row centre, however flat it is (a card's fold seen
+// from above: a third of a pixel over eight); only a level one gets no band.
+const float kOpenRise = 1e-4;
 
 vec2 gWindow[3];
 vec4 gCoverPQ = vec4(0.0);  // what coverPQ and coverR say, written before every vertex (outputs are
@@ -65,13 +81,18 @@ vec3 gCoverR = vec3(0.0);   // undefined after EmitVertex)
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
 void emitVertex(int k, float dx, bool band) {
-  go.pos = gi[k].pos;
-  go.normal = gi[k].normal;
-  go.uv = gi[k].uv;
-  go.view = gi[k].view;
+  go.pos = gi[2 * k].pos;
+  go.normal = gi[2 * k].normal;
+  go.uv = gi[2 * k].uv;
+  go.view = gi[2 * k].view;
   coverPQ = gCoverPQ;
   coverR = gCoverR;
-  vec4 c = gl_in[k].gl_Position;
+#ifdef ALPHA_EXTENT
+  coverU = gCoverU;
+  coverV = gCoverV;
+  coverQ = gCoverQ;
+#endif
+  vec4 c = gl_in[2 * k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
   // a band's is the original depth mapped by uCoverageDepth.zw.
@@ -96,8 +117,8 @@ void emitBand(int chain[3], int n, float dx, float area2) {
 void main() {
   bool inFront = true;
   for (int k = 0; k < 3; ++k) {
-    inFront = inFront && gl_in[k].gl_Position.w > 1e-6;
-    gWindow[k] = inFront ? windowOf(gl_in[k].gl_Position) : vec2(0.0);
+    inFront = inFront && gl_in[2 * k].gl_Position.w > 1e-6;
+    gWindow[k] = inFront ? windowOf(gl_in[2 * k].gl_Position) : vec2(0.0);
   }
   vec2 w[3] = gWindow;
   float area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
@@ -106,8 +127,8 @@ void main() {
   // The widest horizontal chord of a triangle is twice its area over its height. A triangle
   // seen nearly edge-on is thin on screen only: a facet of a wider surface (a column's side, an
   // arch's soffit), whose neighbours cover what it does not.
-  vec3 n = cross(gi[1].pos - gi[0].pos, gi[2].pos - gi[0].pos);
-  vec3 toward = gi[0].pos + gi[1].pos + gi[2].pos;
+  vec3 n = cross(gi[2].pos - gi[0].pos, gi[4].pos - gi[0].pos);
+  vec3 toward = gi[0].pos + gi[2].pos + gi[4].pos;
   bool facing = abs(dot(n, toward)) >= kFacing * length(n) * length(toward);
   uint flags = inFront ? texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r : 0u;
   // Only a triangle that may be a thin object's: a wide surface's facet along its open edge is
@@ -122,13 +143,35 @@ void main() {
     vec2 d = w[(k + 1) % 3] - w[k];
     if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
   }
-  // A wide triangle's open edges (where its surface ends): the fragment shader bounds each
+  // A wide triangle's open edges and contours (where its surface ends): the fragment shader bounds each
   // sample's extent by them, and a band half a pixel outwards along each one that rises gives
   // the pixels beside it whose centres it misses a sample of how far into them the surface
   // reaches. A thin triangle is completed across its longest edge instead.
   uint open = flags & 7u;
+  // A contour: the neighbour across an edge lies on the same side of it on screen as this
+  // triangle (one of the two faces the camera, the other turns away), so the surface ends there
+  // on screen as at an open edge.
+  for (int k = 0; k < 3; ++k) {
+    vec4 far = gl_in[2 * k + 1].gl_Position;
+    if ((flags & (16u << k)) == 0u || far.w <= 1e-6) continue;
+    vec2 a = w[k], ab = w[(k + 1) % 3] - a, o = windowOf(far) - a, r = w[(k + 2) % 3] - a;
+    if ((ab.x * r.y - ab.y * r.x) * (ab.x * o.y - ab.y * o.x) > 0.0) open |= 1u << k;
+  }
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
+#ifdef ALPHA_EXTENT
+  if (inFront && area2 != 0.0) {
+    int k0 = e, k1 = (e + 1) % 3, k2 = (e + 2) % 3;
+    vec2 d1 = w[k1] - w[k0], d2 = w[k2] - w[k0];
+    vec3 f0 = vec3(gi[2 * k0].uv, 1.0) / gl_in[2 * k0].gl_Position.w;
+    vec3 f1 = vec3(gi[2 * k1].uv, 1.0) / gl_in[2 * k1].gl_Position.w - f0;
+    vec3 f2 = vec3(gi[2 * k2].uv, 1.0) / gl_in[2 * k2].gl_Position.w - f0;
+    vec3 fx = (f1 * d2.y - f2 * d1.y) / area2, fy = (f2 * d1.x - f1 * d2.x) / area2;
+    gCoverU = vec3(fx.x, fy.x, f0.x);
+    gCoverV = vec3(fx.y, fy.y, f0.y);
+    gCoverQ = vec3(fx.z, fy.z, f0.z);
+  }
+#endif
   gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + 4u * openPQR));
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();

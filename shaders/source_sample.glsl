@@ -46,76 +46,11 @@ flat in vec3 coverR;
 const vec4 coverPQ = vec4(0.0);
 const vec3 coverR = vec3(0.0);
 #endif
-// Alpha extent: a material with an alpha cut-off (mask, or blend taken at 0.5) ends where its
-// texture's alpha crosses the cut-off, as a surface ends at an open edge; at a pixel centre
-// that is point sampling again. Here the alpha is also sampled a quarter and half a pixel to
-// either side along the row (textureGrad with the pixel's own derivatives, so at the centre's
-// level of detail) and taken as linear between the five: a sample over the cut-off keeps the
-// part of its pixel around its centre that stays over it (gAlphaSpan); a fragment under it with
-// a part over it (a needle of the texture between pixel centres, or an edge within half a
-// pixel) is kept as an alpha band (gAlphaBand): its extent that part (the larger, if there
-// are two), its colour the texture's at the part's middle, its layer after the ordinary ones
-// as a band's (its window depth as uBandDepth says: sourceWindowDepth). Any other fragment
-// under the cut-off is discarded, as materialAlbedo discards it.
-uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
-vec4 gAlbedo;
-vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
-bool gAlphaBand = false;
-// Where alpha crosses the cut-off c between a sample at offset o (pixels from the centre) and
-// the next, a quarter pixel on, as a fraction of the pixel.
-float alphaCrossing(float a, float b, float o, float c) { return 0.5 + o + (c - a) / (b - a) * 0.25; }
-void alphaExtent() {
-  vec2 uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
-  float c = uAlphaCutoff;
-  // Named, not an array: llvmpipe keeps a dynamically indexed array in memory for every
-  // fragment, taken or not.
-  float a0 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.5 * uvDx, uvDx, uvDy).a;
-  float a1 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.25 * uvDx, uvDx, uvDy).a;
-  float a2 = gAlbedo.a;
-  float a3 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.25 * uvDx, uvDx, uvDy).a;
-  float a4 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.5 * uvDx, uvDx, uvDy).a;
-  if (a2 >= c) {
-    gAlphaSpan.x = a1 < c ? alphaCrossing(a1, a2, -0.25, c) : a0 < c ? alphaCrossing(a0, a1, -0.5, c) : 0.0;
-    gAlphaSpan.y = a3 < c ? alphaCrossing(a2, a3, 0.0, c) : a4 < c ? alphaCrossing(a3, a4, 0.25, c) : 1.0;
-    return;
-  }
-  // The parts over the cut-off right and left of the centre, each from its nearest sample over
-  // it outwards (empty: lo >= hi).
-  vec2 right = a3 >= c ? vec2(alphaCrossing(a2, a3, 0.0, c), a4 >= c ? 1.0 : alphaCrossing(a3, a4, 0.25, c))
-             : a4 >= c ? vec2(alphaCrossing(a3, a4, 0.25, c), 1.0)
-                       : vec2(1.0);
-  vec2 left = a1 >= c ? vec2(a0 >= c ? 0.0 : alphaCrossing(a0, a1, -0.5, c), alphaCrossing(a1, a2, -0.25, c))
-            : a0 >= c ? vec2(0.0, alphaCrossing(a0, a1, -0.5, c))
-                      : vec2(0.0);
-  float wr = right.y - right.x, wl = left.y - left.x;
-  if (wr <= 0.0 && wl <= 0.0) discard;
-  gAlphaBand = true;
-  gAlphaSpan = wr >= wl ? right : left;
-  vec2 at = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
-  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
-}
-// Only programs for materials with a cut-off have it (ALPHA_EXTENT: SourceLayers.h,
-// drawSourceScene): llvmpipe runs its samples for every fragment of a program that has them,
-// whether a branch takes them or not.
-void takeAlphaExtent() {
-  gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
-#ifdef ALPHA_EXTENT
-  if (uAlphaCutoff >= 0.0) alphaExtent();
-#else
-  if (uAlphaCutoff >= 0.0 && gAlbedo.a < uAlphaCutoff) discard;
-#endif
-}
-// The window depth this fragment is ordered by: an alpha band's behind every triangle.
-float sourceWindowDepth() {
-  return gAlphaBand ? gl_FragCoord.z * uBandDepth.x + uBandDepth.y : gl_FragCoord.z;
-}
 
 // What coverage.geom.glsl says of this fragment's triangle: its kind (0 wide, 1 thin, 2 a thin
-// one's band, 3 a wide one's band) and its open edges (bit 0 p q, 1 q r, 2 r p).
+// one's band, 3 a wide one's band) and its open edges, contours included (bit 0 p q, 1 q r, 2 r p).
 int coverKind() { return int(coverR.z + 0.5) & 3; }
 int coverOpen() { return int(coverR.z + 0.5) >> 2; }
-// Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
-bool sweptBand() { return coverKind() >= 2 || gAlphaBand; }
 
 // The part of the row through y within [x0, x0 + 1] on the inner side of every open edge of
 // triangle v that crosses the row (lo, hi; empty when lo > hi). Its other edges do not bound
@@ -149,30 +84,132 @@ vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
   return span;
 }
 
-float coverageCode() {
+// The part of this fragment's pixel on the row centre that its triangle's surface covers, in
+// window x: a thin triangle's chord (completed across a shared longest edge: a lone needle has
+// no other half), a wide one's part inside its open edges (it goes on across the others), the
+// whole pixel otherwise. `right`: the part lies right of the pixel centre (a band's, or a wide
+// triangle's whose open edge leaves its right side).
+vec2 surfaceSpan(out bool right) {
   int kind = coverKind(), open = coverOpen();
-  if (kind >= 2 && gAlphaBand) discard;  // beside a band: nothing of the surface is near
-  bool band = kind >= 2 || gAlphaBand;
   vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy;
   float y = gl_FragCoord.y, x0 = floor(gl_FragCoord.x), centre = gl_FragCoord.x;
-  vec2 span = vec2(x0, x0 + 1.0);
-  bool right = false;  // a band's extent lies right of the pixel centre
+  right = false;
   if (kind == 1 || kind == 2) {
     vec2 own = rowChord(p, q, r, y);
-    span = own;
-    // Completed only across a shared longest edge: a lone needle has no other half.
+    vec2 span = own;
     if ((open & 1) == 0 && y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
       vec2 other = rowChord(p, q, p + q - r, y);
       span = vec2(min(span.x, other.x), max(span.y, other.y));
     }
     right = own.x > centre;
-  } else if (open != 0) {
-    // A wide triangle: its surface ends only at its open edges.
-    span = openSpan(vec2[3](p, q, r), open, y, x0);
-    right = span.x + span.y > 2.0 * centre;
+    return span;
   }
+  if (open == 0) return vec2(x0, x0 + 1.0);
+  vec2 span = openSpan(vec2[3](p, q, r), open, y, x0);
+  right = span.x + span.y > 2.0 * centre;
+  return span;
+}
+
+// Alpha extent: a material with an alpha cut-off (mask, or blend taken at 0.5) ends where its
+// texture's alpha crosses the cut-off, as a surface ends at an open edge; at a pixel centre
+// that is point sampling again. Here the alpha is also sampled a quarter and half a pixel to
+// either side along the row (textureGrad with the pixel's own derivatives, so at the centre's
+// level of detail) and taken as linear between the five: a sample over the cut-off keeps the
+// part of its pixel around its centre that stays over it (gAlphaSpan); a fragment under it with
+// a part over it (a needle of the texture between pixel centres, or an edge within half a
+// pixel) is kept as an alpha band (gAlphaBand): its extent that part (of two, the one more of
+// which the surface covers: surfaceSpan), its colour the texture's at the part's middle, its
+// layer after the ordinary ones as a band's (its window depth as uBandDepth says:
+// sourceWindowDepth). Any other fragment under the cut-off is discarded, as materialAlbedo
+// discards it. A band's fragment of the sweep (coverage.geom.glsl) lies outside its triangle,
+// where its interpolated texture coordinates are its edge's: it samples the triangle's own,
+// extended to the pixel (bandTexture), so an alpha edge between the triangle's open edge and a
+// pixel centre beside it is found there too.
+uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
+vec4 gAlbedo;
+vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
+bool gAlphaBand = false;
+#if defined(ALPHA_EXTENT) && defined(COVERAGE_SWEPT)
+flat in vec3 coverU, coverV, coverQ;  // coverage.geom.glsl
+// The triangle's texture coordinates at window position `at` and their derivatives there.
+void bandTexture(vec2 at, out vec2 uv, out vec2 dx, out vec2 dy) {
+  vec3 d = vec3(at - coverPQ.xy, 1.0);
+  float q = dot(coverQ, d);
+  uv = vec2(dot(coverU, d), dot(coverV, d)) / q;
+  dx = (vec2(coverU.x, coverV.x) - uv * coverQ.x) / q;
+  dy = (vec2(coverU.y, coverV.y) - uv * coverQ.y) / q;
+}
+#endif
+// Where alpha crosses the cut-off c between a sample at offset o (pixels from the centre) and
+// the next, a quarter pixel on, as a fraction of the pixel.
+float alphaCrossing(float a, float b, float o, float c) { return 0.5 + o + (c - a) / (b - a) * 0.25; }
+// How much of part `a` (of the pixel) the surface covers (`s`, the same).
+float overlap(vec2 a, vec2 s) { return min(a.y, s.y) - max(a.x, s.x); }
+void alphaExtent() {
+  vec2 uv = fi.uv, uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
+  float c = uAlphaCutoff;
+  float a2 = gAlbedo.a;
+#if defined(ALPHA_EXTENT) && defined(COVERAGE_SWEPT)
+  if (coverKind() >= 2) {
+    bandTexture(gl_FragCoord.xy, uv, uvDx, uvDy);
+    a2 = uBaseColor.a * textureGrad(uBaseColorTex, uv, uvDx, uvDy).a;
+  }
+#endif
+  // Named, not an array: llvmpipe keeps a dynamically indexed array in memory for every
+  // fragment, taken or not.
+  float a0 = uBaseColor.a * textureGrad(uBaseColorTex, uv - 0.5 * uvDx, uvDx, uvDy).a;
+  float a1 = uBaseColor.a * textureGrad(uBaseColorTex, uv - 0.25 * uvDx, uvDx, uvDy).a;
+  float a3 = uBaseColor.a * textureGrad(uBaseColorTex, uv + 0.25 * uvDx, uvDx, uvDy).a;
+  float a4 = uBaseColor.a * textureGrad(uBaseColorTex, uv + 0.5 * uvDx, uvDx, uvDy).a;
+  if (a2 >= c) {
+    gAlphaSpan.x = a1 < c ? alphaCrossing(a1, a2, -0.25, c) : a0 < c ? alphaCrossing(a0, a1, -0.5, c) : 0.0;
+    gAlphaSpan.y = a3 < c ? alphaCrossing(a2, a3, 0.0, c) : a4 < c ? alphaCrossing(a3, a4, 0.25, c) : 1.0;
+    return;
+  }
+  // The parts over the cut-off right and left of the centre, each from its nearest sample over
+  // it outwards (empty: lo >= hi).
+  vec2 right = a3 >= c ? vec2(alphaCrossing(a2, a3, 0.0, c), a4 >= c ? 1.0 : alphaCrossing(a3, a4, 0.25, c))
+             : a4 >= c ? vec2(alphaCrossing(a3, a4, 0.25, c), 1.0)
+                       : vec2(1.0);
+  vec2 left = a1 >= c ? vec2(a0 >= c ? 0.0 : alphaCrossing(a0, a1, -0.5, c), alphaCrossing(a1, a2, -0.25, c))
+            : a0 >= c ? vec2(0.0, alphaCrossing(a0, a1, -0.5, c))
+                      : vec2(0.0);
+  bool unused;
+  vec2 surface = surfaceSpan(unused) - floor(gl_FragCoord.x);
+  float wr = overlap(right, surface), wl = overlap(left, surface);
+  if (wr <= 0.0 && wl <= 0.0) discard;
+  gAlphaBand = true;
+  gAlphaSpan = wr >= wl ? right : left;
+  vec2 at = uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
+  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
+}
+// Only programs for materials with a cut-off have it (ALPHA_EXTENT: SourceLayers.h,
+// drawSourceScene): llvmpipe runs its samples for every fragment of a program that has them,
+// whether a branch takes them or not.
+void takeAlphaExtent() {
+  gAlbedo = uBaseColor * texture(uBaseColorTex, fi.uv);
+#ifdef ALPHA_EXTENT
+  if (uAlphaCutoff >= 0.0) alphaExtent();
+#else
+  if (uAlphaCutoff >= 0.0 && gAlbedo.a < uAlphaCutoff) discard;
+#endif
+}
+// The window depth this fragment is ordered by: an alpha band's behind every triangle.
+float sourceWindowDepth() {
+  return gAlphaBand ? gl_FragCoord.z * uBandDepth.x + uBandDepth.y : gl_FragCoord.z;
+}
+
+// Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
+bool sweptBand() { return coverKind() >= 2 || gAlphaBand; }
+
+float coverageCode() {
+  int kind = coverKind();
+  bool band = sweptBand();
+  float x0 = floor(gl_FragCoord.x);
+  bool right;
+  vec2 span = surfaceSpan(right);
   span = vec2(max(span.x, x0 + gAlphaSpan.x), min(span.y, x0 + gAlphaSpan.y));
-  if (gAlphaBand) right = gAlphaSpan.x + gAlphaSpan.y > 1.0;  // its part lies beside the centre
+  if (band) right = span.x + span.y > 2.0 * gl_FragCoord.x;  // its part lies beside the centre
   if (kind == 0 && !band && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // nothing ends here
   vec2 e = clamp(span - x0, 0.0, 1.0);
   // Whether the extent holds the pixel centre is the rasterizer's call, not this arithmetic's:

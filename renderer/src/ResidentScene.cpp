@@ -19,6 +19,18 @@ void setSampling(GLenum target) {
   glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_REPEAT);
   glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_REPEAT);
 }
+// The vertex attributes of the bound vertex array, from the bound array buffer (Vertex).
+void setVertexLayout() {
+  glEnableVertexAttribArray(0);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, position)));
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, normal)));
+  glEnableVertexAttribArray(2);
+  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
+                        reinterpret_cast<void*>(offsetof(Vertex, uv)));
+}
 }  // namespace
 
 ResidentScene::ResidentScene(const SceneData& scene) {
@@ -43,30 +55,45 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
                nullptr, GL_STATIC_DRAW);
   std::vector<std::uint8_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
+  std::vector<std::uint32_t> adjacency;  // of the swept triangles, in draw order (adjacency_)
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
     const auto& p = scene.primitives[i];
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
                     static_cast<GLsizeiptr>(p.vertices.size() * sizeof(Vertex)),
                     p.vertices.data());
     // The triangles coverage extent sweeps (epipolar/ThinGeometry.h: those that may be a thin
-    // object's, and those with an open edge) last, in their order, so that it sweeps one range
-    // of each draw and the rest skips its geometry shader; their open edges (bits 0-2) and
-    // whether they may be thin (bit 3) go to the GPU, a byte each, and the corners of those that
-    // may be thin stay on the CPU for --coverage auto's count.
-    const std::vector<std::uint8_t> capable = thinCapable(p), open = openEdges(p);
+    // object's, those with an open edge and, of a material with an alpha cut-off, every one
+    // with a neighbour: a card folds, and where it turns away from the camera it ends on screen)
+    // last, in their order, so that it sweeps one range of each draw and the rest skips its
+    // geometry shader; their open edges (bits 0-2), whether they may be thin (bit 3) and which
+    // edges may be a contour (bits 4-6) go to the GPU, a byte each, with their adjacency (each
+    // edge's neighbour's far corner, 6 indices a triangle), and the corners of those that may
+    // be thin stay on the CPU for --coverage auto's count. A solid's contours are not swept:
+    // every triangle of a closed mesh may lie on one, and sweeping them all costs a third more
+    // on the atrium.
+    const std::vector<std::uint8_t> capable = thinCapable(p);
+    const MeshEdges edges = meshEdges(p);
     std::vector<std::uint32_t> ordered;
     ordered.reserve(p.indices.size());
     auto& corners = thinCorners_.emplace_back();
     edgeFlagBase_.push_back(static_cast<GLint>(flags.size()));
     for (int pass = 0; pass < 2; ++pass)
-      for (size_t t = 0; t < capable.size(); ++t)
-        if ((capable[t] != 0 || open[t] != 0) == (pass == 1)) {
-          for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
-          if (pass == 0) continue;
-          flags.push_back(static_cast<std::uint8_t>(open[t] | (capable[t] != 0 ? 8u : 0u)));
-          if (capable[t] != 0)
-            for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
+      for (size_t t = 0; t < capable.size(); ++t) {
+        std::uint8_t contour = 0;
+        for (int k = 0; k < 3; ++k)
+          if (edges.opposite[3 * t + k] != kNoNeighbour) contour |= static_cast<std::uint8_t>(16u << k);
+        if ((capable[t] != 0 || edges.open[t] != 0 || contour != 0) != (pass == 1)) continue;
+        for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
+        if (pass == 0) continue;
+        flags.push_back(static_cast<std::uint8_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | contour));
+        for (int k = 0; k < 3; ++k) {
+          const std::uint32_t far = edges.opposite[3 * t + k];
+          adjacency.push_back(p.indices[3 * t + k]);
+          adjacency.push_back(far != kNoNeighbour ? far : p.indices[3 * t + k]);
         }
+        if (capable[t] != 0)
+          for (int k = 0; k < 3; ++k) corners.push_back(p.vertices[p.indices[3 * t + k]].position);
+      }
     sweptCount_.push_back(static_cast<GLsizei>(flags.size() - static_cast<size_t>(edgeFlagBase_.back())));
     glBufferSubData(GL_ELEMENT_ARRAY_BUFFER,
                     static_cast<GLintptr>(firstIndex[i] * sizeof(std::uint32_t)),
@@ -77,15 +104,17 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(flags.size()), flags.data(), GL_STATIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
   edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R8UI);
-  glEnableVertexAttribArray(0);
-  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
-                        reinterpret_cast<void*>(offsetof(Vertex, position)));
-  glEnableVertexAttribArray(1);
-  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, sizeof(Vertex),
-                        reinterpret_cast<void*>(offsetof(Vertex, normal)));
-  glEnableVertexAttribArray(2);
-  glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
-                        reinterpret_cast<void*>(offsetof(Vertex, uv)));
+  setVertexLayout();
+  glBindVertexArray(0);
+  // The swept triangles with their adjacency, drawn as GL_TRIANGLES_ADJACENCY: the same
+  // vertices, another element buffer.
+  glBindVertexArray(sweptVao_.id());
+  glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, adjacency_.id());
+  if (adjacency.empty()) adjacency.assign(6, 0);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(adjacency.size() * sizeof(std::uint32_t)),
+               adjacency.data(), GL_STATIC_DRAW);
+  setVertexLayout();
   glBindVertexArray(0);
 
   // Textures of one size share a 2-D array (one layer each, full mip chain); each texture is a
@@ -203,7 +232,7 @@ bool ResidentScene::hasCutOff() const {
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
                          const glm::dvec3& railCenter, int instances, DrawSet set,
                          MaterialSet materials) const {
-  glBindVertexArray(vao_.id());
+  glBindVertexArray(set == DrawSet::Swept ? sweptVao_.id() : vao_.id());
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
@@ -246,6 +275,14 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
     // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's byte.
     if (edgeFlags) program.set("uEdgeFlagBase", edgeFlagBase_[static_cast<size_t>(d.primitive)]);
+    if (set == DrawSet::Swept) {
+      const size_t prim = static_cast<size_t>(d.primitive);
+      glDrawElementsInstancedBaseVertex(
+          GL_TRIANGLES_ADJACENCY, 2 * count, GL_UNSIGNED_INT,
+          reinterpret_cast<void*>(6 * static_cast<std::uintptr_t>(edgeFlagBase_[prim]) * sizeof(std::uint32_t)),
+          instances, d.baseVertex);
+      continue;
+    }
     glDrawElementsInstancedBaseVertex(
         GL_TRIANGLES, count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>((d.firstIndex + static_cast<std::uint64_t>(first)) * sizeof(std::uint32_t)),

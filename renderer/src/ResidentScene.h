@@ -38,11 +38,13 @@ class ResidentScene {
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
   // the instance count of each draw (the number of views for layered rendering).
   // `set` limits each draw to the triangles coverage extent sweeps (Swept: those that may be a
-  // thin object's and those with an open edge, epipolar/ThinGeometry.h; they come last in its
-  // index range) or to the others (Unswept), so the rest skip its geometry shader. A program
+  // thin object's, those with an open edge and those with a neighbour, epipolar/ThinGeometry.h;
+  // they come last in its index range) or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order (bits
-  // 0-2 its open edges, bit 3 whether it may be a thin object's).
+  // 0-2 its open edges, bit 3 whether it may be a thin object's, bits 4-6 which edges have a
+  // neighbour whose fold may be a contour); Swept draws GL_TRIANGLES_ADJACENCY (each edge's
+  // neighbour's far corner), so its geometry shader must take triangles_adjacency.
   // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
   // blend): coverage extent's alpha extent is compiled only into the programs for the latter.
   enum class DrawSet { All, Swept, Unswept };
@@ -80,8 +82,8 @@ class ResidentScene {
     int primitive;
   };
   bool cutOff(const Draw& d) const;  // its material has an alpha cut-off
-  gl::VertexArray vao_;
-  gl::Buffer vertices_, indices_;
+  gl::VertexArray vao_, sweptVao_;          // all triangles; the swept ones with adjacency
+  gl::Buffer vertices_, indices_, adjacency_;
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
   std::vector<gl::Texture> textures_;              // per texture: a view of its layer
@@ -91,6 +93,7 @@ class ResidentScene {
   std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: corners of those that may be thin
   std::vector<GLsizei> sweptCount_;  // per primitive: how many triangles the sweep takes (its last)
   std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
+                                     // (and first 6 indices in adjacency_)
   gl::Buffer edgeFlagBytes_;
   gl::Texture edgeFlags_;  // R8UI buffer texture: open-edge bits per swept triangle
   SceneStats stats_;

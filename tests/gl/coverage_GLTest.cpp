@@ -1,7 +1,7 @@
 // Coverage extent (--coverage extent, the default with the compute interpolator): thin geometry
 // swept along the row in the sources, each sample's extent within its pixel kept, lone sides
 // spanning exactly it. Checked against the brute-force reference on sub-pixel combs and needles,
-// and against point coverage where nothing is thin (identical views).
+// open edges, contours of closed solids and alpha-masked cards.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -159,10 +159,14 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   renderer().release(id);
 }
 
-// Where nothing is thin and no surface ends (closed boxes at three depths, none seen edge-on) the
-// sweep takes nothing and every sample spans its pixel: the views are those of point coverage,
-// bit for bit.
-TEST(Coverage, ClosedSolidsRenderAsPoint) {
+// Closed boxes at three depths before a wall: nothing is thin and no edge is open, but where a
+// box turns away from the camera its silhouette is a contour (the faces across the edge lie on
+// one side of it on screen), which the sweep finds from each triangle's adjacency and treats as
+// an open edge. Each silhouette lands where it is, so the middle views come closer to the
+// reference than with point coverage (measured: middle views 25.6 -> 38.7 dB, holes 1.6 % ->
+// 0.01 % of the covered pixels; without the adjacency they were point's, bit for bit); the
+// source views stay exact.
+TEST(Coverage, ContoursPlaceSilhouettes) {
   SceneData s;
   s.name = "boxes";
   s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
@@ -173,9 +177,13 @@ TEST(Coverage, ClosedSolidsRenderAsPoint) {
   test::addBox(s, {0.1, -0.5, 1.0}, {0.2, 0.5, 0.1}, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  const auto extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  EXPECT_EQ(differingViews(point.views, extent.views), 0);
+  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
+  std::printf("boxes: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
+              test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
+  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
+  EXPECT_LE(qe.holes.mean, 0.1 * qp.holes.mean);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
   EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
   renderer().release(id);
 }

@@ -99,6 +99,30 @@ TEST(OpenEdges, ARectanglesSidesNotItsDiagonal) {
   EXPECT_EQ(openEdges(degenerate), (std::vector<std::uint8_t>{0, 0b111}));
 }
 
+// The sweep's adjacency: across a rectangle's diagonal each triangle's neighbour is the other,
+// and its far corner the one the first does not have (triangle 0 is 0 1 2, its edge 2 -> 0 the
+// diagonal: 3; triangle 1 is 0 2 3, its edge 0 -> 2: 1), also when the second triangle uses
+// copies of the shared corners; the open sides have none, and neither has an edge that three
+// triangles share (a fin on a plate: no one neighbour to tell a contour by).
+TEST(MeshEdges, NeighboursFarCornersAcrossSharedEdges) {
+  const MeshEdges e = meshEdges(rectangle(1.0f, 1.0f));
+  EXPECT_EQ(e.open, (std::vector<std::uint8_t>{0b011, 0b110}));
+  EXPECT_EQ(e.opposite, (std::vector<std::uint32_t>{kNoNeighbour, kNoNeighbour, 3, 1, kNoNeighbour, kNoNeighbour}));
+  Primitive split = rectangle(1.0f, 1.0f);
+  split.vertices.push_back(split.vertices[0]);
+  split.vertices.push_back(split.vertices[2]);
+  split.indices = {0, 1, 2, 4, 5, 3};
+  EXPECT_EQ(meshEdges(split).opposite,
+            (std::vector<std::uint32_t>{kNoNeighbour, kNoNeighbour, 3, 1, kNoNeighbour, kNoNeighbour}));
+  Primitive fin = rectangle(1.0f, 1.0f);
+  fin.vertices.push_back({{0.5f, 0.5f, 1.0f}, {1, 0, 0}, {0, 0}});
+  fin.indices.insert(fin.indices.end(), {0, 2, 4});  // a third triangle on the diagonal
+  const MeshEdges f = meshEdges(fin);
+  EXPECT_EQ(f.opposite[2], kNoNeighbour);
+  EXPECT_EQ(f.opposite[3], kNoNeighbour);
+  EXPECT_EQ(f.open, (std::vector<std::uint8_t>{0b011, 0b110, 0b110}));
+}
+
 TEST(OpenEdges, AClosedBoxHasNone) {
   Primitive box;
   const glm::vec3 corners[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
@@ -108,6 +132,8 @@ TEST(OpenEdges, AClosedBoxHasNone) {
                  3, 7, 6, 3, 6, 2, 0, 1, 5, 0, 5, 4};
   const auto open = openEdges(box);
   EXPECT_EQ(std::count(open.begin(), open.end(), 0), 12);
+  const auto far = meshEdges(box).opposite;  // closed: every edge has its one neighbour
+  EXPECT_EQ(std::count(far.begin(), far.end(), kNoNeighbour), 0);
   box.indices.resize(30);  // one face missing: the four triangles around the hole gain an edge
   const auto holed = openEdges(box);
   int edges = 0;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <unordered_map>
+#include <utility>
 
 #include <glm/glm.hpp>
 
@@ -94,9 +95,11 @@ std::vector<std::uint8_t> thinCapable(const Primitive& p) {
   return out;
 }
 
-std::vector<std::uint8_t> openEdges(const Primitive& p) {
+MeshEdges meshEdges(const Primitive& p) {
   const size_t n = p.indices.size() / 3;
-  std::vector<std::uint8_t> out(n, 0);
+  MeshEdges out;
+  out.open.assign(n, 0);
+  out.opposite.assign(3 * n, kNoNeighbour);
   if (n == 0) return out;
   // Corners by position (meshes repeat vertices for normals and UVs): each vertex gets the
   // smallest index among those at its position, from a sort rather than a map (a million-
@@ -112,31 +115,37 @@ std::vector<std::uint8_t> openEdges(const Primitive& p) {
   std::vector<std::uint32_t> corner(v.size());
   for (size_t i = 0; i < order.size(); ++i)
     corner[order[i]] = i > 0 && v[order[i]].position == v[order[i - 1]].position ? corner[order[i - 1]] : order[i];
-  // Every edge of a triangle with area, as the pair of its corners; an edge is open when it
-  // appears once.
+  // Every edge of a triangle with area, as the pair of its corners beside where it is (3 t + k);
+  // an edge is open when it appears once, and has a neighbour when it appears twice.
   const auto keyOf = [&](size_t t, int k) {
     std::uint64_t a = corner[p.indices[3 * t + k]], b = corner[p.indices[3 * t + (k + 1) % 3]];
     return a < b ? (a << 32) | b : (b << 32) | a;
   };
-  std::vector<std::uint64_t> edges;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> edges;
   edges.reserve(3 * n);
-  std::vector<std::uint8_t> solid(n, 0);
   for (size_t t = 0; t < n; ++t) {
     const Shape s = shapeOf(p, 3 * t);
     if (!(s.altitude > 0)) continue;
-    solid[t] = 1;
-    for (int k = 0; k < 3; ++k) edges.push_back(keyOf(t, k));
+    for (int k = 0; k < 3; ++k) edges.emplace_back(keyOf(t, k), static_cast<std::uint32_t>(3 * t + k));
   }
   std::sort(edges.begin(), edges.end());
-  for (size_t t = 0; t < n; ++t) {
-    if (!solid[t]) continue;
-    for (int k = 0; k < 3; ++k) {
-      const auto [lo, hi] = std::equal_range(edges.begin(), edges.end(), keyOf(t, k));
-      if (hi - lo == 1) out[t] |= static_cast<std::uint8_t>(1u << k);
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i + 1;
+    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+    const std::uint32_t a = edges[i].second;
+    if (j - i == 1) out.open[a / 3] |= static_cast<std::uint8_t>(1u << (a % 3));
+    if (j - i == 2) {
+      const std::uint32_t b = edges[i + 1].second;
+      // The corner of each triangle that is not on the edge.
+      out.opposite[a] = p.indices[3 * (b / 3) + (b % 3 + 2) % 3];
+      out.opposite[b] = p.indices[3 * (a / 3) + (a % 3 + 2) % 3];
     }
+    i = j;
   }
   return out;
 }
+
+std::vector<std::uint8_t> openEdges(const Primitive& p) { return meshEdges(p).open; }
 
 bool sweptOnScreen(const glm::dvec2 w[3], const glm::dvec3 v[3]) {
   const double area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);

@@ -1,7 +1,8 @@
 #pragma once
 // Coverage extent's triangles (--coverage; docs/PIPELINES.md "Coverage extent"), CPU only and
 // tested without GL (tests/unit/thin_geometry_test.cpp): the sweep takes those that may be a
-// thin object's (thinCapable) and those with an open edge (openEdges).
+// thin object's (thinCapable), those with an open edge and those with a neighbour across an
+// edge, where it tells a contour (meshEdges).
 //
 // Shape alone does not make a thin object: the facets of a dense column are as narrow as a
 // comb's strips, but each one's neighbours cover what it does not. thinCapable() keeps the
@@ -33,6 +34,16 @@ std::vector<std::uint8_t> thinCapable(const Primitive& primitive);
 // extent sweeps these edges of every triangle (coverage.geom.glsl), wide or thin: a wall's edge,
 // a card's, a strip's sides. Degenerate triangles have none.
 std::vector<std::uint8_t> openEdges(const Primitive& primitive);
+// openEdges and, per triangle and edge (3 t + k), the vertex of the one other triangle that
+// shares the edge which is not on it (kNoNeighbour when the edge is open or shared by more): the
+// sweep's adjacency (coverage.geom.glsl), by which it tells where a folded card or a solid turns
+// away from the camera, a contour, where the surface ends on screen as at an open edge.
+inline constexpr std::uint32_t kNoNeighbour = 0xffffffffu;
+struct MeshEdges {
+  std::vector<std::uint8_t> open;
+  std::vector<std::uint32_t> opposite;
+};
+MeshEdges meshEdges(const Primitive& primitive);
 
 // The sweep's test (coverage.geom.glsl, which this mirrors): a triangle with window positions
 // w[3] (pixels) and view-space corners v[3] is swept when its widest horizontal chord is under
