@@ -127,9 +127,10 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "Epipolar: draw runs of up to 16 pixels of one plane as one quad, on|off (default on)");
   app.add_option("--coverage", f.coverage,
                  "Epipolar: sub-pixel thin geometry in the sources: point (each pixel centre, as "
-                 "any raster pass), extent (thin triangles swept along the row, each sample's "
-                 "extent in its pixel kept; compute interpolator, source shading) or auto "
-                 "(default: extent where it applies)");
+                 "any raster pass), extent (thin triangles, silhouettes and alpha-masked edges "
+                 "swept along the row, each sample's extent in its pixel kept; compute "
+                 "interpolator, source shading) or auto (default: extent where it applies and the "
+                 "scene has thin or alpha-masked triangles)");
   app.add_option("--visibility", f.visibility,
                  "Epipolar: conservative visibility estimation: deeper layers keep nothing behind "
                  "source pixels through which no camera of the rail can see, on|off (default off)");

@@ -152,11 +152,13 @@ bool coverageExtentApplies(const RenderOptions& o) {
 }
 
 Coverage resolveCoverage(const RenderOptions& o, std::uint64_t thinTriangles,
-                         std::uint64_t sceneTriangles) {
+                         std::uint64_t maskedTriangles, std::uint64_t sceneTriangles) {
   if (o.coverage != Coverage::Auto) return o.coverage;
-  const bool enough = thinTriangles >= kAutoThinTriangles &&
-                      static_cast<double>(thinTriangles) >= kAutoThinShare * static_cast<double>(sceneTriangles);
-  return coverageExtentApplies(o) && enough ? Coverage::Extent : Coverage::Point;
+  const auto enough = [&](std::uint64_t n) {
+    return n >= kAutoThinTriangles && static_cast<double>(n) >= kAutoThinShare * static_cast<double>(sceneTriangles);
+  };
+  return coverageExtentApplies(o) && (enough(thinTriangles) || enough(maskedTriangles)) ? Coverage::Extent
+                                                                                         : Coverage::Point;
 }
 
 std::string_view shadingName(Shading s) { return s == Shading::Resolve ? "resolve" : "source"; }
@@ -648,10 +650,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       options.shading = Shading::Source;
     }
   }
-  const std::uint64_t thin = options.coverage == Coverage::Auto && coverageExtentApplies(options)
-                                 ? scene.thinTriangles(rail, options.width, options.height)
-                                 : 0;
-  options.coverage = resolveCoverage(options, thin, scene.stats().triangles);
+  const bool autoCoverage = options.coverage == Coverage::Auto && coverageExtentApplies(options);
+  const std::uint64_t thin = autoCoverage ? scene.thinTriangles(rail, options.width, options.height) : 0;
+  const std::uint64_t masked = autoCoverage ? scene.cutOffTriangles() : 0;
+  options.coverage = resolveCoverage(options, thin, masked, scene.stats().triangles);
   const auto& caps = im.context.caps();
   // As asked: the estimate works out the interpolator itself and names a fallback's cause.
   estimateFrame(im.limits, requested, rail.views(), std::nullopt, im.readbackPieceBytes);
@@ -671,7 +673,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   if (isEpipolar(options.pipeline)) {
     stats.counters["interpolator_compute"] = options.interpolator == Interpolator::Compute;
     stats.counters["coverage_extent"] = options.coverage == Coverage::Extent;
-    if (requested.coverage == Coverage::Auto) stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
+    if (requested.coverage == Coverage::Auto) {
+      stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
+      stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
+    }
     if (options.coverage == Coverage::Extent)
       stats.counters["coverage_swept_triangles"] = static_cast<double>(scene.sweptTriangles());
   }

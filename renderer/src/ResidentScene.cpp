@@ -225,6 +225,12 @@ bool ResidentScene::cutOff(const Draw& d) const {
   return materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque;
 }
 
+std::uint64_t ResidentScene::cutOffTriangles() const {
+  std::uint64_t n = 0;
+  for (const Draw& d : draws_) n += cutOff(d) ? static_cast<std::uint64_t>(d.count / 3) : 0;
+  return n;
+}
+
 bool ResidentScene::hasCutOff() const {
   return std::any_of(draws_.begin(), draws_.end(), [&](const Draw& d) { return cutOff(d); });
 }

@@ -53,6 +53,7 @@ class ResidentScene {
             const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All,
             MaterialSet materials = MaterialSet::All) const;
   bool hasCutOff() const;  // some draw's material has an alpha cut-off
+  std::uint64_t cutOffTriangles() const;  // of the draws whose material has one
   bool hasSwept() const;  // some primitive has triangles the sweep takes
   std::uint64_t sweptTriangles() const;  // over all draws (instances count again)
 

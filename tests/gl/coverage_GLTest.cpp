@@ -272,8 +272,9 @@ TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
   renderer().release(id);
 }
 
-// Auto means extent where the compute interpolator shades at the source, point otherwise; an
-// explicit extent where it cannot be is refused, naming why.
+// Auto means extent where the compute interpolator shades at the source and the scene has thin
+// or alpha-masked triangles enough, point otherwise; an explicit extent where it cannot be is
+// refused, naming why.
 TEST(Coverage, AutoAndRefusals) {
   const auto id = renderer().makeResident(test::subPixelComb());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 4, 1.0, 96.0 / 64.0, 1, 20));
@@ -298,6 +299,30 @@ TEST(Coverage, AutoAndRefusals) {
   EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 0);
   test::expectNoGlError();
   renderer().release(id);
+
+  // Alpha-masked cards (foliage) make auto take the extent as thin triangles do; opaque boxes
+  // (open edges and contours only) leave it at point.
+  Texture t;
+  t.name = "leaf";
+  t.width = t.height = 8;
+  for (int i = 0; i < 64; ++i) t.rgba.insert(t.rgba.end(), {60, 140, 50, static_cast<std::uint8_t>(i % 3 ? 255 : 0)});
+  SceneData cards = alphaCard("cards", std::move(t), {-0.9, 0, 0.2}, 0.1, 0.4);
+  for (int i = 1; i < 10; ++i) test::addQuad(cards, {-0.9 + 0.2 * i, 0, 0.2}, 0.1, 0.4, 1);
+  const auto cardsId = renderer().makeResident(cards);
+  const FrameStats cardStats = renderer().renderFrame(cardsId, rail, options(Pipeline::Dual, 48, 32, Coverage::Auto));
+  EXPECT_EQ(cardStats.counters.at("coverage_extent"), 1);
+  EXPECT_EQ(cardStats.counters.at("coverage_masked_triangles"), 20) << "ten cards of two triangles";
+  renderer().release(cardsId);
+  SceneData boxes;
+  boxes.name = "boxes";
+  boxes.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  for (int i = 0; i < 4; ++i) test::addBox(boxes, {-1.0 + 0.6 * i, 0, 0}, {0.2, 0.3, 0.2}, 0);
+  const auto boxesId = renderer().makeResident(boxes);
+  const FrameStats boxStats = renderer().renderFrame(boxesId, rail, options(Pipeline::Dual, 48, 32, Coverage::Auto));
+  EXPECT_EQ(boxStats.counters.at("coverage_extent"), 0);
+  EXPECT_EQ(boxStats.counters.at("coverage_masked_triangles"), 0);
+  test::expectNoGlError();
+  renderer().release(boxesId);
 }
 
 }  // namespace

@@ -149,20 +149,22 @@ bool applyOptionWord(RenderOptions& options, std::string_view word);
 struct RenderLimits;
 Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptions& options, int views);
 // What Coverage::Auto means for a frame whose interpolator and shading are already effective,
-// given how many of its triangles the sweep may take (ResidentScene::thinTriangles): extent with
-// the compute interpolator and source shading (the only path that reads it), without visibility
-// estimation, and when the sweep would take at least kAutoThinTriangles triangles and a
-// kAutoThinShare of the scene's; point otherwise. On llvmpipe extent costs 18-52 % of the frame
-// where much is swept, for +2.5-2.7 dB on builtin:wires (11 % of its triangles) but +0.01-0.1 dB
-// on DamagedHelmet and the pickets (4.5 and 3.2 %): docs/BENCHMARKS.md (j). Open and alpha
-// edges alone do not make it extent: +0.9 dB on the atrium for 17 % more, +3.1 dB on PineTree
-// for 48 % (docs/BENCHMARKS.md (m)). Point and Extent stay as asked (estimateFrame
-// refuses Extent where it cannot be).
+// given how many of its triangles the sweep may take as thin (ResidentScene::thinTriangles) and
+// how many have an alpha-masked material (ResidentScene::cutOffTriangles): extent with the
+// compute interpolator and source shading (the only path that reads it), without visibility
+// estimation, and when either count is at least kAutoThinTriangles and a kAutoThinShare of the
+// scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
+// triangles) but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %),
+// docs/BENCHMARKS.md (j). Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose
+// four fifths of their holes and gain 5.6 dB (docs/BENCHMARKS.md (n)). Open edges and contours
+// alone do not make it extent: +2 dB on the atrium for about 40 % more frame time, so auto
+// keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
+// (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;
 bool coverageExtentApplies(const RenderOptions& effective);
 Coverage resolveCoverage(const RenderOptions& effective, std::uint64_t thinTriangles,
-                         std::uint64_t sceneTriangles);
+                         std::uint64_t maskedTriangles, std::uint64_t sceneTriangles);
 
 struct ContextInfo {
   std::string platform;  // "device" or "surfaceless"
