@@ -8,10 +8,12 @@
 // where the reference shows it in exactly the views whose pixel centres fall on it. The same
 // holds for any edge where a surface ends on screen: an open edge (a wall's, a card's side), or
 // a contour, a shared edge where the surface turns away from the camera (a box's or a trunk's
-// silhouette, a folded card's), which this shader finds from the triangle's adjacency: the
-// neighbour across the edge lies on the same side of it on screen. This shader is given the
-// triangles that may be a thin object's, have an open edge or have a neighbour (ResidentScene
-// draws them apart, with their adjacency, epipolar/ThinGeometry.h; uEdgeFlags says which). One that may be thin, is thin along x (its widest horizontal chord
+// silhouette, a folded card's: the neighbour across the edge lies on the same side of it on
+// screen). This shader is given, per source camera, the triangles that may be a thin object's,
+// have an open edge or have a contour from that camera (ResidentScene::selectSwept,
+// sweep_select.comp.glsl, which finds the contours from each triangle's adjacency; the rest
+// skip this shader; uEdgeFlags says which edges). One that may be thin, is thin along x (its
+// widest horizontal chord
 // under kThinChord pixels), long along y (at least kThinLength pixels: a needle, not a speck of
 // a dense mesh) and turned towards the camera (kFacing: thin in itself, not a wide facet seen
 // edge-on) is drawn as it is and, beside it, the band its two side chains sweep over half a
@@ -35,18 +37,16 @@
 // layers are then its ordinary layers first, exactly as without the sweep, and after them its
 // nearest band (depth_offset.glsl, followsLayer). The interpolator resolves depth itself, so
 // the order of the layers is free.
-// Each triangle comes with its adjacency (ResidentScene: corner k is vertex 2k, and vertex
-// 2k + 1 is the far corner of the neighbour across the edge from corner k to k + 1).
-layout(triangles_adjacency) in;
+layout(triangles) in;
 layout(triangle_strip, max_vertices = 15) out;
 
 uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
 // Clip z of triangles (xy) and of bands (zw): z * x + w * y (SourceLayers.h, setCoverageUniforms).
 uniform vec4 uCoverageDepth;
 
-// The triangles' open edges (epipolar/ThinGeometry.h, openEdges; ResidentScene::draw): bit k for
-// the edge from corner k to corner k + 1, and bit 3 when it may be a thin object's
-// (thinCapable), one byte per triangle of the draw.
+// The triangles' open edges and contours (sweep_select.comp.glsl; ResidentScene::draw): bit k
+// for the edge from corner k to corner k + 1, and bit 3 when it may be a thin object's
+// (thinCapable), a word per triangle of the draw.
 layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
 uniform int uEdgeFlagBase;
 
@@ -81,10 +81,10 @@ vec3 gCoverR = vec3(0.0);   // undefined after EmitVertex)
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
 void emitVertex(int k, float dx, bool band) {
-  go.pos = gi[2 * k].pos;
-  go.normal = gi[2 * k].normal;
-  go.uv = gi[2 * k].uv;
-  go.view = gi[2 * k].view;
+  go.pos = gi[k].pos;
+  go.normal = gi[k].normal;
+  go.uv = gi[k].uv;
+  go.view = gi[k].view;
   coverPQ = gCoverPQ;
   coverR = gCoverR;
 #ifdef ALPHA_EXTENT
@@ -92,7 +92,7 @@ void emitVertex(int k, float dx, bool band) {
   coverV = gCoverV;
   coverQ = gCoverQ;
 #endif
-  vec4 c = gl_in[2 * k].gl_Position;
+  vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
   // a band's is the original depth mapped by uCoverageDepth.zw.
@@ -117,8 +117,8 @@ void emitBand(int chain[3], int n, float dx, float area2) {
 void main() {
   bool inFront = true;
   for (int k = 0; k < 3; ++k) {
-    inFront = inFront && gl_in[2 * k].gl_Position.w > 1e-6;
-    gWindow[k] = inFront ? windowOf(gl_in[2 * k].gl_Position) : vec2(0.0);
+    inFront = inFront && gl_in[k].gl_Position.w > 1e-6;
+    gWindow[k] = inFront ? windowOf(gl_in[k].gl_Position) : vec2(0.0);
   }
   vec2 w[3] = gWindow;
   float area2 = (w[1].x - w[0].x) * (w[2].y - w[0].y) - (w[2].x - w[0].x) * (w[1].y - w[0].y);
@@ -127,8 +127,8 @@ void main() {
   // The widest horizontal chord of a triangle is twice its area over its height. A triangle
   // seen nearly edge-on is thin on screen only: a facet of a wider surface (a column's side, an
   // arch's soffit), whose neighbours cover what it does not.
-  vec3 n = cross(gi[2].pos - gi[0].pos, gi[4].pos - gi[0].pos);
-  vec3 toward = gi[0].pos + gi[2].pos + gi[4].pos;
+  vec3 n = cross(gi[1].pos - gi[0].pos, gi[2].pos - gi[0].pos);
+  vec3 toward = gi[0].pos + gi[1].pos + gi[2].pos;
   bool facing = abs(dot(n, toward)) >= kFacing * length(n) * length(toward);
   uint flags = inFront ? texelFetch(uEdgeFlags, uEdgeFlagBase + gl_PrimitiveIDIn).r : 0u;
   // Only a triangle that may be a thin object's: a wide surface's facet along its open edge is
@@ -148,24 +148,15 @@ void main() {
   // the pixels beside it whose centres it misses a sample of how far into them the surface
   // reaches. A thin triangle is completed across its longest edge instead.
   uint open = flags & 7u;
-  // A contour: the neighbour across an edge lies on the same side of it on screen as this
-  // triangle (one of the two faces the camera, the other turns away), so the surface ends there
-  // on screen as at an open edge.
-  for (int k = 0; k < 3; ++k) {
-    vec4 far = gl_in[2 * k + 1].gl_Position;
-    if ((flags & (16u << k)) == 0u || far.w <= 1e-6) continue;
-    vec2 a = w[k], ab = w[(k + 1) % 3] - a, o = windowOf(far) - a, r = w[(k + 2) % 3] - a;
-    if ((ab.x * r.y - ab.y * r.x) * (ab.x * o.y - ab.y * o.x) > 0.0) open |= 1u << k;
-  }
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
 #ifdef ALPHA_EXTENT
   if (inFront && area2 != 0.0) {
     int k0 = e, k1 = (e + 1) % 3, k2 = (e + 2) % 3;
     vec2 d1 = w[k1] - w[k0], d2 = w[k2] - w[k0];
-    vec3 f0 = vec3(gi[2 * k0].uv, 1.0) / gl_in[2 * k0].gl_Position.w;
-    vec3 f1 = vec3(gi[2 * k1].uv, 1.0) / gl_in[2 * k1].gl_Position.w - f0;
-    vec3 f2 = vec3(gi[2 * k2].uv, 1.0) / gl_in[2 * k2].gl_Position.w - f0;
+    vec3 f0 = vec3(gi[k0].uv, 1.0) / gl_in[k0].gl_Position.w;
+    vec3 f1 = vec3(gi[k1].uv, 1.0) / gl_in[k1].gl_Position.w - f0;
+    vec3 f2 = vec3(gi[k2].uv, 1.0) / gl_in[k2].gl_Position.w - f0;
     vec3 fx = (f1 * d2.y - f2 * d1.y) / area2, fy = (f2 * d1.x - f1 * d2.x) / area2;
     gCoverU = vec3(fx.x, fy.x, f0.x);
     gCoverV = vec3(fx.y, fy.y, f0.y);

@@ -126,10 +126,11 @@ vec2 surfaceSpan(out bool right) {
 // extended to the pixel (bandTexture), so an alpha edge between the triangle's open edge and a
 // pixel centre beside it is found there too.
 uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
-vec4 gAlbedo;
+vec4 gAlbedo = vec4(1.0);  // takeAlphaExtent sets it first
 vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
 bool gAlphaBand = false;
-#if defined(ALPHA_EXTENT) && defined(COVERAGE_SWEPT)
+#ifdef ALPHA_EXTENT
+#ifdef COVERAGE_SWEPT
 flat in vec3 coverU, coverV, coverQ;  // coverage.geom.glsl
 // The triangle's texture coordinates at window position `at` and their derivatives there.
 void bandTexture(vec2 at, out vec2 uv, out vec2 dx, out vec2 dy) {
@@ -149,7 +150,7 @@ void alphaExtent() {
   vec2 uv = fi.uv, uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
   float c = uAlphaCutoff;
   float a2 = gAlbedo.a;
-#if defined(ALPHA_EXTENT) && defined(COVERAGE_SWEPT)
+#ifdef COVERAGE_SWEPT
   if (coverKind() >= 2) {
     bandTexture(gl_FragCoord.xy, uv, uvDx, uvDy);
     a2 = uBaseColor.a * textureGrad(uBaseColorTex, uv, uvDx, uvDy).a;
@@ -183,6 +184,7 @@ void alphaExtent() {
   vec2 at = uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
   gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
 }
+#endif
 // Only programs for materials with a cut-off have it (ALPHA_EXTENT: SourceLayers.h,
 // drawSourceScene): llvmpipe runs its samples for every fragment of a program that has them,
 // whether a branch takes them or not.

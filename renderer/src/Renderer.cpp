@@ -677,8 +677,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
       stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
     }
-    if (options.coverage == Coverage::Extent)
-      stats.counters["coverage_swept_triangles"] = static_cast<double>(scene.sweptTriangles());
+    if (options.coverage == Coverage::Extent) {
+      stats.counters["coverage_sweepable_triangles"] = static_cast<double>(scene.sweptTriangles());
+      stats.counters["coverage_swept_triangles"] = static_cast<double>(scene.selectedSweptTriangles());
+    }
   }
   // CPU time of the whole process over the frame: on a software rasterizer this is the frame's
   // work in core-milliseconds, steady when other processes compete for the cores.

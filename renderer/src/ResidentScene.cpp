@@ -106,16 +106,14 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R8UI);
   setVertexLayout();
   glBindVertexArray(0);
-  // The swept triangles with their adjacency, drawn as GL_TRIANGLES_ADJACENCY: the same
-  // vertices, another element buffer.
-  glBindVertexArray(sweptVao_.id());
-  glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
-  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, adjacency_.id());
-  if (adjacency.empty()) adjacency.assign(6, 0);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(adjacency.size() * sizeof(std::uint32_t)),
-               adjacency.data(), GL_STATIC_DRAW);
-  setVertexLayout();
-  glBindVertexArray(0);
+  // The sweepable triangles' adjacency, read by the selection (selectSwept), in room for every
+  // triangle's (SceneData::estimatedGpuBytes counts that much: nearly every triangle is).
+  const std::uint64_t adjacencyBytes = std::max<std::uint64_t>(2 * ni, 6) * sizeof(std::uint32_t);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, adjacency_.id());
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(adjacencyBytes), nullptr, GL_STATIC_DRAW);
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(adjacency.size() * sizeof(std::uint32_t)),
+                  adjacency.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
 
   // Textures of one size share a 2-D array (one layer each, full mip chain); each texture is a
   // view of its layer, which the scene passes bind. The arrays let resolve shading
@@ -181,13 +179,18 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   // Group draws by material so state changes stay few.
   std::stable_sort(draws_.begin(), draws_.end(),
                    [](const Draw& a, const Draw& b) { return a.material < b.material; });
+  // Each draw's region of what the selection writes (selectSwept, allocated by its first call).
+  for (const Draw& d : draws_) {
+    selectRegion_.push_back(static_cast<GLint>(selectTriangles_));
+    selectTriangles_ += static_cast<std::uint64_t>(sweptCount_[static_cast<size_t>(d.primitive)]);
+  }
 
   stats_.name = scene.name;
   stats_.triangles = scene.triangleCount();
   stats_.bounds = scene.worldBounds();
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
-  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes;
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes + adjacencyBytes;
 }
 
 bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
@@ -206,6 +209,7 @@ bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
       changed = true;
     }
   }
+  if (changed) ++worldSerial_;
   return changed;
 }
 
@@ -238,7 +242,7 @@ bool ResidentScene::hasCutOff() const {
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
                          const glm::dvec3& railCenter, int instances, DrawSet set,
                          MaterialSet materials) const {
-  glBindVertexArray(set == DrawSet::Swept ? sweptVao_.id() : vao_.id());
+  if (set == DrawSet::Swept && instances != 1) throw Error("the sweep draws one instance at a time");
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
@@ -246,15 +250,20 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   const bool edgeFlags = program.declares("uEdgeFlagBase");        // coverage extent's sweep
   if (edgeFlags) {
     glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
-    glBindTexture(GL_TEXTURE_BUFFER, edgeFlags_.id());
+    if (!selected_) throw Error("the sweep draws what selectSwept chose: nothing is chosen");
+    glBindTexture(GL_TEXTURE_BUFFER, selected_->flags.id());
     glActiveTexture(GL_TEXTURE0);
   }
-  for (const auto& d : draws_) {
-    // The draw's triangles, or those of them coverage extent sweeps (the last ones) or not.
-    const GLsizei swept = d.count - 3 * sweptCount_[static_cast<size_t>(d.primitive)];
-    const GLsizei first = set == DrawSet::Swept ? swept : 0;
-    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? d.count - swept : swept;
-    if (count == 0) continue;
+  if (set != DrawSet::All && !selected_) throw Error("the sweep draws what selectSwept chose: nothing is chosen");
+  if (set != DrawSet::All) glBindBuffer(GL_DRAW_INDIRECT_BUFFER, selected_->commands.id());
+  for (size_t di = 0; di < draws_.size(); ++di) {
+    const Draw& d = draws_[di];
+    // The draw's triangles, or of those coverage extent may sweep (the last ones) the ones
+    // selectSwept chose for the sweep (Swept), or the others (Unswept: the rest of the draw's
+    // range and the selection's other list).
+    const GLsizei sweepable = 3 * sweptCount_[static_cast<size_t>(d.primitive)];
+    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? sweepable : d.count - sweepable;
+    if (count == 0 && (set != DrawSet::Unswept || sweepable == 0)) continue;
     if (materials != MaterialSet::All && cutOff(d) != (materials == MaterialSet::CutOff)) continue;
     if (d.material != boundMaterial) {
       const Material& m = materials_[static_cast<size_t>(d.material)];
@@ -273,28 +282,150 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
         glEnable(GL_CULL_FACE);
       boundMaterial = d.material;
     }
-    // Camera-relative in double: the rail centre is subtracted before anything becomes float.
-    glm::dmat4 world = d.world;
-    world[3] -= glm::dvec4(railCenter, 0.0);
-    const glm::dmat4 mv = viewRelative * world;
-    program.set("uModelView", glm::mat4(mv));
-    program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
-    // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's byte.
-    if (edgeFlags) program.set("uEdgeFlagBase", edgeFlagBase_[static_cast<size_t>(d.primitive)]);
+    program.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
+    program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(modelView(d, viewRelative, railCenter))))));
+    // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's flags.
+    if (edgeFlags) program.set("uEdgeFlagBase", selectRegion_[di]);
+    const auto command = [&](int k) { return reinterpret_cast<void*>((10 * di + 5 * static_cast<size_t>(k)) * sizeof(GLuint)); };
     if (set == DrawSet::Swept) {
-      const size_t prim = static_cast<size_t>(d.primitive);
-      glDrawElementsInstancedBaseVertex(
-          GL_TRIANGLES_ADJACENCY, 2 * count, GL_UNSIGNED_INT,
-          reinterpret_cast<void*>(6 * static_cast<std::uintptr_t>(edgeFlagBase_[prim]) * sizeof(std::uint32_t)),
-          instances, d.baseVertex);
+      glBindVertexArray(selected_->sweptVao.id());
+      glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, command(0));
       continue;
     }
-    glDrawElementsInstancedBaseVertex(
-        GL_TRIANGLES, count, GL_UNSIGNED_INT,
-        reinterpret_cast<void*>((d.firstIndex + static_cast<std::uint64_t>(first)) * sizeof(std::uint32_t)),
-        instances, d.baseVertex);
+    glBindVertexArray(vao_.id());
+    if (count > 0)
+      glDrawElementsInstancedBaseVertex(GL_TRIANGLES, count, GL_UNSIGNED_INT,
+                                        reinterpret_cast<void*>(d.firstIndex * sizeof(std::uint32_t)), instances,
+                                        d.baseVertex);
+    if (set == DrawSet::Unswept && sweepable > 0) {
+      if (instances != 1) throw Error("the sweep draws one instance at a time");
+      glBindVertexArray(selected_->plainVao.id());
+      glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, command(1));
+    }
   }
+  if (set != DrawSet::All) glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
   glBindVertexArray(0);
+}
+
+glm::dmat4 ResidentScene::modelView(const Draw& d, const glm::dmat4& viewRelative, const glm::dvec3& railCenter) {
+  // Camera-relative in double: the rail centre is subtracted before anything becomes float.
+  glm::dmat4 world = d.world;
+  world[3] -= glm::dvec4(railCenter, 0.0);
+  return viewRelative * world;
+}
+
+// A selection's storage, for every draw's region.
+std::unique_ptr<ResidentScene::Selection> ResidentScene::makeSelection() const {
+  auto sel = std::make_unique<Selection>();
+  const std::uint64_t listBytes = std::max<std::uint64_t>(selectTriangles_, 1) * 3 * sizeof(std::uint32_t);
+  for (auto [vao, list] : {std::pair{&sel->sweptVao, &sel->sweptList}, std::pair{&sel->plainVao, &sel->plainList}}) {
+    glBindVertexArray(vao->id());
+    glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, list->id());
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(listBytes), nullptr, GL_DYNAMIC_DRAW);
+    setVertexLayout();
+    glBindVertexArray(0);
+  }
+  glBindBuffer(GL_TEXTURE_BUFFER, sel->flagWords.id());
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(listBytes / 3), nullptr, GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  sel->flags = gl::makeBufferTexture(sel->flagWords, GL_R32UI);
+  const std::uint64_t commandBytes = std::max<size_t>(draws_.size(), 1) * 10 * sizeof(GLuint);
+  glBindBuffer(GL_DRAW_INDIRECT_BUFFER, sel->commands.id());
+  glBufferData(GL_DRAW_INDIRECT_BUFFER, static_cast<GLsizeiptr>(commandBytes), nullptr, GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
+  selectionBytes_ += 2 * listBytes + listBytes / 3 + commandBytes;
+  return sel;
+}
+
+std::uint64_t ResidentScene::selectedSweptTriangles() const {
+  if (!selected_) return 0;
+  std::vector<GLuint> commands(10 * draws_.size());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, selected_->commands.id());
+  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)),
+                     commands.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  std::uint64_t n = 0;
+  for (size_t di = 0; di < draws_.size(); ++di) n += commands[10 * di] / 3;
+  return n;
+}
+
+void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& viewRelative,
+                                const glm::dvec3& railCenter, double cameraOffset) const {
+  const SelectKey key{viewRelative, railCenter, cameraOffset, worldSerial_};
+  for (const auto& sel : selections_)
+    if (sel->key == key) {
+      selected_ = sel.get();
+      selected_->lastUse = ++selectionUses_;
+      return;
+    }
+  if (selections_.size() < kSelections) {
+    selections_.push_back(makeSelection());
+    selected_ = selections_.back().get();
+  } else {
+    selected_ = std::min_element(selections_.begin(), selections_.end(), [](const auto& a, const auto& b) {
+                  return a->lastUse < b->lastUse;
+                })->get();
+  }
+  selected_->key = key;
+  selected_->lastUse = ++selectionUses_;
+  // Each draw's two commands start empty at its region of the lists.
+  std::vector<GLuint> commands(10 * draws_.size(), 0);
+  for (size_t di = 0; di < draws_.size(); ++di) {
+    const GLuint first = 3 * static_cast<GLuint>(selectRegion_[di]);
+    for (int k = 0; k < 2; ++k) {
+      GLuint* c = &commands[10 * di + 5 * static_cast<size_t>(k)];
+      c[1] = 1;
+      c[2] = first;
+      c[3] = static_cast<GLuint>(draws_[di].baseVertex);
+    }
+  }
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, selected_->commands.id());
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)), commands.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  // The pass this selects for may have bound storage buffers already (single-pass acquisition's
+  // nodes): they are put back afterwards.
+  GLint64 bound[6][3];
+  for (GLuint b = 0; b < 6; ++b) {
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound[b][0]);
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound[b][1]);
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound[b][2]);
+  }
+  GLint program = 0;
+  glGetIntegerv(GL_CURRENT_PROGRAM, &program);
+  select.use();
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, vertices_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, adjacency_.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, selected_->sweptList.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, selected_->plainList.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, selected_->flagWords.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, selected_->commands.id());
+  glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
+  glBindTexture(GL_TEXTURE_BUFFER, edgeFlags_.id());
+  glActiveTexture(GL_TEXTURE0);
+  select.set("uCamera", static_cast<float>(cameraOffset));
+  for (size_t di = 0; di < draws_.size(); ++di) {
+    const Draw& d = draws_[di];
+    const GLsizei n = sweptCount_[static_cast<size_t>(d.primitive)];
+    if (n == 0) continue;
+    select.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
+    select.set("uFirst", edgeFlagBase_[static_cast<size_t>(d.primitive)]);
+    select.set("uCount", static_cast<int>(n));
+    select.set("uBaseVertex", d.baseVertex);
+    select.set("uRegion", selectRegion_[di]);
+    select.set("uCommand", static_cast<int>(2 * di));
+    glDispatchCompute(static_cast<GLuint>((n + 255) / 256), 1, 1);
+  }
+  for (GLuint b = 0; b < 6; ++b) {
+    const auto buffer = static_cast<GLuint>(bound[b][0]);
+    if (buffer != 0 && bound[b][2] > 0)
+      glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound[b][1]),
+                        static_cast<GLsizeiptr>(bound[b][2]));
+    else
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
+  }
+  glUseProgram(static_cast<GLuint>(program));
+  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
 }
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {

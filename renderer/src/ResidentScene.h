@@ -3,6 +3,8 @@
 // textures with mipmaps, and the draw list. World transforms stay in double on the CPU; each
 // frame turns them into camera-relative float model-view matrices.
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <span>
 #include <utility>
 #include <vector>
@@ -41,10 +43,9 @@ class ResidentScene {
   // thin object's, those with an open edge and those with a neighbour, epipolar/ThinGeometry.h;
   // they come last in its index range) or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
-  // buffer texture at unit contract::kEdgeFlags, one byte per triangle in draw order (bits
-  // 0-2 its open edges, bit 3 whether it may be a thin object's, bits 4-6 which edges have a
-  // neighbour whose fold may be a contour); Swept draws GL_TRIANGLES_ADJACENCY (each edge's
-  // neighbour's far corner), so its geometry shader must take triangles_adjacency.
+  // buffer texture at unit contract::kEdgeFlags, a word per triangle in draw order (bits 0-2
+  // its open edges and contours, bit 3 whether it may be a thin object's). Swept and Unswept
+  // draw what the last selectSwept chose (one instance only).
   // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
   // blend): coverage extent's alpha extent is compiled only into the programs for the latter.
   enum class DrawSet { All, Swept, Unswept };
@@ -52,10 +53,18 @@ class ResidentScene {
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
             const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All,
             MaterialSet materials = MaterialSet::All) const;
+  // Of the triangles coverage extent may sweep, chooses those it must from a source camera
+  // `cameraOffset` along the rail (sweep_select.comp.glsl, program `select`): those that may be
+  // thin, have an open edge, or have a contour from it; draw(Swept) then draws them and
+  // draw(Unswept) the rest. Does nothing when the camera and the scene's pose are the last call's.
+  void selectSwept(const gl::Program& select, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
+                   double cameraOffset) const;
+  std::uint64_t selectionBytes() const { return selectionBytes_; }  // its lists, as allocated
+  std::uint64_t selectedSweptTriangles() const;  // how many the last selectSwept chose (reads back)
   bool hasCutOff() const;  // some draw's material has an alpha cut-off
   std::uint64_t cutOffTriangles() const;  // of the draws whose material has one
   bool hasSwept() const;  // some primitive has triangles the sweep takes
-  std::uint64_t sweptTriangles() const;  // over all draws (instances count again)
+  std::uint64_t sweptTriangles() const;  // it may sweep, over all draws (instances count again)
 
   // Base colour textures as resolve shading samples them: one 2-D array per texture size (sRGB,
   // full mip chain, repeating), and per material the array and layer of its texture.
@@ -83,8 +92,40 @@ class ResidentScene {
     int primitive;
   };
   bool cutOff(const Draw& d) const;  // its material has an alpha cut-off
-  gl::VertexArray vao_, sweptVao_;          // all triangles; the swept ones with adjacency
-  gl::Buffer vertices_, indices_, adjacency_;
+  static glm::dmat4 modelView(const Draw& d, const glm::dmat4& viewRelative, const glm::dvec3& railCenter);
+  gl::VertexArray vao_;
+  gl::Buffer vertices_, indices_;
+  // The selection (selectSwept): the sweepable triangles' adjacency (6 indices each: corner k, then
+  // the far corner of the neighbour across edge k, k + 1, or corner k again), each draw's region
+  // of the lists, and what the selection last wrote, for the camera of selected_.
+  struct SelectKey {
+    glm::dmat4 viewRelative;
+    glm::dvec3 railCenter;
+    double cameraOffset;
+    std::uint64_t worldSerial;
+    bool operator==(const SelectKey&) const = default;
+  };
+  gl::Buffer adjacency_;
+  std::vector<GLint> selectRegion_;  // per draw: its first triangle in the lists
+  std::uint64_t selectTriangles_ = 0;
+  std::uint64_t worldSerial_ = 0;    // counts setWorld's changes
+  // One camera's selection: the triangles to sweep and the rest (index lists drawn indirectly,
+  // each with its vertex array), the former's flags, two draw commands per draw. Kept for the
+  // last kSelections cameras (dual's two sources render frame after frame without selecting
+  // again).
+  struct Selection {
+    gl::VertexArray sweptVao, plainVao;
+    gl::Buffer sweptList, plainList, flagWords, commands;
+    gl::Texture flags{gl::NoCreate};
+    std::optional<SelectKey> key;
+    std::uint64_t lastUse = 0;
+  };
+  static constexpr size_t kSelections = 2;
+  std::unique_ptr<Selection> makeSelection() const;
+  mutable std::vector<std::unique_ptr<Selection>> selections_;
+  mutable Selection* selected_ = nullptr;
+  mutable std::uint64_t selectionUses_ = 0;
+  mutable std::uint64_t selectionBytes_ = 0;
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
   std::vector<gl::Texture> textures_;              // per texture: a view of its layer
@@ -96,7 +137,7 @@ class ResidentScene {
   std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
                                      // (and first 6 indices in adjacency_)
   gl::Buffer edgeFlagBytes_;
-  gl::Texture edgeFlags_;  // R8UI buffer texture: open-edge bits per swept triangle
+  gl::Texture edgeFlags_;  // R8UI buffer texture per sweepable triangle: open edges, thin, neighbours
   SceneStats stats_;
 };
 

@@ -508,7 +508,8 @@ TEST(SceneData, BoundsAreExactUnderRotationAndCountInstances) {
   Texture t;
   t.rgba.resize(3 * 1024);
   s.textures.push_back(t);
-  EXPECT_EQ(s.estimatedGpuBytes(), 3 * sizeof(Vertex) + 3 * 4 + 3 * 1024 + 1024);
+  // Vertices, indices and their adjacency (6 a triangle), the texture with its mip chain.
+  EXPECT_EQ(s.estimatedGpuBytes(), 3 * sizeof(Vertex) + 3 * 4 + 6 * 4 + 3 * 1024 + 1024);
 
   Bounds empty;
   EXPECT_TRUE(empty.empty);

@@ -119,7 +119,7 @@ struct SceneData {
 
   std::uint64_t triangleCount() const;  // over instances
   Bounds worldBounds() const;           // over instances, in double
-  std::uint64_t estimatedGpuBytes() const;  // vertex + index + texture bytes once resident
+  std::uint64_t estimatedGpuBytes() const;  // vertex, index, adjacency and texture bytes once resident
 };
 
 // Every instance's world transform with `animation` evaluated at `seconds` (clamped to the

@@ -71,7 +71,7 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
 
   while (queries_.size() <= query) queries_.emplace_back();
   glBeginQuery(GL_SAMPLES_PASSED, queries_[query].id());
-  drawSourceScene(programs_, in, "peel.frag.glsl", defines, [&](const gl::Program& prog) {
+  drawSourceScene(programs_, in, cam, "peel.frag.glsl", defines, [&](const gl::Program& prog) {
     in.setShading(prog);
     setSourceView(prog, in, cam);
     prog.set("uPeel", k);

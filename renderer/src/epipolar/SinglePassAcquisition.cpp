@@ -206,7 +206,7 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
   glBindImageTexture(0, heads_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
-  drawSourceScene(programs_, in, "fraglist.frag.glsl", defines, [&](const gl::Program& prog) {
+  drawSourceScene(programs_, in, cam, "fraglist.frag.glsl", defines, [&](const gl::Program& prog) {
     in.setShading(prog);
     setSourceView(prog, in, cam);
     prog.set("uCapacity", static_cast<int>(std::min<std::uint64_t>(capacity_, 0x7fffffff)));

@@ -77,15 +77,15 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, 
   prog.set("uBandDepth", in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(1.0f, 0.5f));
 }
 
-// Draws the scene for a pass that writes source layers with fragment shader `fragment`, with
-// `setup(program)` setting the pass's own uniforms on each program used. With coverage extent
-// the triangles it sweeps (ResidentScene::DrawSet::Swept) go through the sweep and the rest do
-// not (its geometry shader costs as much as the rest of the pass on llvmpipe), and only the
+// Draws the scene for a pass of source camera `cam` that writes source layers with fragment
+// shader `fragment`, with `setup(program)` setting the pass's own uniforms on each program used.
+// With coverage extent the triangles it sweeps from that camera (ResidentScene::selectSwept,
+// DrawSet::Swept) go through the sweep and the rest do not (its geometry shader costs as much as the rest of the pass on llvmpipe), and only the
 // materials with an alpha cut-off get the alpha extent (llvmpipe runs its samples for every
 // fragment of a program that has them, taken or not: a third more on the atrium's sources);
 // both acquisitions draw in the same order, so their layers stay the same.
 template <class Setup>
-void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragment,
+void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera& cam, const char* fragment,
                      const std::vector<std::string>& defines, Setup&& setup) {
   using Set = ResidentScene::DrawSet;
   using Materials = ResidentScene::MaterialSet;
@@ -104,6 +104,9 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const char* fragme
     if (cutOff) pass(swept, set, Materials::CutOff);
   };
   if (!in.scene.hasSwept()) return passes(false, Set::All);
+  in.scene.selectSwept(programs.get({{{GL_COMPUTE_SHADER, "sweep_select.comp.glsl"}}, {}}), in.rail.viewRelative(),
+                       in.rail.params().center, cam.offset);
+  in.memory["coverage_selection"] = in.scene.selectionBytes();
   passes(false, Set::Unswept);
   passes(true, Set::Swept);
 }

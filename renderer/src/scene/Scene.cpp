@@ -40,7 +40,8 @@ Bounds SceneData::worldBounds() const {
 std::uint64_t SceneData::estimatedGpuBytes() const {
   std::uint64_t bytes = 0;
   for (const Primitive& p : primitives) {
-    bytes += p.vertices.size() * sizeof(Vertex) + p.indices.size() * sizeof(std::uint32_t);
+    // The indices, and the adjacency coverage extent reads (6 indices a triangle: ResidentScene).
+    bytes += p.vertices.size() * sizeof(Vertex) + 3 * p.indices.size() * sizeof(std::uint32_t);
   }
   // Textures are sampled with a full mip chain, which adds a third to the base level.
   for (const Texture& t : textures) bytes += t.rgba.size() + t.rgba.size() / 3;

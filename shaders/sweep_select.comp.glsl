@@ -1,0 +1,83 @@
+#version 430 core
+// Coverage extent's selection, per source camera and draw (ResidentScene::selectSwept): of the
+// triangles the sweep may take (epipolar/ThinGeometry.h), those it must take from this camera go
+// to one index list, drawn through the sweep (coverage.geom.glsl), and the rest to another,
+// drawn without it. A triangle must be swept when it may be thin or has an open edge (its static
+// flags), or when one of its shared edges is a contour from this camera: the neighbour across
+// the edge lies on the same side of it as the triangle's third corner, seen from the camera (both
+// on one side of the plane through the camera and the edge; on screen, one side of the edge),
+// so that one faces the camera and the other turns away and the surface ends there on screen. A
+// solid's contours are a few of its triangles: the rest skip the geometry shader, which costs as
+// much as the rest of the pass. Each workgroup reserves its part of the draw's lists with one
+// atomic per list; the order within the lists is not kept.
+layout(local_size_x = 256) in;
+
+layout(std430, binding = 0) readonly buffer Vertices { float vertices[]; };      // 8 floats each (Vertex)
+layout(std430, binding = 1) readonly buffer Adjacency { uint adjacency[]; };     // 6 per swept triangle
+layout(std430, binding = 2) writeonly buffer Swept { uint swept[]; };            // 3 per triangle
+layout(std430, binding = 3) writeonly buffer Plain { uint plain[]; };            // 3 per triangle
+layout(std430, binding = 4) writeonly buffer SweptFlags { uint sweptFlags[]; };  // 1 per swept triangle
+// Two DrawElementsIndirectCommands per draw (swept, plain): count is the first word.
+layout(std430, binding = 5) coherent buffer Commands { uint commands[]; };
+layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
+
+uniform mat4 uModelView;  // the draw's, of the rail centre camera
+uniform float uCamera;    // the source camera's offset along the view-space x axis
+uniform int uFirst;       // the draw's first swept triangle (edge flags, adjacency)
+uniform int uCount;       // how many
+uniform int uBaseVertex;  // the draw's first vertex
+uniform int uRegion;      // the draw's first triangle in the lists
+uniform int uCommand;     // the draw's swept command (the plain one follows)
+
+shared uint sSwept, sPlain, sSweptBase, sPlainBase;
+
+vec3 cameraSpace(uint index) {
+  uint v = 8u * (uint(uBaseVertex) + index);
+  return (uModelView * vec4(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0)).xyz - vec3(uCamera, 0.0, 0.0);
+}
+
+void main() {
+  if (gl_LocalInvocationIndex == 0u) {
+    sSwept = 0u;
+    sPlain = 0u;
+  }
+  barrier();
+  int t = int(gl_GlobalInvocationID.x);
+  bool valid = t < uCount;
+  uint flags = 0u;
+  uint corner[3];
+  if (valid) {
+    flags = texelFetch(uEdgeFlags, uFirst + t).r;
+    uint a = 6u * uint(uFirst + t);
+    vec3 p[3];
+    for (int k = 0; k < 3; ++k) {
+      corner[k] = adjacency[a + 2u * uint(k)];
+      p[k] = cameraSpace(corner[k]);
+    }
+    bool inFront = p[0].z < 0.0 && p[1].z < 0.0 && p[2].z < 0.0;
+    for (int k = 0; k < 3; ++k) {
+      if ((flags & (16u << k)) == 0u || !inFront) continue;
+      vec3 o = cameraSpace(adjacency[a + 2u * uint(k) + 1u]);
+      vec3 n = cross(p[k], p[(k + 1) % 3]);
+      if (o.z < 0.0 && dot(n, p[(k + 2) % 3]) * dot(n, o) > 0.0) flags |= 1u << k;
+    }
+    flags &= 15u;  // open edges and contours (bits 0-2), may be thin (bit 3)
+  }
+  bool sweep = valid && flags != 0u;
+  uint slot = sweep ? atomicAdd(sSwept, 1u) : valid ? atomicAdd(sPlain, 1u) : 0u;
+  barrier();
+  if (gl_LocalInvocationIndex == 0u) {
+    sSweptBase = sSwept > 0u ? atomicAdd(commands[5 * uCommand], 3u * sSwept) / 3u : 0u;
+    sPlainBase = sPlain > 0u ? atomicAdd(commands[5 * (uCommand + 1)], 3u * sPlain) / 3u : 0u;
+  }
+  barrier();
+  if (!valid) return;
+  uint at = uint(uRegion) + (sweep ? sSweptBase : sPlainBase) + slot;
+  for (int k = 0; k < 3; ++k) {
+    if (sweep)
+      swept[3u * at + uint(k)] = corner[k];
+    else
+      plain[3u * at + uint(k)] = corner[k];
+  }
+  if (sweep) sweptFlags[at] = flags;
+}
