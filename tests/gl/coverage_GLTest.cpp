@@ -56,6 +56,18 @@ PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail) {
   return r;
 }
 
+// Prints `name`'s middle views and holes, point -> extent, and checks that the extent gains at
+// least `gain` dB in the middle views, leaves at most `holes` of point's holes and keeps the
+// source views exact.
+void expectPlaced(const char* name, const PointAndExtent& r, double gain, double holes) {
+  std::printf("%s: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", name, test::middlePsnr(r.qp),
+              test::middlePsnr(r.qe), r.qp.holes.mean, r.qe.holes.mean);
+  EXPECT_GE(test::middlePsnr(r.qe), test::middlePsnr(r.qp) + gain);
+  EXPECT_LE(r.qe.holes.mean, holes * r.qp.holes.mean);
+  EXPECT_GE(r.qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(r.qe.perView.back().q.psnr_db, 45.0);
+}
+
 // A card with `texture` and an alpha mask (cut-off 0.5), centred at `center`, before a wall.
 SceneData alphaCard(const char* name, Texture texture, const glm::dvec3& center, double halfW,
                     double halfH) {
@@ -177,14 +189,9 @@ TEST(Coverage, ContoursPlaceSilhouettes) {
   test::addBox(s, {0.1, -0.5, 1.0}, {0.2, 0.5, 0.1}, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
-  std::printf("boxes: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
-              test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
-  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
-  EXPECT_LE(qe.holes.mean, 0.1 * qp.holes.mean);
-  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
-  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
-  EXPECT_EQ(point.stats.counters.at("layers_source0"), extent.stats.counters.at("layers_source0"));
+  const PointAndExtent r = againstReference(id, rail);
+  expectPlaced("boxes", r, 10.0, 0.1);
+  EXPECT_EQ(r.point.stats.counters.at("layers_source0"), r.extent.stats.counters.at("layers_source0"));
   renderer().release(id);
 }
 
@@ -232,15 +239,10 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
     }
   const auto id = renderer().makeResident(alphaCard("alpha card", std::move(t), {0, 0, 0.5}, 1.0, 0.9));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
-  std::printf("alpha card: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
-              test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
-  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);
-  EXPECT_LE(qe.holes.mean, 0.1 * qp.holes.mean);
-  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
-  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  const PointAndExtent r = againstReference(id, rail);
+  expectPlaced("alpha card", r, 10.0, 0.1);
   // Peeling orders an alpha band by its window depth as the fragment lists do.
-  EXPECT_EQ(differingViews(peeled.views, extent.views), 0);
+  EXPECT_EQ(differingViews(r.peeled.views, r.extent.views), 0);
   renderer().release(id);
 }
 
