@@ -87,9 +87,10 @@ SceneData alphaCard(const char* name, Texture texture, const glm::dvec3& center,
 
 // The comb on 8 and 16 views: with point coverage a strip a source's pixel centre hits shows in
 // every middle view and one it misses in none, and the wall's own edges land up to half a pixel
-// off (16.7 and 18.1 dB measured); with the extent each strip shows in the views whose pixel
-// centres fall on it and the wall's open edges land where they are: every middle view matched
-// the reference exactly (infinite PSNR) when measured. The source views stay exact.
+// off (middle views 16.6 and 17.9 dB measured, from their mean squared error); with the extent
+// each strip shows in the views whose pixel centres fall on it and the wall's open edges land
+// where they are: 28.3 and 28.9 dB (views from 24.3 dB to exact). Issue 9's target is 25 dB.
+// The source views stay exact.
 TEST(Coverage, SubPixelCombMiddleViews) {
   const auto id = renderer().makeResident(test::subPixelComb());
   for (int views : {8, 16}) {
@@ -99,7 +100,7 @@ TEST(Coverage, SubPixelCombMiddleViews) {
     EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
     EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
     EXPECT_EQ(peeled.stats.counters.at("acquisition_single_pass"), 0);
-    EXPECT_GE(test::middlePsnr(qe), 30.0) << views << " views; point: " << test::middlePsnr(qp);
+    EXPECT_GE(test::middlePsnr(qe), 25.0) << views << " views; point: " << test::middlePsnr(qp);
     EXPECT_LT(test::middlePsnr(qp), 25.0) << views << " views: the comb no longer tests the extent";
     EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
     EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
@@ -217,12 +218,59 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   renderer().release(id);
 }
 
+// Cards of an alpha-masked material (its texture opaque: the cut-off changes nothing) folded
+// along a vertical edge, both halves on one side of it on screen, before a wall: PineTree's bent
+// needle cards in small. The fold is a contour, where the card ends on screen; its pixels beside
+// the fold get bands (the alpha-masked programs, which sample the triangle's own texture
+// coordinates there). Measured: middle views 21.3 -> 41.2 dB, holes 0.85 % -> none; with the
+// contour test switched off, 32.6 dB (the cards' open outline alone).
+TEST(Coverage, FoldedCardsEndAtTheirFold) {
+  SceneData s;
+  s.name = "folded cards";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
+  Material card = test::flatMaterial({1.0f, 1.0f, 1.0f});
+  card.alphaMode = AlphaMode::Mask;
+  card.alphaCutoff = 0.5f;
+  card.baseColorTexture = 0;
+  card.doubleSided = true;
+  s.materials.push_back(card);
+  Texture t;
+  t.name = "leaf";
+  t.width = t.height = 4;
+  for (int i = 0; i < 16; ++i) t.rgba.insert(t.rgba.end(), {50, 150, 60, 255});
+  s.textures.push_back(std::move(t));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  const glm::dvec3 folds[3] = {{-0.9, 0.1, 0.0}, {0.25, -0.2, 0.6}, {1.3, 0.3, 1.1}};
+  for (const auto& f : folds) {
+    Primitive p;
+    // The fold at x = 0, one half going back-left, one coming forward-left.
+    p.vertices = {{{0, -0.6f, 0}, {1, 0, 0}, {1, 0}},        {{0, 0.6f, 0}, {1, 0, 0}, {1, 1}},
+                  {{-0.5f, -0.6f, -0.4f}, {1, 0, 0}, {0, 0}}, {{-0.5f, 0.6f, -0.4f}, {1, 0, 0}, {0, 1}},
+                  {{-0.5f, -0.6f, 0.4f}, {1, 0, 0}, {0, 0}},  {{-0.5f, 0.6f, 0.4f}, {1, 0, 0}, {0, 1}}};
+    p.indices = {0, 1, 3, 0, 3, 2, 0, 4, 5, 0, 5, 1};
+    p.material = 1;
+    p.boundsMin = {-0.5f, -0.6f, -0.4f};
+    p.boundsMax = {0, 0.6f, 0.4f};
+    s.primitives.push_back(std::move(p));
+    Instance inst;
+    inst.primitive = static_cast<int>(s.primitives.size()) - 1;
+    inst.world = glm::translate(glm::dmat4(1.0), f);
+    s.instances.push_back(inst);
+  }
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const PointAndExtent r = againstReference(id, rail);
+  expectPlaced("folded cards", r, 15.0, 0.1);
+  EXPECT_GT(r.extent.stats.counters.at("coverage_swept_triangles"), 0);
+  renderer().release(id);
+}
+
 // A card with an alpha mask (wavy stripes whose alpha ramps over a few texels, the texture a
 // little magnified) before a wall: the stripes' edges are where the texture's alpha crosses the
 // cut-off. With the extent a sample says where along the row that crossing lies (alpha extent,
 // source_sample.glsl), and the pixel beside it whose centre misses the stripe keeps an alpha
-// band, so the stripes' edges land where the reference has them (measured: middle views 21.35
-// dB -> exact, holes 0.85 % -> none of the covered pixels).
+// band, so the stripes' edges land where the reference has them (measured: middle views 21.3
+// -> 39.4 dB, holes 0.85 % -> none of the covered pixels).
 TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
   Texture t;
   t.name = "stripes";
@@ -250,7 +298,8 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
 // a texel, so that bilinear filtering leaves each over the cut-off for about a quarter of a
 // pixel, at every sub-pixel offset. A needle between two pixel centres is seen by no point
 // sample; with the extent the pixel it crosses keeps it as an alpha band. Measured: middle
-// views 17.4 dB with point, exact with the extent, 22.1 dB with the extent but no alpha bands.
+// views 17.2 dB with point, 29.7 dB with the extent; with the extent but no alpha bands 22.1 dB
+// (then as a mean of the views' PSNRs, which is never below the figure from their mean error).
 TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
   Texture t;
   t.name = "needles";

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -40,12 +41,15 @@ inline Frame8 renderViews8(Renderer::SceneId id, const CameraRail& rail, const R
   return f;
 }
 
-// Mean PSNR of the views strictly between the two end views (a dual rail's source views).
+// PSNR of the views strictly between the two end views (a dual rail's source views), from their
+// mean squared error: infinite only when every one of them matches its reference exactly (a mean
+// of per-view PSNRs is infinite as soon as one view is).
 inline double middlePsnr(const bench::QualityReport& q) {
   double sum = 0;
   int n = 0;
-  for (size_t v = 1; v + 1 < q.perView.size(); ++v, ++n) sum += q.perView[v].q.psnr_db;
-  return n > 0 ? sum / n : 0.0;
+  for (size_t v = 1; v + 1 < q.perView.size(); ++v, ++n) sum += q.perView[v].q.mse;
+  if (n == 0) return 0.0;
+  return sum == 0 ? std::numeric_limits<double>::infinity() : 10 * std::log10(255.0 * 255.0 / (sum / n));
 }
 
 struct Difference {
