@@ -1,6 +1,7 @@
 #version 430 core
 // Coverage extent (beyond the thesis; docs/PIPELINES.md "Coverage extent"), stage 1 of 2: the
-// source passes rasterize thin triangles and surfaces' open edges conservatively along the row.
+// source passes rasterize thin triangles and the edges where surfaces end on screen (open edges,
+// contours) conservatively along the row.
 //
 // A source pixel point-samples its centre, so a strip or needle thinner than a pixel is seen by
 // the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
@@ -58,14 +59,6 @@ out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
 // for q r, 2 for r p.
 flat out vec4 coverPQ;
 flat out vec3 coverR;
-#ifdef ALPHA_EXTENT
-// The triangle's texture coordinates over the window, for its bands' alpha extent: a band's own
-// are its edge's (the swept copies carry their vertex's), so the fragment shader takes them from
-// the triangle's: u / w, v / w and 1 / w are linear in window coordinates, each a plane
-// (d/dx, d/dy, value at p).
-flat out vec3 coverU, coverV, coverQ;
-vec3 gCoverU = vec3(0.0), gCoverV = vec3(0.0), gCoverQ = vec3(0.0, 0.0, 1.0);
-#endif
 
 const float kThinChord = 1.0;
 const float kThinLength = 2.0;
@@ -87,11 +80,6 @@ void emitVertex(int k, float dx, bool band) {
   go.view = gi[k].view;
   coverPQ = gCoverPQ;
   coverR = gCoverR;
-#ifdef ALPHA_EXTENT
-  coverU = gCoverU;
-  coverV = gCoverV;
-  coverQ = gCoverQ;
-#endif
   vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
@@ -150,19 +138,6 @@ void main() {
   uint open = flags & 7u;
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
-#ifdef ALPHA_EXTENT
-  if (inFront && area2 != 0.0) {
-    int k0 = e, k1 = (e + 1) % 3, k2 = (e + 2) % 3;
-    vec2 d1 = w[k1] - w[k0], d2 = w[k2] - w[k0];
-    vec3 f0 = vec3(gi[k0].uv, 1.0) / gl_in[k0].gl_Position.w;
-    vec3 f1 = vec3(gi[k1].uv, 1.0) / gl_in[k1].gl_Position.w - f0;
-    vec3 f2 = vec3(gi[k2].uv, 1.0) / gl_in[k2].gl_Position.w - f0;
-    vec3 fx = (f1 * d2.y - f2 * d1.y) / area2, fy = (f2 * d1.x - f1 * d2.x) / area2;
-    gCoverU = vec3(fx.x, fy.x, f0.x);
-    gCoverV = vec3(fx.y, fy.y, f0.y);
-    gCoverQ = vec3(fx.z, fy.z, f0.z);
-  }
-#endif
   gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + 4u * openPQR));
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();

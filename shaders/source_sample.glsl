@@ -121,26 +121,12 @@ vec2 surfaceSpan(out bool right) {
 // which the surface covers: surfaceSpan), its colour the texture's at the part's middle, its
 // layer after the ordinary ones as a band's (its window depth as uBandDepth says:
 // sourceWindowDepth). Any other fragment under the cut-off is discarded, as materialAlbedo
-// discards it. A band's fragment of the sweep (coverage.geom.glsl) lies outside its triangle,
-// where its interpolated texture coordinates are its edge's: it samples the triangle's own,
-// extended to the pixel (bandTexture), so an alpha edge between the triangle's open edge and a
-// pixel centre beside it is found there too.
+// discards it.
 uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.h)
 vec4 gAlbedo = vec4(1.0);  // takeAlphaExtent sets it first
 vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
 bool gAlphaBand = false;
 #ifdef ALPHA_EXTENT
-#ifdef COVERAGE_SWEPT
-flat in vec3 coverU, coverV, coverQ;  // coverage.geom.glsl
-// The triangle's texture coordinates at window position `at` and their derivatives there.
-void bandTexture(vec2 at, out vec2 uv, out vec2 dx, out vec2 dy) {
-  vec3 d = vec3(at - coverPQ.xy, 1.0);
-  float q = dot(coverQ, d);
-  uv = vec2(dot(coverU, d), dot(coverV, d)) / q;
-  dx = (vec2(coverU.x, coverV.x) - uv * coverQ.x) / q;
-  dy = (vec2(coverU.y, coverV.y) - uv * coverQ.y) / q;
-}
-#endif
 // Where alpha crosses the cut-off c between a sample at offset o (pixels from the centre) and
 // the next, a quarter pixel on, as a fraction of the pixel.
 float alphaCrossing(float a, float b, float o, float c) { return 0.5 + o + (c - a) / (b - a) * 0.25; }
@@ -150,12 +136,6 @@ void alphaExtent() {
   vec2 uv = fi.uv, uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
   float c = uAlphaCutoff;
   float a2 = gAlbedo.a;
-#ifdef COVERAGE_SWEPT
-  if (coverKind() >= 2) {
-    bandTexture(gl_FragCoord.xy, uv, uvDx, uvDy);
-    a2 = uBaseColor.a * textureGrad(uBaseColorTex, uv, uvDx, uvDy).a;
-  }
-#endif
   // Named, not an array: llvmpipe keeps a dynamically indexed array in memory for every
   // fragment, taken or not.
   float a0 = uBaseColor.a * textureGrad(uBaseColorTex, uv - 0.5 * uvDx, uvDx, uvDy).a;

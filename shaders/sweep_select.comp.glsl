@@ -8,22 +8,23 @@
 // on one side of the plane through the camera and the edge; on screen, one side of the edge),
 // so that one faces the camera and the other turns away and the surface ends there on screen. A
 // solid's contours are a few of its triangles: the rest skip the geometry shader, which costs as
-// much as the rest of the pass. Each workgroup reserves its part of the draw's lists with one
-// atomic per list; the order within the lists is not kept.
+// much as the rest of the pass. Both go to one list, the draw's region of it: the swept from its
+// start up, the rest from its end down (the two commands count them and place the second).
+// Each workgroup reserves its part of each with one atomic; the order within them is not kept.
 layout(local_size_x = 256) in;
 
 layout(std430, binding = 0) readonly buffer Vertices { float vertices[]; };      // 8 floats each (Vertex)
 layout(std430, binding = 1) readonly buffer Adjacency { uint adjacency[]; };     // 6 per swept triangle
-layout(std430, binding = 2) writeonly buffer Swept { uint swept[]; };            // 3 per triangle
-layout(std430, binding = 3) writeonly buffer Plain { uint plain[]; };            // 3 per triangle
-layout(std430, binding = 4) writeonly buffer SweptFlags { uint sweptFlags[]; };  // 1 per swept triangle
-// Two DrawElementsIndirectCommands per draw (swept, plain): count is the first word.
-layout(std430, binding = 5) coherent buffer Commands { uint commands[]; };
+layout(std430, binding = 2) writeonly buffer List { uint list[]; };              // 3 per triangle
+layout(std430, binding = 3) writeonly buffer SweptFlags { uint sweptFlags[]; };  // 1 per swept triangle
+// Two DrawElementsIndirectCommands per draw (swept, plain): count, instances, first index, base
+// vertex, base instance. The plain one's first index starts at the region's end (ResidentScene).
+layout(std430, binding = 4) coherent buffer Commands { uint commands[]; };
 layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
 
 uniform mat4 uModelView;  // the draw's, of the rail centre camera
 uniform float uCamera;    // the source camera's offset along the view-space x axis
-uniform int uFirst;       // the draw's first swept triangle (edge flags, adjacency)
+uniform int uFirst;       // this dispatch's first sweepable triangle (edge flags, adjacency)
 uniform int uCount;       // how many
 uniform int uBaseVertex;  // the draw's first vertex
 uniform int uRegion;      // the draw's first triangle in the lists
@@ -59,7 +60,7 @@ void main() {
       if ((flags & (16u << k)) == 0u || !inFront) continue;
       vec3 o = cameraSpace(adjacency[a + 2u * uint(k) + 1u]);
       vec3 n = cross(p[k], p[(k + 1) % 3]);
-      if (o.z < 0.0 && dot(n, p[(k + 2) % 3]) * dot(n, o) > 0.0) flags |= 1u << k;
+      if (dot(n, p[(k + 2) % 3]) * dot(n, o) > 0.0) flags |= 1u << k;
     }
     flags &= 15u;  // open edges and contours (bits 0-2), may be thin (bit 3)
   }
@@ -67,17 +68,16 @@ void main() {
   uint slot = sweep ? atomicAdd(sSwept, 1u) : valid ? atomicAdd(sPlain, 1u) : 0u;
   barrier();
   if (gl_LocalInvocationIndex == 0u) {
-    sSweptBase = sSwept > 0u ? atomicAdd(commands[5 * uCommand], 3u * sSwept) / 3u : 0u;
-    sPlainBase = sPlain > 0u ? atomicAdd(commands[5 * (uCommand + 1)], 3u * sPlain) / 3u : 0u;
+    sSweptBase = sSwept > 0u ? uint(uRegion) + atomicAdd(commands[5 * uCommand], 3u * sSwept) / 3u : 0u;
+    if (sPlain > 0u) {
+      uint p = uint(5 * (uCommand + 1));
+      atomicAdd(commands[p], 3u * sPlain);
+      sPlainBase = atomicAdd(commands[p + 2u], uint(-int(3u * sPlain))) / 3u - sPlain;
+    }
   }
   barrier();
   if (!valid) return;
-  uint at = uint(uRegion) + (sweep ? sSweptBase : sPlainBase) + slot;
-  for (int k = 0; k < 3; ++k) {
-    if (sweep)
-      swept[3u * at + uint(k)] = corner[k];
-    else
-      plain[3u * at + uint(k)] = corner[k];
-  }
+  uint at = (sweep ? sSweptBase : sPlainBase) + slot;
+  for (int k = 0; k < 3; ++k) list[3u * at + uint(k)] = corner[k];
   if (sweep) sweptFlags[at] = flags;
 }

@@ -654,6 +654,15 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   const std::uint64_t thin = autoCoverage ? scene.thinTriangles(rail, options.width, options.height) : 0;
   const std::uint64_t masked = autoCoverage ? scene.cutOffTriangles() : 0;
   options.coverage = resolveCoverage(options, thin, masked, scene.stats().triangles);
+  if (options.coverage == Coverage::Extent && scene.hasSwept() &&
+      !scene.selectionFits(im.limits.maxStorageBlockBytes, im.limits.maxTextureBufferTexels)) {
+    if (requested.coverage == Coverage::Extent)
+      throw Error("--coverage extent: scene '" + scene.stats().name + "' is too large for its selection (" +
+                      "vertices, adjacency or index lists over one storage block of " +
+                      std::to_string(im.limits.maxStorageBlockBytes) + " bytes): use --coverage point or auto",
+                  ErrorKind::BadInput);
+    options.coverage = Coverage::Point;
+  }
   const auto& caps = im.context.caps();
   // As asked: the estimate works out the interpolator itself and names a fallback's cause.
   estimateFrame(im.limits, requested, rail.views(), std::nullopt, im.readbackPieceBytes);

@@ -19,6 +19,8 @@ void setSampling(GLenum target) {
   glTexParameteri(target, GL_TEXTURE_WRAP_S, GL_REPEAT);
   glTexParameteri(target, GL_TEXTURE_WRAP_T, GL_REPEAT);
 }
+// sweep_select.comp.glsl reads a vertex as 8 floats.
+static_assert(sizeof(Vertex) == 8 * sizeof(float));
 // The vertex attributes of the bound vertex array, from the bound array buffer (Vertex).
 void setVertexLayout() {
   glEnableVertexAttribArray(0);
@@ -61,16 +63,14 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
                     static_cast<GLsizeiptr>(p.vertices.size() * sizeof(Vertex)),
                     p.vertices.data());
-    // The triangles coverage extent sweeps (epipolar/ThinGeometry.h: those that may be a thin
-    // object's, those with an open edge and, of a material with an alpha cut-off, every one
-    // with a neighbour: a card folds, and where it turns away from the camera it ends on screen)
-    // last, in their order, so that it sweeps one range of each draw and the rest skips its
-    // geometry shader; their open edges (bits 0-2), whether they may be thin (bit 3) and which
-    // edges may be a contour (bits 4-6) go to the GPU, a byte each, with their adjacency (each
-    // edge's neighbour's far corner, 6 indices a triangle), and the corners of those that may
-    // be thin stay on the CPU for --coverage auto's count. A solid's contours are not swept:
-    // every triangle of a closed mesh may lie on one, and sweeping them all costs a third more
-    // on the atrium.
+    // The triangles coverage extent may sweep (epipolar/ThinGeometry.h: those that may be a
+    // thin object's, those with an open edge and those with a neighbour, where a contour may
+    // be) last, in their order, so that the rest of each draw never goes near its geometry
+    // shader; their open edges (bits 0-2), whether they may be thin (bit 3) and which edges
+    // have a neighbour (bits 4-6) go to the GPU, a byte each, with their adjacency (each edge's
+    // neighbour's far corner, 6 indices a triangle), from which selectSwept picks per source
+    // camera those it sweeps; the corners of those that may be thin stay on the CPU for
+    // --coverage auto's count.
     const std::vector<std::uint8_t> capable = thinCapable(p);
     const MeshEdges edges = meshEdges(p);
     std::vector<std::uint32_t> ordered;
@@ -109,6 +109,9 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   // The sweepable triangles' adjacency, read by the selection (selectSwept), in room for every
   // triangle's (SceneData::estimatedGpuBytes counts that much: nearly every triangle is).
   const std::uint64_t adjacencyBytes = std::max<std::uint64_t>(2 * ni, 6) * sizeof(std::uint32_t);
+  adjacencyBytes_ = adjacencyBytes;
+  vertexBytes_ = nv * sizeof(Vertex);
+  edgeFlagCount_ = flags.size();
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, adjacency_.id());
   glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(adjacencyBytes), nullptr, GL_STATIC_DRAW);
   glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(adjacency.size() * sizeof(std::uint32_t)),
@@ -242,7 +245,7 @@ bool ResidentScene::hasCutOff() const {
 void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelative,
                          const glm::dvec3& railCenter, int instances, DrawSet set,
                          MaterialSet materials) const {
-  if (set == DrawSet::Swept && instances != 1) throw Error("the sweep draws one instance at a time");
+  if (set != DrawSet::All && instances != 1) throw Error("the sweep draws one instance at a time");
   glActiveTexture(GL_TEXTURE0);
   program.set("uBaseColorTex", 0);
   int boundMaterial = -1;
@@ -282,13 +285,14 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
         glEnable(GL_CULL_FACE);
       boundMaterial = d.material;
     }
-    program.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
-    program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(modelView(d, viewRelative, railCenter))))));
+    const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
+    program.set("uModelView", glm::mat4(mv));
+    program.set("uNormalMatrix", glm::mat3(glm::transpose(glm::inverse(glm::dmat3(mv)))));
     // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's flags.
     if (edgeFlags) program.set("uEdgeFlagBase", selectRegion_[di]);
     const auto command = [&](int k) { return reinterpret_cast<void*>((10 * di + 5 * static_cast<size_t>(k)) * sizeof(GLuint)); };
     if (set == DrawSet::Swept) {
-      glBindVertexArray(selected_->sweptVao.id());
+      glBindVertexArray(selected_->vao.id());
       glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, command(0));
       continue;
     }
@@ -298,8 +302,7 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
                                         reinterpret_cast<void*>(d.firstIndex * sizeof(std::uint32_t)), instances,
                                         d.baseVertex);
     if (set == DrawSet::Unswept && sweepable > 0) {
-      if (instances != 1) throw Error("the sweep draws one instance at a time");
-      glBindVertexArray(selected_->plainVao.id());
+      glBindVertexArray(selected_->vao.id());
       glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, command(1));
     }
   }
@@ -317,25 +320,32 @@ glm::dmat4 ResidentScene::modelView(const Draw& d, const glm::dmat4& viewRelativ
 // A selection's storage, for every draw's region.
 std::unique_ptr<ResidentScene::Selection> ResidentScene::makeSelection() const {
   auto sel = std::make_unique<Selection>();
-  const std::uint64_t listBytes = std::max<std::uint64_t>(selectTriangles_, 1) * 3 * sizeof(std::uint32_t);
-  for (auto [vao, list] : {std::pair{&sel->sweptVao, &sel->sweptList}, std::pair{&sel->plainVao, &sel->plainList}}) {
-    glBindVertexArray(vao->id());
-    glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, list->id());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(listBytes), nullptr, GL_DYNAMIC_DRAW);
-    setVertexLayout();
-    glBindVertexArray(0);
-  }
+  const std::uint64_t triangles = std::max<std::uint64_t>(selectTriangles_, 1);
+  glBindVertexArray(sel->vao.id());
+  glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sel->list.id());
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(triangles * 3 * sizeof(std::uint32_t)), nullptr,
+               GL_DYNAMIC_DRAW);
+  setVertexLayout();
+  glBindVertexArray(0);
+  glBindBuffer(GL_ARRAY_BUFFER, 0);
   glBindBuffer(GL_TEXTURE_BUFFER, sel->flagWords.id());
-  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(listBytes / 3), nullptr, GL_DYNAMIC_DRAW);
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(triangles * sizeof(std::uint32_t)), nullptr, GL_DYNAMIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
   sel->flags = gl::makeBufferTexture(sel->flagWords, GL_R32UI);
   const std::uint64_t commandBytes = std::max<size_t>(draws_.size(), 1) * 10 * sizeof(GLuint);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, sel->commands.id());
   glBufferData(GL_DRAW_INDIRECT_BUFFER, static_cast<GLsizeiptr>(commandBytes), nullptr, GL_DYNAMIC_DRAW);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
-  selectionBytes_ += 2 * listBytes + listBytes / 3 + commandBytes;
+  selectionBytes_ += triangles * 4 * sizeof(std::uint32_t) + commandBytes;
   return sel;
+}
+
+bool ResidentScene::selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const {
+  const std::uint64_t triangles = std::max<std::uint64_t>(selectTriangles_, 1);
+  return vertexBytes_ <= maxStorageBlockBytes && adjacencyBytes_ <= maxStorageBlockBytes &&
+         triangles * 3 * sizeof(std::uint32_t) <= maxStorageBlockBytes && triangles <= maxTextureBufferTexels &&
+         edgeFlagCount_ <= maxTextureBufferTexels;
 }
 
 std::uint64_t ResidentScene::selectedSweptTriangles() const {
@@ -369,14 +379,14 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
   }
   selected_->key = key;
   selected_->lastUse = ++selectionUses_;
-  // Each draw's two commands start empty at its region of the lists.
+  // Each draw's two commands start empty at its region of the list, the plain one at its end.
   std::vector<GLuint> commands(10 * draws_.size(), 0);
   for (size_t di = 0; di < draws_.size(); ++di) {
     const GLuint first = 3 * static_cast<GLuint>(selectRegion_[di]);
     for (int k = 0; k < 2; ++k) {
       GLuint* c = &commands[10 * di + 5 * static_cast<size_t>(k)];
       c[1] = 1;
-      c[2] = first;
+      c[2] = k == 0 ? first : first + 3 * static_cast<GLuint>(sweptCount_[static_cast<size_t>(draws_[di].primitive)]);
       c[3] = static_cast<GLuint>(draws_[di].baseVertex);
     }
   }
@@ -385,8 +395,8 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   // The pass this selects for may have bound storage buffers already (single-pass acquisition's
   // nodes): they are put back afterwards.
-  GLint64 bound[6][3];
-  for (GLuint b = 0; b < 6; ++b) {
+  GLint64 bound[5][3];
+  for (GLuint b = 0; b < 5; ++b) {
     glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound[b][0]);
     glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound[b][1]);
     glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound[b][2]);
@@ -396,10 +406,9 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
   select.use();
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, vertices_.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, adjacency_.id());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, selected_->sweptList.id());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, selected_->plainList.id());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, selected_->flagWords.id());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 5, selected_->commands.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, selected_->list.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, selected_->flagWords.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 4, selected_->commands.id());
   glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
   glBindTexture(GL_TEXTURE_BUFFER, edgeFlags_.id());
   glActiveTexture(GL_TEXTURE0);
@@ -409,14 +418,19 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
     const GLsizei n = sweptCount_[static_cast<size_t>(d.primitive)];
     if (n == 0) continue;
     select.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
-    select.set("uFirst", edgeFlagBase_[static_cast<size_t>(d.primitive)]);
-    select.set("uCount", static_cast<int>(n));
     select.set("uBaseVertex", d.baseVertex);
     select.set("uRegion", selectRegion_[di]);
     select.set("uCommand", static_cast<int>(2 * di));
-    glDispatchCompute(static_cast<GLuint>((n + 255) / 256), 1, 1);
+    // At most 65535 workgroups a dispatch (GL's least maximum), of 256 triangles each.
+    constexpr GLsizei kChunk = 65535 * 256;
+    for (GLsizei start = 0; start < n; start += kChunk) {
+      const GLsizei count = std::min(kChunk, n - start);
+      select.set("uFirst", edgeFlagBase_[static_cast<size_t>(d.primitive)] + start);
+      select.set("uCount", static_cast<int>(count));
+      glDispatchCompute(static_cast<GLuint>((count + 255) / 256), 1, 1);
+    }
   }
-  for (GLuint b = 0; b < 6; ++b) {
+  for (GLuint b = 0; b < 5; ++b) {
     const auto buffer = static_cast<GLuint>(bound[b][0]);
     if (buffer != 0 && bound[b][2] > 0)
       glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound[b][1]),
@@ -425,7 +439,8 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
   }
   glUseProgram(static_cast<GLuint>(program));
-  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT);
+  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT |
+                  GL_BUFFER_UPDATE_BARRIER_BIT);
 }
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {

@@ -39,9 +39,9 @@ class ResidentScene {
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
   // the instance count of each draw (the number of views for layered rendering).
-  // `set` limits each draw to the triangles coverage extent sweeps (Swept: those that may be a
-  // thin object's, those with an open edge and those with a neighbour, epipolar/ThinGeometry.h;
-  // they come last in its index range) or to the others (Unswept), so the rest skip its geometry shader. A program
+  // `set` limits each draw to the triangles coverage extent sweeps from the camera of the last
+  // selectSwept (Swept: of those that may be a thin object's, have an open edge or have a
+  // neighbour, epipolar/ThinGeometry.h, and come last in its index range, the ones it chose) or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, a word per triangle in draw order (bits 0-2
   // its open edges and contours, bit 3 whether it may be a thin object's). Swept and Unswept
@@ -56,9 +56,13 @@ class ResidentScene {
   // Of the triangles coverage extent may sweep, chooses those it must from a source camera
   // `cameraOffset` along the rail (sweep_select.comp.glsl, program `select`): those that may be
   // thin, have an open edge, or have a contour from it; draw(Swept) then draws them and
-  // draw(Unswept) the rest. Does nothing when the camera and the scene's pose are the last call's.
+  // draw(Unswept) the rest. Reuses the choice of one of the last kSelections calls whose camera
+  // and scene pose were the same.
   void selectSwept(const gl::Program& select, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
                    double cameraOffset) const;
+  // Whether the selection's buffers fit one storage block (the vertices, the adjacency, the
+  // lists) and one texture buffer (the flags): coverage extent needs them to.
+  bool selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const;
   std::uint64_t selectionBytes() const { return selectionBytes_; }  // its lists, as allocated
   std::uint64_t selectedSweptTriangles() const;  // how many the last selectSwept chose (reads back)
   bool hasCutOff() const;  // some draw's material has an alpha cut-off
@@ -108,14 +112,16 @@ class ResidentScene {
   gl::Buffer adjacency_;
   std::vector<GLint> selectRegion_;  // per draw: its first triangle in the lists
   std::uint64_t selectTriangles_ = 0;
+  std::uint64_t vertexBytes_ = 0, adjacencyBytes_ = 0, edgeFlagCount_ = 0;  // for selectionFits
   std::uint64_t worldSerial_ = 0;    // counts setWorld's changes
-  // One camera's selection: the triangles to sweep and the rest (index lists drawn indirectly,
-  // each with its vertex array), the former's flags, two draw commands per draw. Kept for the
-  // last kSelections cameras (dual's two sources render frame after frame without selecting
-  // again).
+  // One camera's selection: the triangles to sweep and the rest (one index list, each draw's
+  // region of it the swept from its start and the rest from its end, drawn indirectly through
+  // its vertex array), the former's flags, two draw commands per draw: 16 bytes a sweepable
+  // triangle of every draw. Kept for the last kSelections cameras (dual's two sources render
+  // frame after frame without selecting again; more sources select again each frame).
   struct Selection {
-    gl::VertexArray sweptVao, plainVao;
-    gl::Buffer sweptList, plainList, flagWords, commands;
+    gl::VertexArray vao;
+    gl::Buffer list, flagWords, commands;
     gl::Texture flags{gl::NoCreate};
     std::optional<SelectKey> key;
     std::uint64_t lastUse = 0;
@@ -134,8 +140,8 @@ class ResidentScene {
   std::vector<Draw> draws_;
   std::vector<std::vector<glm::vec3>> thinCorners_;  // per primitive: corners of those that may be thin
   std::vector<GLsizei> sweptCount_;  // per primitive: how many triangles the sweep takes (its last)
-  std::vector<GLint> edgeFlagBase_;  // per primitive: its swept triangles' first byte in edgeFlags_
-                                     // (and first 6 indices in adjacency_)
+  std::vector<GLint> edgeFlagBase_;  // per primitive: its first sweepable triangle in edgeFlags_
+                                     // (and in adjacency_, 6 indices each)
   gl::Buffer edgeFlagBytes_;
   gl::Texture edgeFlags_;  // R8UI buffer texture per sweepable triangle: open edges, thin, neighbours
   SceneStats stats_;

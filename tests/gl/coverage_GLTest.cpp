@@ -1,6 +1,6 @@
-// Coverage extent (--coverage extent, the default with the compute interpolator): thin geometry
-// swept along the row in the sources, each sample's extent within its pixel kept, lone sides
-// spanning exactly it. Checked against the brute-force reference on sub-pixel combs and needles,
+// Coverage extent (--coverage extent; auto takes it for thin and alpha-masked geometry): thin
+// geometry and silhouettes swept along the row in the sources, each sample's extent within its
+// pixel kept, lone sides spanning exactly it. Checked against the brute-force reference on sub-pixel combs and needles,
 // open edges, contours of closed solids and alpha-masked cards.
 #include <gtest/gtest.h>
 
@@ -179,7 +179,7 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
 // reference than with point coverage (measured: middle views 25.6 -> 38.7 dB, holes 1.6 % ->
 // 0.01 % of the covered pixels; without the adjacency they were point's, bit for bit); the
 // source views stay exact.
-TEST(Coverage, ContoursPlaceSilhouettes) {
+SceneData boxes() {
   SceneData s;
   s.name = "boxes";
   s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
@@ -188,11 +188,43 @@ TEST(Coverage, ContoursPlaceSilhouettes) {
   test::addBox(s, {-0.8, 0, 0}, {0.4, 0.6, 0.2}, 1);
   test::addBox(s, {0.9, 0.2, 0.6}, {0.3, 0.3, 0.3}, 1);
   test::addBox(s, {0.1, -0.5, 1.0}, {0.2, 0.5, 0.1}, 0);
-  const auto id = renderer().makeResident(s);
+  return s;
+}
+
+TEST(Coverage, ContoursPlaceSilhouettes) {
+  const auto id = renderer().makeResident(boxes());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
   const PointAndExtent r = againstReference(id, rail);
   expectPlaced("boxes", r, 10.0, 0.1);
   EXPECT_EQ(r.point.stats.counters.at("layers_source0"), r.extent.stats.counters.at("layers_source0"));
+  EXPECT_EQ(differingViews(r.peeled.views, r.extent.views), 0);
+  // Only the contours' triangles go through the sweep: of a box's twelve, those beside its
+  // silhouette from the source camera.
+  const double swept = r.extent.stats.counters.at("coverage_swept_triangles");
+  EXPECT_GT(swept, 0);
+  EXPECT_LT(swept, r.extent.stats.counters.at("coverage_sweepable_triangles"));
+  renderer().release(id);
+}
+
+// The selection follows the scene's pose: a box turned after a frame has other contours, and
+// the next frame is the one a scene made resident in that pose renders.
+TEST(Coverage, SelectionFollowsThePose) {
+  SceneData s = boxes();
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto o = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  test::renderViews8(id, rail, o);
+  std::vector<glm::dmat4> worlds;
+  for (const auto& inst : s.instances) worlds.push_back(inst.world);
+  worlds[2] = glm::rotate(worlds[2], 0.6, glm::dvec3(0.3, 1.0, 0.2));
+  renderer().setInstanceTransforms(id, worlds);
+  const auto moved = test::renderViews8(id, rail, o);
+  for (size_t i = 0; i < worlds.size(); ++i) s.instances[i].world = worlds[i];
+  const auto freshId = renderer().makeResident(s);
+  const auto fresh = test::renderViews8(freshId, rail, o);
+  EXPECT_EQ(differingViews(moved.views, fresh.views), 0);
+  test::expectNoGlError();
+  renderer().release(freshId);
   renderer().release(id);
 }
 
@@ -363,6 +395,7 @@ TEST(Coverage, AutoAndRefusals) {
   const FrameStats cardStats = renderer().renderFrame(cardsId, rail, options(Pipeline::Dual, 48, 32, Coverage::Auto));
   EXPECT_EQ(cardStats.counters.at("coverage_extent"), 1);
   EXPECT_EQ(cardStats.counters.at("coverage_masked_triangles"), 20) << "ten cards of two triangles";
+  EXPECT_EQ(cardStats.counters.at("coverage_thin_triangles"), 0) << "the masked count decides, not thinness";
   renderer().release(cardsId);
   SceneData boxes;
   boxes.name = "boxes";

@@ -83,7 +83,8 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, 
 // DrawSet::Swept) go through the sweep and the rest do not (its geometry shader costs as much as the rest of the pass on llvmpipe), and only the
 // materials with an alpha cut-off get the alpha extent (llvmpipe runs its samples for every
 // fragment of a program that has them, taken or not: a third more on the atrium's sources);
-// both acquisitions draw in the same order, so their layers stay the same.
+// both acquisitions draw the same passes in the same order (within the selection's lists the
+// order is the atomics'; the layers come out the same, tested on coincident cards too).
 template <class Setup>
 void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera& cam, const char* fragment,
                      const std::vector<std::string>& defines, Setup&& setup) {

@@ -36,7 +36,7 @@ std::vector<std::uint8_t> thinCapable(const Primitive& primitive);
 std::vector<std::uint8_t> openEdges(const Primitive& primitive);
 // openEdges and, per triangle and edge (3 t + k), the vertex of the one other triangle that
 // shares the edge which is not on it (kNoNeighbour when the edge is open or shared by more): the
-// sweep's adjacency (coverage.geom.glsl), by which it tells where a folded card or a solid turns
+// sweep's adjacency (sweep_select.comp.glsl), by which it tells where a folded card or a solid turns
 // away from the camera, a contour, where the surface ends on screen as at an open edge.
 inline constexpr std::uint32_t kNoNeighbour = 0xffffffffu;
 struct MeshEdges {
