@@ -156,8 +156,8 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
 // triangles) but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %),
 // docs/BENCHMARKS.md (j). Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose
-// four fifths of their holes and gain 5.5 dB for 55 % more frame time (docs/BENCHMARKS.md (n)).
-// Open edges and contours alone do not make it extent: +3.0 dB on the atrium for 25 % more, so
+// three quarters of their holes and gain 5.5 dB for 52 % more frame time (docs/BENCHMARKS.md
+// (n)). Open edges and contours alone do not make it extent: +3.0 dB on the atrium for 29 % more, so
 // auto keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
 // (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
