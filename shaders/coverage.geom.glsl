@@ -5,29 +5,26 @@
 //
 // A source pixel point-samples its centre, so a strip or needle thinner than a pixel is seen by
 // the sources only where a pixel centre happens to fall on it, and a sample of it says nothing of
-// where within its pixel it lies; interpolated views then show it in every view or in none,
-// where the reference shows it in exactly the views whose pixel centres fall on it. The same
-// holds for any edge where a surface ends on screen: an open edge (a wall's, a card's side), or
-// a contour, a shared edge where the surface turns away from the camera (a box's or a trunk's
-// silhouette, a folded card's: the neighbour across the edge lies on the same side of it on
-// screen). This shader is given, per source camera, the triangles that may be a thin object's,
-// have an open edge or have a contour from that camera (ResidentScene::selectSwept,
-// sweep_select.comp.glsl, which finds the contours from each triangle's adjacency; the rest
-// skip this shader; uEdgeFlags says which edges). One that may be thin, is thin along x (its
-// widest horizontal chord
-// under kThinChord pixels), long along y (at least kThinLength pixels: a needle, not a speck of
-// a dense mesh) and turned towards the camera (kFacing: thin in itself, not a wide facet seen
-// edge-on) is drawn as it is and, beside it, the band its two side chains sweep over half a
-// pixel outwards, so every pixel its chord on the row centre touches gets a fragment. Any other
-// is drawn as it is and, beside each of its open edges and contours, the band that edge sweeps
-// over half a pixel outwards, so a silhouette's samples say where in their pixels the surface
-// ends. The
-// fragment shader (source_sample.glsl, coverageCode) records the extent within the pixel. The
-// bands share the triangle's edges exactly, so the rasterizer's own rule decides which pixel
-// centres the triangle covers (the source view stays exact). The swept copies of a vertex
-// carry its own attributes, so depth and shading stay inside the triangle's range (no
-// extrapolation across a sliver seen edge-on), and every piece keeps the triangle's winding
-// (gl_FrontFacing).
+// where within its pixel it lies; interpolated views then show it in every view or in none, where
+// the reference shows it in exactly the views whose pixel centres fall on it. The same holds for
+// any edge where a surface ends on screen: an open edge (a wall's, a card's side), or a contour,
+// a shared edge where the surface turns away from the camera (a box's or a trunk's silhouette, a
+// folded card's: the neighbour across the edge lies on the same side of it on screen). This
+// shader is given, per source camera, the triangles that may be a thin object's, have an open
+// edge or have a contour from that camera (ResidentScene::selectSwept, sweep_select.comp.glsl,
+// which finds the contours from each triangle's adjacency; the rest skip this shader; uEdgeFlags
+// says which edges). One that may be thin, is thin along x (its widest horizontal chord under
+// kThinChord pixels), long along y (at least kThinLength pixels: a needle, not a speck of a dense
+// mesh) and turned towards the camera (kFacing: thin in itself, not a wide facet seen edge-on) is
+// drawn as it is and, beside it, the band its two side chains sweep over half a pixel outwards,
+// so every pixel its chord on the row centre touches gets a fragment. Any other is drawn as it is
+// and, beside each of its open edges and contours, the band that edge sweeps over half a pixel
+// outwards, so a silhouette's samples say where in their pixels the surface ends. The fragment
+// shader (source_sample.glsl, coverageCode) records the extent within the pixel. The bands share
+// the triangle's edges exactly, so the rasterizer's own rule decides which pixel centres the
+// triangle covers (the source view stays exact). The swept copies of a vertex carry its own
+// attributes, so depth and shading stay inside the triangle's range (no extrapolation across a
+// sliver seen edge-on), and every piece keeps the triangle's winding (gl_FrontFacing).
 //
 // The bands must not take a pixel from the surface whose centre it is: that would cut the
 // surface's joins to its neighbours in the layer. So the bands' window depth lies behind every
@@ -131,10 +128,10 @@ void main() {
     vec2 d = w[(k + 1) % 3] - w[k];
     if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
   }
-  // A wide triangle's open edges and contours (where its surface ends): the fragment shader bounds each
-  // sample's extent by them, and a band half a pixel outwards along each one that rises gives
-  // the pixels beside it whose centres it misses a sample of how far into them the surface
-  // reaches. A thin triangle is completed across its longest edge instead.
+  // A wide triangle's open edges and contours (where its surface ends): the fragment shader
+  // bounds each sample's extent by them, and a band half a pixel outwards along each one that
+  // rises gives the pixels beside it whose centres it misses a sample of how far into them the
+  // surface reaches. A thin triangle is completed across its longest edge instead.
   uint open = flags & 7u;
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
