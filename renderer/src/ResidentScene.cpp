@@ -341,6 +341,12 @@ std::unique_ptr<ResidentScene::Selection> ResidentScene::makeSelection() const {
   return sel;
 }
 
+size_t ResidentScene::selectionSlots() const {
+  const std::uint64_t perSelection =
+      std::max<std::uint64_t>(selectTriangles_, 1) * 4 * sizeof(std::uint32_t) + draws_.size() * 10 * sizeof(GLuint);
+  return static_cast<size_t>(std::max<std::uint64_t>(2, kSelectionBytes / perSelection));
+}
+
 bool ResidentScene::selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const {
   const std::uint64_t triangles = std::max<std::uint64_t>(selectTriangles_, 1);
   return vertexBytes_ <= maxStorageBlockBytes && adjacencyBytes_ <= maxStorageBlockBytes &&
@@ -369,7 +375,7 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
       selected_->lastUse = ++selectionUses_;
       return;
     }
-  if (selections_.size() < kSelections) {
+  if (selections_.size() < selectionSlots()) {
     selections_.push_back(makeSelection());
     selected_ = selections_.back().get();
   } else {

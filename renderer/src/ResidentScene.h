@@ -56,8 +56,8 @@ class ResidentScene {
   // Of the triangles coverage extent may sweep, chooses those it must from a source camera
   // `cameraOffset` along the rail (sweep_select.comp.glsl, program `select`): those that may be
   // thin, have an open edge, or have a contour from it; draw(Swept) then draws them and
-  // draw(Unswept) the rest. Reuses the choice of one of the last kSelections calls whose camera
-  // and scene pose were the same.
+  // draw(Unswept) the rest. Reuses the choice of a recent call whose camera and scene pose were
+  // the same (as many as fit kSelectionBytes, at least two).
   void selectSwept(const gl::Program& select, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
                    double cameraOffset) const;
   // Whether the selection's buffers fit one storage block (the vertices, the adjacency, the
@@ -117,8 +117,8 @@ class ResidentScene {
   // One camera's selection: the triangles to sweep and the rest (one index list, each draw's
   // region of it the swept from its start and the rest from its end, drawn indirectly through
   // its vertex array), the former's flags, two draw commands per draw: 16 bytes a sweepable
-  // triangle of every draw. Kept for the last kSelections cameras (dual's two sources render
-  // frame after frame without selecting again; more sources select again each frame).
+  // triangle of every draw. Kept for as many recent cameras as fit kSelectionBytes, and at least
+  // two, so the sources of a standing rail render frame after frame without selecting again.
   struct Selection {
     gl::VertexArray vao;
     gl::Buffer list, flagWords, commands;
@@ -126,7 +126,8 @@ class ResidentScene {
     std::optional<SelectKey> key;
     std::uint64_t lastUse = 0;
   };
-  static constexpr size_t kSelections = 2;
+  static constexpr std::uint64_t kSelectionBytes = 32ull << 20;
+  size_t selectionSlots() const;
   std::unique_ptr<Selection> makeSelection() const;
   mutable std::vector<std::unique_ptr<Selection>> selections_;
   mutable Selection* selected_ = nullptr;
