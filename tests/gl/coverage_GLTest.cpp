@@ -250,13 +250,10 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   renderer().release(id);
 }
 
-// Cards of an alpha-masked material (its texture opaque: the cut-off changes nothing) folded
-// along a vertical edge, both halves on one side of it on screen, before a wall: PineTree's bent
-// needle cards in small. The fold is a contour, where the card ends on screen; its pixels beside
-// the fold get bands (the alpha-masked programs, which sample the triangle's own texture
-// coordinates there). Measured: middle views 21.3 -> 41.2 dB, holes 0.85 % -> none; with the
-// contour test switched off, 32.6 dB (the cards' open outline alone).
-TEST(Coverage, FoldedCardsEndAtTheirFold) {
+// Three cards of an alpha-masked material with `texture`, each folded along a vertical edge
+// (texture u = 1 there, 0 at both far edges) with both halves on one side of it on screen, before
+// a wall: PineTree's bent needle cards in small.
+SceneData foldedCards(Texture texture) {
   SceneData s;
   s.name = "folded cards";
   s.materials.push_back(test::flatMaterial({0.8f, 0.8f, 0.8f}));
@@ -266,11 +263,7 @@ TEST(Coverage, FoldedCardsEndAtTheirFold) {
   card.baseColorTexture = 0;
   card.doubleSided = true;
   s.materials.push_back(card);
-  Texture t;
-  t.name = "leaf";
-  t.width = t.height = 4;
-  for (int i = 0; i < 16; ++i) t.rgba.insert(t.rgba.end(), {50, 150, 60, 255});
-  s.textures.push_back(std::move(t));
+  s.textures.push_back(std::move(texture));
   test::addQuad(s, {0, 0, -2}, 4, 3, 0);
   const glm::dvec3 folds[3] = {{-0.9, 0.1, 0.0}, {0.25, -0.2, 0.6}, {1.3, 0.3, 1.1}};
   for (const auto& f : folds) {
@@ -289,11 +282,48 @@ TEST(Coverage, FoldedCardsEndAtTheirFold) {
     inst.world = glm::translate(glm::dmat4(1.0), f);
     s.instances.push_back(inst);
   }
-  const auto id = renderer().makeResident(s);
+  return s;
+}
+
+// An eight-texel-wide texture, about a texel a pixel on the cards: opaque, or (`fadesAtFold`)
+// with its alpha falling to the cut-off a third of a pixel before u = 1 (texel 7 at 0.6,
+// texel 0, which u = 1 repeats into, clear), so that at the fold itself it is under the cut-off.
+Texture leaf(bool fadesAtFold) {
+  Texture t;
+  t.name = "leaf";
+  t.width = 8;
+  t.height = 4;
+  for (int y = 0; y < t.height; ++y)
+    for (int x = 0; x < t.width; ++x) {
+      const int a = !fadesAtFold ? 255 : x == 0 ? 0 : x == 7 ? 153 : 255;
+      t.rgba.insert(t.rgba.end(), {50, 150, 60, static_cast<std::uint8_t>(a)});
+    }
+  return t;
+}
+
+// Folded cards of an opaque texture: the fold is a contour, where the card ends on screen; its
+// pixels beside the fold get bands. Measured: middle views 21.3 -> 41.2 dB, holes 0.85 % ->
+// none; with the contour test switched off, 32.6 dB (the cards' open outline alone).
+TEST(Coverage, FoldedCardsEndAtTheirFold) {
+  const auto id = renderer().makeResident(foldedCards(leaf(false)));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
   const PointAndExtent r = againstReference(id, rail);
   expectPlaced("folded cards", r, 15.0, 0.1);
   EXPECT_GT(r.extent.stats.counters.at("coverage_swept_triangles"), 0);
+  renderer().release(id);
+}
+
+// The same cards with the texture's alpha falling under the cut-off a third of a pixel before
+// the fold: there the card ends where its alpha does, inside the fold, and a band beside the fold
+// (its texture coordinates the fold's, under the cut-off) is dropped. Measured: middle views
+// 21.1 -> 34.9 dB, holes 0.85 % -> none. (Sampling the triangle's own coordinates inside the
+// band's pixel instead, clamped to its chord, measured 35.2 dB here and PineTree 42.57 -> 42.64
+// dB: too little to keep.)
+TEST(Coverage, AlphaEdgesBesideAFold) {
+  const auto id = renderer().makeResident(foldedCards(leaf(true)));
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const PointAndExtent r = againstReference(id, rail);
+  expectPlaced("alpha beside a fold", r, 12.0, 0.1);
   renderer().release(id);
 }
 
