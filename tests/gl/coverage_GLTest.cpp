@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -250,6 +251,19 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   renderer().release(id);
 }
 
+// A texture `width` texels wide and 4 high of colour `rgb`, the alpha of column x alphaOf(x).
+template <class AlphaOf>
+Texture columns(const char* name, int width, std::array<std::uint8_t, 3> rgb, AlphaOf alphaOf) {
+  Texture t;
+  t.name = name;
+  t.width = width;
+  t.height = 4;
+  for (int y = 0; y < t.height; ++y)
+    for (int x = 0; x < t.width; ++x)
+      t.rgba.insert(t.rgba.end(), {rgb[0], rgb[1], rgb[2], static_cast<std::uint8_t>(alphaOf(x))});
+  return t;
+}
+
 // Three cards of an alpha-masked material with `texture`, each folded along a vertical edge
 // (texture u = 1 there, 0 at both far edges) with both halves on one side of it on screen, before
 // a wall: PineTree's bent needle cards in small.
@@ -289,16 +303,7 @@ SceneData foldedCards(Texture texture) {
 // with its alpha falling to the cut-off a third of a pixel before u = 1 (texel 7 at 0.6,
 // texel 0, which u = 1 repeats into, clear), so that at the fold itself it is under the cut-off.
 Texture leaf(bool fadesAtFold) {
-  Texture t;
-  t.name = "leaf";
-  t.width = 8;
-  t.height = 4;
-  for (int y = 0; y < t.height; ++y)
-    for (int x = 0; x < t.width; ++x) {
-      const int a = !fadesAtFold ? 255 : x == 0 ? 0 : x == 7 ? 153 : 255;
-      t.rgba.insert(t.rgba.end(), {50, 150, 60, static_cast<std::uint8_t>(a)});
-    }
-  return t;
+  return columns("leaf", 8, {50, 150, 60}, [&](int x) { return !fadesAtFold ? 255 : x == 0 ? 0 : x == 7 ? 153 : 255; });
 }
 
 // Folded cards of an opaque texture: the fold is a contour, where the card ends on screen; its
@@ -363,15 +368,7 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
 // views 17.2 dB with point, 29.7 dB with the extent; with the extent but no alpha bands 22.1 dB
 // (then as a mean of the views' PSNRs, which is never below the figure from their mean error).
 TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
-  Texture t;
-  t.name = "needles";
-  t.width = 48;
-  t.height = 4;
-  for (int y = 0; y < t.height; ++y)
-    for (int x = 0; x < t.width; ++x) {
-      const bool line = x % 3 == 1;
-      t.rgba.insert(t.rgba.end(), {40, 160, 60, static_cast<std::uint8_t>(line ? 142 : 0)});
-    }
+  Texture t = columns("needles", 48, {40, 160, 60}, [](int x) { return x % 3 == 1 ? 142 : 0; });
   // About 66 of the 96 pixels across (the frame is about 6.5 units wide there): 48 texels at
   // 1.37 pixels each, so the needles, 4.1 pixels apart, fall at every sub-pixel offset.
   const auto id = renderer().makeResident(alphaCard("alpha needles", std::move(t), {0.1, 0, 0.5}, 2.226, 1.2));
