@@ -133,15 +133,15 @@ float alphaCrossing(float a, float b, float o, float c) { return 0.5 + o + (c - 
 // How much of part `a` (of the pixel) the surface covers (`s`, the same).
 float overlap(vec2 a, vec2 s) { return min(a.y, s.y) - max(a.x, s.x); }
 void alphaExtent() {
-  vec2 uv = fi.uv, uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
+  vec2 uvDx = dFdx(fi.uv), uvDy = dFdy(fi.uv);
   float c = uAlphaCutoff;
-  float a2 = gAlbedo.a;
   // Named, not an array: llvmpipe keeps a dynamically indexed array in memory for every
   // fragment, taken or not.
-  float a0 = uBaseColor.a * textureGrad(uBaseColorTex, uv - 0.5 * uvDx, uvDx, uvDy).a;
-  float a1 = uBaseColor.a * textureGrad(uBaseColorTex, uv - 0.25 * uvDx, uvDx, uvDy).a;
-  float a3 = uBaseColor.a * textureGrad(uBaseColorTex, uv + 0.25 * uvDx, uvDx, uvDy).a;
-  float a4 = uBaseColor.a * textureGrad(uBaseColorTex, uv + 0.5 * uvDx, uvDx, uvDy).a;
+  float a0 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.5 * uvDx, uvDx, uvDy).a;
+  float a1 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv - 0.25 * uvDx, uvDx, uvDy).a;
+  float a2 = gAlbedo.a;
+  float a3 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.25 * uvDx, uvDx, uvDy).a;
+  float a4 = uBaseColor.a * textureGrad(uBaseColorTex, fi.uv + 0.5 * uvDx, uvDx, uvDy).a;
   if (a2 >= c) {
     gAlphaSpan.x = a1 < c ? alphaCrossing(a1, a2, -0.25, c) : a0 < c ? alphaCrossing(a0, a1, -0.5, c) : 0.0;
     gAlphaSpan.y = a3 < c ? alphaCrossing(a2, a3, 0.0, c) : a4 < c ? alphaCrossing(a3, a4, 0.25, c) : 1.0;
@@ -161,7 +161,7 @@ void alphaExtent() {
   if (wr <= 0.0 && wl <= 0.0) discard;
   gAlphaBand = true;
   gAlphaSpan = wr >= wl ? right : left;
-  vec2 at = uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
+  vec2 at = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
   gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
 }
 #endif

@@ -79,13 +79,13 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     edgeFlagBase_.push_back(static_cast<GLint>(flags.size()));
     for (int pass = 0; pass < 2; ++pass)
       for (size_t t = 0; t < capable.size(); ++t) {
-        std::uint8_t contour = 0;
+        std::uint8_t neighbours = 0;
         for (int k = 0; k < 3; ++k)
-          if (edges.opposite[3 * t + k] != kNoNeighbour) contour |= static_cast<std::uint8_t>(16u << k);
-        if ((capable[t] != 0 || edges.open[t] != 0 || contour != 0) != (pass == 1)) continue;
+          if (edges.opposite[3 * t + k] != kNoNeighbour) neighbours |= static_cast<std::uint8_t>(16u << k);
+        if ((capable[t] != 0 || edges.open[t] != 0 || neighbours != 0) != (pass == 1)) continue;
         for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
         if (pass == 0) continue;
-        flags.push_back(static_cast<std::uint8_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | contour));
+        flags.push_back(static_cast<std::uint8_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | neighbours));
         for (int k = 0; k < 3; ++k) {
           const std::uint32_t far = edges.opposite[3 * t + k];
           adjacency.push_back(p.indices[3 * t + k]);
@@ -108,12 +108,11 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBindVertexArray(0);
   // The sweepable triangles' adjacency, read by the selection (selectSwept), in room for every
   // triangle's (SceneData::estimatedGpuBytes counts that much: nearly every triangle is).
-  const std::uint64_t adjacencyBytes = std::max<std::uint64_t>(2 * ni, 6) * sizeof(std::uint32_t);
-  adjacencyBytes_ = adjacencyBytes;
+  adjacencyBytes_ = std::max<std::uint64_t>(2 * ni, 6) * sizeof(std::uint32_t);
   vertexBytes_ = nv * sizeof(Vertex);
   edgeFlagCount_ = flags.size();
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, adjacency_.id());
-  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(adjacencyBytes), nullptr, GL_STATIC_DRAW);
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(adjacencyBytes_), nullptr, GL_STATIC_DRAW);
   glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(adjacency.size() * sizeof(std::uint32_t)),
                   adjacency.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -193,7 +192,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   stats_.bounds = scene.worldBounds();
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
-  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes + adjacencyBytes;
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes + adjacencyBytes_;
 }
 
 bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
@@ -251,13 +250,13 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   int boundMaterial = -1;
   const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
   const bool edgeFlags = program.declares("uEdgeFlagBase");        // coverage extent's sweep
+  if ((set != DrawSet::All || edgeFlags) && !selected_)
+    throw Error("the sweep draws what selectSwept chose: nothing is chosen");
   if (edgeFlags) {
     glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
-    if (!selected_) throw Error("the sweep draws what selectSwept chose: nothing is chosen");
     glBindTexture(GL_TEXTURE_BUFFER, selected_->flags.id());
     glActiveTexture(GL_TEXTURE0);
   }
-  if (set != DrawSet::All && !selected_) throw Error("the sweep draws what selectSwept chose: nothing is chosen");
   if (set != DrawSet::All) glBindBuffer(GL_DRAW_INDIRECT_BUFFER, selected_->commands.id());
   for (size_t di = 0; di < draws_.size(); ++di) {
     const Draw& d = draws_[di];
@@ -320,7 +319,7 @@ glm::dmat4 ResidentScene::modelView(const Draw& d, const glm::dmat4& viewRelativ
 // A selection's storage, for every draw's region.
 std::unique_ptr<ResidentScene::Selection> ResidentScene::makeSelection() const {
   auto sel = std::make_unique<Selection>();
-  const std::uint64_t triangles = std::max<std::uint64_t>(selectTriangles_, 1);
+  const std::uint64_t triangles = listTriangles();
   glBindVertexArray(sel->vao.id());
   glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, sel->list.id());
@@ -333,25 +332,28 @@ std::unique_ptr<ResidentScene::Selection> ResidentScene::makeSelection() const {
   glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(triangles * sizeof(std::uint32_t)), nullptr, GL_DYNAMIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
   sel->flags = gl::makeBufferTexture(sel->flagWords, GL_R32UI);
-  const std::uint64_t commandBytes = std::max<size_t>(draws_.size(), 1) * 10 * sizeof(GLuint);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, sel->commands.id());
-  glBufferData(GL_DRAW_INDIRECT_BUFFER, static_cast<GLsizeiptr>(commandBytes), nullptr, GL_DYNAMIC_DRAW);
+  glBufferData(GL_DRAW_INDIRECT_BUFFER, static_cast<GLsizeiptr>(commandBytes()), nullptr, GL_DYNAMIC_DRAW);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
-  selectionBytes_ += triangles * 4 * sizeof(std::uint32_t) + commandBytes;
+  selectionBytes_ += bytesPerSelection();
   return sel;
 }
 
+std::uint64_t ResidentScene::listTriangles() const { return std::max<std::uint64_t>(selectTriangles_, 1); }
+std::uint64_t ResidentScene::commandBytes() const { return std::max<size_t>(draws_.size(), 1) * 10 * sizeof(GLuint); }
+// The list (3 indices) and the flags (a word) of every sweepable triangle, and the commands.
+std::uint64_t ResidentScene::bytesPerSelection() const {
+  return listTriangles() * 4 * sizeof(std::uint32_t) + commandBytes();
+}
+
 size_t ResidentScene::selectionSlots() const {
-  const std::uint64_t perSelection =
-      std::max<std::uint64_t>(selectTriangles_, 1) * 4 * sizeof(std::uint32_t) + draws_.size() * 10 * sizeof(GLuint);
-  return static_cast<size_t>(std::max<std::uint64_t>(2, kSelectionBytes / perSelection));
+  return static_cast<size_t>(std::max<std::uint64_t>(2, kSelectionBytes / bytesPerSelection()));
 }
 
 bool ResidentScene::selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const {
-  const std::uint64_t triangles = std::max<std::uint64_t>(selectTriangles_, 1);
   return vertexBytes_ <= maxStorageBlockBytes && adjacencyBytes_ <= maxStorageBlockBytes &&
-         triangles * 3 * sizeof(std::uint32_t) <= maxStorageBlockBytes && triangles <= maxTextureBufferTexels &&
-         edgeFlagCount_ <= maxTextureBufferTexels;
+         listTriangles() * 3 * sizeof(std::uint32_t) <= maxStorageBlockBytes &&
+         listTriangles() <= maxTextureBufferTexels && edgeFlagCount_ <= maxTextureBufferTexels;
 }
 
 std::uint64_t ResidentScene::selectedSweptTriangles() const {

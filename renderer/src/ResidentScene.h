@@ -41,7 +41,8 @@ class ResidentScene {
   // the instance count of each draw (the number of views for layered rendering).
   // `set` limits each draw to the triangles coverage extent sweeps from the camera of the last
   // selectSwept (Swept: of those that may be a thin object's, have an open edge or have a
-  // neighbour, epipolar/ThinGeometry.h, and come last in its index range, the ones it chose) or to the others (Unswept), so the rest skip its geometry shader. A program
+  // neighbour, epipolar/ThinGeometry.h, and come last in its index range, the ones it chose)
+  // or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, a word per triangle in draw order (bits 0-2
   // its open edges and contours, bit 3 whether it may be a thin object's). Swept and Unswept
@@ -128,6 +129,9 @@ class ResidentScene {
   };
   static constexpr std::uint64_t kSelectionBytes = 32ull << 20;
   size_t selectionSlots() const;
+  std::uint64_t listTriangles() const;      // a list's room: every sweepable triangle, at least one
+  std::uint64_t commandBytes() const;       // two draw commands a draw
+  std::uint64_t bytesPerSelection() const;
   std::unique_ptr<Selection> makeSelection() const;
   mutable std::vector<std::unique_ptr<Selection>> selections_;
   mutable Selection* selected_ = nullptr;

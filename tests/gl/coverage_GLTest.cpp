@@ -424,11 +424,7 @@ TEST(Coverage, AutoAndRefusals) {
   EXPECT_EQ(cardStats.counters.at("coverage_masked_triangles"), 20) << "ten cards of two triangles";
   EXPECT_EQ(cardStats.counters.at("coverage_thin_triangles"), 0) << "the masked count decides, not thinness";
   renderer().release(cardsId);
-  SceneData boxes;
-  boxes.name = "boxes";
-  boxes.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
-  for (int i = 0; i < 4; ++i) test::addBox(boxes, {-1.0 + 0.6 * i, 0, 0}, {0.2, 0.3, 0.2}, 0);
-  const auto boxesId = renderer().makeResident(boxes);
+  const auto boxesId = renderer().makeResident(boxes());
   const FrameStats boxStats = renderer().renderFrame(boxesId, rail, options(Pipeline::Dual, 48, 32, Coverage::Auto));
   EXPECT_EQ(boxStats.counters.at("coverage_extent"), 0);
   EXPECT_EQ(boxStats.counters.at("coverage_masked_triangles"), 0);

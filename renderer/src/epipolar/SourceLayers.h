@@ -80,8 +80,9 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, 
 // Draws the scene for a pass of source camera `cam` that writes source layers with fragment
 // shader `fragment`, with `setup(program)` setting the pass's own uniforms on each program used.
 // With coverage extent the triangles it sweeps from that camera (ResidentScene::selectSwept,
-// DrawSet::Swept) go through the sweep and the rest do not (its geometry shader costs as much as the rest of the pass on llvmpipe), and only the
-// materials with an alpha cut-off get the alpha extent (llvmpipe runs its samples for every
+// DrawSet::Swept) go through the sweep and the rest do not (its geometry shader costs as much
+// as the rest of the pass on llvmpipe), and only the materials with an alpha cut-off get the
+// alpha extent (llvmpipe runs its samples for every
 // fragment of a program that has them, taken or not: a third more on the atrium's sources);
 // both acquisitions draw the same passes in the same order (within the selection's lists the
 // order is the atomics'; the layers come out the same, tested on coincident cards too).
