@@ -181,7 +181,7 @@ int runBench(const BenchArgs& a) {
         const bool anySpecular = std::any_of(pipelines.begin(), pipelines.end(),
                                              [](const Config& c) { return c.options.specular; });
         const auto refViewsSpecular = anySpecular ? referenceViews(true) : std::vector<Image8>{};
-        const double f0 = renderer.measureFillFloor(w, h, n);
+        const double f0 = renderer.measureFillFloor(w, h, n).ms;
         for (size_t i = 0; i < pipelines.size(); ++i) {
           Row& r = group[i];
           r.scene = sc.label;

@@ -709,7 +709,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   return stats;
 }
 
-double Renderer::measureFillFloor(int width, int height, int views, int repeats) {
+Renderer::FillFloor Renderer::measureFillFloor(int width, int height, int views, int repeats) {
   Impl& im = *impl_;
   const gl::Texture target = gl::makeTextureArray(GL_RGBA16F, width, height, views);
   gl::Framebuffer fbo;
@@ -723,18 +723,27 @@ double Renderer::measureFillFloor(int width, int height, int views, int repeats)
   glDisable(GL_CULL_FACE);
   glBindVertexArray(im.emptyVao.id());
   // Wall time with glFinish, like the frames: GPU timestamps on llvmpipe do not see the fill.
+  // The warm-up draw, untimed, counts the fragments it writes.
+  gl::Query filled;
+  glBeginQuery(GL_SAMPLES_PASSED, filled.id());
+  glDrawArraysInstanced(GL_TRIANGLES, 0, 3, views);
+  glEndQuery(GL_SAMPLES_PASSED);
+  FillFloor floor;
+  GLuint64 fragments = 0;
+  glGetQueryObjectui64v(filled.id(), GL_QUERY_RESULT, &fragments);
+  floor.fragments = fragments;
   std::vector<double> ms;
-  for (int r = 0; r <= repeats; ++r) {  // the first run warms up
+  for (int r = 0; r < std::max(repeats, 1); ++r) {
     glFinish();
     const auto t0 = std::chrono::steady_clock::now();
     glDrawArraysInstanced(GL_TRIANGLES, 0, 3, views);
     glFinish();
-    if (r > 0)
-      ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
   std::sort(ms.begin(), ms.end());
-  return ms[ms.size() / 2];
+  floor.ms = ms[ms.size() / 2];
+  return floor;
 }
 
 namespace {

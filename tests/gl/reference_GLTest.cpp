@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "epivol/Metrics.h"
 #include "epivol/ImageIO.h"
@@ -155,14 +156,17 @@ TEST(ReferenceAgreement, DeferredMatchesMultiview) {
   renderer().release(id);
 }
 
-// The fill floor is wall time with glFinish: it must grow with the texels filled. 16x the texels
-// (measured 7-12x the time on llvmpipe; fixed costs keep it under 16x) must cost at least 4x;
-// GPU timestamps on llvmpipe read the same near-zero time for both.
-TEST(FillFloor, GrowsWithTexels) {
-  const double small = renderer().measureFillFloor(128, 128, 8);
-  const double large = renderer().measureFillFloor(512, 512, 8);
-  EXPECT_GT(small, 0.0);
-  EXPECT_GT(large, 4.0 * small) << small << " ms vs " << large << " ms";
+// The fill floor writes one fragment per texel of every view, whatever the size: an occlusion
+// query counts them, so F0 times exactly the fill it names. Its wall time is not asserted here:
+// under a parallel ctest a 128x128 fill once took longer than a 512x512 one (fixed costs and
+// scheduling), so the time belongs to `bench`, which records F0 beside every frame.
+TEST(FillFloor, FillsEveryTexelOfEveryView) {
+  for (const auto [w, h, n] : {std::tuple{128, 128, 8}, std::tuple{512, 512, 8}, std::tuple{64, 48, 3}}) {
+    const Renderer::FillFloor f = renderer().measureFillFloor(w, h, n, 2);
+    EXPECT_EQ(f.fragments, static_cast<std::uint64_t>(w) * h * n) << w << "x" << h << "x" << n;
+    EXPECT_GT(f.ms, 0.0);
+    EXPECT_TRUE(std::isfinite(f.ms));
+  }
 }
 
 }  // namespace

@@ -289,8 +289,13 @@ class Renderer {
 
   // The fill floor F0 (wall ms with glFinish, median of `repeats`): one trivial fragment per texel of a view
   // volume of views x width x height (RGBA16F, the volume's format), layered like multiview.
-  // No pipeline can fill its output faster; benchmarks report pipeline time / F0.
-  double measureFillFloor(int width, int height, int views, int repeats = 5);
+  // No pipeline can fill its output faster; benchmarks report pipeline time / F0. `fragments` is
+  // what an occlusion query counted on the warm-up draw: the texels the floor really filled.
+  struct FillFloor {
+    double ms = 0;
+    std::uint64_t fragments = 0;
+  };
+  FillFloor measureFillFloor(int width, int height, int views, int repeats = 5);
 
  private:
   struct Impl;
