@@ -19,10 +19,13 @@ struct Sample {
   vec3 normal;
 };
 
-vec3 sourcePosition(float xs, float ys, float z) {
+// A source pixel's view-space position, for a source camera whose focus plane shifts NDC x by
+// srcShift (uSrcShift: this pass's source).
+vec3 sourcePositionIn(float xs, float ys, float z, float srcShift) {
   float ndcX = xs / uSize.x * 2.0 - 1.0, ndcY = ys / uSize.y * 2.0 - 1.0;
-  return vec3((ndcX - uSrcShift) * z / uP00, ndcY * z / uP11, -z);
+  return vec3((ndcX - srcShift) * z / uP00, ndcY * z / uP11, -z);
 }
+vec3 sourcePosition(float xs, float ys, float z) { return sourcePositionIn(xs, ys, z, uSrcShift); }
 
 #ifdef SEGMENT_SAMPLES
 // The including shader has the row in memory already (the compute interpolator's shared copy).
@@ -56,19 +59,26 @@ float disparityScale() { return 0.5 * uSize.x * uP00 * abs(uViewStep) * float(uV
 // a band's sample (one that misses its centre) joins only across the edge it covers.
 bool coverageApart(int x, bool oneSurface);
 #endif
-int joinKind(Sample l, Sample r, float ys) {
+// surfaceJoin: the same for pixels of the source camera with shift srcShift, from depth and
+// normals alone.
+int surfaceJoin(Sample l, Sample r, float ys, float srcShift) {
   if (l.z <= 0.0 || r.z <= 0.0) return 0;
-  vec3 pl = sourcePosition(l.xs, ys, l.z), pr = sourcePosition(r.xs, ys, r.z);
+  vec3 pl = sourcePositionIn(l.xs, ys, l.z, srcShift), pr = sourcePositionIn(r.xs, ys, r.z, srcShift);
   vec3 dl = pl / l.z, dr = pr / r.z;  // rays with unit depth
   float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
   bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
   bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
   bool oneSurface = (okL || okR) && dot(l.normal, r.normal) > 0.0;
   if (!oneSurface && disparityScale() * abs(1.0 / l.z - 1.0 / r.z) >= 1.0) return 0;
-#ifdef COVERAGE_EXTENT
-  if (coverageApart(int(l.xs), oneSurface)) return 0;
-#endif
   return oneSurface ? 1 : 2;
+}
+
+int joinKind(Sample l, Sample r, float ys) {
+  int kind = surfaceJoin(l, r, ys, uSrcShift);
+#ifdef COVERAGE_EXTENT
+  if (kind != 0 && coverageApart(int(l.xs), kind == 1)) return 0;
+#endif
+  return kind;
 }
 
 // Primitive coalescing (thesis 3.4.3). A run is a chain of pixels s .. e joined as one surface

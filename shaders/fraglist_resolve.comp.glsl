@@ -34,20 +34,21 @@ layout(binding = 4, rgba8) uniform writeonly image2DArray uSpecularOut;
 #endif
 uniform ivec2 uSize;
 uniform int uMaxLayers;     // layers peeling would take at most (options.maxLayers)
-uniform int uStoredLayers;  // layers the array textures hold
+uniform int uStoredLayers;  // layers the array textures hold for one source
+uniform int uLayerBase;     // the first array layer of this source's (two sources may be kept)
 uniform int uReversed;      // reversed-Z: greater window depth is nearer, cleared to 0
 
 shared uint sHist[MAX_LAYERS + 1];  // pixels of this workgroup by their number of layers
 
 void storeLayer(ivec2 p, int k, uint node) {
   uint b = node * NODE_UINTS;
-  imageStore(uColor, ivec3(p, k), vec4(unpackHalf2x16(uNodes[b + NODE_COLOR]),
+  imageStore(uColor, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(uNodes[b + NODE_COLOR]),
                                        unpackHalf2x16(uNodes[b + NODE_COLOR + 1u])));
-  imageStore(uDepth, ivec3(p, k), vec4(uintBitsToFloat(uNodes[b + NODE_DEPTH]), 0.0, 0.0, 0.0));
-  imageStore(uNormal, ivec3(p, k), vec4(unpackHalf2x16(uNodes[b + NODE_NORMAL]),
+  imageStore(uDepth, ivec3(p, uLayerBase + k), vec4(uintBitsToFloat(uNodes[b + NODE_DEPTH]), 0.0, 0.0, 0.0));
+  imageStore(uNormal, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(uNodes[b + NODE_NORMAL]),
                                         unpackHalf2x16(uNodes[b + NODE_NORMAL + 1u])));
 #ifdef LAYER_EXTRA
-  imageStore(uSpecularOut, ivec3(p, k), unpackUnorm4x8(uNodes[b + NODE_SPECULAR]));
+  imageStore(uSpecularOut, ivec3(p, uLayerBase + k), unpackUnorm4x8(uNodes[b + NODE_SPECULAR]));
 #endif
 }
 

@@ -23,9 +23,13 @@
 // views), and of the others only those between it and a neighbouring source (one dispatch per
 // neighbour, uTouchFirst..uTouchLast). There it adds only the quads the nearer source may lack:
 // those outside its frustum, surfaces it sees edge-on or from behind (a wall turning towards the middle views),
-// and samples hidden from it along the epipolar line (a 1-D occlusion test: moved into the
-// other source's row, a nearer sample crosses over them; a prefix maximum of the moved columns
-// finds them in one pass). The rest the nearer source holds as well, and its samples win there
+// and samples it does not hold. Where the other source's depth layers are at hand (OTHER_DEPTH:
+// dual with single-pass acquisition, which keeps both sources' layers) that is asked of them
+// directly: moved into the other source's row, a sample is held there when one of its layers
+// has the two pixels around it joined at its depth. Otherwise it is estimated from this layer
+// alone (a 1-D occlusion test: moved into the other source's row, a nearer sample crosses over
+// it; a prefix maximum of the moved columns finds them in one pass), which flags nearly every
+// sample (see below). The rest the nearer source holds as well, and its samples win there
 // anyway by the bias. Nor does it add anything to the other source's own view, which that
 // source's first layer is exactly. This halves the work of dual and makes its source views
 // exact (the geometry path's were 46-48 dB at 210x280 on the atrium).
@@ -52,7 +56,8 @@ layout(binding = BIND_IMAGE_LINES, rgba16ui) uniform coherent uimageBuffer uLine
 layout(binding = BIND_IMAGE_KEYS, r32f) uniform coherent imageBuffer uKeys;
 #endif
 uniform float uKeyLow;
-layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels; };
+// Records captured; quads built, and of those the ones added to the other source's views.
+layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking; };
 #ifdef DEPTH_OUT
 layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
 #endif
@@ -97,7 +102,7 @@ shared uvec2 sColour[kSamples];  // half4 (RESOLVE: u, v unorm16; material)
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
-shared uint sActive;
+shared uint sActive, sQuads, sLacking;
 shared uint sAny;  // the segment has a sample in this layer
 
 int gSeg0 = 0;  // first pixel of the current segment
@@ -106,6 +111,48 @@ shared int sHidden[kSamples];
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
 int sampleIndex(int x) { return x - gSeg0 + 1; }
+
+#ifdef OTHER_DEPTH
+// The other source's depth and normal layers: layers uOtherBase .. uOtherBase + uOtherLayers - 1
+// of the arrays; uOtherSrcShift is its uSrcShift.
+layout(binding = BIND_OTHER_DEPTH) uniform sampler2DArray uOtherDepth;
+layout(binding = BIND_OTHER_NORMAL) uniform sampler2DArray uOtherNormal;
+uniform int uOtherBase, uOtherLayers;
+uniform float uOtherSrcShift;
+const float kHeldDepth = 5e-3;  // relative 1/z a held sample may lie outside the pair's range
+const float kHeldSmooth = 0.9;  // least cosine between the pair's normals: no crease between them
+Sample otherSample(int x, int y, int k, float z) {
+  Sample s;
+  s.xs = float(x) + 0.5;
+  s.z = z;
+  s.normal = texelFetch(uOtherNormal, ivec3(x, y, uOtherBase + k), 0).xyz;
+  return s;
+}
+// Whether the other source holds the sample at column x of row y (depth z) as well as this one
+// does: moved into the other source's row (column o), the two pixel centres around o are one
+// smooth surface in one of its layers (joined as one surface, as its capture would join them,
+// with no crease between them: a chord across a convex crease lies behind the surface, and this
+// source's samples of it win there) and the sample's 1/z lies between theirs. Outside its frustum
+// nothing is held.
+bool heldByOther(int x, int y, float z) {
+  float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
+  int c0 = int(floor(o - 0.5));
+  if (c0 < 0 || c0 + 1 >= int(uSize.x)) return false;
+  float iz = 1.0 / z, tol = kHeldDepth * iz, ys = float(y) + 0.5;
+  for (int k = 0; k < uOtherLayers; ++k) {
+    float za = texelFetch(uOtherDepth, ivec3(c0, y, uOtherBase + k), 0).r;
+    float zb = texelFetch(uOtherDepth, ivec3(c0 + 1, y, uOtherBase + k), 0).r;
+    if (za <= 0.0 && zb <= 0.0) return false;  // deeper layers are empty here too
+    if (za <= 0.0 || zb <= 0.0) continue;
+    float lo = min(1.0 / za, 1.0 / zb), hi = max(1.0 / za, 1.0 / zb);
+    if (iz >= lo - tol && iz <= hi + tol) {
+      Sample a = otherSample(c0, y, k, za), b = otherSample(c0 + 1, y, k, zb);
+      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && dot(a.normal, b.normal) > kHeldSmooth;
+    }
+  }
+  return false;
+}
+#endif
 
 #ifdef SPEC_PIECEWISE
 // Piecewise specular (thesis 3.5, listings 3.15-3.17; epipolar/SpecularSplits.h is the same on the
@@ -327,6 +374,10 @@ void captureBlock(int block, int x0, int y) {
   sQuadCount[block] = gCount;
   sBlockOutside[block] = gOutside;
   if (found > 0u) atomicAdd(sActive, found);
+  if (uHasOther != 0 && gCount > 0) {
+    atomicAdd(sQuads, uint(gCount));
+    atomicAdd(sLacking, uint(gOutside));
+  }
 }
 
 vec3 colourAt(float xs, int pixels) {
@@ -398,7 +449,11 @@ void main() {
   float ys = float(y) + 0.5;
   gYs = ys;
   float halfW = 0.5 * uSize.x * uP00;
-  if (lane == 0) sActive = 0u;
+  if (lane == 0) {
+    sActive = 0u;
+    sQuads = 0u;
+    sLacking = 0u;
+  }
 
   // Segments go in the direction of the occlusion scan: with the other source to the left, the
   // samples that can hide x from it lie left of x (they move right more, being nearer).
@@ -444,6 +499,11 @@ void main() {
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
     if (sAny == 0u) continue;
+#ifdef OTHER_DEPTH
+    if (uHasOther != 0)
+      for (int i = lane; i < kSamples; i += LOCAL_SIZE)
+        sHidden[i] = sDepth[i] > 0.0 && !heldByOther(gSeg0 - 1 + i, y, sDepth[i]) ? 1 : 0;
+#else
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
       // other source to the left (shift > 0) a sample is hidden there when some sample left of
@@ -476,6 +536,7 @@ void main() {
         carry = max(carry, m);
       }
     }
+#endif
     barrier();
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_RUN_LIMIT, y);
     barrier();
@@ -588,5 +649,9 @@ void main() {
     }
   }
   barrier();
-  if (lane == 0) atomicAdd(activePixels, sActive);
+  if (lane == 0) {
+    atomicAdd(activePixels, sActive);
+    atomicAdd(quadsBuilt, sQuads);
+    atomicAdd(quadsLacking, sLacking);
+  }
 }

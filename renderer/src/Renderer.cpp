@@ -75,6 +75,8 @@ bool applyOptionWord(RenderOptions& o, std::string_view word) {
     o.coalesce = false;
   } else if (word == "layer-reduction-off") {
     o.layerReduction = false;
+  } else if (word == "neighbour-layers-off") {
+    o.askNeighbour = false;
   } else if (word == "specular") {
     o.specular = true;
   } else if (auto m = parseSpecularMode(word)) {

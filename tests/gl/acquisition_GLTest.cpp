@@ -48,7 +48,9 @@ SceneData nestedSquares() {
 
 // Acquisition must not change a single output value: atrium (railings, stairs, columns: several
 // layers once the rail is 3x the default, whose extended depth offset leaves one or two at this
-// size), both source sets, with and without specular and the extended depth offset.
+// size), both source sets, with and without specular and the extended depth offset. Dual's
+// sources do not ask each other's layers here (single pass keeps both, peeling cannot): that
+// changes what is interpolated, not the layers (Dual.AskingTheNeighbour* tests it).
 TEST(SinglePassAcquisition, ViewsEqualPeeling) {
   const auto id = renderer().makeResident(builtinScene("atrium", 0));
   RailParams p = atriumRail(8, 64.0 / 48.0);
@@ -64,6 +66,7 @@ TEST(SinglePassAcquisition, ViewsEqualPeeling) {
         opt.specular = specular;
         opt.depthOffset = depthOffset;
         opt.layerReduction = false;
+        opt.askNeighbour = false;
         opt.acquisition = Acquisition::Peel;
         const Frame peel = render(id, rail, opt);
         opt.acquisition = Acquisition::SinglePass;
@@ -198,7 +201,8 @@ TEST(SinglePassAcquisition, GrowsWithinBudgetAndTruncatesToMaxLayers) {
 
 // Dynamic layer reduction stays with peeling (its plan from last frame's queries); single pass
 // needs none, as every layer's count is exact once a source is resolved. From the second frame
-// of an unchanged request both give the same views.
+// of an unchanged request both give the same views (dual's sources not asking each other's
+// layers, as above).
 TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   const auto id = renderer().makeResident(builtinScene("atrium", 0));
   RailParams p = atriumRail(8, 64.0 / 48.0);
@@ -208,6 +212,7 @@ TEST(SinglePassAcquisition, LayerReductionFramesEqualPeeling) {
   opt.pipeline = Pipeline::Dual;
   opt.width = 64;
   opt.height = 48;
+  opt.askNeighbour = false;
   opt.acquisition = Acquisition::Peel;
   render(id, rail, opt);
   const Frame peel = render(id, rail, opt);

@@ -40,7 +40,9 @@ int differingViews(const std::vector<Image8>& a, const std::vector<Image8>& b) {
 // A scene's views at 96x64 with point coverage and with the extent, each against the
 // brute-force reference (deferred), and with the extent acquired by peeling.
 struct PointAndExtent {
-  test::Frame8 point, extent, peeled;
+  // `estimated`: extent, single pass, its sources not asking each other's layers (what peeling
+  // must equal: both acquisitions form the same layers).
+  test::Frame8 point, extent, peeled, estimated;
   bench::QualityReport qp, qe;  // point's and extent's quality against the reference
 };
 PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail) {
@@ -51,6 +53,9 @@ PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail) {
   auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
   peelOptions.acquisition = Acquisition::Peel;
   r.peeled = test::renderViews8(id, rail, peelOptions);
+  auto estimatedOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  estimatedOptions.askNeighbour = false;
+  r.estimated = test::renderViews8(id, rail, estimatedOptions);
   test::expectNoGlError();
   r.qp = bench::evaluate(r.point.views, ref.views);
   r.qe = bench::evaluate(r.extent.views, ref.views);
@@ -96,7 +101,7 @@ TEST(Coverage, SubPixelCombMiddleViews) {
   const auto id = renderer().makeResident(test::subPixelComb());
   for (int views : {8, 16}) {
     const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, views, 1.0, 96.0 / 64.0, 1, 20));
-    const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
+    const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
     EXPECT_EQ(extent.stats.counters.at("coverage_extent"), 1);
     EXPECT_EQ(point.stats.counters.at("coverage_extent"), 0);
     EXPECT_EQ(extent.stats.counters.at("acquisition_single_pass"), 1);
@@ -106,7 +111,7 @@ TEST(Coverage, SubPixelCombMiddleViews) {
     EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
     EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
     // Both acquisitions form the same layers from the same fragments.
-    EXPECT_EQ(differingViews(peeled.views, extent.views), 0) << views << " views";
+    EXPECT_EQ(differingViews(peeled.views, estimated.views), 0) << views << " views";
   }
   renderer().release(id);
 }
@@ -163,7 +168,7 @@ TEST(Coverage, NeedlesLeaveFewerHoles) {
   s.instances.back().primitive = 0;
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 12, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
+  const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
   std::printf("needles: holes %.4f -> %.4f, PSNR %.2f -> %.2f dB, middle %.2f -> %.2f\n", qp.holes.mean,
               qe.holes.mean, qp.psnr.mean, qe.psnr.mean, test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_LT(qe.holes.mean, 0.5 * qp.holes.mean);
@@ -198,7 +203,7 @@ TEST(Coverage, ContoursPlaceSilhouettes) {
   const PointAndExtent r = againstReference(id, rail);
   expectPlaced("boxes", r, 10.0, 0.1);
   EXPECT_EQ(r.point.stats.counters.at("layers_source0"), r.extent.stats.counters.at("layers_source0"));
-  EXPECT_EQ(differingViews(r.peeled.views, r.extent.views), 0);
+  EXPECT_EQ(differingViews(r.peeled.views, r.estimated.views), 0);
   // Only the contours' triangles go through the sweep: of a box's twelve, those beside its
   // silhouette from the source camera.
   const double swept = r.extent.stats.counters.at("coverage_swept_triangles");
@@ -243,7 +248,7 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
   const auto id = renderer().makeResident(s);
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
+  const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
   std::printf("panels: middle %.2f -> %.2f dB\n", test::middlePsnr(qp), test::middlePsnr(qe));
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
   EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
@@ -357,7 +362,7 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
   const PointAndExtent r = againstReference(id, rail);
   expectPlaced("alpha card", r, 10.0, 0.1);
   // Peeling orders an alpha band by its window depth as the fragment lists do.
-  EXPECT_EQ(differingViews(r.peeled.views, r.extent.views), 0);
+  EXPECT_EQ(differingViews(r.peeled.views, r.estimated.views), 0);
   renderer().release(id);
 }
 
@@ -373,7 +378,7 @@ TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
   // 1.37 pixels each, so the needles, 4.1 pixels apart, fall at every sub-pixel offset.
   const auto id = renderer().makeResident(alphaCard("alpha needles", std::move(t), {0.1, 0, 0.5}, 2.226, 1.2));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, qp, qe] = againstReference(id, rail);
+  const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
   std::printf("alpha needles: middle %.2f -> %.2f dB, holes %.4f -> %.4f\n", test::middlePsnr(qp),
               test::middlePsnr(qe), qp.holes.mean, qe.holes.mean);
   EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 10.0);

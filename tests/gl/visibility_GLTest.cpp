@@ -127,6 +127,10 @@ RenderOptions options(Pipeline pipe, Acquisition acq, bool visibility, int w = k
   o.layerReduction = false;
   o.acquisition = acq;
   o.visibility = visibility;
+  // Masking changes a source's deeper layers where nothing on the rail sees them, and so what a
+  // source asking its neighbour's layers finds held (a pixel or two at their edges): these tests
+  // compare views exactly, so dual's sources estimate what the other lacks.
+  o.askNeighbour = false;
   return o;
 }
 

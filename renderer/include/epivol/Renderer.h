@@ -114,6 +114,9 @@ struct RenderOptions {
   bool depthOffset = true;   // epipolar: extended depth offset delta = d s / (E - s)
   bool layerReduction = true;  // epipolar: peel last frame's non-empty layers, queries read late
   bool coalesce = true;        // epipolar: one quad per run of up to 16 pixels of one plane
+  // epipolar dual, compute, single pass: what a source adds to the other's views is what the
+  // other's layers lack, asked of them (false: estimated from its own layer, as peeling must)
+  bool askNeighbour = true;
   Interpolator interpolator = Interpolator::Compute;  // epipolar: how the volume is filled
 
   Acquisition acquisition = Acquisition::Auto;  // epipolar: how source layers are acquired
@@ -137,7 +140,8 @@ struct RenderOptions {
 
 // Sets one option from a word as bench configurations and tests name them: an interpolator
 // (`compute`, `geometry`), an acquisition (`peel`, `single-pass`), a shading (`resolve`), or
-// `coalesce-off`, `layer-reduction-off`, `coverage=auto|point|extent`, `specular`, `visibility-on`, `visibility-off`, a
+// `coalesce-off`, `layer-reduction-off`, `neighbour-layers-off`, `coverage=auto|point|extent`,
+// `specular`, `visibility-on`, `visibility-off`, a
 // heuristic (`erosion`, `reprojection`), `holes=P` (hole threshold, percent) or `sources=N` (most
 // source views), `piecewise` (piecewise specular; turns specular on), `fragment` (per-fragment
 // specular) or `splits=N` (piecewise specular's splits). False when the word is unknown.

@@ -19,7 +19,7 @@ class ComputeInterpolator {
  public:
   explicit ComputeInterpolator(ProgramCache& programs) : programs_(programs) {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
-    glBufferData(GL_SHADER_STORAGE_BUFFER, 4, nullptr, GL_DYNAMIC_READ);
+    glBufferData(GL_SHADER_STORAGE_BUFFER, kCounterBytes, nullptr, GL_DYNAMIC_READ);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   }
 
@@ -60,11 +60,14 @@ class ComputeInterpolator {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
+    in.counters["epipolar_held_asked"] = 0;
   }
 
-  // Layer `layer` of source `source` of `sources`.
+  // Layer `layer` of source `source` of `sources`. `kept[o]`, where given, are source o's depth
+  // layers: the dispatch towards neighbour o then adds what o does not hold by asking them
+  // (OTHER_DEPTH) rather than estimating it from this layer.
   void interpolate(FrameInputs& in, const std::vector<SourceCamera>& sources, size_t source,
-                   const LayerTextures& layer) {
+                   const LayerTextures& layer, const std::vector<DepthLayers>& kept = {}) {
     const SourceCamera& cam = sources[source];
     const CameraRail& rail = in.rail;
     const int n = rail.views();
@@ -85,8 +88,37 @@ class ComputeInterpolator {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
     }
-    const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, defines});
-    prog.use();
+    // Per neighbouring source, the views between the two: those this source is nearest to, and
+    // the rest, where the neighbour is nearer and this one adds only what it may lack.
+    bool asked = false;
+    for (const ServedViews& served : servedViews(sources, source, rail)) {
+      const DepthLayers other = served.hasOther && served.other < kept.size() ? kept[served.other] : DepthLayers{};
+      std::vector<std::string> variant = defines;
+      if (other.depth) variant.push_back("OTHER_DEPTH");
+      const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "interpolate.comp.glsl"}}, variant});
+      prog.use();
+      if (other.depth) {
+        glActiveTexture(GL_TEXTURE0 + contract::kOtherDepth);
+        glBindTexture(GL_TEXTURE_2D_ARRAY, other.depth->id());
+        glActiveTexture(GL_TEXTURE0 + contract::kOtherNormal);
+        glBindTexture(GL_TEXTURE_2D_ARRAY, other.normal->id());
+        prog.set("uOtherBase", other.base);
+        prog.set("uOtherLayers", other.layers);
+        prog.set("uOtherSrcShift", srcShift(rail, sources[served.other]));
+        asked = true;
+      }
+      dispatch(in, prog, sources.size(), cam, layer, served);
+    }
+    // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
+    if (asked) in.counters["epipolar_held_asked"] = 1;
+    in.timer.mark("interpolation");
+  }
+
+ private:
+  void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
+                const LayerTextures& layer, const ServedViews& served) {
+    const CameraRail& rail = in.rail;
+    const int n = rail.views();
     in.setShading(prog);
     const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
     const double b0 = rail.offset(0);
@@ -100,7 +132,7 @@ class ComputeInterpolator {
     prog.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
     prog.set("uNear", static_cast<float>(rail.params().nearPlane));
     prog.set("uWiden", 0.05f);
-    prog.set("uEdgeBias", sources.size() > 1 ? 1.0f : 0.0f);
+    prog.set("uEdgeBias", sourceCount > 1 ? 1.0f : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
     bindLayer(layer);
@@ -111,39 +143,40 @@ class ComputeInterpolator {
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineDepth, in.volume.depthLines().id());
-    // Per neighbouring source, the views between the two: those this source is nearest to, and
-    // the rest, where the neighbour is nearer and this one adds only what it may lack.
-    for (const ServedViews& served : servedViews(sources, source, rail)) {
-      const double other = served.hasOther ? served.otherOffset : cam.offset;
-      prog.set("uTouchFirst", served.touchFirst);
-      prog.set("uTouchLast", served.touchLast);
-      prog.set("uOtherView", served.otherView);
-      prog.set("uPrimaryFirst", served.first);
-      prog.set("uPrimaryLast", served.last);
-      prog.set("uHasOther", served.hasOther ? 1 : 0);
-      prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
-      prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
-      glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
-      // The next layer reads the same lines as images, the output pass as a storage buffer.
-      glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
-                      GL_BUFFER_UPDATE_BARRIER_BIT);
-    }
-    in.timer.mark("interpolation");
+    const double other = served.hasOther ? served.otherOffset : cam.offset;
+    prog.set("uTouchFirst", served.touchFirst);
+    prog.set("uTouchLast", served.touchLast);
+    prog.set("uOtherView", served.otherView);
+    prog.set("uPrimaryFirst", served.first);
+    prog.set("uPrimaryLast", served.last);
+    prog.set("uHasOther", served.hasOther ? 1 : 0);
+    prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
+    prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
+    glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
+    // The next layer reads the same lines as images, the output pass as a storage buffer.
+    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
+                    GL_BUFFER_UPDATE_BARRIER_BIT);
   }
 
+ public:
   // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
   const gl::Texture& linesView() const { return linesView_; }
 
-  // Read once per frame, after the last layer.
-  std::uint64_t activePixels() const {
-    GLuint v = 0;
+  // Read once per frame, after the last layer: records captured (active pixels), and with two
+  // or more sources the quads built and those added to a neighbour's views.
+  struct Counts {
+    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0;
+  };
+  Counts counts() const {
+    GLuint v[3] = {0, 0, 0};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
-    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, 4, &v);
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-    return v;
+    return {v[0], v[1], v[2]};
   }
 
  private:
+  static constexpr GLsizeiptr kCounterBytes = 12;  // Counters of interpolate.comp.glsl
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
   // Piecewise specular keeps splits + 2 half lobes and a colour per sample in shared memory
   // beside the 27 KiB the segment of 256 already takes; llvmpipe allows 32 KiB (GL 4.3's

@@ -49,8 +49,11 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
     lastFrameNodes_ = 0;
     for (double f : frame_.fragments) lastFrameNodes_ = std::max(lastFrameNodes_, static_cast<std::uint64_t>(f));
     frame_ = {};
+    state_ = {};
   }
-  peeling_ = false;
+  slot_ = source % std::max(keep_, 1);
+  current() = {};
+  current().acquired = true;
   const int w = in.options.width, h = in.options.height;
   const bool specular = layerExtra(in.options);
   const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
@@ -66,7 +69,7 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   // first frame's guess, or a scene that lost depth, would otherwise hold memory for nothing).
   const std::uint64_t fit = std::min(budgetNodes, lastFrameNodes_ + lastFrameNodes_ / 4 + 4096);
   if (lastFrameNodes_ > 0 && capacity_ > fit + fit / 2) ensureNodes(fit, bytesPerNode);
-  if (stored_ == 0 || lw_ != w || lh_ != h || lspec_ != specular)
+  if (stored_ == 0 || lw_ != w || lh_ != h || lspec_ != specular || slots_ != keep_)
     ensureLayers(w, h, specular, std::min(in.options.maxLayers, std::max(stored_, 4)));
 
   const int maxLayers = std::min(in.options.maxLayers, layers);
@@ -86,7 +89,7 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
     // Over budget: this source is peeled this frame; the lists stay as they are.
     ++frame_.fallbacks;
     frame_.fragments.push_back(0);
-    peeling_ = true;
+    current().peeling = true;
     return fallback_.acquire(in, cam, source, layers);
   }
   if (r.layers > stored_) {  // a pixel has more layers than the arrays hold: resolve again
@@ -103,23 +106,31 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
 
 int SinglePassAcquisition::maskLayers(FrameInputs& in, const SourceCamera& cam, int source, int layers) {
   for (int k = 0; k + 1 < layers; ++k)
-    visibility_->maskLayer(in, cam, source, k, views_.at(static_cast<size_t>(k)),
-                           views_.at(static_cast<size_t>(k + 1)));
+    visibility_->maskLayer(in, cam, source, k, view(k), view(k + 1));
+  std::vector<std::uint64_t>& pixels = current().pixels;
   const std::vector<std::uint64_t> left = visibility_->pixelsLeft(source, layers);
-  for (size_t k = 0; k < left.size(); ++k) pixels_.at(k + 1) = left[k];
-  while (layers > 1 && pixels_[static_cast<size_t>(layers - 1)] == 0) --layers;
-  pixels_.resize(static_cast<size_t>(layers));
+  for (size_t k = 0; k < left.size(); ++k) pixels.at(k + 1) = left[k];
+  while (layers > 1 && pixels[static_cast<size_t>(layers - 1)] == 0) --layers;
+  pixels.resize(static_cast<size_t>(layers));
   return layers;
 }
 
 const LayerTextures& SinglePassAcquisition::layer(FrameInputs& in, int k) {
-  if (peeling_) return fallback_.layer(in, k);
-  return views_.at(static_cast<size_t>(k));
+  if (current().peeling) return fallback_.layer(in, k);
+  return view(k);
+}
+
+DepthLayers SinglePassAcquisition::depthLayers(int source) const {
+  const int s = source % slots_;
+  const Slot& st = state_[static_cast<size_t>(s)];
+  if (keep_ < 2 || slots_ < 2 || !st.acquired || st.peeling) return {};
+  return {&depthArray_, &normalArray_, s * stored_, static_cast<int>(st.pixels.size())};
 }
 
 std::uint64_t SinglePassAcquisition::nonEmpty(int k) {
-  if (peeling_) return fallback_.nonEmpty(k);
-  return k < static_cast<int>(pixels_.size()) ? pixels_[static_cast<size_t>(k)] : 0;
+  if (current().peeling) return fallback_.nonEmpty(k);
+  const std::vector<std::uint64_t>& pixels = current().pixels;
+  return k < static_cast<int>(pixels.size()) ? pixels[static_cast<size_t>(k)] : 0;
 }
 
 void SinglePassAcquisition::report(FrameInputs& in) const {
@@ -127,7 +138,7 @@ void SinglePassAcquisition::report(FrameInputs& in) const {
   in.memory["fragment_nodes"] = capacity_ * nodeBytes_;
   in.memory["fragment_heads"] = px * 4 + (kCounterHeader + kMaxLayers) * 4;
   const std::uint64_t perLayer = static_cast<std::uint64_t>(lw_) * lh_ * (8 + 4 + 8 + (lspec_ ? 4 : 0));
-  in.memory["source_layers"] = perLayer * static_cast<std::uint64_t>(stored_) +
+  in.memory["source_layers"] = perLayer * static_cast<std::uint64_t>(stored_ * slots_) +
                                (frame_.fallbacks > 0 ? fallback_.bytes() : 0);
   for (size_t s = 0; s < frame_.fragments.size(); ++s)
     in.counters["fragments_source" + std::to_string(s)] = frame_.fragments[s];
@@ -168,20 +179,35 @@ void SinglePassAcquisition::ensureNodes(std::uint64_t nodes, std::uint64_t bytes
 
 void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers) {
   layers = std::clamp(layers, 1, kMaxLayers);
-  if (w == lw_ && h == lh_ && specular == lspec_ && layers <= stored_) return;
+  if (w == lw_ && h == lh_ && specular == lspec_ && layers <= stored_ && slots_ == keep_) return;
+  // Growing while the second source is acquired keeps the first one's layers.
+  const bool keepFirst = slot_ == 1 && keep_ == 2 && slots_ == 2 && w == lw_ && h == lh_ &&
+                         specular == lspec_ && state_[0].acquired && !state_[0].peeling;
+  const int kept = keepFirst ? stored_ : 0;
   lw_ = w;
   lh_ = h;
   lspec_ = specular;
   stored_ = layers;
-  colorArray_ = gl::makeTextureArray(GL_RGBA16F, w, h, layers);
-  depthArray_ = gl::makeTextureArray(GL_R32F, w, h, layers);
-  normalArray_ = gl::makeTextureArray(GL_RGBA16F, w, h, layers);
-  specularArray_.reset();
-  if (specular) specularArray_ = gl::makeTextureArray(GL_RGBA8, w, h, layers);
+  slots_ = keep_;
+  const int total = layers * slots_;
+  auto grow = [&](gl::Texture& array, GLenum format) {
+    gl::Texture next = gl::makeTextureArray(format, w, h, total);
+    if (kept > 0)
+      glCopyImageSubData(array.id(), GL_TEXTURE_2D_ARRAY, 0, 0, 0, 0, next.id(), GL_TEXTURE_2D_ARRAY, 0, 0, 0,
+                         0, w, h, kept);
+    array = std::move(next);
+  };
+  grow(colorArray_, GL_RGBA16F);
+  grow(depthArray_, GL_R32F);
+  grow(normalArray_, GL_RGBA16F);
+  if (specular)
+    grow(specularArray_, GL_RGBA8);
+  else
+    specularArray_.reset();
   views_.clear();
-  views_.resize(static_cast<size_t>(layers));
+  views_.resize(static_cast<size_t>(total));
   const auto view = gl::makeLayerView;
-  for (int k = 0; k < layers; ++k) {
+  for (int k = 0; k < total; ++k) {
     LayerTextures& l = views_[static_cast<size_t>(k)];
     l.color = view(colorArray_, GL_RGBA16F, k);
     l.depth = view(depthArray_, GL_R32F, k);
@@ -232,13 +258,14 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   const int stored = std::min(stored_, in.options.maxLayers);
   for (const gl::Texture* t : {&colorArray_, &depthArray_, &normalArray_, &specularArray_})
     if (*t)
-      glClearTexSubImage(t->id(), 0, 0, 0, 0, in.options.width, in.options.height, stored,
+      glClearTexSubImage(t->id(), 0, 0, 0, slot_ * stored_, in.options.width, in.options.height, stored,
                          t == &depthArray_ ? GL_RED : GL_RGBA, GL_FLOAT, nullptr);
   prog.use();
   setDepthOffsetUniforms(prog, in);
   prog.set("uSize", glm::ivec2(in.options.width, in.options.height));
   prog.set("uMaxLayers", in.options.maxLayers);
   prog.set("uStoredLayers", stored);
+  prog.set("uLayerBase", slot_ * stored_);
   prog.set("uReversed", in.depth.reversed ? 1 : 0);
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
@@ -298,7 +325,7 @@ SinglePassAcquisition::Readback SinglePassAcquisition::readCounters(int maxLayer
   Readback r;
   r.nodes = c[0];
   r.layers = std::min(static_cast<int>(c[1]), maxLayers);
-  pixels_.assign(c.begin() + kCounterHeader, c.begin() + kCounterHeader + r.layers);
+  current().pixels.assign(c.begin() + kCounterHeader, c.begin() + kCounterHeader + r.layers);
   return r;
 }
 

@@ -15,9 +15,16 @@
 // back to depth peeling for this frame; both are counted (acquisition_regrows,
 // acquisition_fallbacks), so a result is never silently truncated.
 //
+// keepSources(2) keeps the layers of two sources at once (sources 0 and 1 in the two halves of
+// the arrays), so that dual's interpolator can ask one source's depth layers what the other
+// holds (ComputeInterpolator, OTHER_DEPTH); select() picks whose layers layer() and nonEmpty()
+// give.
+//
 // With visibility estimation the layers are masked after the resolve, front to back, with the
 // mask depth peeling applies while it peels (epipolar/VisibilityEstimation.h), so both
 // strategies still give the same layers.
+#include <algorithm>
+#include <array>
 #include <vector>
 
 #include "epipolar/DepthPeeler.h"
@@ -32,13 +39,22 @@ class SinglePassAcquisition final : public SourceAcquisition {
   int acquire(FrameInputs& in, const SourceCamera& cam, int source, int layers) override;
   const LayerTextures& layer(FrameInputs& in, int k) override;
   std::uint64_t nonEmpty(int k) override;
-  bool countsExact() const override { return !peeling_; }
+  bool countsExact() const override { return !current().peeling; }
   void report(FrameInputs& in) const override;
   // The fallback peels with the same visibility estimation.
   void useVisibility(VisibilityEstimation* visibility) override {
     visibility_ = visibility;
     fallback_.useVisibility(visibility);
   }
+
+  // How many sources' layers stay resolved at once (1 or 2; source s in slot s % n), from the
+  // next acquire() on.
+  void keepSources(int n) { keep_ = std::clamp(n, 1, 2); }
+  // Whose layers layer() and nonEmpty() give: source `source`'s, acquired earlier this frame.
+  void select(int source) { slot_ = source % slots_; }
+  // The depth layers of source `source`, kept; null `array` when that source fell back to
+  // peeling or is not kept.
+  DepthLayers depthLayers(int source) const;
 
   // Bytes per fragment node (shaders/fraglist.glsl).
   static std::uint64_t nodeBytes(bool specular) { return specular ? 32 : 28; }
@@ -76,15 +92,22 @@ class SinglePassAcquisition final : public SourceAcquisition {
   std::uint64_t lastFrameNodes_ = 0;  // most nodes a source needed last frame (0: none known)
 
   // Layers as array textures, one view per layer for the interpolator's sampler2D.
-  int lw_ = 0, lh_ = 0, stored_ = 0;
+  int lw_ = 0, lh_ = 0, stored_ = 0;  // stored_ layers per slot
+  int keep_ = 1, slots_ = 1, slot_ = 0;  // slots asked for, allocated, the current one
   bool lspec_ = false;
   gl::Texture colorArray_{gl::NoCreate}, depthArray_{gl::NoCreate}, normalArray_{gl::NoCreate},
       specularArray_{gl::NoCreate};
-  std::vector<LayerTextures> views_;
+  std::vector<LayerTextures> views_;  // slot * stored_ + k
 
-  // The source acquired last.
-  bool peeling_ = false;
-  std::vector<std::uint64_t> pixels_;  // non-empty pixels per layer
+  // Per slot: the source acquired into it.
+  struct Slot {
+    bool peeling = false, acquired = false;
+    std::vector<std::uint64_t> pixels;  // non-empty pixels per layer
+  };
+  std::array<Slot, 2> state_{};
+  const Slot& current() const { return state_[static_cast<size_t>(slot_)]; }
+  Slot& current() { return state_[static_cast<size_t>(slot_)]; }
+  const LayerTextures& view(int k) const { return views_.at(static_cast<size_t>(slot_ * stored_ + k)); }
 
   // This frame.
   struct FrameCounts {

@@ -34,6 +34,15 @@ struct LayerTextures {
       specular{gl::NoCreate};
 };
 
+// A source's depth and normal layers kept while another source is interpolated (single-pass
+// acquisition with two sources, SinglePassAcquisition::keepSources): layers base .. base +
+// layers - 1 of two 2-D arrays. `depth` is null when that source's layers are not kept.
+struct DepthLayers {
+  const gl::Texture* depth = nullptr;
+  const gl::Texture* normal = nullptr;
+  int base = 0, layers = 0;
+};
+
 // Whether a layer has its fourth texture ("specular" below): the specular colour with
 // --specular, the texel footprint of the texture coordinates with resolve shading.
 inline bool layerExtra(const RenderOptions& o) { return o.specular || o.shading == Shading::Resolve; }
@@ -165,6 +174,11 @@ void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in);
 // uView of shaders/scene.vert.glsl for a source camera: (offset b, NDC shift of the focus plane).
 void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam);
 
+// uSrcShift of shaders/epipolar.glsl: how far the focus plane shifts NDC x for source camera `cam`.
+inline float srcShift(const CameraRail& rail, const SourceCamera& cam) {
+  return static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0);
+}
+
 // The rail as shaders/epipolar.glsl declares it for a source camera's rows (uSize, uP00, uP11,
 // uSrcShift, uViewStep, uViews): one place for every pass that includes it.
 inline void setEpipolarRail(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam) {
@@ -173,7 +187,7 @@ inline void setEpipolarRail(const gl::Program& prog, const FrameInputs& in, cons
   prog.set("uSize", glm::vec2(in.options.width, in.options.height));
   prog.set("uP00", static_cast<float>(rail.p00()));
   prog.set("uP11", static_cast<float>(rail.p11()));
-  prog.set("uSrcShift", static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0));
+  prog.set("uSrcShift", srcShift(rail, cam));
   prog.set("uViewStep", static_cast<float>(n > 1 ? rail.offset(1) - rail.offset(0) : 0.0));
   prog.set("uViews", n);
 }

@@ -22,6 +22,7 @@ struct ServedViews {
   int first = 0, last = 0;  // of those, the views this source is nearest to (ties: both)
   bool hasOther = false;    // the rest of them are nearer another source
   double otherOffset = 0;   // that source's b
+  size_t other = 0;         // and its index
   int otherView = -1;       // the view it renders itself, or -1
 };
 
@@ -41,6 +42,7 @@ inline std::vector<ServedViews> servedViews(const std::vector<SourceCamera>& sou
     v.touchLast = touchLast;
     v.hasOther = true;
     v.otherOffset = rail.offset(orow);
+    v.other = other;
     v.otherView = orow;
     // Nearest to this source, ties to both.
     const int lo = std::min(row, orow), hi = std::max(row, orow);

@@ -18,6 +18,9 @@ inline constexpr int kRunLimit = 16;
 inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
 // Texture unit of the coverage sweep's open edges (coverage.geom.glsl; ResidentScene::draw).
 inline constexpr int kEdgeFlags = 4;
+// Texture units of the neighbouring source's depth and normal layers (2-D arrays) in the
+// compute interpolator's dispatches towards it (DepthLayers, OTHER_DEPTH).
+inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
 // Storage buffers of the compute interpolator: counters, the Lines volume's depth.
 inline constexpr int kCounters = 1, kLineDepth = 3;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
@@ -31,7 +34,8 @@ inline std::vector<std::string> defines() {
   return {d("EPI_VIRTUAL_VIEWS", kVirtualViews), d("EPI_RUN_LIMIT", kRunLimit),
           d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
-          d("BIND_EDGE_FLAGS", kEdgeFlags),
+          d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_OTHER_DEPTH", kOtherDepth),
+          d("BIND_OTHER_NORMAL", kOtherNormal),
           d("BIND_COUNTERS", kCounters),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};

@@ -74,9 +74,18 @@ class EpipolarPipeline final : public PipelineImpl {
     int totalLayers = 0;
     std::vector<int> layersOf(sources.size(), 0);
     bool overflow = false;
-    for (size_t s = 0; s < sources.size(); ++s) {
-      const int layers = std::min(maxLayers, acquisition.acquire(in, sources[s], static_cast<int>(s),
-                                             planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers));
+    // Dual with the compute interpolator and single-pass acquisition keeps both sources' layers,
+    // so that each source adds to the other's views only what the other does not hold (asked of
+    // its depth layers, ComputeInterpolator); otherwise each source is interpolated as acquired.
+    const bool keepBoth =
+        compute && acquire == Acquisition::SinglePass && sources.size() == 2 && in.options.askNeighbour;
+    singlePass_.keepSources(keepBoth ? 2 : 1);
+    std::vector<DepthLayers> kept;
+    auto acquireSource = [&](size_t s) {
+      return std::min(maxLayers, acquisition.acquire(in, sources[s], static_cast<int>(s),
+                                                     planned ? static_cast<int>(plan_.counts[s].size()) : maxLayers));
+    };
+    auto interpolateSource = [&](size_t s, int layers) {
       const bool late = planned && !acquisition.countsExact();
       int drawn = 0;
       for (int k = 0; k < layers; ++k) {
@@ -91,7 +100,7 @@ class EpipolarPipeline final : public PipelineImpl {
           if (capacity == 0) break;
         }
         if (compute)
-          compute_.interpolate(in, sources, s, layer);
+          compute_.interpolate(in, sources, s, layer, kept);
         else
           interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()), layer, capacity);
         ++drawn;
@@ -111,6 +120,24 @@ class EpipolarPipeline final : public PipelineImpl {
       in.counters["layers_source" + std::to_string(s)] = drawn;
       layersOf[s] = drawn;
       totalLayers += drawn;
+    };
+    if (keepBoth) {
+      // Source 0's layers stay while source 1 is acquired, unless it fell back to peeling (its
+      // layers are then peeled as they are asked for, for the camera acquired last).
+      const int first = acquireSource(0);
+      if (singlePass_.depthLayers(0).depth) {
+        const int second = acquireSource(1);
+        kept = {singlePass_.depthLayers(0), singlePass_.depthLayers(1)};
+        singlePass_.select(0);
+        interpolateSource(0, first);
+        singlePass_.select(1);
+        interpolateSource(1, second);
+      } else {
+        interpolateSource(0, first);
+        interpolateSource(1, acquireSource(1));
+      }
+    } else {
+      for (size_t s = 0; s < sources.size(); ++s) interpolateSource(s, acquireSource(s));
     }
     // Next frame's plan: the non-empty layers; every kProbeInterval frames one more layer past
     // the deepest non-empty one is peeled, in case the scene has grown a layer.
@@ -120,8 +147,14 @@ class EpipolarPipeline final : public PipelineImpl {
     in.counters["layer_reduction"] = planned ? 1 : 0;
     in.counters["layers"] = totalLayers;
     in.counters["source_views"] = static_cast<double>(sources.size());
-    in.counters["active_pixels"] =
-        static_cast<double>(compute ? compute_.activePixels() : interpolator_.activePixels());
+    if (compute) {
+      const ComputeInterpolator::Counts c = compute_.counts();
+      in.counters["active_pixels"] = static_cast<double>(c.activePixels);
+      in.counters["epipolar_quads"] = static_cast<double>(c.quads);
+      in.counters["epipolar_lacking_quads"] = static_cast<double>(c.lackingQuads);
+    } else {
+      in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
+    }
     acquisition.report(in);
     if (in.options.visibility) visibility_.report(in, layersOf);
     if (!compute) in.memory["active_pixel_buffer"] = interpolator_.bufferBytes();
