@@ -36,6 +36,11 @@ uniform ivec2 uSize;
 uniform int uMaxLayers;     // layers peeling would take at most (options.maxLayers)
 uniform int uStoredLayers;  // layers the array textures hold for one source
 uniform int uLayerBase;     // the first array layer of this source's (two sources may be kept)
+// Per source row, the layers of its deepest pixel (from uRowBase: this source's rows), so the
+// interpolator skips the rows where a layer is empty.
+layout(std430, binding = 2) buffer RowLayers { uint cRowLayers[]; };
+uniform int uRowBase;
+shared uint sRowLayers[8];
 uniform int uReversed;      // reversed-Z: greater window depth is nearer, cleared to 0
 
 shared uint sHist[MAX_LAYERS + 1];  // pixels of this workgroup by their number of layers
@@ -72,6 +77,7 @@ float sortKey(uint node) {
 
 void main() {
   for (uint i = gl_LocalInvocationIndex; i <= uint(MAX_LAYERS); i += 64u) sHist[i] = 0u;
+  if (gl_LocalInvocationIndex < 8u) sRowLayers[gl_LocalInvocationIndex] = 0u;
   barrier();
 
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
@@ -102,8 +108,11 @@ void main() {
       ++layers;
     }
     atomicAdd(sHist[layers], 1u);
+    if (layers > 0) atomicMax(sRowLayers[gl_LocalInvocationID.y], uint(layers));
   }
   barrier();
+  if (gl_LocalInvocationID.x == 0u && p.y < uSize.y && sRowLayers[gl_LocalInvocationID.y] > 0u)
+    atomicMax(cRowLayers[uRowBase + p.y], sRowLayers[gl_LocalInvocationID.y]);
 
   // Thread k adds this workgroup's pixels that have more than k layers to layer k's count.
   for (uint k = gl_LocalInvocationIndex; k < uint(uMaxLayers); k += 64u) {

@@ -56,8 +56,13 @@ layout(binding = BIND_IMAGE_LINES, rgba16ui) uniform coherent uimageBuffer uLine
 layout(binding = BIND_IMAGE_KEYS, r32f) uniform coherent imageBuffer uKeys;
 #endif
 uniform float uKeyLow;
-// Records captured; quads built, and of those the ones added to the other source's views.
-layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking; };
+// Records captured; quads built, and of those the ones added to the other source's views; rows
+// interpolated (those not skipped below).
+layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun; };
+// Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
+// where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
+layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
+uniform int uRowSkip, uRowBase, uLayerIndex;
 #ifdef DEPTH_OUT
 layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
 #endif
@@ -444,6 +449,8 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
 
 void main() {
   int y = int(gl_WorkGroupID.x);
+  // Deeper layers are mostly empty: a row without a sample in this one adds nothing.
+  if (uRowSkip != 0 && rowLayers[uRowBase + y] <= uint(uLayerIndex)) return;
   int lane = int(gl_LocalInvocationID.x);
   int w = int(uSize.x);
   float ys = float(y) + 0.5;
@@ -650,6 +657,7 @@ void main() {
   }
   barrier();
   if (lane == 0) {
+    atomicAdd(rowsRun, 1u);
     atomicAdd(activePixels, sActive);
     atomicAdd(quadsBuilt, sQuads);
     atomicAdd(quadsLacking, sLacking);

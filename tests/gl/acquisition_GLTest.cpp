@@ -76,6 +76,11 @@ TEST(SinglePassAcquisition, ViewsEqualPeeling) {
                                  (depthOffset ? "" : " no depth offset");
         const Difference d = difference(peel, single);
         EXPECT_EQ(d.pixels, 0) << what << ": max |difference| " << d.maxAbs;
+        // Single pass counts each row's layers, so the interpolator skips the rows where a
+        // deeper layer is empty; peeling knows no such counts and runs every row.
+        EXPECT_LT(counter(single.stats, "epipolar_rows"), counter(peel.stats, "epipolar_rows")) << what;
+        EXPECT_EQ(counter(peel.stats, "epipolar_rows"),
+                  48.0 * counter(peel.stats, "layers")) << what;
         const int sources = pipe == Pipeline::Dual ? 2 : 1;
         for (int s = 0; s < sources; ++s) {
           const std::string ls = "layers_source" + std::to_string(s);

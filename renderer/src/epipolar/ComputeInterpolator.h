@@ -137,6 +137,12 @@ class ComputeInterpolator {
     prog.set("uKeyLow", static_cast<float>(keyLow_));
     bindLayer(layer);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
+    // Without row counts the binding is the counters (never read then).
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowLayers,
+                     layer.rowLayers ? layer.rowLayers->id() : counters_.id());
+    prog.set("uRowSkip", layer.rowLayers ? 1 : 0);
+    prog.set("uRowBase", layer.row0);
+    prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
     if (wideKeys_)
@@ -162,21 +168,22 @@ class ComputeInterpolator {
   // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
   const gl::Texture& linesView() const { return linesView_; }
 
-  // Read once per frame, after the last layer: records captured (active pixels), and with two
-  // or more sources the quads built and those added to a neighbour's views.
+  // Read once per frame, after the last layer: records captured (active pixels), with two or
+  // more sources the quads built and those added to a neighbour's views, and the source rows
+  // interpolated over all dispatches (rows without a sample in their layer are skipped).
   struct Counts {
-    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0;
+    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0;  // rows: dispatched rows run
   };
   Counts counts() const {
-    GLuint v[3] = {0, 0, 0};
+    GLuint v[4] = {0, 0, 0, 0};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
     glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-    return {v[0], v[1], v[2]};
+    return {v[0], v[1], v[2], v[3]};
   }
 
  private:
-  static constexpr GLsizeiptr kCounterBytes = 12;  // Counters of interpolate.comp.glsl
+  static constexpr GLsizeiptr kCounterBytes = 16;  // Counters of interpolate.comp.glsl
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
   // Piecewise specular keeps splits + 2 half lobes and a colour per sample in shared memory
   // beside the 27 KiB the segment of 256 already takes; llvmpipe allows 32 KiB (GL 4.3's

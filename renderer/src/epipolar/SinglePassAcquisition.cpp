@@ -204,11 +204,23 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
     grow(specularArray_, GL_RGBA8);
   else
     specularArray_.reset();
+  // The rows' layer counts: the first slot's stay (they come after its layers in no array).
+  std::vector<GLuint> rows(static_cast<size_t>(h) * static_cast<size_t>(slots_), 0u);
+  if (kept > 0) {
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowLayers_.id());
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(h) * 4, rows.data());
+  }
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowLayers_.id());
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(rows.size() * 4), rows.data(), GL_DYNAMIC_COPY);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   views_.clear();
   views_.resize(static_cast<size_t>(total));
   const auto view = gl::makeLayerView;
   for (int k = 0; k < total; ++k) {
     LayerTextures& l = views_[static_cast<size_t>(k)];
+    l.rowLayers = &rowLayers_;
+    l.row0 = (k / layers) * h;
+    l.index = k % layers;
     l.color = view(colorArray_, GL_RGBA16F, k);
     l.depth = view(depthArray_, GL_R32F, k);
     l.normal = view(normalArray_, GL_RGBA16F, k);
@@ -266,6 +278,13 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   prog.set("uMaxLayers", in.options.maxLayers);
   prog.set("uStoredLayers", stored);
   prog.set("uLayerBase", slot_ * stored_);
+  prog.set("uRowBase", slot_ * lh_);
+  const GLuint none = 0;
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowLayers_.id());
+  glClearBufferSubData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, static_cast<GLintptr>(slot_) * lh_ * 4,
+                       static_cast<GLsizeiptr>(lh_) * 4, GL_RED_INTEGER, GL_UNSIGNED_INT, &none);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, rowLayers_.id());
   prog.set("uReversed", in.depth.reversed ? 1 : 0);
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
                     static_cast<GLsizeiptr>(capacity_ * nodeBytes_));

@@ -97,6 +97,7 @@ class SinglePassAcquisition final : public SourceAcquisition {
   bool lspec_ = false;
   gl::Texture colorArray_{gl::NoCreate}, depthArray_{gl::NoCreate}, normalArray_{gl::NoCreate},
       specularArray_{gl::NoCreate};
+  gl::Buffer rowLayers_;  // per slot and source row: layers of its deepest pixel (the resolve's)
   std::vector<LayerTextures> views_;  // slot * stored_ + k
 
   // Per slot: the source acquired into it.

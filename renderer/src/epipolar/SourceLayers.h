@@ -32,6 +32,11 @@ struct SourceCamera {
 struct LayerTextures {
   gl::Texture color{gl::NoCreate}, depth{gl::NoCreate}, normal{gl::NoCreate},
       specular{gl::NoCreate};
+  // Where the acquisition knows it (single pass): per source row, how many layers its deepest
+  // pixel has (uints from rowLayers[row0]), so the interpolator skips the rows where this layer,
+  // number `index`, is empty. Null: every row is interpolated.
+  const gl::Buffer* rowLayers = nullptr;
+  int row0 = 0, index = 0;
 };
 
 // A source's depth and normal layers kept while another source is interpolated (single-pass

@@ -21,8 +21,9 @@ inline constexpr int kEdgeFlags = 4;
 // Texture units of the neighbouring source's depth and normal layers (2-D arrays) in the
 // compute interpolator's dispatches towards it (DepthLayers, OTHER_DEPTH).
 inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
-// Storage buffers of the compute interpolator: counters, the Lines volume's depth.
-inline constexpr int kCounters = 1, kLineDepth = 3;
+// Storage buffers of the compute interpolator: counters, the source rows' layer counts
+// (LayerTextures::rowLayers), the Lines volume's depth.
+inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), both texture-buffer views of storage buffers.
 inline constexpr int kImageLines = 0, kImageKeys = 1;
@@ -36,7 +37,7 @@ inline std::vector<std::string> defines() {
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),
-          d("BIND_COUNTERS", kCounters),         d("BIND_LINE_DEPTH", kLineDepth),
+          d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }

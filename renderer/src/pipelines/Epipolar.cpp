@@ -152,6 +152,7 @@ class EpipolarPipeline final : public PipelineImpl {
       in.counters["active_pixels"] = static_cast<double>(c.activePixels);
       in.counters["epipolar_quads"] = static_cast<double>(c.quads);
       in.counters["epipolar_lacking_quads"] = static_cast<double>(c.lackingQuads);
+      in.counters["epipolar_rows"] = static_cast<double>(c.rows);
     } else {
       in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
     }
