@@ -5,9 +5,10 @@
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples (depth, normal, colour) are copied once into shared memory;
-//   2. capture: invocations scan blocks of uRunLimit pixels (CaptureActivePixels, with the
-//      coalescing of epipolar.glsl) and build exactly the quads the geometry interpolator
-//      emits: a lone side (half a pixel plus uWiden), a join to the right neighbour, or a run;
+//   2. capture: invocations scan blocks of uRunLimit (EPI_COMPUTE_RUN_LIMIT) pixels (CaptureActivePixels, with the
+//      coalescing of epipolar.glsl) and build the quads the geometry interpolator emits (its
+//      runs stop at 16 pixels, these at 32): a lone side (half a pixel plus uWiden), a join to
+//      the right neighbour, or a run;
 //   3. resolve: each invocation walks all quads for its views. A quad between samples a and b
 //      covers, in the view with offset b_v, the pixel centres in [x_a(v), x_b(v)), with
 //      x(v) = xs + (W/2) P00 (b_s - b_v) (1/z - 1/D): a 1-D span per view instead of a sliver
@@ -87,9 +88,9 @@ const float kGrazing = 0.2;
 uniform float uOtherOffset;  // b_o - b_s: the other source in this source's view space (x)
 const int kOutside = 1 << 30;      // quad flag: outside the other source's frustum
 
-// A block of EPI_RUN_LIMIT pixels makes at most two quads per pixel (a lone left side and one more).
-const int kBlockQuads = 2 * EPI_RUN_LIMIT;
-const int kBlocks = SEGMENT / EPI_RUN_LIMIT;
+// A block of EPI_COMPUTE_RUN_LIMIT pixels makes at most two quads per pixel (a lone left side and one more).
+const int kBlockQuads = 2 * EPI_COMPUTE_RUN_LIMIT;
+const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
 const int kQuads = kBlocks * kBlockQuads;
 
 // Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D), the depth keys at the source camera and
@@ -364,7 +365,7 @@ void captureBlock(int block, int x0, int y) {
   gBlock = block;
   gCount = 0;
   gOutside = 0;
-  int i = x0, x1 = min(x0 + EPI_RUN_LIMIT, w);  // blocks are EPI_RUN_LIMIT wide; runs may be shorter
+  int i = x0, x1 = min(x0 + EPI_COMPUTE_RUN_LIMIT, w);  // blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter
   uint found = 0u;
   while (i < x1) {
     if (sDepth[sampleIndex(i)] <= 0.0) {
@@ -470,7 +471,7 @@ void main() {
   for (int segIndex = 0; segIndex < segments; ++segIndex) {
     gSeg0 = (rightward ? segIndex : segments - 1 - segIndex) * SEGMENT;
     int segW = min(SEGMENT, w - gSeg0);
-    int blocks = (segW + EPI_RUN_LIMIT - 1) / EPI_RUN_LIMIT;
+    int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
@@ -545,7 +546,7 @@ void main() {
     }
 #endif
     barrier();
-    for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_RUN_LIMIT, y);
+    for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
     barrier();
 
     for (int v = uTouchFirst + lane; v <= uTouchLast; v += LOCAL_SIZE) {

@@ -61,8 +61,13 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
         for (size_t k = 0; k < c.views[v].rgba.size(); ++k, ++total)
           close += std::abs(int(c.views[v].rgba[k]) - int(g.views[v].rgba[k])) <= 2;
       EXPECT_GE(static_cast<double>(close) / total, 0.98);
-      EXPECT_EQ(c.stats.counters.at("active_pixels"), g.stats.counters.at("active_pixels"))
-          << "both capture the same records";
+      // Per pixel both capture the same records; coalesced, the compute path's runs reach 32
+      // pixels where capture's geometry shader stops at 16 (contract::kComputeRunLimit).
+      if (coalesce)
+        EXPECT_LT(c.stats.counters.at("active_pixels"), g.stats.counters.at("active_pixels"));
+      else
+        EXPECT_EQ(c.stats.counters.at("active_pixels"), g.stats.counters.at("active_pixels"))
+            << "both capture the same records";
     }
   renderer().release(id);
 }

@@ -124,7 +124,7 @@ class ComputeInterpolator {
     const double b0 = rail.offset(0);
     const double reach = std::max(std::abs(b0 - step - cam.offset), std::abs(b0 + n * step - cam.offset));
     setEpipolarRail(prog, in, cam);
-    prog.set("uRunLimit", in.options.coalesce ? contract::kRunLimit : 1);
+    prog.set("uRunLimit", in.options.coalesce ? contract::kComputeRunLimit : 1);
     prog.set("uInvFocus", static_cast<float>(rail.params().focus ? 1.0 / *rail.params().focus : 0.0));
     prog.set("uSrcOffset", static_cast<float>(cam.offset));
     prog.set("uViewOffset0", static_cast<float>(b0));

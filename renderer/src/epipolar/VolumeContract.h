@@ -13,6 +13,10 @@ namespace epivol::contract {
 inline constexpr int kVirtualViews = 1;
 // Pixels a coalesced run may span at most (thesis 3.4.3); capture's max_vertices bounds it.
 inline constexpr int kRunLimit = 16;
+// The compute interpolator's runs, and the blocks its capture scans, have no such bound: 32
+// pixels make 21 % fewer quads on the main job and its stage 6 % faster at the same error
+// (34.169 against 34.171 dB); 64 leave too few blocks to capture in parallel (slower again).
+inline constexpr int kComputeRunLimit = 32;
 
 // Texture units of a source layer, read by capture and both interpolators.
 inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
@@ -33,6 +37,7 @@ inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 inline std::vector<std::string> defines() {
   auto d = [](const char* name, int v) { return std::string(name) + " " + std::to_string(v); };
   return {d("EPI_VIRTUAL_VIEWS", kVirtualViews), d("EPI_RUN_LIMIT", kRunLimit),
+          d("EPI_COMPUTE_RUN_LIMIT", kComputeRunLimit),
           d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_OTHER_DEPTH", kOtherDepth),
