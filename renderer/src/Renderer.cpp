@@ -15,6 +15,7 @@
 #include "ViewVolume.h"
 #include "epivol/Error.h"
 #include "epipolar/ResolveShading.h"
+#include "epipolar/SinglePassAcquisition.h"
 #include "gl/Context.h"
 #include "pipelines/Pipeline.h"
 
@@ -329,10 +330,24 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
       }
       if (compute) {
         // Lines in storage buffers (no virtual views): key + colour in 8 bytes, optional depth
-        // float, and at most a float key per texel (deep rails); two peeling layers + z-buffer.
+        // float, and at most a float key per texel (deep rails). Peeling: two layers and a
+        // z-buffer. Single pass (auto takes it too): every layer of a source resident, of both
+        // sources where dual asks the other's (at least four layers each to start, as
+        // SinglePassAcquisition allocates them), and its first frame's node buffer (four nodes
+        // a pixel) beside the head pointers; a scene with more layers grows past this.
         const std::uint64_t texels = px * n;
+        const std::uint64_t layerBytes = 8 + 4 + 8 + (layerExtra(options) ? 4 : 0);
+        std::uint64_t sourceBytes = 2 * px * layerBytes + px * 4;
+        if (options.acquisition != Acquisition::Peel) {
+          const std::uint64_t kept = options.pipeline == Pipeline::Dual && options.askNeighbour ? 2 : 1;
+          const std::uint64_t layers = static_cast<std::uint64_t>(std::min(options.maxLayers, 4));
+          sourceBytes = kept * layers * px * layerBytes +
+                        px * (SinglePassAcquisition::kInitialNodesPerPixel *
+                                  SinglePassAcquisition::nodeBytes(layerExtra(options)) +
+                              4);
+        }
         cost.volumeBytes = texels * volumeTexelBytes;
-        cost.gpuBytes = texels * 4 + 2 * px * (8 + 4 + 8 + 4) + px * 4;
+        cost.gpuBytes = texels * 4 + sourceBytes;
         break;
       }
       // By epipolar plane: one layer per image row, each W x (views + 2 virtual views).

@@ -115,4 +115,29 @@ TEST(Dual, FirstSourcesLayersSurviveTheSecondSourcesGrowing) {
   renderer().release(id);
 }
 
+// The daemon admits a frame by estimateFrame's GPU bytes. With both sources' layers resident
+// that estimate must still cover what the frame allocates (scene apart): the atrium has four
+// layers a source, the first frame's node buffer is four nodes a pixel. The estimate used to
+// count two peeling layers, under half of dual's single-pass layers here.
+TEST(Dual, TheFrameEstimateCoversBothSourcesLayers) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
+  for (Pipeline pipe : {Pipeline::Dual, Pipeline::Center})
+    for (Acquisition acq : {Acquisition::SinglePass, Acquisition::Peel}) {
+      RenderOptions o = dual(128, 96, true);
+      o.pipeline = pipe;
+      o.acquisition = acq;
+      const FrameStats stats = renderer().renderFrame(id, rail, o);
+      const std::uint64_t used = stats.memoryBytes.at("total") - stats.memoryBytes.at("scene");
+      const std::uint64_t estimate = estimateFrame(renderer().limits(), o, rail.views()).gpuBytes;
+      std::printf("%s %s: %llu bytes used, %llu estimated\n", std::string(pipelineName(pipe)).c_str(),
+                  acq == Acquisition::Peel ? "peel" : "single pass", static_cast<unsigned long long>(used),
+                  static_cast<unsigned long long>(estimate));
+      EXPECT_LE(used, estimate) << pipelineName(pipe);
+      EXPECT_LE(estimate, 3 * used) << pipelineName(pipe) << ": the estimate should stay near the frame";
+    }
+  renderer().release(id);
+}
+
 }  // namespace
