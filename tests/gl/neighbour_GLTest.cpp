@@ -59,7 +59,7 @@ Asked askedAndEstimated(Renderer::SceneId id, const CameraRail& rail, int w, int
 TEST(Dual, AskingTheNeighbourAddsLessAtEqualError) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
-  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
+  const CameraRail rail = test::framedRail(atrium, 16);
   const Asked r = askedAndEstimated(id, rail, 128, 96);
   const FrameStats& a = r.asked.stats;
   const FrameStats& e = r.estimated.stats;
@@ -122,7 +122,7 @@ TEST(Dual, FirstSourcesLayersSurviveTheSecondSourcesGrowing) {
 TEST(Dual, TheFrameEstimateCoversBothSourcesLayers) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
-  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
+  const CameraRail rail = test::framedRail(atrium, 16);
   for (Pipeline pipe : {Pipeline::Dual, Pipeline::Center})
     for (Acquisition acq : {Acquisition::SinglePass, Acquisition::Peel}) {
       RenderOptions o = dual(128, 96, true);

@@ -233,7 +233,7 @@ TEST(VisibilityEstimation, SlantedWallLosesNothing) {
 TEST(VisibilityEstimation, PeelingAndSinglePassAgree) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
-  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
+  const CameraRail rail = test::framedRail(atrium, 16);
   for (Pipeline pipe : {Pipeline::Center, Pipeline::Dual}) {
     const Frame peel = render(id, rail, options(pipe, Acquisition::Peel, true, 128, 96));
     const Frame single = render(id, rail, options(pipe, Acquisition::SinglePass, true, 128, 96));
@@ -260,7 +260,7 @@ TEST(VisibilityEstimation, AtriumViewsUnchanged) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
   // As `epivol render` frames it (the scene's view hint): the rail looks along the columns.
-  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 4.0 / 3.0, atrium.viewHint));
+  const CameraRail rail = test::framedRail(atrium, 16);
   for (Pipeline pipe : {Pipeline::Center, Pipeline::Dual})
     for (Interpolator interp : {Interpolator::Compute, Interpolator::Geometry})
       for (bool specular : {false, true}) {

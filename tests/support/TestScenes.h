@@ -75,6 +75,11 @@ inline RailParams testRail(const glm::dvec3& center, const glm::dvec3& target, i
 
 inline Material flatMaterial(const glm::vec3& colour);
 
+// `views` views of 4:3 on the rail `epivol render` frames scene `s` with (its view hint).
+inline CameraRail framedRail(const SceneData& s, int views) {
+  return CameraRail(defaultRailFor(s.worldBounds(), views, 4.0 / 3.0, s.viewHint));
+}
+
 // The sub-pixel comb of the thin-geometry tests: 40 strips 0.016 wide (a quarter to half a pixel
 // at 96x64 from (0, 0, 6)), 0.1 apart at five depths 0 .. 0.8, before a wall at z = -2.
 inline SceneData subPixelComb() {
