@@ -5,10 +5,10 @@
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples (depth, normal, colour) are copied once into shared memory;
-//   2. capture: invocations scan blocks of uRunLimit (EPI_COMPUTE_RUN_LIMIT) pixels (CaptureActivePixels, with the
-//      coalescing of epipolar.glsl) and build the quads the geometry interpolator emits (its
-//      runs stop at 16 pixels, these at 32): a lone side (half a pixel plus uWiden), a join to
-//      the right neighbour, or a run;
+//   2. capture: invocations scan blocks of EPI_COMPUTE_RUN_LIMIT pixels (CaptureActivePixels,
+//      with the coalescing of epipolar.glsl) and build the quads the geometry interpolator
+//      emits (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus
+//      uWiden), a join to the right neighbour, or a run;
 //   3. resolve: each invocation walks all quads for its views. A quad between samples a and b
 //      covers, in the view with offset b_v, the pixel centres in [x_a(v), x_b(v)), with
 //      x(v) = xs + (W/2) P00 (b_s - b_v) (1/z - 1/D): a 1-D span per view instead of a sliver
@@ -26,8 +26,8 @@
 // those outside its frustum, surfaces it sees edge-on or from behind (a wall turning towards the middle views),
 // and samples it does not hold. Where the other source's depth layers are at hand (OTHER_DEPTH:
 // dual with single-pass acquisition, which keeps both sources' layers) that is asked of them
-// directly: moved into the other source's row, a sample is held there when one of its layers
-// has the two pixels around it joined at its depth. Otherwise it is estimated from this layer
+// directly (heldByOther: one of its layers has the two pixels around the moved sample joined
+// as one smooth surface at its depth). Otherwise it is estimated from this layer
 // alone (a 1-D occlusion test: moved into the other source's row, a nearer sample crosses over
 // it; a prefix maximum of the moved columns finds them in one pass), which flags nearly every
 // sample (see below). The rest the nearer source holds as well, and its samples win there

@@ -172,7 +172,7 @@ class ComputeInterpolator {
   // more sources the quads built and those added to a neighbour's views, and the source rows
   // interpolated over all dispatches (rows without a sample in their layer are skipped).
   struct Counts {
-    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0;  // rows: dispatched rows run
+    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0;
   };
   Counts counts() const {
     GLuint v[4] = {0, 0, 0, 0};

@@ -204,7 +204,7 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
     grow(specularArray_, GL_RGBA8);
   else
     specularArray_.reset();
-  // The rows' layer counts: the first slot's stay (they come after its layers in no array).
+  // The rows' layer counts, h per slot: the first slot's are kept with its layers.
   std::vector<GLuint> rows(static_cast<size_t>(h) * static_cast<size_t>(slots_), 0u);
   if (kept > 0) {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowLayers_.id());

@@ -52,8 +52,8 @@ class SinglePassAcquisition final : public SourceAcquisition {
   void keepSources(int n) { keep_ = std::clamp(n, 1, 2); }
   // Whose layers layer() and nonEmpty() give: source `source`'s, acquired earlier this frame.
   void select(int source) { slot_ = source % slots_; }
-  // The depth layers of source `source`, kept; null `array` when that source fell back to
-  // peeling or is not kept.
+  // The depth and normal layers of source `source`, kept; null `depth` when that source fell
+  // back to peeling or is not kept.
   DepthLayers depthLayers(int source) const;
 
   // Bytes per fragment node (shaders/fraglist.glsl).
