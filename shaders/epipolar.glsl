@@ -26,6 +26,11 @@ vec3 sourcePositionIn(float xs, float ys, float z, float srcShift) {
   return vec3((ndcX - srcShift) * z / uP00, ndcY * z / uP11, -z);
 }
 vec3 sourcePosition(float xs, float ys, float z) { return sourcePositionIn(xs, ys, z, uSrcShift); }
+// sourcePositionIn / z: the ray through the pixel at unit depth, without dividing per pixel
+// (the factors depend on uniforms alone and are hoisted out of loops; llvmpipe divides for real).
+vec3 sourceRayIn(float xs, float ys, float srcShift) {
+  return vec3(xs * (2.0 / (uSize.x * uP00)) - (1.0 + srcShift) / uP00, (ys * (2.0 / uSize.y) - 1.0) / uP11, -1.0);
+}
 
 #ifdef SEGMENT_SAMPLES
 // The including shader has the row in memory already (the compute interpolator's shared copy).
@@ -61,15 +66,16 @@ bool coverageApart(int x, bool oneSurface);
 #endif
 // surfaceJoin: the same for pixels of the source camera with shift srcShift, from depth and
 // normals alone.
+// l's tangent plane meets r's ray at depth dot(n_l, p_l) / dot(n_l, d_r) (p = z d): the tests
+// below are that, and the disparity of 1/z_l - 1/z_r, multiplied out.
 int surfaceJoin(Sample l, Sample r, float ys, float srcShift) {
   if (l.z <= 0.0 || r.z <= 0.0) return 0;
-  vec3 pl = sourcePositionIn(l.xs, ys, l.z, srcShift), pr = sourcePositionIn(r.xs, ys, r.z, srcShift);
-  vec3 dl = pl / l.z, dr = pr / r.z;  // rays with unit depth
+  vec3 dl = sourceRayIn(l.xs, ys, srcShift), dr = sourceRayIn(r.xs, ys, srcShift);  // rays with unit depth
   float nl = dot(l.normal, dr), nr = dot(r.normal, dl);
-  bool okL = abs(nl) > 1e-4 && abs(dot(l.normal, pl) / nl - r.z) < 0.02 * r.z;
-  bool okR = abs(nr) > 1e-4 && abs(dot(r.normal, pr) / nr - l.z) < 0.02 * l.z;
+  bool okL = abs(nl) > 1e-4 && abs(l.z * dot(l.normal, dl) - r.z * nl) < 0.02 * r.z * abs(nl);
+  bool okR = abs(nr) > 1e-4 && abs(r.z * dot(r.normal, dr) - l.z * nr) < 0.02 * l.z * abs(nr);
   bool oneSurface = (okL || okR) && dot(l.normal, r.normal) > 0.0;
-  if (!oneSurface && disparityScale() * abs(1.0 / l.z - 1.0 / r.z) >= 1.0) return 0;
+  if (!oneSurface && disparityScale() * abs(r.z - l.z) >= l.z * r.z) return 0;
   return oneSurface ? 1 : 2;
 }
 
@@ -103,11 +109,11 @@ int runEnd(int s, int y) {
   while (e < limit) {
     Sample next = fetch(ivec2(e + 1, y));
     if (joinKind(prev, next, ys) != 1) break;
-    float n = float(e + 1 - s), in1 = 1.0 / next.z;
-    float slope = (in1 - is) / n;
+    float rn = 1.0 / float(e + 1 - s), in1 = 1.0 / next.z;
+    float slope = (in1 - is) * rn;
     if (slope < lo || slope > hi) break;
-    lo = max(lo, (in1 - tol - is) / n);
-    hi = min(hi, (in1 + tol - is) / n);
+    lo = max(lo, slope - tol * rn);
+    hi = min(hi, slope + tol * rn);
     prev = next;
     ++e;
   }

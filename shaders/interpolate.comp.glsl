@@ -93,18 +93,26 @@ const int kBlockQuads = 2 * EPI_COMPUTE_RUN_LIMIT;
 const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
 const int kQuads = kBlocks * kBlockQuads;
 
-// Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D), the depth keys at the source camera and
-// their fall per unit of normalised distance (k_a, s_a, k_b, s_b), and its source pixel range.
+// Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D); the fall of its depth keys per unit of
+// normalised distance (s_a, s_b) and its source pixel range with the kOutside flag. The keys at
+// the source camera, near / z, follow from 1/z. Two loads a quad and view: on llvmpipe every
+// load from shared memory is a loop over the SIMD lanes, whatever its width.
 shared vec4 sQuadX[kQuads];
-shared vec4 sQuadK[kQuads];
-shared int sQuadPixels[kQuads];
+shared uvec4 sQuadK[kQuads];  // (s_a, s_b as bits, pixel range, unused)
 shared int sQuadCount[kBlocks];
 shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
+// The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
+// loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
+shared int sOrder[kQuads];
+shared int sLackingOrder[kQuads];
+shared int sOrdered, sLackingOrdered;
 // The segment's samples, from one pixel left of it to one right of the next block's first.
 const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
-shared uvec2 sColour[kSamples];  // half4 (RESOLVE: u, v unorm16; material)
+// Per sample: its colour as half4 (RESOLVE: u, v unorm16; material) and, in zw, its right
+// neighbour's (its own where that is empty): the two a fragment blends, in one load.
+shared uvec4 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
@@ -112,8 +120,18 @@ shared uint sActive, sQuads, sLacking;
 shared uint sAny;  // the segment has a sample in this layer
 
 int gSeg0 = 0;  // first pixel of the current segment
-// Per sample of the segment: hidden from the other source by a nearer sample of this layer.
-shared int sHidden[kSamples];
+// Per sample of the segment, one bit: the other source may lack it (not held by its layers, or
+// hidden from it by a nearer sample of this layer). Bits, so that a run asks two words.
+const int kHiddenWords = (kSamples + 31) / 32 + 1;
+shared uint sHiddenBits[kHiddenWords];
+void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
+// Whether any sample i0 .. i1 (at most 33 apart) is marked.
+bool anyHidden(int i0, int i1) {
+  uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
+  int w0 = i0 >> 5, w1 = i1 >> 5;
+  if (w0 == w1) return (sHiddenBits[w0] & low & high) != 0u;
+  return (sHiddenBits[w0] & low) != 0u || (sHiddenBits[w1] & high) != 0u;
+}
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
 int sampleIndex(int x) { return x - gSeg0 + 1; }
@@ -278,18 +296,18 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   float farB = uNear / (b.z + clamp(kB, -0.5 * b.z, b.z));
   int i = gBlock * kBlockQuads + gCount;
   sQuadX[i] = vec4(a.xs, 1.0 / a.z - uInvFocus, b.xs, 1.0 / b.z - uInvFocus);
-  sQuadK[i] = vec4(uNear / a.z, uNear / a.z - farA, uNear / b.z, uNear / b.z - farB);
+  int pixels = pa | (pb << 15);
   // Outside the other source's frustum: it cannot hold this part of the surface.
   float oa = a.xs + uOtherShift * (1.0 / a.z - uInvFocus);
   float ob = b.xs + uOtherShift * (1.0 / b.z - uInvFocus);
   vec3 pa3 = sourcePosition(a.xs, gYs, a.z), pb3 = sourcePosition(b.xs, gYs, b.z);
   vec3 toOther = vec3(uOtherOffset, 0.0, 0.0);
   float facing = min(dot(a.normal, normalize(toOther - pa3)), dot(b.normal, normalize(toOther - pb3)));
-  bool hidden = false;
-  for (int x = pa; x <= pb; ++x) hidden = hidden || sHidden[sampleIndex(x)] != 0;
+  bool hidden = anyHidden(sampleIndex(pa), sampleIndex(pb));
   bool outside = uHasOther != 0 && (hidden || min(oa, ob) < kFrustumMargin ||
                                     max(oa, ob) > uSize.x - kFrustumMargin || facing < kGrazing);
-  sQuadPixels[i] = pa | (pb << 15) | (outside ? kOutside : 0);
+  sQuadK[i] = uvec4(floatBitsToUint(uNear / a.z - farA), floatBitsToUint(uNear / b.z - farB),
+                    uint(pixels | (outside ? kOutside : 0)), 0u);
   gOutside += outside ? 1 : 0;
   ++gCount;
 }
@@ -391,9 +409,10 @@ vec3 colourAt(float xs, int pixels) {
   float fx = clamp(xs - 0.5, float(pa), float(pb));
   int x = int(fx);
   float t = fx - float(x);
-  uvec2 ca = sColour[sampleIndex(x)], cb = sColour[sampleIndex(min(x + 1, pb))];
-  vec3 a = vec3(unpackHalf2x16(ca.x), unpackHalf2x16(ca.y).x);
-  vec3 b = vec3(unpackHalf2x16(cb.x), unpackHalf2x16(cb.y).x);
+  // At x == pb, t is 0: the neighbour's colour (a real one) weighs nothing.
+  uvec4 c = sColour[sampleIndex(x)];
+  vec3 a = vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x);
+  vec3 b = vec3(unpackHalf2x16(c.z), unpackHalf2x16(c.w).x);
   return mix(a, b, t);
 }
 
@@ -414,7 +433,7 @@ struct Attributes {
 };
 const float kFootprintLow = -24.0, kFootprintRange = 32.0;  // as source_sample.glsl stores it
 Attributes attributesAt(int i) {
-  uvec2 c = sColour[i];
+  uvec2 c = sColour[i].xy;
   vec2 f = unpackUnorm2x16(sFootprint[i]) * kFootprintRange + kFootprintLow;
   return Attributes(unpackUnorm2x16(c.x), c.y & 0xFFFFu, float(c.y >> 16) * (1.0 / 65535.0), f);
 }
@@ -475,6 +494,7 @@ void main() {
     if (lane == 0) sAny = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
+      if (i < kHiddenWords) sHiddenBits[i] = 0u;
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
       ivec2 p = ivec2(clamp(x, 0, w - 1), y);
@@ -490,12 +510,15 @@ void main() {
         // The material from the exponent's place, the Lambert term beside it (as source shading
         // shades it here); the texel footprint (source_sample.glsl).
         float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
-        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
-                           uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
+        sColour[i].xy = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
+                              uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
 #else
-        sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
+        // The right neighbour's colour beside it (a texel fetch costs what a shared load does).
+        bool right = x + 1 < w && texelFetch(uLayerDepth, p + ivec2(1, 0), 0).r > 0.0;
+        vec4 cr = right ? texelFetch(uLayerColor, p + ivec2(1, 0), 0) : c;
+        sColour[i] = uvec4(packHalf2x16(c.rg), packHalf2x16(c.ba), packHalf2x16(cr.rg), packHalf2x16(cr.ba));
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)
           prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
@@ -510,7 +533,7 @@ void main() {
 #ifdef OTHER_DEPTH
     if (uHasOther != 0)
       for (int i = lane; i < kSamples; i += LOCAL_SIZE)
-        sHidden[i] = sDepth[i] > 0.0 && !heldByOther(gSeg0 - 1 + i, y, sDepth[i]) ? 1 : 0;
+        if (sDepth[i] > 0.0 && !heldByOther(gSeg0 - 1 + i, y, sDepth[i])) markHidden(i);
 #else
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
@@ -540,13 +563,29 @@ void main() {
       for (int k = k0; k < k1; ++k) {
         int i = sampleIndex(rightward ? gSeg0 + k : gSeg0 + segW - 1 - k);
         float m = movedColumn(rightward, k, segW);
-        sHidden[i] = m > -1.0e38 && carry > m - 2.0 ? 1 : 0;
+        if (m > -1.0e38 && carry > m - 2.0) markHidden(i);
         carry = max(carry, m);
       }
     }
 #endif
     barrier();
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
+    barrier();
+    for (int b = lane; b < blocks; b += LOCAL_SIZE) {
+      int at = 0, lackingAt = 0;
+      for (int c = 0; c < b; ++c) {
+        at += sQuadCount[c];
+        lackingAt += sBlockOutside[c];
+      }
+      for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
+        sOrder[at++] = k;
+        if ((sQuadK[k].z & uint(kOutside)) != 0u) sLackingOrder[lackingAt++] = k;
+      }
+      if (b == blocks - 1) {
+        sOrdered = at;
+        sLackingOrdered = lackingAt;
+      }
+    }
     barrier();
 
     for (int v = uTouchFirst + lane; v <= uTouchLast; v += LOCAL_SIZE) {
@@ -560,98 +599,92 @@ void main() {
 #endif
       // The other source's own view is its first layer exactly: nothing of this one belongs there.
       if (!primary && v == uOtherView) continue;
-      for (int b = 0; b < blocks; ++b) {
-        if (!primary && sBlockOutside[b] == 0) continue;
-        int first = b * kBlockQuads, last = first + sQuadCount[b];
-        for (int k = first; k < last; ++k) {
-          int pixels = sQuadPixels[k];
-          if (!primary && (pixels & kOutside) == 0) continue;
-          vec4 qx = sQuadX[k];
-          float xa = qx.x + shift * qx.y;
-          float xb = qx.z + shift * qx.w;
-          int p0 = max(int(ceil(xa - 0.5)), 0);
-          int p1 = min(int(ceil(xb - 0.5)) - 1, w - 1);
-          if (p0 > p1) continue;  // empty, or turned its back to this view (xb <= xa)
-          vec4 qk = sQuadK[k];
-          // Joins and lone sides blend their two ends: read them once per quad (the same for
-          // every invocation), not per fragment; only runs read their interior pixels.
-          int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
-          bool run = pb - pa > 1;
+      for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
+        int k = primary ? sOrder[i] : sLackingOrder[i];
+        uvec4 qk = sQuadK[k];
+        int pixels = int(qk.z);
+        vec4 qx = sQuadX[k];
+        float xa = qx.x + shift * qx.y;
+        float xb = qx.z + shift * qx.w;
+        int p0 = max(int(ceil(xa - 0.5)), 0);
+        int p1 = min(int(ceil(xb - 0.5)) - 1, w - 1);
+        if (p0 > p1) continue;  // empty, or turned its back to this view (xb <= xa)
+        int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
 #ifdef RESOLVE
-          Attributes attrA = attributesAt(sampleIndex(pa)), attrB = attributesAt(sampleIndex(pb));
-#else
-          uvec2 ca = sColour[sampleIndex(pa)], cb = sColour[sampleIndex(pb)];
-          vec3 colourA = vec3(unpackHalf2x16(ca.x), unpackHalf2x16(ca.y).x);
-          vec3 colourB = vec3(unpackHalf2x16(cb.x), unpackHalf2x16(cb.y).x);
+        // Joins and lone sides blend their two ends: read them once per quad (the same for
+        // every invocation), not per fragment; only runs read their interior pixels.
+        bool run = pb - pa > 1;
+        Attributes attrA = attributesAt(sampleIndex(pa)), attrB = attributesAt(sampleIndex(pb));
 #endif
-          float kA = qk.x - qk.y * dist, kB = qk.z - qk.w * dist;
-          float inv = 1.0 / (xb - xa);
+        float kA = uNear * (qx.y + uInvFocus) - uintBitsToFloat(qk.x) * dist,
+              kB = uNear * (qx.w + uInvFocus) - uintBitsToFloat(qk.y) * dist;
+        float inv = 1.0 / (xb - xa);
 #ifdef RESOLVE
-          float logStretch = log2(max((qx.z - qx.x) * inv, 1e-6));  // source pixels per view pixel
+        float logStretch = log2(max((qx.z - qx.x) * inv, 1e-6));  // source pixels per view pixel
 #endif
-          float dk = (kB - kA) * inv;
-          float d = kA + (float(p0) + 0.5 - xa) * dk;
-          for (int px = p0; px <= p1; ++px, d += dk) {
+        float dk = (kB - kA) * inv;
+        float d = kA + (float(p0) + 0.5 - xa) * dk;
+        // The key quantised (below) and the source column, both linear along the span.
+        float keyScale = 65534.0 / (1.0 - uKeyLow);
+        float q = (d - uKeyLow) * keyScale + 0.5, dq1 = dk * keyScale;
+        float dxs = (qx.z - qx.x) * inv;
+        float xs = qx.x + (float(p0) + 0.5 - xa) * dxs;
+        for (int px = p0; px <= p1; ++px, d += dk, q += dq1, xs += dxs) {
 #ifdef WIDE_KEYS
-            if (d <= imageLoad(uKeys, line + px).r) continue;
-            imageStore(uKeys, line + px, vec4(d));
-            uint dq = 1u;  // only marks the texel covered
+          if (d <= imageLoad(uKeys, line + px).r) continue;
+          imageStore(uKeys, line + px, vec4(d));
+          uint dq = 1u;  // only marks the texel covered
 #else
-            uint dq = 1u + uint(clamp((d - uKeyLow) / (1.0 - uKeyLow), 0.0, 1.0) * 65534.0 + 0.5);
-            if (dq <= imageLoad(uLines, line + px).x) continue;
+          uint dq = 1u + uint(clamp(q, 0.5, 65534.5));
+          if (dq <= imageLoad(uLines, line + px).x) continue;
 #endif
-            float u = (float(px) + 0.5 - xa) * inv;
-            float xs = mix(qx.x, qx.z, u);
+          float u = (float(px) + 0.5 - xa) * inv;
 #ifdef RESOLVE
-            if (run) {
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
-              storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
-                              attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
-            } else {
-              storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
-            }
+          if (run) {
+            float fx = clamp(xs - 0.5, float(pa), float(pb));
+            int sx = int(fx);
+            storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
+                            attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
+          } else {
+            storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
+          }
 #ifdef DEPTH_OUT
-            lineDepth[line + px] = 1.0 / (mix(qx.y, qx.w, u) + uInvFocus);
+          lineDepth[line + px] = 1.0 / (mix(qx.y, qx.w, u) + uInvFocus);
 #endif
 #else
-            vec3 colour;
-            if (run)  // the same for every invocation: a branch, not both sides selected
-              colour = colourAt(xs, pixels);
-            else
-              colour = mix(colourA, colourB, clamp(xs - 0.5 - float(pa), 0.0, 1.0));
-            float invZ = mix(qx.y, qx.w, u) + uInvFocus;
+          // One lookup for runs, joins (pa, pa + 1) and lone sides (pa alone) alike: no branch.
+          vec3 colour = colourAt(xs, pixels);
+          float invZ = mix(qx.y, qx.w, u) + uInvFocus;
 #if defined(SPEC_PIECEWISE)
-            if (uSpecularOn != 0) {
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
-              float ts = fx - float(sx);
-              vec3 spec = specularAt(sampleIndex(sx), tv);
-              if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
-              colour += spec;
-            }
+          if (uSpecularOn != 0) {
+            float fx = clamp(xs - 0.5, float(pa), float(pb));
+            int sx = int(fx);
+            float ts = fx - float(sx);
+            vec3 spec = specularAt(sampleIndex(sx), tv);
+            if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
+            colour += spec;
+          }
 #elif defined(SPECULAR)
-            if (uSpecularOn != 0) {
-              // The normal blended between the two source pixels around the fragment's source
-              // column, as the colour is (and as the reference interpolates it across a
-              // triangle); the material's specular colour and exponent from the nearer one.
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
-              float ts = fx - float(sx);
-              int near = ts < 0.5 ? sx : min(sx + 1, pb);
-              vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
-              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
-              vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
-              colour += shadeSpecular(spec, normalize(n), pos);
-            }
+          if (uSpecularOn != 0) {
+            // The normal blended between the two source pixels around the fragment's source
+            // column, as the colour is (and as the reference interpolates it across a
+            // triangle); the material's specular colour and exponent from the nearer one.
+            float fx = clamp(xs - 0.5, float(pa), float(pb));
+            int sx = int(fx);
+            float ts = fx - float(sx);
+            int near = ts < 0.5 ? sx : min(sx + 1, pb);
+            vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
+            vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
+            vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
+            colour += shadeSpecular(spec, normalize(n), pos);
+          }
 #endif
-            uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
-            imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
+          uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
+          imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
 #ifdef DEPTH_OUT
-            lineDepth[line + px] = 1.0 / invZ;
+          lineDepth[line + px] = 1.0 / invZ;
 #endif
 #endif  // RESOLVE
-          }
         }
       }
     }

@@ -185,13 +185,13 @@ class ComputeInterpolator {
  private:
   static constexpr GLsizeiptr kCounterBytes = 16;  // Counters of interpolate.comp.glsl
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
-  // Piecewise specular keeps splits + 2 half lobes and a colour per sample in shared memory
-  // beside the 27 KiB the segment of 256 already takes; llvmpipe allows 32 KiB (GL 4.3's
-  // minimum), which holds up to 4 splits. More splits halve the segment (13.5 KiB freed; 32
-  // splits then take 9.9 KiB), so memory follows the request rather than the worst case.
+  // The segment of 256 takes about 29 KiB of shared memory (30 with resolve shading); GL 4.3's
+  // minimum, and llvmpipe's, is 32 KiB. Piecewise specular keeps splits + 2 half lobes and a
+  // colour per sample beside it (5 KiB at 4 splits), so it halves the segment (about 15 KiB
+  // freed; 32 splits then take 9.9 KiB).
   static int segmentFor(const RenderOptions& o) {
     const bool piecewise = o.specular && o.specularMode == SpecularMode::Piecewise;
-    return piecewise && o.specularSplits > 4 ? kSegment / 2 : kSegment;
+    return piecewise ? kSegment / 2 : kSegment;
   }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;
