@@ -9,7 +9,7 @@
 
 layout(binding = 0, offset = 0) uniform atomic_uint uNodeCount;
 layout(binding = 0, r32ui) uniform coherent uimage2D uHeads;
-layout(std430, binding = 0) writeonly buffer Nodes { uint uNodes[]; };
+layout(std430, binding = 0) writeonly buffer Nodes { uvec4 uNodes[]; };
 uniform int uCapacity;  // nodes the buffer holds
 
 void main() {
@@ -18,19 +18,17 @@ void main() {
   uint i = atomicCounterIncrement(uNodeCount);
   if (i >= uint(uCapacity)) return;
   uint next = imageAtomicExchange(uHeads, ivec2(gl_FragCoord.xy), i);
-  uint b = i * NODE_UINTS;
-  uNodes[b + NODE_NEXT] = next;
-  uNodes[b + NODE_DEPTH] = floatBitsToUint(s.depth);
 #ifdef COVERAGE_EXTENT
-  uNodes[b + NODE_WINDOW_Z] = floatBitsToUint(sourceWindowDepth());
+  float wz = sourceWindowDepth();
 #else
-  uNodes[b + NODE_WINDOW_Z] = floatBitsToUint(gl_FragCoord.z);
+  float wz = gl_FragCoord.z;
 #endif
-  uNodes[b + NODE_COLOR] = packHalfLikeTarget(s.color.rg);
-  uNodes[b + NODE_COLOR + 1] = packHalfLikeTarget(s.color.ba);
-  uNodes[b + NODE_NORMAL] = packHalfLikeTarget(s.normal.xy);
-  uNodes[b + NODE_NORMAL + 1] = packHalfLikeTarget(s.normal.zw);
 #ifdef LAYER_EXTRA
-  uNodes[b + NODE_SPECULAR] = packUnorm4x8(s.specular);
+  uint specular = packUnorm4x8(s.specular);
+#else
+  uint specular = 0u;
 #endif
+  uNodes[2u * i] = uvec4(next, floatBitsToUint(s.depth), floatBitsToUint(wz), packHalfLikeTarget(s.color.rg));
+  uNodes[2u * i + 1u] = uvec4(packHalfLikeTarget(s.color.ba), packHalfLikeTarget(s.normal.xy),
+                              packHalfLikeTarget(s.normal.zw), specular);
 }

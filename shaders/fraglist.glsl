@@ -1,21 +1,14 @@
 // The node layout of the single-pass fragment lists, shared by fraglist.frag.glsl and
-// fraglist_resolve.comp.glsl (the host's SinglePassAcquisition::nodeBytes matches it): uints,
-//   next   index of the next node of the pixel, NODE_END at the end of the list
-//   depth  linear view depth (float bits), what the layer stores and the depth offset tests
-//   wz     window depth gl_FragCoord.z (float bits), the order peeling's depth test resolves
-//   color  RGBA16F as two packHalf2x16; normal + exponent likewise; specular packUnorm4x8.
+// fraglist_resolve.comp.glsl (the host's SinglePassAcquisition::nodeBytes matches it): two
+// uvec4 a node (node i at 2i and 2i + 1), written and read a uvec4 at a time (on llvmpipe each
+// storage-buffer access is a loop over the SIMD lanes, whatever its width):
+//   head   next   index of the next node of the pixel, NODE_END at the end of the list
+//          depth  linear view depth (float bits), what the layer stores and the depth offset tests
+//          wz     window depth gl_FragCoord.z (float bits), the order peeling's depth test resolves
+//          rg     colour red and green, packHalf2x16
+//   body   ba     colour blue and alpha; normal xy and zw (zw: z and the exponent) likewise;
+//          specular packUnorm4x8 (LAYER_EXTRA; 0 otherwise)
 const uint NODE_END = 0xffffffffu;
-const uint NODE_NEXT = 0u;
-const uint NODE_DEPTH = 1u;
-const uint NODE_WINDOW_Z = 2u;
-const uint NODE_COLOR = 3u;
-const uint NODE_NORMAL = 5u;
-#ifdef LAYER_EXTRA
-const uint NODE_SPECULAR = 7u;
-const uint NODE_UINTS = 8u;
-#else
-const uint NODE_UINTS = 7u;
-#endif
 
 // Colour and normal go into RGBA16F layers. Peeling's layers get them through the framebuffer's
 // float-to-half conversion, which rounds toward zero on some drivers (llvmpipe) and to nearest

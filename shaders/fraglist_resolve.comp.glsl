@@ -22,7 +22,7 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, r32ui) uniform readonly uimage2D uHeads;
-layout(std430, binding = 0) readonly buffer Nodes { uint uNodes[]; };
+layout(std430, binding = 0) readonly buffer Nodes { uvec4 uNodes[]; };
 // Counters: [0] nodes allocated (the fragment pass's atomic counter), [1] most layers any pixel
 // has, [2 + k] pixels with a non-empty layer k.
 layout(std430, binding = 1) buffer Counters { uint cNodes; uint cLayers; uint cLayerPixels[]; };
@@ -46,18 +46,16 @@ uniform int uReversed;      // reversed-Z: greater window depth is nearer, clear
 shared uint sHist[MAX_LAYERS + 1];  // pixels of this workgroup by their number of layers
 
 void storeLayer(ivec2 p, int k, uint node) {
-  uint b = node * NODE_UINTS;
-  imageStore(uColor, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(uNodes[b + NODE_COLOR]),
-                                       unpackHalf2x16(uNodes[b + NODE_COLOR + 1u])));
-  imageStore(uDepth, ivec3(p, uLayerBase + k), vec4(uintBitsToFloat(uNodes[b + NODE_DEPTH]), 0.0, 0.0, 0.0));
-  imageStore(uNormal, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(uNodes[b + NODE_NORMAL]),
-                                        unpackHalf2x16(uNodes[b + NODE_NORMAL + 1u])));
+  uvec4 head = uNodes[2u * node], body = uNodes[2u * node + 1u];
+  imageStore(uColor, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(head.w), unpackHalf2x16(body.x)));
+  imageStore(uDepth, ivec3(p, uLayerBase + k), vec4(uintBitsToFloat(head.y), 0.0, 0.0, 0.0));
+  imageStore(uNormal, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(body.y), unpackHalf2x16(body.z)));
 #ifdef LAYER_EXTRA
-  imageStore(uSpecularOut, ivec3(p, uLayerBase + k), unpackUnorm4x8(uNodes[b + NODE_SPECULAR]));
+  imageStore(uSpecularOut, ivec3(p, uLayerBase + k), unpackUnorm4x8(body.w));
 #endif
 }
 
-float nodeAlpha(uint node) { return unpackHalf2x16(uNodes[node * NODE_UINTS + NODE_COLOR + 1u]).y; }
+float nodeAlpha(uint node) { return unpackHalf2x16(uNodes[2u * node + 1u].x).y; }
 
 // Whether node i may form the layer after one at depth prev (peel.frag.glsl's discard).
 bool follows(uint i, float z, float prev, float prevAlpha) {
@@ -70,8 +68,8 @@ bool follows(uint i, float z, float prev, float prevAlpha) {
 
 // Peeling's depth test as an order: key a before key b when a < b (keys are window depths,
 // negated under reversed-Z); ties go to the node drawn first.
-float sortKey(uint node) {
-  float wz = uintBitsToFloat(uNodes[node * NODE_UINTS + NODE_WINDOW_Z]);
+float sortKey(uvec4 head) {
+  float wz = uintBitsToFloat(head.z);
   return uReversed != 0 ? -wz : wz;
 }
 
@@ -91,9 +89,11 @@ void main() {
     for (int k = 0; k < uMaxLayers; ++k) {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
-      for (uint i = head; i != NODE_END; i = uNodes[i * NODE_UINTS + NODE_NEXT]) {
-        float key = sortKey(i);
-        float z = uintBitsToFloat(uNodes[i * NODE_UINTS + NODE_DEPTH]);
+      for (uint i = head, next; i != NODE_END; i = next) {
+        uvec4 node = uNodes[2u * i];
+        next = node.x;
+        float key = sortKey(node);
+        float z = uintBitsToFloat(node.y);
         if (key < clearKey && (k == 0 || follows(i, z, prev, prevAlpha)) &&
             (best == NODE_END || key < bestKey || (key == bestKey && i < best))) {
           best = i;

@@ -343,7 +343,7 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
           const std::uint64_t layers = static_cast<std::uint64_t>(std::min(options.maxLayers, 4));
           sourceBytes = kept * layers * px * layerBytes +
                         px * (SinglePassAcquisition::kInitialNodesPerPixel *
-                                  SinglePassAcquisition::nodeBytes(layerExtra(options)) +
+                                  SinglePassAcquisition::kNodeBytes +
                               4);
         }
         cost.volumeBytes = texels * volumeTexelBytes;

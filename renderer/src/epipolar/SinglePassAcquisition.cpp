@@ -57,7 +57,7 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   const int w = in.options.width, h = in.options.height;
   const bool specular = layerExtra(in.options);
   const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
-  const std::uint64_t bytesPerNode = nodeBytes(specular);
+  const std::uint64_t bytesPerNode = kNodeBytes;
   const std::uint64_t budget = std::min(in.options.fragmentBudget, maxBlockBytes_);
   const std::uint64_t budgetNodes = budget / bytesPerNode;
   if (halfRounding_ == HalfRounding::Unprobed) probeHalfRounding(in);

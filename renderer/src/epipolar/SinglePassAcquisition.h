@@ -56,8 +56,8 @@ class SinglePassAcquisition final : public SourceAcquisition {
   // back to peeling or is not kept.
   DepthLayers depthLayers(int source) const;
 
-  // Bytes per fragment node (shaders/fraglist.glsl).
-  static std::uint64_t nodeBytes(bool specular) { return specular ? 32 : 28; }
+  // Bytes per fragment node: two uvec4 (shaders/fraglist.glsl), with or without specular.
+  static constexpr std::uint64_t kNodeBytes = 32;
   static constexpr std::uint64_t kInitialNodesPerPixel = 4;
   static constexpr int kMaxLayers = 64;  // MAX_LAYERS of the resolve; RenderOptions allows 64
 
