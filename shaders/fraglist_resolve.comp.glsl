@@ -89,7 +89,7 @@ void main() {
     for (int k = 0; k < uMaxLayers; ++k) {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
-      for (uint i = head, next; i != NODE_END; i = next) {
+      for (uint i = head, next = NODE_END; i != NODE_END; i = next) {
         uvec4 node = uNodes[2u * i];
         next = node.x;
         float key = sortKey(node);
