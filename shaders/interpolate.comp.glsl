@@ -630,61 +630,64 @@ void main() {
         float dxs = (qx.z - qx.x) * inv;
         float xs = qx.x + (float(p0) + 0.5 - xa) * dxs;
         for (int px = p0; px <= p1; ++px, d += dk, q += dq1, xs += dxs) {
+          // A branch, not a continue: on llvmpipe a loop's continue mask costs more than an if's.
 #ifdef WIDE_KEYS
-          if (d <= imageLoad(uKeys, line + px).r) continue;
-          imageStore(uKeys, line + px, vec4(d));
+          bool nearer = d > imageLoad(uKeys, line + px).r;
+          if (nearer) imageStore(uKeys, line + px, vec4(d));
           uint dq = 1u;  // only marks the texel covered
 #else
           uint dq = 1u + uint(clamp(q, 0.5, 65534.5));
-          if (dq <= imageLoad(uLines, line + px).x) continue;
+          bool nearer = dq > imageLoad(uLines, line + px).x;
 #endif
-          float u = (float(px) + 0.5 - xa) * inv;
+          if (nearer) {
+            float u = (float(px) + 0.5 - xa) * inv;
 #ifdef RESOLVE
-          if (run) {
-            float fx = clamp(xs - 0.5, float(pa), float(pb));
-            int sx = int(fx);
-            storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
-                            attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
-          } else {
-            storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
-          }
+            if (run) {
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
+                              attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
+            } else {
+              storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
+            }
 #ifdef DEPTH_OUT
-          lineDepth[line + px] = 1.0 / (mix(qx.y, qx.w, u) + uInvFocus);
+            lineDepth[line + px] = 1.0 / (mix(qx.y, qx.w, u) + uInvFocus);
 #endif
 #else
-          // One lookup for runs, joins (pa, pa + 1) and lone sides (pa alone) alike: no branch.
-          vec3 colour = colourAt(xs, pixels);
-          float invZ = mix(qx.y, qx.w, u) + uInvFocus;
+            // One lookup for runs, joins (pa, pa + 1) and lone sides (pa alone) alike: no branch.
+            vec3 colour = colourAt(xs, pixels);
+            float invZ = mix(qx.y, qx.w, u) + uInvFocus;
 #if defined(SPEC_PIECEWISE)
-          if (uSpecularOn != 0) {
-            float fx = clamp(xs - 0.5, float(pa), float(pb));
-            int sx = int(fx);
-            float ts = fx - float(sx);
-            vec3 spec = specularAt(sampleIndex(sx), tv);
-            if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
-            colour += spec;
-          }
+            if (uSpecularOn != 0) {
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              float ts = fx - float(sx);
+              vec3 spec = specularAt(sampleIndex(sx), tv);
+              if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
+              colour += spec;
+            }
 #elif defined(SPECULAR)
-          if (uSpecularOn != 0) {
-            // The normal blended between the two source pixels around the fragment's source
-            // column, as the colour is (and as the reference interpolates it across a
-            // triangle); the material's specular colour and exponent from the nearer one.
-            float fx = clamp(xs - 0.5, float(pa), float(pb));
-            int sx = int(fx);
-            float ts = fx - float(sx);
-            int near = ts < 0.5 ? sx : min(sx + 1, pb);
-            vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
-            vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
-            vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
-            colour += shadeSpecular(spec, normalize(n), pos);
-          }
+            if (uSpecularOn != 0) {
+              // The normal blended between the two source pixels around the fragment's source
+              // column, as the colour is (and as the reference interpolates it across a
+              // triangle); the material's specular colour and exponent from the nearer one.
+              float fx = clamp(xs - 0.5, float(pa), float(pb));
+              int sx = int(fx);
+              float ts = fx - float(sx);
+              int near = ts < 0.5 ? sx : min(sx + 1, pb);
+              vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
+              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
+              vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
+              colour += shadeSpecular(spec, normalize(n), pos);
+            }
 #endif
-          uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
-          imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
+            uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
+            imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
 #ifdef DEPTH_OUT
-          lineDepth[line + px] = 1.0 / invZ;
+            lineDepth[line + px] = 1.0 / invZ;
 #endif
 #endif  // RESOLVE
+          }
         }
       }
     }
