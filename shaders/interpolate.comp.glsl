@@ -493,6 +493,7 @@ void main() {
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
+    bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
       if (i < kHiddenWords) sHiddenBits[i] = 0u;
       int x = gSeg0 - 1 + i;
@@ -500,7 +501,7 @@ void main() {
       ivec2 p = ivec2(clamp(x, 0, w - 1), y);
       float z = inside ? texelFetch(uLayerDepth, p, 0).r : 0.0;
       sDepth[i] = z;
-      if (z > 0.0) sAny = 1u;
+      any = any || z > 0.0;
       if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
         sNormal[i] = texelFetch(uLayerNormal, p, 0);
         vec4 c = texelFetch(uLayerColor, p, 0);
@@ -526,6 +527,7 @@ void main() {
 #endif
       }
     }
+    if (any) sAny = 1u;
     barrier();
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
