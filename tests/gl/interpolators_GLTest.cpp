@@ -72,6 +72,38 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
   renderer().release(id);
 }
 
+// The compute interpolator works a source row in segments of 256 samples (shared memory holds
+// one at a time); its runs, joins and colour pairs must carry across a segment's ends as within
+// one. At 600 pixels wide the rows have three segments; the columns around x = 256 and x = 512
+// must agree with the geometry path (which has no segments) as the rest does: measured 47.4 dB
+// between the two and 98.0-100 % of each column's channels within 2 levels, bounded at 42 dB
+// and 95 %. (Reading each later segment's first sample one place off gives 41.0 dB; zeroing
+// its colour, 30.1 dB.)
+TEST(Interpolators, ComputeCarriesAcrossSegments) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  constexpr int kW = 600, kH = 120;
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 8, double(kW) / kH, atrium.viewHint));
+  RenderOptions o = options(Pipeline::Center, kW, kH);
+  o.coverage = Coverage::Point;  // the geometry interpolator has no coverage extent
+  const Frame8 g = render(id, rail, o, Interpolator::Geometry);
+  const Frame8 c = render(id, rail, o, Interpolator::Compute);
+  EXPECT_GE(bench::evaluate(c.views, g.views).psnr.mean, 42.0);
+  for (int x0 : {250, 506}) {
+    for (int x = x0; x < x0 + 12; ++x) {
+      size_t close = 0, total = 0;
+      for (size_t v = 0; v < c.views.size(); ++v)
+        for (int y = 0; y < kH; ++y)
+          for (int ch = 0; ch < 3; ++ch, ++total) {
+            const size_t k = (static_cast<size_t>(y) * kW + x) * 4 + ch;
+            close += std::abs(int(c.views[v].rgba[k]) - int(g.views[v].rgba[k])) <= 2;
+          }
+      EXPECT_GE(static_cast<double>(close) / total, 0.95) << "column " << x;
+    }
+  }
+  renderer().release(id);
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against
