@@ -19,18 +19,15 @@ struct Sample {
   vec3 normal;
 };
 
-// A source pixel's view-space position, for a source camera whose focus plane shifts NDC x by
-// srcShift (uSrcShift: this pass's source).
-vec3 sourcePositionIn(float xs, float ys, float z, float srcShift) {
-  float ndcX = xs / uSize.x * 2.0 - 1.0, ndcY = ys / uSize.y * 2.0 - 1.0;
-  return vec3((ndcX - srcShift) * z / uP00, ndcY * z / uP11, -z);
-}
-vec3 sourcePosition(float xs, float ys, float z) { return sourcePositionIn(xs, ys, z, uSrcShift); }
-// sourcePositionIn / z: the ray through the pixel at unit depth, without dividing per pixel
-// (the factors depend on uniforms alone and are hoisted out of loops; llvmpipe divides for real).
+// The ray through a source pixel at unit depth (z = 1), for a source camera whose focus plane
+// shifts NDC x by srcShift (uSrcShift: this pass's source), without dividing per pixel (the
+// factors depend on uniforms alone and are hoisted out of loops; llvmpipe divides for real).
 vec3 sourceRayIn(float xs, float ys, float srcShift) {
   return vec3(xs * (2.0 / (uSize.x * uP00)) - (1.0 + srcShift) / uP00, (ys * (2.0 / uSize.y) - 1.0) / uP11, -1.0);
 }
+// The pixel's view-space position at depth z.
+vec3 sourcePositionIn(float xs, float ys, float z, float srcShift) { return z * sourceRayIn(xs, ys, srcShift); }
+vec3 sourcePosition(float xs, float ys, float z) { return sourcePositionIn(xs, ys, z, uSrcShift); }
 
 #ifdef SEGMENT_SAMPLES
 // The including shader has the row in memory already (the compute interpolator's shared copy).

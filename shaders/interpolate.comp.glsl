@@ -404,11 +404,17 @@ void captureBlock(int block, int x0, int y) {
   }
 }
 
-vec3 colourAt(float xs, int pixels) {
-  int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
+// The source sample left of a fragment at source column xs within the quad's pixels pa .. pb
+// (in sx), and the weight of the one right of it.
+float sourceBlend(float xs, int pa, int pb, out int sx) {
   float fx = clamp(xs - 0.5, float(pa), float(pb));
-  int x = int(fx);
-  float t = fx - float(x);
+  sx = int(fx);
+  return fx - float(sx);
+}
+
+vec3 colourAt(float xs, int pixels) {
+  int x;
+  float t = sourceBlend(xs, pixels & 0x7FFF, (pixels >> 15) & 0x7FFF, x);
   // At x == pb, t is 0: the neighbour's colour (a real one) weighs nothing.
   uvec4 c = sColour[sampleIndex(x)];
   vec3 a = vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x);
@@ -645,10 +651,10 @@ void main() {
             float u = (float(px) + 0.5 - xa) * inv;
 #ifdef RESOLVE
             if (run) {
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
+              int sx;
+              float t = sourceBlend(xs, pa, pb, sx);
               storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
-                              attributesAt(sampleIndex(min(sx + 1, pb))), fx - float(sx), logStretch);
+                              attributesAt(sampleIndex(min(sx + 1, pb))), t, logStretch);
             } else {
               storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
             }
@@ -661,9 +667,8 @@ void main() {
             float invZ = mix(qx.y, qx.w, u) + uInvFocus;
 #if defined(SPEC_PIECEWISE)
             if (uSpecularOn != 0) {
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
-              float ts = fx - float(sx);
+              int sx;
+              float ts = sourceBlend(xs, pa, pb, sx);
               vec3 spec = specularAt(sampleIndex(sx), tv);
               if (ts > 0.0) spec = mix(spec, specularAt(sampleIndex(min(sx + 1, pb)), tv), ts);
               colour += spec;
@@ -673,9 +678,8 @@ void main() {
               // The normal blended between the two source pixels around the fragment's source
               // column, as the colour is (and as the reference interpolates it across a
               // triangle); the material's specular colour and exponent from the nearer one.
-              float fx = clamp(xs - 0.5, float(pa), float(pb));
-              int sx = int(fx);
-              float ts = fx - float(sx);
+              int sx;
+              float ts = sourceBlend(xs, pa, pb, sx);
               int near = ts < 0.5 ? sx : min(sx + 1, pb);
               vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
               vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);

@@ -57,18 +57,16 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   const int w = in.options.width, h = in.options.height;
   const bool specular = layerExtra(in.options);
   const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
-  const std::uint64_t bytesPerNode = kNodeBytes;
   const std::uint64_t budget = std::min(in.options.fragmentBudget, maxBlockBytes_);
-  const std::uint64_t budgetNodes = budget / bytesPerNode;
+  const std::uint64_t budgetNodes = budget / kNodeBytes;
   if (halfRounding_ == HalfRounding::Unprobed) probeHalfRounding(in);
   ensureTargets(w, h);
-  if (capacity_ == 0 || nodeBytes_ != bytesPerNode || capacity_ > budgetNodes)
-    ensureNodes(std::min(budgetNodes, std::max<std::uint64_t>(capacity_, pixels * kInitialNodesPerPixel)),
-                bytesPerNode);
+  if (capacity_ == 0 || capacity_ > budgetNodes)
+    ensureNodes(std::min(budgetNodes, std::max<std::uint64_t>(capacity_, pixels * kInitialNodesPerPixel)));
   // Sized from the scene: what the largest source needed last frame and a quarter more (the
   // first frame's guess, or a scene that lost depth, would otherwise hold memory for nothing).
   const std::uint64_t fit = std::min(budgetNodes, lastFrameNodes_ + lastFrameNodes_ / 4 + 4096);
-  if (lastFrameNodes_ > 0 && capacity_ > fit + fit / 2) ensureNodes(fit, bytesPerNode);
+  if (lastFrameNodes_ > 0 && capacity_ > fit + fit / 2) ensureNodes(fit);
   if (stored_ == 0 || lw_ != w || lh_ != h || lspec_ != specular || slots_ != keep_)
     ensureLayers(w, h, specular, std::min(in.options.maxLayers, std::max(stored_, 4)));
 
@@ -82,7 +80,7 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
     ++frame_.overflows;
     // Every node the pass produced must fit; a quarter more leaves the next frames room.
     if (attempt == 0 && r.nodes <= budgetNodes) {
-      ensureNodes(std::min(budgetNodes, r.nodes + r.nodes / 4 + 4096), bytesPerNode);
+      ensureNodes(std::min(budgetNodes, r.nodes + r.nodes / 4 + 4096));
       ++frame_.regrows;
       continue;
     }
@@ -135,7 +133,7 @@ std::uint64_t SinglePassAcquisition::nonEmpty(int k) {
 
 void SinglePassAcquisition::report(FrameInputs& in) const {
   const std::uint64_t px = static_cast<std::uint64_t>(w_) * h_;
-  in.memory["fragment_nodes"] = capacity_ * nodeBytes_;
+  in.memory["fragment_nodes"] = capacity_ * kNodeBytes;
   in.memory["fragment_heads"] = px * 4 + (kCounterHeader + kMaxLayers) * 4;
   const std::uint64_t perLayer = static_cast<std::uint64_t>(lw_) * lh_ * (8 + 4 + 8 + (lspec_ ? 4 : 0));
   in.memory["source_layers"] = perLayer * static_cast<std::uint64_t>(stored_ * slots_) +
@@ -166,13 +164,12 @@ void SinglePassAcquisition::ensureTargets(int w, int h) {
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
-void SinglePassAcquisition::ensureNodes(std::uint64_t nodes, std::uint64_t bytesPerNode) {
+void SinglePassAcquisition::ensureNodes(std::uint64_t nodes) {
   nodes = std::max<std::uint64_t>(nodes, 1);
-  if (nodes == capacity_ && bytesPerNode == nodeBytes_) return;
+  if (nodes == capacity_) return;
   capacity_ = nodes;
-  nodeBytes_ = bytesPerNode;
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, nodes_.id());
-  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(capacity_ * nodeBytes_), nullptr,
+  glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(capacity_ * kNodeBytes), nullptr,
                GL_DYNAMIC_COPY);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
 }
@@ -242,7 +239,7 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
   glDisable(GL_DEPTH_TEST);
   glBindBufferBase(GL_ATOMIC_COUNTER_BUFFER, 0, counters_.id());
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
-                    static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
+                    static_cast<GLsizeiptr>(capacity_ * kNodeBytes));
   glBindImageTexture(0, heads_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
   drawSourceScene(programs_, in, cam, "fraglist.frag.glsl", defines, [&](const gl::Program& prog) {
     in.setShading(prog);
@@ -287,7 +284,7 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, rowLayers_.id());
   prog.set("uReversed", in.depth.reversed ? 1 : 0);
   glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, nodes_.id(), 0,
-                    static_cast<GLsizeiptr>(capacity_ * nodeBytes_));
+                    static_cast<GLsizeiptr>(capacity_ * kNodeBytes));
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, counters_.id());
   glBindImageTexture(0, heads_.id(), 0, GL_FALSE, 0, GL_READ_ONLY, GL_R32UI);
   glBindImageTexture(1, colorArray_.id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_RGBA16F);

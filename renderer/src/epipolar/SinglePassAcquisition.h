@@ -67,7 +67,7 @@ class SinglePassAcquisition final : public SourceAcquisition {
     int layers = 0;
   };
   void ensureTargets(int w, int h);
-  void ensureNodes(std::uint64_t nodes, std::uint64_t bytesPerNode);
+  void ensureNodes(std::uint64_t nodes);
   void ensureLayers(int w, int h, bool specular, int layers);
   void renderLists(FrameInputs& in, const SourceCamera& cam);
   void resolve(FrameInputs& in);
@@ -88,7 +88,6 @@ class SinglePassAcquisition final : public SourceAcquisition {
   gl::Framebuffer fbo_;  // no attachments: the list pass writes only images and buffers
   gl::Buffer nodes_, counters_;
   std::uint64_t capacity_ = 0;  // nodes
-  std::uint64_t nodeBytes_ = 0;
   std::uint64_t lastFrameNodes_ = 0;  // most nodes a source needed last frame (0: none known)
 
   // Layers as array textures, one view per layer for the interpolator's sampler2D.
