@@ -4,7 +4,8 @@
 // plane, so visibility is resolved with plain loads and stores (no atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
-//   1. the segment's samples (depth, normal, colour) are copied once into shared memory;
+//   1. the segment's samples (depth, normal, colour) are copied once into shared memory, and
+//      each sample's colour beside its right neighbour's into the row of uPairs;
 //   2. capture: invocations scan blocks of EPI_COMPUTE_RUN_LIMIT pixels (CaptureActivePixels,
 //      with the coalescing of epipolar.glsl) and build the quads the geometry interpolator
 //      emits (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus
@@ -57,6 +58,12 @@ layout(binding = BIND_IMAGE_LINES, rgba16ui) uniform coherent uimageBuffer uLine
 layout(binding = BIND_IMAGE_KEYS, r32f) uniform coherent imageBuffer uKeys;
 #endif
 uniform float uKeyLow;
+// The current layer's colour pairs per source pixel, index y * W + x: its colour as half4 and, in
+// zw, its right neighbour's (its own where that is empty), the two a fragment blends, in one
+// load. An image, written by the workgroup that reads it (its row): an image load is one gather,
+// a load from shared memory a loop over the lanes (the main job's stage -5 %).
+// With RESOLVE, what attributesAt reads (sColour.xy, sFootprint) instead.
+layout(binding = BIND_IMAGE_PAIRS, rgba32ui) uniform coherent uimageBuffer uPairs;
 // Records captured; quads built, and of those the ones added to the other source's views; rows
 // interpolated (those not skipped below).
 layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun; };
@@ -110,9 +117,9 @@ shared int sOrdered, sLackingOrdered;
 const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
-// Per sample: its colour as half4 (RESOLVE: u, v unorm16; material) and, in zw, its right
-// neighbour's (its own where that is empty): the two a fragment blends, in one load.
-shared uvec4 sColour[kSamples];
+// Per sample: its colour as half4 (RESOLVE: u, v unorm16; material). The pixel loop reads the
+// colour pairs from uPairs instead.
+shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
@@ -120,6 +127,7 @@ shared uint sActive, sQuads, sLacking;
 shared uint sAny;  // the segment has a sample in this layer
 
 int gSeg0 = 0;  // first pixel of the current segment
+int gRow = 0;   // y * W
 // Per sample of the segment, one bit: the other source may lack it (not held by its layers, or
 // hidden from it by a nearer sample of this layer). Bits, so that a run asks two words.
 const int kHiddenWords = (kSamples + 31) / 32 + 1;
@@ -416,7 +424,7 @@ vec3 colourAt(float xs, int pixels) {
   int x;
   float t = sourceBlend(xs, pixels & 0x7FFF, (pixels >> 15) & 0x7FFF, x);
   // At x == pb, t is 0: the neighbour's colour (a real one) weighs nothing.
-  uvec4 c = sColour[sampleIndex(x)];
+  uvec4 c = imageLoad(uPairs, gRow + x);
   vec3 a = vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x);
   vec3 b = vec3(unpackHalf2x16(c.z), unpackHalf2x16(c.w).x);
   return mix(a, b, t);
@@ -438,11 +446,13 @@ struct Attributes {
   vec2 footprint;  // log2 texels per source pixel along x, y
 };
 const float kFootprintLow = -24.0, kFootprintRange = 32.0;  // as source_sample.glsl stores it
-Attributes attributesAt(int i) {
-  uvec2 c = sColour[i].xy;
-  vec2 f = unpackUnorm2x16(sFootprint[i]) * kFootprintRange + kFootprintLow;
+Attributes attributesOf(uvec3 c) {
+  vec2 f = unpackUnorm2x16(c.z) * kFootprintRange + kFootprintLow;
   return Attributes(unpackUnorm2x16(c.x), c.y & 0xFFFFu, float(c.y >> 16) * (1.0 / 65535.0), f);
 }
+Attributes attributesAt(int i) { return attributesOf(uvec3(sColour[i], sFootprint[i])); }
+// Those of source pixel x, from uPairs (the pixel loop).
+Attributes attributesAtPixel(int x) { return attributesOf(imageLoad(uPairs, gRow + x).xyz); }
 const uint kNdlMax = (1u << NDL_BITS) - 1u;
 void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, float logStretch) {
   vec2 uv, footprint;
@@ -481,6 +491,7 @@ void main() {
   int w = int(uSize.x);
   float ys = float(y) + 0.5;
   gYs = ys;
+  gRow = y * w;
   float halfW = 0.5 * uSize.x * uP00;
   if (lane == 0) {
     sActive = 0u;
@@ -517,15 +528,18 @@ void main() {
         // The material from the exponent's place, the Lambert term beside it (as source shading
         // shades it here); the texel footprint (source_sample.glsl).
         float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
-        sColour[i].xy = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
+        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
                               uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
+        if (inside) imageStore(uPairs, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
         // The right neighbour's colour beside it (a texel fetch costs what a shared load does).
         bool right = x + 1 < w && texelFetch(uLayerDepth, p + ivec2(1, 0), 0).r > 0.0;
         vec4 cr = right ? texelFetch(uLayerColor, p + ivec2(1, 0), 0) : c;
-        sColour[i] = uvec4(packHalf2x16(c.rg), packHalf2x16(c.ba), packHalf2x16(cr.rg), packHalf2x16(cr.ba));
+        uvec4 pair = uvec4(packHalf2x16(c.rg), packHalf2x16(c.ba), packHalf2x16(cr.rg), packHalf2x16(cr.ba));
+        sColour[i] = pair.xy;
+        if (inside) imageStore(uPairs, gRow + x, pair);
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)
           prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
@@ -534,6 +548,7 @@ void main() {
       }
     }
     if (any) sAny = 1u;
+    memoryBarrierImage();
     barrier();
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
@@ -653,8 +668,7 @@ void main() {
             if (run) {
               int sx;
               float t = sourceBlend(xs, pa, pb, sx);
-              storeAttributes(line + px, dq, attributesAt(sampleIndex(sx)),
-                              attributesAt(sampleIndex(min(sx + 1, pb))), t, logStretch);
+              storeAttributes(line + px, dq, attributesAtPixel(sx), attributesAtPixel(min(sx + 1, pb)), t, logStretch);
             } else {
               storeAttributes(line + px, dq, attrA, attrB, clamp(xs - 0.5 - float(pa), 0.0, 1.0), logStretch);
             }

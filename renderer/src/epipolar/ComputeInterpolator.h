@@ -45,8 +45,19 @@ class ComputeInterpolator {
         keysView_ = gl::makeBufferTexture(keys_, GL_R32F);
       }
     }
+    // Per source pixel of a layer, its colour and its right neighbour's (four halves each): the
+    // pixel loop reads them as an image (one gather; a shared-memory load is a loop over lanes).
+    const std::uint64_t pairTexels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
+    if (pairTexels != pairTexels_) {
+      pairTexels_ = pairTexels;
+      pairs_ = gl::Buffer{};
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, pairs_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(pairTexels * 16), nullptr, GL_DYNAMIC_COPY);
+      pairsView_ = gl::makeBufferTexture(pairs_, GL_RGBA32UI);
+    }
     // The lines' image view follows the volume's buffer, which may have been reallocated.
     linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
+    lineWordsView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_R32UI);
     resolve_ = resolve;
     // Empty texels: key 0 (nothing), colour 0, depth +inf.
     auto clear = [](const gl::Buffer& b, GLuint pattern) {
@@ -59,6 +70,7 @@ class ComputeInterpolator {
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
+    in.memory["epipolar_colour_pairs"] = pairTexels_ * 16;
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
   }
@@ -145,6 +157,8 @@ class ComputeInterpolator {
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
+    glBindImageTexture(contract::kImageLineWords, lineWordsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
+    glBindImageTexture(contract::kImagePairs, pairsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32UI);
     if (wideKeys_)
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
@@ -185,7 +199,7 @@ class ComputeInterpolator {
  private:
   static constexpr GLsizeiptr kCounterBytes = 16;  // Counters of interpolate.comp.glsl
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
-  // The segment of 256 takes about 29 KiB of shared memory (30 with resolve shading); GL 4.3's
+  // The segment of 256 takes about 27 KiB of shared memory (28 with resolve shading); GL 4.3's
   // minimum, and llvmpipe's, is 32 KiB. Piecewise specular keeps splits + 2 half lobes and a
   // colour per sample beside it (5 KiB at 4 splits), so it halves the segment (about 15 KiB
   // freed; 32 splits then take 9.9 KiB).
@@ -195,9 +209,10 @@ class ComputeInterpolator {
   }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;
-  gl::Buffer keys_{gl::NoCreate}, counters_;
-  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate};
-  std::uint64_t keyTexels_ = 0;
+  gl::Buffer keys_{gl::NoCreate}, counters_, pairs_{gl::NoCreate};
+  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate},
+      lineWordsView_{gl::NoCreate};
+  std::uint64_t keyTexels_ = 0, pairTexels_ = 0;
   ResolveShading::Targets resolve_;
   bool wideKeys_ = false;
   double keyLow_ = 0.0;
