@@ -95,6 +95,9 @@ const float kGrazing = 0.2;
 uniform float uOtherOffset;  // b_o - b_s: the other source in this source's view space (x)
 const int kOutside = 1 << 30;      // quad flag: outside the other source's frustum
 
+#if EPI_COMPUTE_RUN_LIMIT != 32
+#error "a block's pixels are the 32 bits of sOccupied's words"
+#endif
 // A block of EPI_COMPUTE_RUN_LIMIT pixels makes at most two quads per pixel (a lone left side and one more).
 const int kBlockQuads = 2 * EPI_COMPUTE_RUN_LIMIT;
 const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
@@ -125,6 +128,9 @@ shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, uno
 #endif
 shared uint sActive, sQuads, sLacking;
 shared uint sAny;  // the segment has a sample in this layer
+// Per block of the segment, which of its pixels have a sample (bit k: pixel x0 + k): capture
+// visits only those (on llvmpipe a loop iteration costs its whole body, whatever it skips).
+shared uint sOccupied[kBlocks];
 
 int gSeg0 = 0;  // first pixel of the current segment
 int gRow = 0;   // y * W
@@ -391,17 +397,17 @@ void captureBlock(int block, int x0, int y) {
   gBlock = block;
   gCount = 0;
   gOutside = 0;
-  int i = x0, x1 = min(x0 + EPI_COMPUTE_RUN_LIMIT, w);  // blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter
+  // Blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter. A record starts at each pixel
+  // with a sample that no run before it covers (a run's last pixel starts the next record).
+  uint left = sOccupied[block];
   uint found = 0u;
-  while (i < x1) {
-    if (sDepth[sampleIndex(i)] <= 0.0) {
-      ++i;
-      continue;
-    }
+  while (left != 0u) {
+    int i = x0 + findLSB(left);
     int e = runEnd(i, y);
     buildQuads(i, y, e - i);
     ++found;
-    i = e > i ? e : i + 1;
+    int next = (e > i ? e : i + 1) - x0;
+    left = next >= 32 ? 0u : left & (~0u << uint(next));
   }
   sQuadCount[block] = gCount;
   sBlockOutside[block] = gOutside;
@@ -509,6 +515,7 @@ void main() {
     int segW = min(SEGMENT, w - gSeg0);
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
+    if (lane < kBlocks) sOccupied[lane] = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
@@ -520,6 +527,8 @@ void main() {
       sDepth[i] = z;
       any = any || z > 0.0;
       if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
+        int k = x - gSeg0;
+        if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
         sNormal[i] = texelFetch(uLayerNormal, p, 0);
         vec4 c = texelFetch(uLayerColor, p, 0);
 #ifdef RESOLVE
