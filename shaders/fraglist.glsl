@@ -1,7 +1,8 @@
 // The node layout of the single-pass fragment lists, shared by fraglist.frag.glsl and
 // fraglist_resolve.comp.glsl (the host's SinglePassAcquisition::nodeBytes matches it): two
-// uvec4 a node (node i at 2i and 2i + 1), written and read a uvec4 at a time (on llvmpipe each
-// storage-buffer access is a loop over the SIMD lanes, whatever its width):
+// uvec4 a node (node i at 2i and 2i + 1), written a uvec4 at a time (on llvmpipe each
+// storage-buffer access is a loop over the SIMD lanes, whatever its width; an image store was
+// slower still) and read by the resolve as an RGBA32UI image (one gather a load):
 //   head   next   index of the next node of the pixel, NODE_END at the end of the list
 //          depth  linear view depth (float bits), what the layer stores and the depth offset tests
 //          wz     window depth gl_FragCoord.z (float bits), the order peeling's depth test resolves

@@ -22,7 +22,10 @@
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, r32ui) uniform readonly uimage2D uHeads;
-layout(std430, binding = 0) readonly buffer Nodes { uvec4 uNodes[]; };
+// The nodes as an image: on llvmpipe an image load is one gather, a storage-buffer load a loop
+// over the lanes.
+layout(binding = 5, rgba32ui) uniform readonly uimageBuffer uNodes;
+uvec4 nodeAt(uint j) { return imageLoad(uNodes, int(j)); }
 // Counters: [0] nodes allocated (the fragment pass's atomic counter), [1] most layers any pixel
 // has, [2 + k] pixels with a non-empty layer k.
 layout(std430, binding = 1) buffer Counters { uint cNodes; uint cLayers; uint cLayerPixels[]; };
@@ -46,7 +49,7 @@ uniform int uReversed;      // reversed-Z: greater window depth is nearer, clear
 shared uint sHist[MAX_LAYERS + 1];  // pixels of this workgroup by their number of layers
 
 void storeLayer(ivec2 p, int k, uint node) {
-  uvec4 head = uNodes[2u * node], body = uNodes[2u * node + 1u];
+  uvec4 head = nodeAt(2u * node), body = nodeAt(2u * node + 1u);
   imageStore(uColor, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(head.w), unpackHalf2x16(body.x)));
   imageStore(uDepth, ivec3(p, uLayerBase + k), vec4(uintBitsToFloat(head.y), 0.0, 0.0, 0.0));
   imageStore(uNormal, ivec3(p, uLayerBase + k), vec4(unpackHalf2x16(body.y), unpackHalf2x16(body.z)));
@@ -55,7 +58,7 @@ void storeLayer(ivec2 p, int k, uint node) {
 #endif
 }
 
-float nodeAlpha(uint node) { return unpackHalf2x16(uNodes[2u * node + 1u].x).y; }
+float nodeAlpha(uint node) { return unpackHalf2x16(nodeAt(2u * node + 1u).x).y; }
 
 // Whether node i may form the layer after one at depth prev (peel.frag.glsl's discard).
 bool follows(uint i, float z, float prev, float prevAlpha) {
@@ -90,7 +93,7 @@ void main() {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
       for (uint i = head, next = NODE_END; i != NODE_END; i = next) {
-        uvec4 node = uNodes[2u * i];
+        uvec4 node = nodeAt(2u * i);
         next = node.x;
         float key = sortKey(node);
         float z = uintBitsToFloat(node.y);

@@ -39,6 +39,10 @@ SinglePassAcquisition::SinglePassAcquisition(ProgramCache& programs, DepthPeeler
   GLint64 maxBlock = 0;
   glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
   maxBlockBytes_ = static_cast<std::uint64_t>(std::max<GLint64>(maxBlock, 0));
+  // The resolve reads the nodes as a texture buffer of RGBA32UI (16 bytes a texel).
+  GLint64 maxTexels = 0;
+  glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &maxTexels);
+  maxBlockBytes_ = std::min(maxBlockBytes_, static_cast<std::uint64_t>(std::max<GLint64>(maxTexels, 0)) * 16);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
   glBufferData(GL_SHADER_STORAGE_BUFFER, (kCounterHeader + kMaxLayers) * 4, nullptr, GL_DYNAMIC_READ);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -172,6 +176,7 @@ void SinglePassAcquisition::ensureNodes(std::uint64_t nodes) {
   glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(capacity_ * kNodeBytes), nullptr,
                GL_DYNAMIC_COPY);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  nodesView_ = gl::makeBufferTexture(nodes_, GL_RGBA32UI);
 }
 
 void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers) {
@@ -292,6 +297,7 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   glBindImageTexture(3, normalArray_.id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_RGBA16F);
   if (specularArray_)
     glBindImageTexture(4, specularArray_.id(), 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_RGBA8);
+  glBindImageTexture(5, nodesView_.id(), 0, GL_FALSE, 0, GL_READ_ONLY, GL_RGBA32UI);
   glDispatchCompute(static_cast<GLuint>((in.options.width + 7) / 8),
                     static_cast<GLuint>((in.options.height + 7) / 8), 1);
   glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT | GL_SHADER_IMAGE_ACCESS_BARRIER_BIT |

@@ -87,6 +87,7 @@ class SinglePassAcquisition final : public SourceAcquisition {
   gl::Texture heads_{gl::NoCreate};
   gl::Framebuffer fbo_;  // no attachments: the list pass writes only images and buffers
   gl::Buffer nodes_, counters_;
+  gl::Texture nodesView_{gl::NoCreate};  // nodes_ as RGBA32UI texels, two a node (the resolve reads them)
   std::uint64_t capacity_ = 0;  // nodes
   std::uint64_t lastFrameNodes_ = 0;  // most nodes a source needed last frame (0: none known)
 
