@@ -73,7 +73,9 @@ Sample segmentSample(ivec2 p) {
 }
 
 int chunkWidth() { return (int(uSize.x) + 63) / 64; }  // pixels of a row each lane owns
-uint runIndex(int x, int y) { return imageLoad(uRuns, ivec2(x, y)).r + sOffset[x / chunkWidth()]; }
+// The run of pixel x: equal for pixels of one unbroken surface (uRuns holds the row's prefix sums
+// once the chunks' offsets are added).
+uint runIndex(int x, int y) { return imageLoad(uRuns, ivec2(x, y)).r; }
 
 // Whether every point behind pixel x (depth 1/w(x) = 1/w) is hidden from the cameras on side
 // `dir` (+1 right, -1 left) by the unbroken surface through x.
@@ -141,6 +143,11 @@ void main() {
       running += t;
     }
   }
+  barrier();
+  // The chunk's offset added once here, not per lookup (a shared load and a division each).
+  uint offset = sOffset[lane];
+  for (int x = x0; x < x1; ++x) imageStore(uRuns, ivec2(x, y), uvec4(imageLoad(uRuns, ivec2(x, y)).r + offset));
+  memoryBarrierImage();
   barrier();
 
   // 3: the erosion, per pixel of the chunk.
