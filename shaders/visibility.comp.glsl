@@ -36,7 +36,11 @@
 #define SEGMENT_SAMPLES
 #include "epipolar.glsl"
 
-layout(local_size_x = 64) in;
+// Lanes per row: on llvmpipe each SIMD group of 8 lanes is a coroutine the barriers switch
+// between, and its loops run as long as its longest lane: 16 lanes of 27 pixels take the main
+// job's pass 12.5 ms, 64 lanes of 7 pixels 16.2 ms (8 lanes: 12.2).
+#define LANES 16
+layout(local_size_x = LANES) in;
 
 // Per row: the prefix sums of discontinuities within each lane's chunk (chunk offsets: sOffset).
 layout(binding = 0, r32ui) uniform coherent uimage2D uRuns;
@@ -60,7 +64,7 @@ uniform float uMargin;                  // pixels
 uniform float uInvFar;                  // w_f = 1 / far
 const int kSteps = 8;                   // reprojections while the surface comes nearer
 
-shared uint sOffset[64];
+shared uint sOffset[LANES];
 shared uint sMasked, sRemoved, sLeft, sAny;
 
 Sample segmentSample(ivec2 p) {
@@ -72,7 +76,7 @@ Sample segmentSample(ivec2 p) {
   return s;
 }
 
-int chunkWidth() { return (int(uSize.x) + 63) / 64; }  // pixels of a row each lane owns
+int chunkWidth() { return (int(uSize.x) + LANES - 1) / LANES; }  // pixels of a row each lane owns
 // The run of pixel x: equal for pixels of one unbroken surface (uRuns holds the row's prefix sums
 // once the chunks' offsets are added).
 uint runIndex(int x, int y) { return imageLoad(uRuns, ivec2(x, y)).r; }
@@ -137,7 +141,7 @@ void main() {
   barrier();
   if (lane == 0) {
     uint running = 0u;
-    for (int c = 0; c < 64; ++c) {
+    for (int c = 0; c < LANES; ++c) {
       uint t = sOffset[c];
       sOffset[c] = running;
       running += t;
