@@ -57,7 +57,6 @@ class ComputeInterpolator {
     }
     // The lines' image view follows the volume's buffer, which may have been reallocated.
     linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
-    lineWordsView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_R32UI);
     resolve_ = resolve;
     // Empty texels: key 0 (nothing), colour 0, depth +inf.
     auto clear = [](const gl::Buffer& b, GLuint pattern) {
@@ -157,7 +156,6 @@ class ComputeInterpolator {
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
-    glBindImageTexture(contract::kImageLineWords, lineWordsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
     glBindImageTexture(contract::kImagePairs, pairsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32UI);
     if (wideKeys_)
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
@@ -210,8 +208,7 @@ class ComputeInterpolator {
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;
   gl::Buffer keys_{gl::NoCreate}, counters_, pairs_{gl::NoCreate};
-  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate},
-      lineWordsView_{gl::NoCreate};
+  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate};
   std::uint64_t keyTexels_ = 0, pairTexels_ = 0;
   ResolveShading::Targets resolve_;
   bool wideKeys_ = false;

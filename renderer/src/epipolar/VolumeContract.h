@@ -31,7 +31,7 @@ inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), and the current layer's colour pairs per source pixel
 // (RGBA32UI), all texture-buffer views of storage buffers.
-inline constexpr int kImageLines = 0, kImageKeys = 1, kImagePairs = 2, kImageLineWords = 3;
+inline constexpr int kImageLines = 0, kImageKeys = 1, kImagePairs = 2;
 // Storage buffers the output pass reads a Lines volume from.
 inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 
@@ -45,7 +45,7 @@ inline std::vector<std::string> defines() {
           d("BIND_OTHER_NORMAL", kOtherNormal),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
-          d("BIND_IMAGE_PAIRS", kImagePairs), d("BIND_IMAGE_LINE_WORDS", kImageLineWords),
+          d("BIND_IMAGE_PAIRS", kImagePairs),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }
 
