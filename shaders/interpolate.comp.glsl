@@ -516,10 +516,10 @@ void main() {
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
     if (lane < kBlocks) sOccupied[lane] = 0u;
+    for (int i = lane; i < kHiddenWords; i += LOCAL_SIZE) sHiddenBits[i] = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)
     for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
-      if (i < kHiddenWords) sHiddenBits[i] = 0u;
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
       ivec2 p = ivec2(clamp(x, 0, w - 1), y);
@@ -554,6 +554,10 @@ void main() {
           prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
 #endif
 #endif
+#ifdef OTHER_DEPTH
+        // Asked here, by the lane that loaded the sample: no loop and barrier of its own.
+        if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
+#endif
       }
     }
     if (any) sAny = 1u;
@@ -562,11 +566,7 @@ void main() {
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
     if (sAny == 0u) continue;
-#ifdef OTHER_DEPTH
-    if (uHasOther != 0)
-      for (int i = lane; i < kSamples; i += LOCAL_SIZE)
-        if (sDepth[i] > 0.0 && !heldByOther(gSeg0 - 1 + i, y, sDepth[i])) markHidden(i);
-#else
+#ifndef OTHER_DEPTH
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
       // other source to the left (shift > 0) a sample is hidden there when some sample left of
@@ -599,8 +599,8 @@ void main() {
         carry = max(carry, m);
       }
     }
-#endif
     barrier();
+#endif
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
     barrier();
     for (int b = lane; b < blocks; b += LOCAL_SIZE) {
