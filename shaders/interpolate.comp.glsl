@@ -515,7 +515,7 @@ void main() {
     int segW = min(SEGMENT, w - gSeg0);
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
-    if (lane < kBlocks) sOccupied[lane] = 0u;
+    for (int i = lane; i < kBlocks; i += LOCAL_SIZE) sOccupied[i] = 0u;
     for (int i = lane; i < kHiddenWords; i += LOCAL_SIZE) sHiddenBits[i] = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)

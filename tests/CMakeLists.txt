@@ -35,6 +35,7 @@ target_include_directories(hierarchical_test PRIVATE ${CMAKE_SOURCE_DIR}/rendere
 target_include_directories(specular_splits_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 target_include_directories(thin_geometry_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 target_include_directories(procedural_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
+target_include_directories(software_lanes_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 epivol_add_test_dir(gl "*_GLTest.cpp" gl)
 epivol_add_test_dir(e2e "*_e2e.cpp" e2e)
 

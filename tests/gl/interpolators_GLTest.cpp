@@ -104,6 +104,36 @@ TEST(Interpolators, ComputeCarriesAcrossSegments) {
   renderer().release(id);
 }
 
+// The compute interpolator's workgroup is one SIMD group on llvmpipe (each lane every 8th view:
+// fewer masked loops) and as many lanes as views on a GPU (gl::Capabilities::softwareLanes).
+// Each view stays one lane's, its quads in the same order, so the views must be the same to the
+// bit: with the GPU's rule (20 views: 24 lanes), 8 lanes and 4 (fewer than a segment's blocks),
+// dual and center, source and resolve shading. (Clearing the blocks' occupancy one lane a block,
+// which leaves four of eight stale with 4 lanes, fails it.)
+TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  // 300 pixels wide: two segments a row, the first of 8 blocks.
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 20, 300.0 / 60.0, atrium.viewHint));
+  for (Pipeline p : {Pipeline::Dual, Pipeline::Center})
+    for (Shading shading : {Shading::Source, Shading::Resolve}) {
+      RenderOptions o = options(p, 300, 60);
+      o.shading = shading;
+      std::vector<Frame8> frames;
+      for (const char* lanes : {"0", "8", "4"}) {
+        setenv("EPIVOL_COMPUTE_LANES", lanes, 1);
+        frames.push_back(render(id, rail, o, Interpolator::Compute));
+      }
+      unsetenv("EPIVOL_COMPUTE_LANES");
+      for (size_t f = 1; f < frames.size(); ++f)
+        for (size_t v = 0; v < frames[0].views.size(); ++v)
+          ASSERT_EQ(frames[f].views[v].rgba, frames[0].views[v].rgba)
+              << "frame " << f << " view " << v << (p == Pipeline::Dual ? " dual" : " center")
+              << (shading == Shading::Resolve ? " resolve" : " source");
+    }
+  renderer().release(id);
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against

@@ -1,6 +1,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "epipolar/ResolveShading.h"
 #include "epipolar/SourceLayers.h"
@@ -82,8 +83,16 @@ class ComputeInterpolator {
     const SourceCamera& cam = sources[source];
     const CameraRail& rail = in.rail;
     const int n = rail.views();
-    // Invocations own view lines: as many as the views, in whole SIMD groups, at most 64.
-    const int local = std::min(64, std::max(8, (n + 7) / 8 * 8));
+    // Invocations own view lines: on a GPU as many as the views, in whole groups of 8, at most
+    // 64. On llvmpipe one SIMD group (8 lanes at 256 bits), each lane taking every 8th view: a
+    // workgroup's groups run one after another there, and every group runs every loop of the
+    // segment's capture, ordering and held test at least once (masked where it has no work),
+    // while only the first has blocks to capture. The main job's stage 196 -> 166 ms
+    // (docs/BENCHMARKS.md (r)); views are the same (each view is still one lane's, in quad order).
+    // EPIVOL_COMPUTE_LANES overrides the lanes (0: as on a GPU), for tests and measurements.
+    int lanes = in.caps.softwareLanes;
+    if (const char* env = std::getenv("EPIVOL_COMPUTE_LANES")) lanes = std::atoi(env);
+    const int local = lanes > 0 ? std::clamp(lanes, 4, 64) : std::min(64, std::max(8, (n + 7) / 8 * 8));
     const bool piecewise = in.options.specular && in.options.specularMode == SpecularMode::Piecewise;
     std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
                                         "SEGMENT " + std::to_string(segmentFor(in.options))};

@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <algorithm>
+#include <cctype>
 #include <map>
 #include <mutex>
 #include <string>
@@ -184,10 +185,22 @@ Context::Context(bool debugOutput) {
   GLint64 textureBuffer = 0;
   glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &textureBuffer);
   caps_.maxTextureBufferTexels = static_cast<std::uint64_t>(std::max<GLint64>(textureBuffer, 0));
+  caps_.softwareLanes = softwareLanesOf(info_.renderer);
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,
                info_.version, info_.vendor);
+}
+
+int softwareLanesOf(const std::string& renderer) {
+  if (renderer.rfind("llvmpipe", 0) != 0) return 0;
+  const std::size_t bits = renderer.find(" bits)");
+  if (bits == std::string::npos) return 0;
+  std::size_t start = bits;
+  while (start > 0 && std::isdigit(static_cast<unsigned char>(renderer[start - 1]))) --start;
+  if (start == bits) return 0;
+  const int width = std::stoi(renderer.substr(start, bits - start));
+  return width >= 32 && width % 32 == 0 ? width / 32 : 0;
 }
 
 Context::~Context() {

@@ -18,7 +18,13 @@ struct Capabilities {
   int maxTextureSize = 0;
   std::uint64_t maxStorageBlockBytes = 0;
   std::uint64_t maxTextureBufferTexels = 0;  // GL_MAX_TEXTURE_BUFFER_SIZE
+  // SIMD lanes of a software rasterizer that runs shaders on the CPU (llvmpipe), 0 on a GPU.
+  int softwareLanes = 0;
 };
+
+// The SIMD lanes llvmpipe reports in its renderer string ("llvmpipe (LLVM 15.0.6, 256 bits)":
+// 256 / 32 = 8), 0 for any other renderer.
+int softwareLanesOf(const std::string& renderer);
 
 class Context {
  public:

@@ -1,0 +1,22 @@
+// gl::softwareLanesOf: the SIMD lanes of llvmpipe from its renderer string (the compute
+// interpolator sizes its workgroups by it), and none for any other renderer.
+#include <gtest/gtest.h>
+
+#include "gl/Context.h"
+
+using epivol::gl::softwareLanesOf;
+
+TEST(SoftwareLanes, LlvmpipeReportsItsVectorWidth) {
+  EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, 256 bits)"), 8);
+  EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 12.0.0, 128 bits)"), 4);
+  EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 17.0.6, 512 bits)"), 16);
+}
+
+TEST(SoftwareLanes, OtherRenderersAndOddStringsHaveNone) {
+  EXPECT_EQ(softwareLanesOf("NVIDIA H100 80GB HBM3/PCIe/SSE2"), 0);
+  EXPECT_EQ(softwareLanesOf("AMD Radeon RX 7900 XTX (radeonsi, navi31, LLVM 15.0.7, DRM 3.54)"), 0);
+  EXPECT_EQ(softwareLanesOf("llvmpipe"), 0);
+  EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, bits)"), 0);
+  EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, 100 bits)"), 0);
+  EXPECT_EQ(softwareLanesOf("softpipe 256 bits)"), 0);
+}
