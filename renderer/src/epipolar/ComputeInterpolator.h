@@ -87,7 +87,7 @@ class ComputeInterpolator {
     // 64. On llvmpipe one SIMD group (8 lanes at 256 bits), each lane taking every 8th view: a
     // workgroup's groups run one after another there, and every group runs every loop of the
     // segment's capture, ordering and held test at least once (masked where it has no work),
-    // while only the first has blocks to capture. The main job's stage 196 -> 166 ms
+    // while only the first has blocks to capture. The main job's stage 195 -> 163 ms
     // (docs/BENCHMARKS.md (r)); views are the same (each view is still one lane's, in quad order).
     // EPIVOL_COMPUTE_LANES overrides the lanes (0: as on a GPU), for tests and measurements.
     int lanes = in.caps.softwareLanes;
