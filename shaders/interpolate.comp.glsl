@@ -538,7 +538,7 @@ void main() {
         // shades it here); the texel footprint (source_sample.glsl).
         float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
         sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
-                              uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
+                           uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
         if (inside) imageStore(uPairs, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
