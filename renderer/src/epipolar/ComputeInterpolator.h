@@ -34,28 +34,11 @@ class ComputeInterpolator {
     // a quarter of the smallest depth bias (1e-3); deeper rails keep a float key per texel.
     wideKeys_ = params.farPlane > kPackedDepthRatio * params.nearPlane;
     keyLow_ = params.nearPlane / (2.0 * params.farPlane);  // near / (z + bias), bias <= z
-    const std::uint64_t keyTexels = wideKeys_ ? texels : 0;
-    if (keyTexels != keyTexels_) {
-      keyTexels_ = keyTexels;
-      keys_ = gl::Buffer{gl::NoCreate};
-      keysView_ = gl::Texture{gl::NoCreate};
-      if (keyTexels > 0) {
-        keys_ = gl::Buffer{};
-        glBindBuffer(GL_SHADER_STORAGE_BUFFER, keys_.id());
-        glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(keyTexels * 4), nullptr, GL_DYNAMIC_COPY);
-        keysView_ = gl::makeBufferTexture(keys_, GL_R32F);
-      }
-    }
+    ensureImageBuffer(keys_, keysView_, keyTexels_, wideKeys_ ? texels : 0, 4, GL_R32F);
     // Per source pixel of a layer, its colour and its right neighbour's (four halves each): the
     // pixel loop reads them as an image (one gather; a shared-memory load is a loop over lanes).
-    const std::uint64_t pairTexels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
-    if (pairTexels != pairTexels_) {
-      pairTexels_ = pairTexels;
-      pairs_ = gl::Buffer{};
-      glBindBuffer(GL_SHADER_STORAGE_BUFFER, pairs_.id());
-      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(pairTexels * 16), nullptr, GL_DYNAMIC_COPY);
-      pairsView_ = gl::makeBufferTexture(pairs_, GL_RGBA32UI);
-    }
+    ensureImageBuffer(pairs_, pairsView_, pairTexels_,
+                      static_cast<std::uint64_t>(in.options.width) * in.options.height, 16, GL_RGBA32UI);
     // The lines' image view follows the volume's buffer, which may have been reallocated.
     linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
     resolve_ = resolve;
@@ -213,6 +196,21 @@ class ComputeInterpolator {
   static int segmentFor(const RenderOptions& o) {
     const bool piecewise = o.specular && o.specularMode == SpecularMode::Piecewise;
     return piecewise ? kSegment / 2 : kSegment;
+  }
+  // A storage buffer of `texels` texels of `texelBytes` with its texture-buffer view in
+  // `format`, reallocated when the count changes (`have`); none for 0 texels.
+  static void ensureImageBuffer(gl::Buffer& buffer, gl::Texture& view, std::uint64_t& have,
+                                std::uint64_t texels, std::uint64_t texelBytes, GLenum format) {
+    if (texels == have) return;
+    have = texels;
+    buffer = gl::Buffer{gl::NoCreate};
+    view = gl::Texture{gl::NoCreate};
+    if (texels == 0) return;
+    buffer = gl::Buffer{};
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffer.id());
+    glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(texels * texelBytes), nullptr, GL_DYNAMIC_COPY);
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    view = gl::makeBufferTexture(buffer, format);
   }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   ProgramCache& programs_;

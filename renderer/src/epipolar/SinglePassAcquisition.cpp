@@ -36,13 +36,6 @@ std::uint16_t toHalf(float f, bool nearest) {
 
 SinglePassAcquisition::SinglePassAcquisition(ProgramCache& programs, DepthPeeler& fallback)
     : programs_(programs), fallback_(fallback) {
-  GLint64 maxBlock = 0;
-  glGetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
-  maxBlockBytes_ = static_cast<std::uint64_t>(std::max<GLint64>(maxBlock, 0));
-  // The resolve reads the nodes as a texture buffer of RGBA32UI (16 bytes a texel).
-  GLint64 maxTexels = 0;
-  glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &maxTexels);
-  maxBlockBytes_ = std::min(maxBlockBytes_, static_cast<std::uint64_t>(std::max<GLint64>(maxTexels, 0)) * 16);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
   glBufferData(GL_SHADER_STORAGE_BUFFER, (kCounterHeader + kMaxLayers) * 4, nullptr, GL_DYNAMIC_READ);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -61,7 +54,10 @@ int SinglePassAcquisition::acquire(FrameInputs& in, const SourceCamera& cam, int
   const int w = in.options.width, h = in.options.height;
   const bool specular = layerExtra(in.options);
   const std::uint64_t pixels = static_cast<std::uint64_t>(w) * h;
-  const std::uint64_t budget = std::min(in.options.fragmentBudget, maxBlockBytes_);
+  // The nodes are bound as one storage block and read by the resolve as a texture buffer of
+  // RGBA32UI (16 bytes a texel): both limits bound them.
+  const std::uint64_t maxNodeBytes = std::min(in.caps.maxStorageBlockBytes, in.caps.maxTextureBufferTexels * 16);
+  const std::uint64_t budget = std::min(in.options.fragmentBudget, maxNodeBytes);
   const std::uint64_t budgetNodes = budget / kNodeBytes;
   if (halfRounding_ == HalfRounding::Unprobed) probeHalfRounding(in);
   ensureTargets(w, h);

@@ -80,7 +80,6 @@ class SinglePassAcquisition final : public SourceAcquisition {
 
   ProgramCache& programs_;
   DepthPeeler& fallback_;
-  std::uint64_t maxBlockBytes_ = 0;  // GL_MAX_SHADER_STORAGE_BLOCK_SIZE
   enum class HalfRounding { Unprobed, Nearest, TowardZero, Unknown } halfRounding_ = HalfRounding::Unprobed;
 
   int w_ = 0, h_ = 0;
