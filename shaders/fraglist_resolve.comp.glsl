@@ -58,7 +58,12 @@ void storeLayer(ivec2 p, int k, uint node) {
 #endif
 }
 
+#ifdef RESOLVE
+// Resolve shading's layers keep the code in the normal's w (source_sample.glsl).
+float nodeAlpha(uint node) { return unpackHalf2x16(nodeAt(2u * node + 1u).z).y; }
+#else
 float nodeAlpha(uint node) { return unpackHalf2x16(nodeAt(2u * node + 1u).x).y; }
+#endif
 
 // Whether node i may form the layer after one at depth prev (peel.frag.glsl's discard).
 bool follows(uint i, float z, float prev, float prevAlpha) {

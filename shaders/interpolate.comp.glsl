@@ -334,7 +334,11 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 // ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden as before); w = 1
 // for a band's sample, which misses its pixel centre.
 vec4 coverageOf(int x) {
+#ifdef RESOLVE
+  float a = sNormal[sampleIndex(x)].w;  // resolve shading's layers keep the code there
+#else
   float a = unpackHalf2x16(sColour[sampleIndex(x)].y).y;
+#endif
   if (abs(a) < 1.5) return vec4(0.0, 1.0, 0.0, 0.0);
   int code = int(abs(a) + 0.5) - 2;
   return vec4(float(code >> 5) / 31.0, float(code & 31) / 31.0, 1.0, a < 0.0 ? 1.0 : 0.0);
@@ -533,12 +537,13 @@ void main() {
         vec4 c = texelFetch(uLayerColor, p, 0);
 #ifdef RESOLVE
         // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
-        // bits each, as the texel stores them; the material from the exponent's place.
-        // The material from the exponent's place, the Lambert term beside it (as source shading
-        // shades it here); the texel footprint (source_sample.glsl).
+        // bits each, as the texel stores them; the material from the coarse halves' integer
+        // parts, the Lambert term beside it (as source shading shades it here); the texel
+        // footprint (source_sample.glsl). The exponent's place holds the coverage code.
         float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
+        uint material = uint(c.r) + 4u * uint(c.b);
         sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
-                           uint(sNormal[i].w) | (uint(ndl * 65535.0 + 0.5) << 16));
+                           material | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
         if (inside) imageStore(uPairs, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));

@@ -9,7 +9,9 @@
 layout(binding = 1) uniform sampler2D uPrevDepth;
 uniform int uPeel;  // 0 for the first layer
 #ifdef COVERAGE_EXTENT
-layout(binding = 2) uniform sampler2D uPrevColor;  // its alpha tells thin samples and bands
+// The previous layer's colour (resolve shading: its normal), whose alpha (w) tells thin
+// samples and bands (source_sample.glsl).
+layout(binding = 2) uniform sampler2D uPrevCoverage;
 #endif
 
 layout(location = 0) out vec4 oColor;   // albedo * (ambient + diffuse), alpha 1
@@ -25,7 +27,7 @@ void main() {
     float prev = texelFetch(uPrevDepth, ivec2(gl_FragCoord.xy), 0).r;
     if (prev <= 0.0) discard;  // nothing was there in front: nothing can be behind
 #ifdef COVERAGE_EXTENT
-    float prevAlpha = texelFetch(uPrevColor, ivec2(gl_FragCoord.xy), 0).a;
+    float prevAlpha = texelFetch(uPrevCoverage, ivec2(gl_FragCoord.xy), 0).a;
     if (!followsLayer(-fi.pos.z, sweptBand(), prev, prevAlpha)) discard;
 #else
     if (!behindLayer(-fi.pos.z, prev)) discard;

@@ -4,20 +4,23 @@
 #include "common.glsl"
 
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } fi;
-#if defined(RESOLVE) && defined(COVERAGE_EXTENT)
-#error "coverage extent keeps its extent in the colour's alpha, which resolve shading uses"
-#endif
 #ifdef RESOLVE
 uniform int uMaterialIndex;  // set per draw (ResidentScene::draw)
 // How far the texture coordinates move over one source pixel along x and along y, log2 (in
 // texture units; the resolve pass adds log2 of the texture's size): the level of detail hardware
 // would pick here, per axis, so the interpolator can stretch the x part for each view and tell
 // a UV seam from a continuing surface. takeDerivatives() runs at the top of main, before any
-// discard (derivatives need the whole pixel quad); with COVERAGE_EXTENT instead it takes the
-// alpha extent (takeAlphaExtent), and otherwise it does nothing.
+// discard (derivatives need the whole pixel quad); with COVERAGE_EXTENT it also takes the
+// alpha extent (takeAlphaExtent), as it does alone under source shading.
 vec2 gFootprint;
+#ifdef COVERAGE_EXTENT
+void takeAlphaExtent();
+#endif
 void takeDerivatives() {
   gFootprint = log2(max(vec2(length(dFdx(fi.uv)), length(dFdy(fi.uv))), vec2(1e-12)));
+#ifdef COVERAGE_EXTENT
+  takeAlphaExtent();
+#endif
 }
 // Stored over [-24, 8] in two unorm8 each (coarse, fine: f = hi + lo / 255).
 const float kFootprintLow = -24.0, kFootprintRange = 32.0;
@@ -33,7 +36,8 @@ void takeDerivatives() {}
 // part of this pixel its chord on the row centre covers, completed across the triangle's longest
 // edge, where that edge is shared, to the parallelogram (a strip's other half); for a wide one, the part on the inner side
 // of its open edges (openSpan), where an open edge crosses the pixel on the row centre. Stored
-// in the colour's alpha, which source shading leaves at 1: 2 + 32 lo + hi, with the extent
+// in the colour's alpha, which source shading leaves at 1 (under resolve shading in the
+// normal's w, whose material moves into the coordinates' coarse halves): 2 + 32 lo + hi, with the extent
 // [lo / 31, hi / 31] of the pixel, negated for a band's fragment (coverage.geom.glsl; its layers
 // follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is
 // discarded. The compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side
@@ -126,6 +130,7 @@ uniform vec2 uBandDepth;  // a band's window depth: depth * x + y (SourceLayers.
 vec4 gAlbedo = vec4(1.0);  // takeAlphaExtent sets it first
 vec2 gAlphaSpan = vec2(0.0, 1.0);  // of the pixel, along the row
 bool gAlphaBand = false;
+vec2 gSampleUv = fi.uv;  // an alpha band's are its part's middle (resolve shading samples there)
 #ifdef ALPHA_EXTENT
 // Where alpha crosses the cut-off c between a sample at offset o (pixels from the centre) and
 // the next, a quarter pixel on, as a fraction of the pixel.
@@ -161,8 +166,8 @@ void alphaExtent() {
   if (wr <= 0.0 && wl <= 0.0) discard;
   gAlphaBand = true;
   gAlphaSpan = wr >= wl ? right : left;
-  vec2 at = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
-  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, at, uvDx, uvDy)).rgb;
+  gSampleUv = fi.uv + uvDx * (0.5 * (gAlphaSpan.x + gAlphaSpan.y) - 0.5);
+  gAlbedo.rgb = (uBaseColor * textureGrad(uBaseColorTex, gSampleUv, uvDx, uvDy)).rgb;
 }
 #endif
 // Only programs for materials with a cut-off have it (ALPHA_EXTENT: SourceLayers.h,
@@ -226,18 +231,29 @@ SourceSample shadeSourceSample() {
   s.normal = vec4(n, uSpecular.w);
   s.specular = vec4(uSpecular.rgb, 1.0);
 #ifdef COVERAGE_EXTENT
-  s.color.a = coverageCode();
+  float code = coverageCode();
+  s.color.a = code;
 #endif
 #ifdef RESOLVE
   // Resolve shading (epipolar/ResolveShading.h) shades each output texel itself: the layer
   // carries what that needs instead of a colour. The texture coordinates wrapped into [0, 1)
   // (textures repeat), each as a coarse and a fine half (f = hi + lo / 256, both exact in the
-  // RGBA16F target's grid to 2^-19), and the material in the exponent's place.
+  // RGBA16F target's grid to 2^-19). The material (0..15) is the coarse halves' integer parts,
+  // two bits each (exact in a half below 4; the reader takes fract), so that the exponent's
+  // place holds the coverage extent's code (1: none).
+#ifdef COVERAGE_EXTENT
+  vec2 f = fract(gSampleUv);
+#else
   vec2 f = fract(fi.uv);
+#endif
   vec2 hi = floor(f * 256.0) / 256.0;
   vec2 lo = (f - hi) * 256.0;
-  s.color = vec4(hi.x, lo.x, hi.y, lo.y);
-  s.normal.w = float(uMaterialIndex);
+  s.color = vec4(hi.x + float(uMaterialIndex & 3), lo.x, hi.y + float(uMaterialIndex >> 2), lo.y);
+#ifdef COVERAGE_EXTENT
+  s.normal.w = code;
+#else
+  s.normal.w = 1.0;
+#endif
   vec2 fp = clamp((gFootprint - kFootprintLow) / kFootprintRange, 0.0, 1.0) * 255.0;
   vec2 fpHi = floor(fp);
   s.specular = vec4(fpHi.x / 255.0, fp.x - fpHi.x, fpHi.y / 255.0, fp.y - fpHi.y);

@@ -150,13 +150,13 @@ std::optional<Coverage> parseCoverage(std::string_view name) {
 }
 
 bool coverageExtentApplies(const RenderOptions& o) {
-  return isEpipolar(o.pipeline) && o.interpolator == Interpolator::Compute &&
-         o.shading == Shading::Source && !o.visibility;
+  return isEpipolar(o.pipeline) && o.interpolator == Interpolator::Compute && !o.visibility;
 }
 
 Coverage resolveCoverage(const RenderOptions& o, std::uint64_t thinTriangles,
                          std::uint64_t maskedTriangles, std::uint64_t sceneTriangles) {
   if (o.coverage != Coverage::Auto) return o.coverage;
+  if (o.shading == Shading::Resolve && coverageExtentApplies(o)) return Coverage::Extent;
   const auto enough = [&](std::uint64_t n) {
     return n >= kAutoThinTriangles && static_cast<double>(n) >= kAutoThinShare * static_cast<double>(sceneTriangles);
   };
@@ -308,13 +308,8 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
         fitsCompute("--shading resolve");
       }
       if (options.coverage == Coverage::Extent) {
-        // Only the compute interpolator reads a sample's extent; resolve shading's layers use
-        // the colour's alpha for texture coordinates.
+        // Only the compute interpolator reads a sample's extent.
         askedCompute("--coverage extent");
-        if (options.shading == Shading::Resolve)
-          throw Error("--coverage extent needs --shading source (resolve shading's layers have "
-                      "no room for the extent): use --coverage point or auto",
-                      ErrorKind::BadInput);
         if (options.visibility)
           throw Error("--coverage extent does not combine with --visibility on yet (visibility "
                       "masks each layer by the one before, and the swept bands' layers follow "
@@ -667,7 +662,8 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       options.shading = Shading::Source;
     }
   }
-  const bool autoCoverage = options.coverage == Coverage::Auto && coverageExtentApplies(options);
+  const bool autoCoverage = options.coverage == Coverage::Auto && coverageExtentApplies(options) &&
+                            options.shading == Shading::Source;  // resolve takes extent anyway
   const std::uint64_t thin = autoCoverage ? scene.thinTriangles(rail, options.width, options.height) : 0;
   const std::uint64_t masked = autoCoverage ? scene.cutOffTriangles() : 0;
   options.coverage = resolveCoverage(options, thin, masked, scene.stats().triangles);

@@ -45,15 +45,20 @@ struct PointAndExtent {
   test::Frame8 point, extent, peeled, estimated;
   bench::QualityReport qp, qe;  // point's and extent's quality against the reference
 };
-PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail) {
+PointAndExtent againstReference(Renderer::SceneId id, const CameraRail& rail, Shading shading = Shading::Source) {
   PointAndExtent r;
   const auto ref = test::renderViews8(id, rail, options(Pipeline::Deferred, 96, 64, Coverage::Auto));
-  r.point = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Point));
-  r.extent = test::renderViews8(id, rail, options(Pipeline::Dual, 96, 64, Coverage::Extent));
-  auto peelOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  const auto dual = [&](Coverage c) {
+    auto o = options(Pipeline::Dual, 96, 64, c);
+    o.shading = shading;
+    return o;
+  };
+  r.point = test::renderViews8(id, rail, dual(Coverage::Point));
+  r.extent = test::renderViews8(id, rail, dual(Coverage::Extent));
+  auto peelOptions = dual(Coverage::Extent);
   peelOptions.acquisition = Acquisition::Peel;
   r.peeled = test::renderViews8(id, rail, peelOptions);
-  auto estimatedOptions = options(Pipeline::Dual, 96, 64, Coverage::Extent);
+  auto estimatedOptions = dual(Coverage::Extent);
   estimatedOptions.askNeighbour = false;
   r.estimated = test::renderViews8(id, rail, estimatedOptions);
   test::expectNoGlError();
@@ -237,24 +242,6 @@ TEST(Coverage, SelectionFollowsThePose) {
 // Panels (single quads: their edges are open) at three depths before a wall: each silhouette
 // that moves across a middle view lands where the surface ends, not half a pixel from the
 // sample's centre, so the middle views come closer to the reference; the source views stay exact.
-TEST(Coverage, OpenEdgesPlaceSilhouettes) {
-  SceneData s;
-  s.name = "panels";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
-  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.8f}));
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
-  test::addQuad(s, {-0.8, 0, 0}, 0.4, 0.6, 1);
-  test::addQuad(s, {0.9, 0.2, 0.6}, 0.3, 0.3, 1);
-  test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
-  const auto id = renderer().makeResident(s);
-  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
-  const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
-  std::printf("panels: middle %.2f -> %.2f dB\n", test::middlePsnr(qp), test::middlePsnr(qe));
-  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
-  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
-  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
-  renderer().release(id);
-}
 
 // A texture `width` texels wide and 4 high of colour `rgb`, the alpha of column x alphaOf(x).
 template <class AlphaOf>
@@ -343,7 +330,7 @@ TEST(Coverage, AlphaEdgesBesideAFold) {
 // source_sample.glsl), and the pixel beside it whose centre misses the stripe keeps an alpha
 // band, so the stripes' edges land where the reference has them (measured: middle views 21.3
 // -> 39.4 dB, holes 0.85 % -> none of the covered pixels).
-TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
+Texture wavyStripes() {
   Texture t;
   t.name = "stripes";
   t.width = t.height = 64;
@@ -357,7 +344,11 @@ TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
                             : static_cast<std::uint8_t>(std::clamp(0.5 + 1.5 * wave, 0.0, 1.0) * 255.0 + 0.5);
       t.rgba.insert(t.rgba.end(), {230, 120, 40, a});
     }
-  const auto id = renderer().makeResident(alphaCard("alpha card", std::move(t), {0, 0, 0.5}, 1.0, 0.9));
+  return t;
+}
+
+TEST(Coverage, AlphaEdgesPlaceSilhouettes) {
+  const auto id = renderer().makeResident(alphaCard("alpha card", wavyStripes(), {0, 0, 0.5}, 1.0, 0.9));
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
   const PointAndExtent r = againstReference(id, rail);
   expectPlaced("alpha card", r, 10.0, 0.1);
@@ -387,9 +378,53 @@ TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
   renderer().release(id);
 }
 
-// Auto means extent where the compute interpolator shades at the source and the scene has thin
-// or alpha-masked triangles enough, point otherwise; an explicit extent where it cannot be is
-// refused, naming why.
+// Flat panels before a wall: every silhouette is an open edge.
+SceneData panels() {
+  SceneData s;
+  s.name = "panels";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.8f}));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  test::addQuad(s, {-0.8, 0, 0}, 0.4, 0.6, 1);
+  test::addQuad(s, {0.9, 0.2, 0.6}, 0.3, 0.3, 1);
+  test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
+  return s;
+}
+
+TEST(Coverage, OpenEdgesPlaceSilhouettes) {
+  const auto id = renderer().makeResident(panels());
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
+  std::printf("panels: middle %.2f -> %.2f dB\n", test::middlePsnr(qp), test::middlePsnr(qe));
+  EXPECT_GE(test::middlePsnr(qe), test::middlePsnr(qp) + 3.0);
+  EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+  renderer().release(id);
+}
+
+// Under resolve shading the extent's code travels in the normal's w and the material in the
+// texture coordinates' coarse halves (source_sample.glsl): the same silhouettes as under source
+// shading, the panels' and an alpha-masked card's of wavy stripes (whose alpha bands carry their
+// part's texture coordinates), both acquisitions forming the same layers, the source views
+// exact. Measured in the middle views: panels 22.78 dB -> exact, the card 21.32 -> 41.42 dB.
+TEST(Coverage, ResolveShadingPlacesSilhouettesToo) {
+  const auto panelsId = renderer().makeResident(panels());
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const PointAndExtent p = againstReference(panelsId, rail, Shading::Resolve);
+  expectPlaced("panels, resolve shading", p, 3.0, 1.0);
+  EXPECT_EQ(differingViews(p.peeled.views, p.estimated.views), 0);
+  renderer().release(panelsId);
+  const auto cardsId = renderer().makeResident(alphaCard("alpha card", wavyStripes(), {0, 0, 0.5}, 1.0, 0.9));
+  const PointAndExtent c = againstReference(cardsId, rail, Shading::Resolve);
+  expectPlaced("alpha card, resolve shading", c, 10.0, 0.1);
+  EXPECT_EQ(differingViews(c.peeled.views, c.estimated.views), 0);
+  test::expectNoGlError();
+  renderer().release(cardsId);
+}
+
+// Auto means extent where the compute interpolator runs without visibility estimation and
+// either shades by resolve or the scene has thin or alpha-masked triangles enough, point
+// otherwise; an explicit extent where it cannot be is refused, naming why.
 TEST(Coverage, AutoAndRefusals) {
   const auto id = renderer().makeResident(test::subPixelComb());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 4, 1.0, 96.0 / 64.0, 1, 20));
@@ -409,8 +444,11 @@ TEST(Coverage, AutoAndRefusals) {
   }
   o.interpolator = Interpolator::Compute;
   o.shading = Shading::Resolve;
-  EXPECT_THROW(renderer().renderFrame(id, rail, o), Error);
+  EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 1);
   o.coverage = Coverage::Auto;
+  EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 1)
+      << "resolve shading, the mode asked for accuracy, takes the extent";
+  o.visibility = true;
   EXPECT_EQ(renderer().renderFrame(id, rail, o).counters.at("coverage_extent"), 0);
   test::expectNoGlError();
   renderer().release(id);

@@ -136,12 +136,19 @@ TEST(ResolveShading, UntexturedSurfacesShadeAsSourceShading) {
   test::addBox(s, {0.0, 0.0, -1.0}, {0.3, 0.3, 0.3}, 1);
   const auto id = renderer().makeResident(s);
   const CameraRail rail = wallRail(kViews);
-  const auto resolved = renderViews(id, rail, dual(Shading::Resolve));
-  const auto sourced = renderViews(id, rail, dual(Shading::Source));
-  for (int v = 0; v < kViews; ++v) {
-    const double p = psnr(resolved[v], sourced[v]);
-    std::printf("view %d: resolve against source %.2f dB\n", v, p);
-    EXPECT_GT(p, 45.0) << "view " << v;
+  // With the same coverage (auto takes the extent under resolve shading only): the box's
+  // silhouettes are placed alike either way.
+  for (Coverage coverage : {Coverage::Point, Coverage::Extent}) {
+    RenderOptions resolve = dual(Shading::Resolve), source = dual(Shading::Source);
+    resolve.coverage = source.coverage = coverage;
+    const auto resolved = renderViews(id, rail, resolve);
+    const auto sourced = renderViews(id, rail, source);
+    for (int v = 0; v < kViews; ++v) {
+      const double p = psnr(resolved[v], sourced[v]);
+      std::printf("%s coverage, view %d: resolve against source %.2f dB\n",
+                  std::string(coverageName(coverage)).c_str(), v, p);
+      EXPECT_GT(p, 45.0) << coverageName(coverage) << " coverage, view " << v;
+    }
   }
   renderer().release(id);
 }

@@ -94,7 +94,7 @@ enum class Coverage {
   Point,   // one sample per pixel centre, as every raster pass: lone sides span half a pixel
   Extent,  // thin triangles and open edges swept along the row, alpha cut-off edges found in
            // the texture, each sample's extent within its pixel kept and a lone side spanning
-           // exactly it (compute interpolator, source shading)
+           // exactly it (compute interpolator; either shading)
 };
 std::string_view coverageName(Coverage c);  // "auto", "point", "extent"
 std::optional<Coverage> parseCoverage(std::string_view name);
@@ -154,15 +154,17 @@ struct RenderLimits;
 Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptions& options, int views);
 // What Coverage::Auto means for a frame whose interpolator and shading are already effective,
 // given how many of its triangles the sweep may take as thin (ResidentScene::thinTriangles) and
-// how many have an alpha-masked material (ResidentScene::cutOffTriangles): extent with the
-// compute interpolator and source shading (the only path that reads it), without visibility
-// estimation, and when either count is at least kAutoThinTriangles and a kAutoThinShare of the
-// scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
+// how many have an alpha-masked material (ResidentScene::cutOffTriangles): with the compute
+// interpolator (the only path that reads it) and without visibility estimation, extent under
+// resolve shading always (the mode asked for accuracy: exact edges as well as exact texture, +2.5
+// dB on the main job for 8 % more frame time, +3.4 dB on the atrium rail, docs/BENCHMARKS.md
+// (s)), and under source shading when either count is at least kAutoThinTriangles and a
+// kAutoThinShare of the scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
 // triangles) but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %),
 // docs/BENCHMARKS.md (j). Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose
 // three quarters of their holes and gain 5.5 dB for 52 % more frame time (docs/BENCHMARKS.md
-// (n)). Open edges and contours alone do not make it extent: +3.0 dB on the atrium for 29 % more, so
-// auto keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
+// (n)). Under source shading open edges and contours alone do not make it extent: +3.0 dB on the
+// atrium for 29 % more, so auto keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
 // (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;

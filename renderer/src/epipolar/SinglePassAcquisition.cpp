@@ -256,7 +256,10 @@ void SinglePassAcquisition::renderLists(FrameInputs& in, const SourceCamera& cam
 void SinglePassAcquisition::resolve(FrameInputs& in) {
   std::vector<std::string> defines{"MAX_LAYERS " + std::to_string(kMaxLayers)};
   if (layerExtra(in.options)) defines.push_back("LAYER_EXTRA");
-  if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
+  if (in.options.coverage == Coverage::Extent) {
+    defines.push_back("COVERAGE_EXTENT");
+    if (in.options.shading == Shading::Resolve) defines.push_back("RESOLVE");  // where the code is
+  }
   const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "fraglist_resolve.comp.glsl"}}, defines});
   // Only the layer counts restart (a second resolve keeps the node count of the pass).
   const GLuint zero = 0;

@@ -149,7 +149,7 @@ struct RenderSettings {
   SpecMode specMode = SpecMode::Fragment;
   int specSplits = 4;
   // Epipolar: sub-pixel thin geometry sampled at pixel centres, or with each sample's extent
-  // (compute interpolator, source shading); auto: extent where it applies.
+  // (compute interpolator); auto: extent where it applies (always under resolve shading).
   Coverage coverage = Coverage::Auto;
   bool operator==(const RenderSettings&) const = default;
 };
