@@ -246,7 +246,9 @@ SourceSample shadeSourceSample() {
 #else
   vec2 f = fract(fi.uv);
 #endif
-  vec2 hi = floor(f * 256.0) / 256.0;
+  // fract() of a value a hair below 0 is 1.0 in float: kept below 1 (lo may then reach 1, which
+  // the reader's fract wraps), or the material would read one higher.
+  vec2 hi = min(floor(f * 256.0), vec2(255.0)) / 256.0;
   vec2 lo = (f - hi) * 256.0;
   s.color = vec4(hi.x + float(uMaterialIndex & 3), lo.x, hi.y + float(uMaterialIndex >> 2), lo.y);
 #ifdef COVERAGE_EXTENT

@@ -695,7 +695,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   if (isEpipolar(options.pipeline)) {
     stats.counters["interpolator_compute"] = options.interpolator == Interpolator::Compute;
     stats.counters["coverage_extent"] = options.coverage == Coverage::Extent;
-    if (requested.coverage == Coverage::Auto) {
+    if (autoCoverage) {  // counted only where they decide
       stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
       stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
     }

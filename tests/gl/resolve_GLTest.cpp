@@ -126,14 +126,16 @@ TEST(ResolveShading, PeelingAndSinglePassGiveTheSameViews) {
 }
 
 // Without textures only the Lambert term's path differs: the normal blended and quantised
-// instead of the colour blended.
+// instead of the colour blended. Sixteen materials, each its own colour, the wall's index 5 and
+// the box's 10 (binary 0101 and 1010), so that each bit of the index the layers carry (two in
+// each coordinate's coarse half) is set in one and clear in the other.
 TEST(ResolveShading, UntexturedSurfacesShadeAsSourceShading) {
   SceneData s;
   s.name = "flat";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.5f, 0.3f}));
-  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.9f}));
-  test::addQuad(s, {0.0, 0.0, -4.0}, 4.0, 3.0, 0);
-  test::addBox(s, {0.0, 0.0, -1.0}, {0.3, 0.3, 0.3}, 1);
+  for (int m = 0; m < 16; ++m)
+    s.materials.push_back(test::flatMaterial({0.2f + 0.05f * m, 0.9f - 0.04f * m, (m % 4) * 0.25f + 0.1f}));
+  test::addQuad(s, {0.0, 0.0, -4.0}, 4.0, 3.0, 5);
+  test::addBox(s, {0.0, 0.0, -1.0}, {0.3, 0.3, 0.3}, 10);
   const auto id = renderer().makeResident(s);
   const CameraRail rail = wallRail(kViews);
   // With the same coverage (auto takes the extent under resolve shading only): the box's

@@ -90,7 +90,8 @@ inline constexpr int kMaxSpecularSplits = 32;
 // How the epipolar source cameras sample geometry thinner than a pixel and the edges where a
 // surface ends (beyond the thesis; docs/PIPELINES.md "Coverage extent").
 enum class Coverage {
-  Auto,    // extent where the frame allows it and has thin triangles (resolveCoverage)
+  Auto,    // extent where the frame allows it and shades by resolve or has thin triangles
+           // (resolveCoverage)
   Point,   // one sample per pixel centre, as every raster pass: lone sides span half a pixel
   Extent,  // thin triangles and open edges swept along the row, alpha cut-off edges found in
            // the texture, each sample's extent within its pixel kept and a lone side spanning
