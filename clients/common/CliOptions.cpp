@@ -130,7 +130,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
                  "any raster pass), extent (thin triangles, silhouettes and alpha-masked edges "
                  "swept along the row, each sample's extent in its pixel kept; compute "
                  "interpolator) or auto (default: extent where it applies and the shading is "
-                 "resolve or the scene has thin or alpha-masked triangles)");
+                 "resolve, the pipeline hierarchical or the scene has thin or alpha-masked "
+                 "triangles)");
   app.add_option("--visibility", f.visibility,
                  "Epipolar: conservative visibility estimation: deeper layers keep nothing behind "
                  "source pixels through which no camera of the rail can see, on|off (default off)");

@@ -153,10 +153,19 @@ bool coverageExtentApplies(const RenderOptions& o) {
   return isEpipolar(o.pipeline) && o.interpolator == Interpolator::Compute && !o.visibility;
 }
 
+// The modes asked for accuracy rather than speed, where auto takes the extent whenever it
+// applies: resolve shading (exact texture, now exact edges too) and the hierarchical pipeline
+// (more sources for thin occluders, whose edges the extent places).
+namespace {
+bool accuracyMode(const RenderOptions& o) {
+  return o.shading == Shading::Resolve || o.pipeline == Pipeline::Hierarchical;
+}
+}  // namespace
+
 Coverage resolveCoverage(const RenderOptions& o, std::uint64_t thinTriangles,
                          std::uint64_t maskedTriangles, std::uint64_t sceneTriangles) {
   if (o.coverage != Coverage::Auto) return o.coverage;
-  if (o.shading == Shading::Resolve && coverageExtentApplies(o)) return Coverage::Extent;
+  if (accuracyMode(o) && coverageExtentApplies(o)) return Coverage::Extent;
   const auto enough = [&](std::uint64_t n) {
     return n >= kAutoThinTriangles && static_cast<double>(n) >= kAutoThinShare * static_cast<double>(sceneTriangles);
   };
@@ -663,7 +672,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
     }
   }
   const bool autoCoverage = options.coverage == Coverage::Auto && coverageExtentApplies(options) &&
-                            options.shading == Shading::Source;  // resolve takes extent anyway
+                            !accuracyMode(options);  // those take the extent anyway
   const std::uint64_t thin = autoCoverage ? scene.thinTriangles(rail, options.width, options.height) : 0;
   const std::uint64_t masked = autoCoverage ? scene.cutOffTriangles() : 0;
   options.coverage = resolveCoverage(options, thin, masked, scene.stats().triangles);

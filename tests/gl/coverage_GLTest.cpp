@@ -423,8 +423,8 @@ TEST(Coverage, ResolveShadingPlacesSilhouettesToo) {
 }
 
 // Auto means extent where the compute interpolator runs without visibility estimation and
-// either shades by resolve or the scene has thin or alpha-masked triangles enough, point
-// otherwise; an explicit extent where it cannot be is refused, naming why.
+// either the mode is one asked for accuracy (resolve shading, the hierarchical pipeline) or the
+// scene has thin or alpha-masked triangles enough, point otherwise; an explicit extent where it cannot be is refused, naming why.
 TEST(Coverage, AutoAndRefusals) {
   const auto id = renderer().makeResident(test::subPixelComb());
   const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 4, 1.0, 96.0 / 64.0, 1, 20));
@@ -471,6 +471,10 @@ TEST(Coverage, AutoAndRefusals) {
   const FrameStats boxStats = renderer().renderFrame(boxesId, rail, options(Pipeline::Dual, 48, 32, Coverage::Auto));
   EXPECT_EQ(boxStats.counters.at("coverage_extent"), 0);
   EXPECT_EQ(boxStats.counters.at("coverage_masked_triangles"), 0);
+  // Hierarchical, the pipeline for hard scenes, takes it whatever the scene.
+  const FrameStats hierStats =
+      renderer().renderFrame(boxesId, rail, options(Pipeline::Hierarchical, 48, 32, Coverage::Auto));
+  EXPECT_EQ(hierStats.counters.at("coverage_extent"), 1);
   test::expectNoGlError();
   renderer().release(boxesId);
 }

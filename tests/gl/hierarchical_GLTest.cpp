@@ -91,16 +91,23 @@ TEST_F(Hierarchical, MoreSourcesOnThinOccludersAndCloserToTheReference) {
   EXPECT_GT(sh, sd + 0.005);
 }
 
+// With the same coverage (auto takes the extent for hierarchical, not for dual on this scene).
 TEST_F(Hierarchical, AThresholdNoRangeExceedsIsDual) {
-  RenderOptions dual;
-  dual.pipeline = Pipeline::Dual;
-  const Frame d = render(id, *rail, dual);
-  RenderOptions hier;
-  hier.pipeline = Pipeline::Hierarchical;
-  hier.holeThreshold = 100;
-  const Frame h = render(id, *rail, hier);
-  EXPECT_EQ(chosenViews(h.stats), (std::vector<int>{0, kViews - 1}));
-  for (int v = 0; v < kViews; ++v) EXPECT_TRUE(std::isinf(psnr(h.views[static_cast<size_t>(v)], d.views[static_cast<size_t>(v)]))) << v;
+  for (Coverage coverage : {Coverage::Point, Coverage::Extent}) {
+    RenderOptions dual;
+    dual.pipeline = Pipeline::Dual;
+    dual.coverage = coverage;
+    const Frame d = render(id, *rail, dual);
+    RenderOptions hier;
+    hier.pipeline = Pipeline::Hierarchical;
+    hier.holeThreshold = 100;
+    hier.coverage = coverage;
+    const Frame h = render(id, *rail, hier);
+    EXPECT_EQ(chosenViews(h.stats), (std::vector<int>{0, kViews - 1}));
+    for (int v = 0; v < kViews; ++v)
+      EXPECT_TRUE(std::isinf(psnr(h.views[static_cast<size_t>(v)], d.views[static_cast<size_t>(v)])))
+          << coverageName(coverage) << " coverage, view " << v;
+  }
 }
 
 TEST_F(Hierarchical, BudgetAndInterpolatorAreChecked) {

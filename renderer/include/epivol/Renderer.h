@@ -90,8 +90,8 @@ inline constexpr int kMaxSpecularSplits = 32;
 // How the epipolar source cameras sample geometry thinner than a pixel and the edges where a
 // surface ends (beyond the thesis; docs/PIPELINES.md "Coverage extent").
 enum class Coverage {
-  Auto,    // extent where the frame allows it and shades by resolve or has thin triangles
-           // (resolveCoverage)
+  Auto,    // extent where the frame allows it and either shades by resolve, is hierarchical or
+           // has thin triangles (resolveCoverage)
   Point,   // one sample per pixel centre, as every raster pass: lone sides span half a pixel
   Extent,  // thin triangles and open edges swept along the row, alpha cut-off edges found in
            // the texture, each sample's extent within its pixel kept and a lone side spanning
@@ -156,11 +156,12 @@ Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptio
 // What Coverage::Auto means for a frame whose interpolator and shading are already effective,
 // given how many of its triangles the sweep may take as thin (ResidentScene::thinTriangles) and
 // how many have an alpha-masked material (ResidentScene::cutOffTriangles): with the compute
-// interpolator (the only path that reads it) and without visibility estimation, extent under
-// resolve shading always (the mode asked for accuracy: exact edges as well as exact texture, +2.5
+// interpolator (the only path that reads it) and without visibility estimation, extent always
+// in the modes asked for accuracy: resolve shading (exact edges as well as exact texture, +2.5
 // dB on the main job for 8 % more frame time, +3.4 dB on the atrium rail, docs/BENCHMARKS.md
-// (s)), and under source shading when either count is at least kAutoThinTriangles and a
-// kAutoThinShare of the scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
+// (s)) and the hierarchical pipeline (+0.9 to +3.2 dB, SSIM 0.963 -> 0.983 on the pickets, for
+// 39-85 % more frame time, (u)); otherwise when either count is at least kAutoThinTriangles and
+// a kAutoThinShare of the scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
 // triangles) but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %),
 // docs/BENCHMARKS.md (j). Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose
 // three quarters of their holes and gain 5.5 dB for 52 % more frame time (docs/BENCHMARKS.md

@@ -149,7 +149,8 @@ struct RenderSettings {
   SpecMode specMode = SpecMode::Fragment;
   int specSplits = 4;
   // Epipolar: sub-pixel thin geometry sampled at pixel centres, or with each sample's extent
-  // (compute interpolator); auto: extent where it applies (always under resolve shading).
+  // (compute interpolator); auto: extent where it applies (always under resolve shading and
+  // for the hierarchical pipeline).
   Coverage coverage = Coverage::Auto;
   bool operator==(const RenderSettings&) const = default;
 };
