@@ -141,7 +141,8 @@ void addRenderFlags(CLI::App& app, RenderFlags& f) {
   app.add_option("--shading", f.shading,
                  "Epipolar, compute interpolator: source (default: shaded at the source pixels, "
                  "colour interpolated) or resolve (texture coordinates interpolated, each output "
-                 "texel shaded from its texture: sharper fine texture, no specular yet)");
+                 "texel shaded from its texture: sharper fine texture, and with --coverage auto exact "
+                 "edges; slower; no specular yet)");
   app.add_option("--heuristic", f.heuristic,
                  "Hierarchical: how a range's holes are predicted: reprojection (default: both ends "
                  "moved into the middle view, disocclusions counted) or erosion (the thesis's: depth "
