@@ -153,20 +153,20 @@ bool applyOptionWord(RenderOptions& options, std::string_view word);
 // 90 MiB), otherwise geometry. Reports say which (counter interpolator_compute).
 struct RenderLimits;
 Interpolator effectiveInterpolator(const RenderLimits& limits, const RenderOptions& options, int views);
-// What Coverage::Auto means for a frame whose interpolator and shading are already effective,
-// given how many of its triangles the sweep may take as thin (ResidentScene::thinTriangles) and
-// how many have an alpha-masked material (ResidentScene::cutOffTriangles): with the compute
-// interpolator (the only path that reads it) and without visibility estimation, extent always
-// in the modes asked for accuracy: resolve shading (exact edges as well as exact texture, +2.5
-// dB on the main job for 8 % more frame time, +3.4 dB on the atrium rail, docs/BENCHMARKS.md
-// (s)) and the hierarchical pipeline (+0.9 to +3.2 dB, SSIM 0.963 -> 0.983 on the pickets, for
-// 39-85 % more frame time, (u)); otherwise when either count is at least kAutoThinTriangles and
-// a kAutoThinShare of the scene's triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its
-// triangles) but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %),
-// docs/BENCHMARKS.md (j). Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose
-// three quarters of their holes and gain 5.5 dB for 52 % more frame time (docs/BENCHMARKS.md
-// (n)). Under source shading open edges and contours alone do not make it extent: +3.0 dB on the
-// atrium for 29 % more, so auto keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
+// What Coverage::Auto means for a frame whose interpolator and shading are already effective, given
+// how many of its triangles the sweep may take as thin (ResidentScene::thinTriangles) and how many
+// have an alpha-masked material (ResidentScene::cutOffTriangles): with the compute interpolator
+// (the only path that reads it) and without visibility estimation, extent always in the modes asked
+// for accuracy: resolve shading (exact edges as well as exact texture, +2.5 dB on the main job for
+// 8 % more frame time, +3.4 dB on the atrium rail, docs/BENCHMARKS.md (s)) and the hierarchical
+// pipeline (+0.9 to +3.2 dB, SSIM 0.963 -> 0.983 on the pickets, for 39-85 % more frame time, (u));
+// otherwise when either count is at least kAutoThinTriangles and a kAutoThinShare of the scene's
+// triangles; point otherwise. Thin geometry: +2.5-2.7 dB on builtin:wires (11 % of its triangles)
+// but +0.01-0.1 dB on DamagedHelmet and the pickets (4.5 and 3.2 %), docs/BENCHMARKS.md (j).
+// Foliage: PineTree's alpha-masked cards (87 % of its triangles) lose three quarters of their holes
+// and gain 5.5 dB for 52 % more frame time (docs/BENCHMARKS.md (n)). Elsewhere (dual, center) open
+// edges and contours alone do not make it extent: +3.0 dB on the atrium for 29 % more, so auto
+// keeps the speed there and extent is the switch for quality. Point and Extent stay as asked
 // (estimateFrame refuses Extent where it cannot be).
 inline constexpr std::uint64_t kAutoThinTriangles = 16;
 inline constexpr double kAutoThinShare = 0.05;
