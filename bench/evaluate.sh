@@ -18,9 +18,9 @@ if chrt -f 20 true 2>/dev/null; then run=(chrt -f 20); fi
 
 configs=(deferred multiview center dual
          dual/geometry dual/peel dual/single-pass dual/coalesce-off dual/layer-reduction-off
-         dual/visibility-on dual/resolve
-         hierarchical hierarchical/erosion hierarchical/holes=0.1 hierarchical/holes=2
-         hierarchical/sources=4 hierarchical/sources=8)
+         dual/visibility-on dual/coverage=point dual/coverage=extent dual/resolve dual/resolve/coverage=point
+         hierarchical hierarchical/coverage=point hierarchical/erosion hierarchical/holes=0.1
+         hierarchical/holes=2 hierarchical/sources=4 hierarchical/sources=8)
 
 scenes=(builtin:atrium@1 builtin:pickets@1)
 helmet=../shared/scenes/DamagedHelmet/glTF/DamagedHelmet.gltf
