@@ -120,8 +120,9 @@ shared int sOrdered, sLackingOrdered;
 const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
-// Per sample: its colour as half4 (RESOLVE: u, v unorm16; material). The pixel loop reads the
-// colour pairs from uPairs instead.
+// Per sample: RESOLVE: u, v unorm16; material and Lambert term (attributesAt). Otherwise its
+// colour as half4, kept only for coverage extent's code in its alpha (coverageOf): the pixel
+// loop reads the colour pairs from uPairs.
 shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
@@ -293,7 +294,7 @@ Sample segmentSample(ivec2 p) {
   Sample s;
   s.xs = float(p.x) + 0.5;
   s.z = sDepth[i];
-  s.color = vec4(unpackHalf2x16(sColour[i].x), unpackHalf2x16(sColour[i].y));
+  s.color = vec4(0.0);  // unused here: fragments take their colour from uPairs
   s.normal = sNormal[i].xyz;
   return s;
 }
@@ -552,7 +553,9 @@ void main() {
         bool right = x + 1 < w && texelFetch(uLayerDepth, p + ivec2(1, 0), 0).r > 0.0;
         vec4 cr = right ? texelFetch(uLayerColor, p + ivec2(1, 0), 0) : c;
         uvec4 pair = uvec4(packHalf2x16(c.rg), packHalf2x16(c.ba), packHalf2x16(cr.rg), packHalf2x16(cr.ba));
+#ifdef COVERAGE_EXTENT
         sColour[i] = pair.xy;
+#endif
         if (inside) imageStore(uPairs, gRow + x, pair);
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)

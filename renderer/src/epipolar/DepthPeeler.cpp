@@ -65,12 +65,10 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   glActiveTexture(GL_TEXTURE1);
   glBindTexture(GL_TEXTURE_2D, occluders ? occluders->id() : prev.depth ? prev.depth.id() : cur.depth.id());
   if (in.options.coverage == Coverage::Extent) {
-    // uPrevCoverage: which of its samples are thin, in the colour's alpha (the normal's w
-    // under resolve shading, source_sample.glsl).
-    const bool inNormal = in.options.shading == Shading::Resolve;
+    // uPrevCoverage: which of its samples are thin.
     const LayerTextures& from = prev.color ? prev : cur;
     glActiveTexture(GL_TEXTURE2);
-    glBindTexture(GL_TEXTURE_2D, inNormal ? from.normal.id() : from.color.id());
+    glBindTexture(GL_TEXTURE_2D, coverageCodeInNormal(in.options) ? from.normal.id() : from.color.id());
   }
 
   while (queries_.size() <= query) queries_.emplace_back();

@@ -258,7 +258,7 @@ void SinglePassAcquisition::resolve(FrameInputs& in) {
   if (layerExtra(in.options)) defines.push_back("LAYER_EXTRA");
   if (in.options.coverage == Coverage::Extent) {
     defines.push_back("COVERAGE_EXTENT");
-    if (in.options.shading == Shading::Resolve) defines.push_back("RESOLVE");  // where the code is
+    if (coverageCodeInNormal(in.options)) defines.push_back("RESOLVE");  // nodeAlpha reads the normal
   }
   const auto& prog = programs_.get({{{GL_COMPUTE_SHADER, "fraglist_resolve.comp.glsl"}}, defines});
   // Only the layer counts restart (a second resolve keeps the node count of the pass).

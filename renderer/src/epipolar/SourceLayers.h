@@ -52,6 +52,11 @@ struct DepthLayers {
 // --specular, the texel footprint of the texture coordinates with resolve shading.
 inline bool layerExtra(const RenderOptions& o) { return o.specular || o.shading == Shading::Resolve; }
 
+// Where a layer keeps a sample's coverage-extent code (source_sample.glsl): the colour's alpha,
+// or under resolve shading, whose colour holds texture coordinates, the normal's w. Peeling
+// binds that texture of the previous layer; the list resolve reads that half of a node.
+inline bool coverageCodeInNormal(const RenderOptions& o) { return o.shading == Shading::Resolve; }
+
 // The defines of the shaders that write source layers (source_sample.glsl and its users).
 inline std::vector<std::string> sourceDefines(const RenderOptions& o) {
   std::vector<std::string> d;
