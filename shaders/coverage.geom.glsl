@@ -43,19 +43,24 @@ uniform vec2 uCoverageSize;   // the source layer's width and height in pixels
 uniform vec4 uCoverageDepth;
 
 // The triangles' open edges and contours (sweep_select.comp.glsl; ResidentScene::draw): bit k
-// for the edge from corner k to corner k + 1, and bit 3 when it may be a thin object's
-// (thinCapable), a word per triangle of the draw.
+// for the edge from corner k to corner k + 1, bit 3 when it may be a thin object's
+// (thinCapable), and bit 4 + k when that edge is a crease, a word per triangle of the draw.
 layout(binding = BIND_EDGE_FLAGS) uniform usamplerBuffer uEdgeFlags;
 uniform int uEdgeFlagBase;
 
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } gi[];
 out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
 // The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is
-// kind + 4 * open: kind 0 for a triangle that is not thin, 1 for a thin one, 2 for a thin one's
-// bands, 3 for the bands along a wide one's open edges; open the open edges, bit 0 for p q, 1
-// for q r, 2 for r p.
+// kind + 4 * open + 32 * crease: kind 0 for a triangle that is not thin, 1 for a thin one, 2 for a thin one's
+// bands, 3 for the bands along a wide one's open edges; open the open edges and crease the
+// creases, bit 0 for p q, 1 for q r, 2 for r p.
 flat out vec4 coverPQ;
 flat out vec3 coverR;
+// The triangle's window depth (as drawn, before a band's mapping) at p, q and r: it is affine on
+// screen, so a band is ordered by its surface's depth where its extent lies
+// (source_sample.glsl, bandWindowDepth) rather than its edge's.
+flat out vec3 coverWindowZ;
+uniform vec2 uWindowZ;  // window depth = NDC z * x + y
 
 const float kThinChord = 1.0;
 const float kThinLength = 2.0;
@@ -67,6 +72,7 @@ const float kOpenRise = 1e-4;
 vec2 gWindow[3];
 vec4 gCoverPQ = vec4(0.0);  // what coverPQ and coverR say, written before every vertex (outputs are
 vec3 gCoverR = vec3(0.0);   // undefined after EmitVertex)
+vec3 gCoverWindowZ = vec3(0.0);
 
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
@@ -77,6 +83,7 @@ void emitVertex(int k, float dx, bool band) {
   go.view = gi[k].view;
   coverPQ = gCoverPQ;
   coverR = gCoverR;
+  coverWindowZ = gCoverWindowZ;
   vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
@@ -132,14 +139,22 @@ void main() {
   // bounds each sample's extent by them, and a band half a pixel outwards along each one that
   // rises gives the pixels beside it whose centres it misses a sample of how far into them the
   // surface reaches. A thin triangle is completed across its longest edge instead.
-  uint open = flags & 7u;
+  // Its creases (where two faces of a solid meet: a slat's or a box's edges) bound a wide one's
+  // extents too, without bands: the face beyond has its own samples (coverageCode).
+  uint open = flags & 7u, crease = (flags >> 4) & 7u;
   uint openPQR = ((open >> e) | (open << (3 - e))) & 7u;
+  uint creasePQR = ((crease >> e) | (crease << (3 - e))) & 7u;
+  uint edgesPQR = 4u * openPQR + 32u * creasePQR;
+  for (int k = 0; k < 3; ++k) {
+    vec4 c = gl_in[(e + k) % 3].gl_Position;
+    gCoverWindowZ[k] = inFront ? c.z / c.w * uWindowZ.x + uWindowZ.y : 0.0;
+  }
   gCoverPQ = vec4(w[e], w[(e + 1) % 3]);
-  gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + 4u * openPQR));
+  gCoverR = vec3(w[(e + 2) % 3], float((thin ? 1u : 0u) + edgesPQR));
   for (int k = 0; k < 3; ++k) emitVertex(k, 0.0, false);
   EndPrimitive();
   if (!thin) {
-    gCoverR.z = float(3u + 4u * openPQR);
+    gCoverR.z = float(3u + edgesPQR);
     for (int k = 0; k < 3; ++k) {
       vec2 a = w[k], b = w[(k + 1) % 3], r = w[(k + 2) % 3];
       if ((open & (1u << k)) == 0u || abs(b.y - a.y) < kOpenRise) continue;
@@ -159,7 +174,7 @@ void main() {
   if (w[b].y < w[a].y) { int t = a; a = b; b = t; }
   float side = (w[c].x - w[a].x) * (w[b].y - w[a].y) - (w[c].y - w[a].y) * (w[b].x - w[a].x);
   bool bLeft = side > 0.0;
-  gCoverR.z = float(2u + 4u * openPQR);
+  gCoverR.z = float(2u + edgesPQR);
   int three[3] = int[3](a, b, c), two[3] = int[3](a, c, c);
   emitBand(bLeft ? three : two, bLeft ? 3 : 2, -0.5, area2);
   emitBand(bLeft ? two : three, bLeft ? 2 : 3, 0.5, area2);

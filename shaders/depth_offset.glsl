@@ -4,6 +4,8 @@
 // delta = prev s / (E - s), s twice the pixel footprint at prev, E the rail length. Geometry
 // closer behind its occluder than delta is visible from no camera on the rail. The relative
 // epsilon keeps the previous surface itself from being taken again.
+#include "coverage_code.glsl"
+
 uniform int uDepthOffset;   // extended depth offset on/off (for measurement)
 uniform float uPixelScale;  // s / d: twice the pixel footprint per unit depth
 uniform float uRailLength;  // E
@@ -22,12 +24,12 @@ bool behindLayerCovering(float z, float prev, float cover) {
 bool behindLayer(float z, float prev) { return behindLayerCovering(z, prev, 1.0); }
 
 // With coverage extent (coverage.geom.glsl), layer k + 1 of a pixel follows layer k, whose
-// colour alpha `prevAlpha` (source_sample.glsl) tells a sample with an extent (|alpha| > 1.5:
+// colour alpha `prevAlpha` (coverage_code.glsl) tells a sample with an extent (|alpha| > 1.5:
 // a thin triangle's, or one where an open edge or an alpha edge crosses its pixel) and a band's
 // (alpha < 0: the sweep's or an alpha band). The ordinary layers come first and the bands'
 // after them, whatever their depths:
 //   - after a sample without an extent, the extended depth offset as without the sweep; after
-//     one with, the offset of an occluder as wide as its extent (what lies behind it shows
+//     one with, the offset of an occluder as wide as its extent, crease ends opened (what lies behind it shows
 //     beside it from cameras nearer than a whole pixel's offset would say);
 //   - the nearest band follows the last ordinary layer at any depth, and nothing follows it: one
 //     band layer a pixel (the nearest thin thing beside its centre; more measured 50 % slower on
@@ -36,11 +38,6 @@ bool followsLayer(float z, bool band, float prev, float prevAlpha) {
   bool prevBand = prevAlpha < 0.0;
   if (prevBand) return false;
   if (band) return true;
-  float a = abs(prevAlpha);
-  float cover = 1.0;
-  if (a > 1.5) {
-    int code = int(a + 0.5) - 2;
-    cover = max(float((code & 31) - (code >> 5)), 1.0) / 31.0;
-  }
-  return behindLayerCovering(z, prev, cover);
+  vec2 span = coverageJoinSpan(decodeCoverage(prevAlpha));
+  return behindLayerCovering(z, prev, max(span.y - span.x, 1.0 / 31.0));
 }

@@ -38,6 +38,9 @@
 #define SEGMENT_SAMPLES
 #include "common.glsl"
 #include "epipolar.glsl"
+#ifdef COVERAGE_EXTENT
+#include "coverage_code.glsl"
+#endif
 
 layout(local_size_x = LOCAL_SIZE) in;
 
@@ -330,24 +333,26 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 // The quads of the record starting at source pixel x (stride = pixels its run spans), as
 // interpolate.geom.glsl emits them.
 #ifdef COVERAGE_EXTENT
-// Coverage extent (coverage.geom.glsl, source_sample.glsl): the part [lo, hi] of its pixel a
-// sample of a thin triangle covers, from the colour's alpha; z = 1 when it was recorded, 0 for an
-// ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden as before); w = 1
-// for a band's sample, which misses its pixel centre.
-vec4 coverageOf(int x) {
+// Coverage extent (coverage.geom.glsl, source_sample.glsl, coverage_code.glsl): the part [lo,
+// hi] of its pixel a sample's surface covers, from the colour's alpha; z = 1 when it was
+// recorded, 0 for an ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden
+// as before); w = 1 for a band's sample, which misses its pixel centre.
+CoverageExtent codeOf(int x) {
 #ifdef RESOLVE
-  float a = sNormal[sampleIndex(x)].w;  // resolve shading's layers keep the code there
+  return decodeCoverage(sNormal[sampleIndex(x)].w);  // resolve shading's layers keep the code there
 #else
-  float a = unpackHalf2x16(sColour[sampleIndex(x)].y).y;
+  return decodeCoverage(unpackHalf2x16(sColour[sampleIndex(x)].y).y);
 #endif
-  if (abs(a) < 1.5) return vec4(0.0, 1.0, 0.0, 0.0);
-  int code = int(abs(a) + 0.5) - 2;
-  return vec4(float(code >> 5) / 31.0, float(code & 31) / 31.0, 1.0, a < 0.0 ? 1.0 : 0.0);
 }
+vec4 coverageOf(int x) {
+  CoverageExtent e = codeOf(x);
+  return vec4(e.span, e.recorded ? 1.0 : 0.0, e.band ? 1.0 : 0.0);
+}
+// A crease ends a lone side but not a join: the next face goes on from it.
 bool coverageApart(int x, bool oneSurface) {
-  vec4 l = coverageOf(x), r = coverageOf(x + 1);
-  bool contiguous = l.y >= 1.0 && r.x <= 0.0;
-  return !contiguous && (!oneSurface || l.w > 0.0 || r.w > 0.0);
+  CoverageExtent l = codeOf(x), r = codeOf(x + 1);
+  bool contiguous = coverageJoinSpan(l).y >= 1.0 && coverageJoinSpan(r).x <= 0.0;
+  return !contiguous && (!oneSurface || l.band || r.band);
 }
 // Where a quad of the sample at x starts or ends: its centre, moved into its extent e.
 float anchorIn(int x, vec4 e) { return clamp(float(x) + 0.5, float(x) + e.x, float(x) + e.y); }

@@ -2,6 +2,7 @@
 // depth peeling (peel.frag.glsl) and single-pass acquisition (fraglist.frag.glsl) so both give
 // the same layer contents. Fragment shaders only (gl_FrontFacing); may discard (alpha mask).
 #include "common.glsl"
+#include "coverage_code.glsl"
 
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } fi;
 #ifdef RESOLVE
@@ -35,41 +36,52 @@ void takeDerivatives() {}
 // Coverage extent, stage 2 of 2 (stage 1: coverage.geom.glsl). For a swept thin triangle, the
 // part of this pixel its chord on the row centre covers, completed across the triangle's longest
 // edge, where that edge is shared, to the parallelogram (a strip's other half); for a wide one, the part on the inner side
-// of its open edges (openSpan), where an open edge crosses the pixel on the row centre. Stored
+// of its open edges and creases (openSpan), where one crosses the pixel on the row centre. Stored
 // in the colour's alpha, which source shading leaves at 1 (under resolve shading in the
-// normal's w, whose material moves into the coordinates' coarse halves): 2 + 32 lo + hi, with the extent
-// [lo / 31, hi / 31] of the pixel, negated for a band's fragment (coverage.geom.glsl; its layers
-// follow the ordinary ones). A fragment of the swept outline whose chord misses the pixel is
+// normal's w, whose material moves into the coordinates' coarse halves), as coverage_code.glsl
+// says: the extent in 31sts of the pixel, negated for a band's fragment (coverage.geom.glsl; its
+// layers follow the ordinary ones), and which ends are creases. A fragment of the swept outline whose chord misses the pixel is
 // discarded. The compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side
 // over exactly it. Without COVERAGE_SWEPT the draw has no sweep (its primitive has no swept
 // triangle): every fragment is an ordinary one.
 #ifdef COVERAGE_SWEPT
 flat in vec4 coverPQ;
 flat in vec3 coverR;
+flat in vec3 coverWindowZ;
 #else
 const vec4 coverPQ = vec4(0.0);
 const vec3 coverR = vec3(0.0);
+const vec3 coverWindowZ = vec3(0.0);
 #endif
 
 // What coverage.geom.glsl says of this fragment's triangle: its kind (0 wide, 1 thin, 2 a thin
-// one's band, 3 a wide one's band) and its open edges, contours included (bit 0 p q, 1 q r, 2 r p).
+// one's band, 3 a wide one's band), its open edges, contours included, and its creases (bit 0
+// p q, 1 q r, 2 r p).
 int coverKind() { return int(coverR.z + 0.5) & 3; }
-int coverOpen() { return int(coverR.z + 0.5) >> 2; }
+int coverOpen() { return (int(coverR.z + 0.5) >> 2) & 7; }
+int coverCrease() { return int(coverR.z + 0.5) >> 5; }
 
-// The part of the row through y within [x0, x0 + 1] on the inner side of every open edge of
-// triangle v that crosses the row (lo, hi; empty when lo > hi). Its other edges do not bound
-// it: a neighbour of the same surface goes on across them.
-vec2 openSpan(vec2 v[3], int open, float y, float x0) {
+// The part of the row through y within [x0, x0 + 1] on the inner side of every open edge and
+// crease of triangle v that crosses the row (lo, hi; empty when lo > hi), and which of its ends
+// a crease makes. Its other edges do not bound it: a neighbour of the same surface goes on
+// across them.
+vec2 openSpan(vec2 v[3], int open, int crease, float y, float x0, out bvec2 atCrease) {
   vec2 span = vec2(x0, x0 + 1.0);
+  atCrease = bvec2(false);
   for (int k = 0; k < 3; ++k) {
     vec2 a = v[k], b = v[(k + 1) % 3], c = v[(k + 2) % 3];
-    if ((open & (1 << k)) == 0 || a.y == b.y || y < min(a.y, b.y) || y > max(a.y, b.y)) continue;
+    int bit = 1 << k;
+    if (((open | crease) & bit) == 0 || a.y == b.y || y < min(a.y, b.y) || y > max(a.y, b.y)) continue;
+    bool isCrease = (open & bit) == 0;
     float x = mix(a.x, b.x, (y - a.y) / (b.y - a.y));
     float xc = mix(a.x, b.x, (c.y - a.y) / (b.y - a.y));  // the edge's line at c's height
-    if (c.x > xc)
+    if (c.x > xc) {
+      if (x > span.x) atCrease.x = isCrease;
       span.x = max(span.x, x);
-    else
+    } else {
+      if (x < span.y) atCrease.y = isCrease;
       span.y = min(span.y, x);
+    }
   }
   return span;
 }
@@ -90,11 +102,13 @@ vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
 
 // The part of this fragment's pixel on the row centre that its triangle's surface covers, in
 // window x: a thin triangle's chord (completed across a shared longest edge: a lone needle has
-// no other half), a wide one's part inside its open edges (it goes on across the others), the
-// whole pixel otherwise. `right`: the part lies right of the pixel centre (a band's, or a wide
-// triangle's whose open edge leaves its right side).
-vec2 surfaceSpan(out bool right) {
-  int kind = coverKind(), open = coverOpen();
+// no other half), a wide one's part inside its open edges and creases (it goes on across the
+// others), the whole pixel otherwise. `right`: the part lies right of the pixel centre (a
+// band's, or a wide triangle's whose open edge leaves its right side); `atCrease`: which ends a
+// crease makes.
+vec2 surfaceSpan(out bool right, out bvec2 atCrease) {
+  int kind = coverKind(), open = coverOpen(), crease = coverCrease();
+  atCrease = bvec2(false);
   vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy;
   float y = gl_FragCoord.y, x0 = floor(gl_FragCoord.x), centre = gl_FragCoord.x;
   right = false;
@@ -108,8 +122,8 @@ vec2 surfaceSpan(out bool right) {
     right = own.x > centre;
     return span;
   }
-  if (open == 0) return vec2(x0, x0 + 1.0);
-  vec2 span = openSpan(vec2[3](p, q, r), open, y, x0);
+  if ((open | crease) == 0) return vec2(x0, x0 + 1.0);
+  vec2 span = openSpan(vec2[3](p, q, r), open, crease, y, x0, atCrease);
   right = span.x + span.y > 2.0 * centre;
   return span;
 }
@@ -161,7 +175,8 @@ void alphaExtent() {
             : a0 >= c ? vec2(0.0, alphaCrossing(a0, a1, -0.5, c))
                       : vec2(0.0);
   bool unused;
-  vec2 surface = surfaceSpan(unused) - floor(gl_FragCoord.x);
+  bvec2 unusedEnds;
+  vec2 surface = surfaceSpan(unused, unusedEnds) - floor(gl_FragCoord.x);
   float wr = overlap(right, surface), wl = overlap(left, surface);
   if (wr <= 0.0 && wl <= 0.0) discard;
   gAlphaBand = true;
@@ -181,9 +196,29 @@ void takeAlphaExtent() {
   if (uAlphaCutoff >= 0.0 && gAlbedo.a < uAlphaCutoff) discard;
 #endif
 }
-// The window depth this fragment is ordered by: an alpha band's behind every triangle.
+// A swept band's window depth (as its triangle's) where its extent lies (coverageCode,
+// bandWindowDepth); < 0 until set.
+float gBandDepth = -1.0;
+// The window depth this fragment is ordered by: an alpha band's and a swept band's behind every
+// triangle.
 float sourceWindowDepth() {
+  if (gBandDepth >= 0.0) return gBandDepth * uBandDepth.x + uBandDepth.y;
   return gAlphaBand ? gl_FragCoord.z * uBandDepth.x + uBandDepth.y : gl_FragCoord.z;
+}
+// The window depth of a swept band's triangle at window x on this fragment's row: its plane's
+// (window depth is affine on screen), kept within its corners' range (a sliver seen edge-on has
+// a plane that runs away beside it). A band's own depth is its edge's (the copies of the edge's
+// corners), and that stays its sample's depth; but two bands beside one centre, a slat's thin
+// face and its back face's contour along the same edge, tie there, where on the part of the
+// pixel they cover the nearer surface is nearer. So the nearest band is chosen by this.
+float bandWindowDepth(float x) {
+  vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy, f = vec2(x, gl_FragCoord.y);
+  float area = (q.x - p.x) * (r.y - p.y) - (r.x - p.x) * (q.y - p.y);
+  vec3 z = coverWindowZ;
+  if (abs(area) < 1e-6) return (z.x + z.y + z.z) / 3.0;
+  float bq = ((f.x - p.x) * (r.y - p.y) - (r.x - p.x) * (f.y - p.y)) / area;
+  float br = ((q.x - p.x) * (f.y - p.y) - (f.x - p.x) * (q.y - p.y)) / area;
+  return clamp(dot(vec3(1.0 - bq - br, bq, br), z), min(z.x, min(z.y, z.z)), max(z.x, max(z.y, z.z)));
 }
 
 // Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
@@ -194,8 +229,11 @@ float coverageCode() {
   bool band = sweptBand();
   float x0 = floor(gl_FragCoord.x);
   bool right;
-  vec2 span = surfaceSpan(right);
-  span = vec2(max(span.x, x0 + gAlphaSpan.x), min(span.y, x0 + gAlphaSpan.y));
+  bvec2 atCrease;
+  vec2 span = surfaceSpan(right, atCrease);
+  vec2 alpha = x0 + gAlphaSpan;
+  atCrease = bvec2(atCrease.x && span.x >= alpha.x, atCrease.y && span.y <= alpha.y);
+  span = vec2(max(span.x, alpha.x), min(span.y, alpha.y));
   if (band) right = span.x + span.y > 2.0 * gl_FragCoord.x;  // its part lies beside the centre
   if (kind == 0 && !band && span.x <= x0 && span.y >= x0 + 1.0) return 1.0;  // nothing ends here
   vec2 e = clamp(span - x0, 0.0, 1.0);
@@ -204,10 +242,11 @@ float coverageCode() {
   // not. A lone side spans [lo, hi) of 31sts of the pixel, so the centre is in it exactly when
   // lo <= 15 < hi.
   vec2 q31 = floor(e * 31.0 + 0.5);
-  if (!band) return 2.0 + 32.0 * min(q31.x, 15.0) + max(q31.y, 16.0);
+  if (!band) return encodeCoverage(q31, false, atCrease);
   if (span.x > span.y || span.y < x0 || span.x > x0 + 1.0) discard;
-  if (right) return -(2.0 + 32.0 * max(q31.x, 16.0) + max(q31.y, 16.0));
-  return -(2.0 + 32.0 * q31.x + min(q31.y, 15.0));
+  if (kind >= 2) gBandDepth = bandWindowDepth(0.5 * (max(span.x, x0) + min(span.y, x0 + 1.0)));
+  if (right) return encodeCoverage(vec2(max(q31.x, 16.0), max(q31.y, 16.0)), true, bvec2(false));
+  return encodeCoverage(vec2(q31.x, min(q31.y, 15.0)), true, bvec2(false));
 }
 #endif
 

@@ -11,6 +11,8 @@
 // much as the rest of the pass. Both go to one list, the draw's region of it: the swept from its
 // start up, the rest from its end down (the two commands count them and place the second).
 // Each workgroup reserves its part of each with one atomic; the order within them is not kept.
+// Input flags (ResidentScene): bits 0-2 open edges, 3 may be thin, 4-6 has a neighbour, 8-10
+// creases.
 layout(local_size_x = 256) in;
 
 layout(std430, binding = 0) readonly buffer Vertices { float vertices[]; };      // 8 floats each (Vertex)
@@ -62,9 +64,11 @@ void main() {
       vec3 n = cross(p[k], p[(k + 1) % 3]);
       if (dot(n, p[(k + 2) % 3]) * dot(n, o) > 0.0) flags |= 1u << k;
     }
-    flags &= 15u;  // open edges and contours (bits 0-2), may be thin (bit 3)
+    // Open edges and contours (bits 0-2), may be thin (bit 3), and its creases (bits 4-6), which
+    // bound its samples' extents where it is swept but do not make it so.
+    flags = (flags & 15u) | (((flags >> 8) & 7u) << 4);
   }
-  bool sweep = valid && flags != 0u;
+  bool sweep = valid && (flags & 15u) != 0u;
   uint slot = sweep ? atomicAdd(sSwept, 1u) : valid ? atomicAdd(sPlain, 1u) : 0u;
   barrier();
   if (gl_LocalInvocationIndex == 0u) {

@@ -56,7 +56,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.id());
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
                nullptr, GL_STATIC_DRAW);
-  std::vector<std::uint8_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
+  std::vector<std::uint16_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
   std::vector<std::uint32_t> adjacency;  // of the swept triangles, in draw order (adjacency_)
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
     const auto& p = scene.primitives[i];
@@ -66,8 +66,8 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     // The triangles coverage extent may sweep (epipolar/ThinGeometry.h: those that may be a
     // thin object's, those with an open edge and those with a neighbour, where a contour may
     // be) last, in their order, so that the rest of each draw never goes near its geometry
-    // shader; their open edges (bits 0-2), whether they may be thin (bit 3) and which edges
-    // have a neighbour (bits 4-6) go to the GPU, a byte each, with their adjacency (each edge's
+    // shader; their open edges (bits 0-2), whether they may be thin (bit 3), which edges have a
+    // neighbour (bits 4-6) and which are creases (bits 8-10) go to the GPU, two bytes each, with their adjacency (each edge's
     // neighbour's far corner, 6 indices a triangle), from which selectSwept picks per source
     // camera those it sweeps; the corners of those that may be thin stay on the CPU for
     // --coverage auto's count.
@@ -85,7 +85,8 @@ ResidentScene::ResidentScene(const SceneData& scene) {
         if ((capable[t] != 0 || edges.open[t] != 0 || neighbours != 0) != (pass == 1)) continue;
         for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
         if (pass == 0) continue;
-        flags.push_back(static_cast<std::uint8_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | neighbours));
+        flags.push_back(static_cast<std::uint16_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | neighbours |
+                                                   (edges.crease[t] << 8)));
         for (int k = 0; k < 3; ++k) {
           const std::uint32_t far = edges.opposite[3 * t + k];
           adjacency.push_back(p.indices[3 * t + k]);
@@ -101,9 +102,10 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   }
   if (flags.empty()) flags.push_back(0);  // a buffer texture needs storage
   glBindBuffer(GL_TEXTURE_BUFFER, edgeFlagBytes_.id());
-  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(flags.size()), flags.data(), GL_STATIC_DRAW);
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(flags.size() * sizeof(flags[0])), flags.data(),
+               GL_STATIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
-  edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R8UI);
+  edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R16UI);
   setVertexLayout();
   glBindVertexArray(0);
   // The sweepable triangles' adjacency, read by the selection (selectSwept), in room for every

@@ -45,7 +45,7 @@ class ResidentScene {
   // or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, a word per triangle in draw order (bits 0-2
-  // its open edges and contours, bit 3 whether it may be a thin object's). Swept and Unswept
+  // its open edges and contours, bit 3 whether it may be a thin object's, bits 4-6 its creases). Swept and Unswept
   // draw what the last selectSwept chose (one instance only).
   // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
   // blend): coverage extent's alpha extent is compiled only into the programs for the latter.
@@ -148,7 +148,7 @@ class ResidentScene {
   std::vector<GLint> edgeFlagBase_;  // per primitive: its first sweepable triangle in edgeFlags_
                                      // (and in adjacency_, 6 indices each)
   gl::Buffer edgeFlagBytes_;
-  gl::Texture edgeFlags_;  // R8UI buffer texture per sweepable triangle: open edges, thin, neighbours
+  gl::Texture edgeFlags_;  // R16UI buffer texture per sweepable triangle: open edges, thin, neighbours, creases
   SceneStats stats_;
 };
 

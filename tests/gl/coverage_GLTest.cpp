@@ -402,6 +402,44 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
   renderer().release(id);
 }
 
+// Louvres: thin boxes (40 cm by 5 cm in section) on vertical axes, turned by 30 degrees, before
+// a wall: each shows a wide face and, beside it, a thin one (about half a pixel across), which
+// the sweep takes as thin; across their crease the wide face's samples used to reach half a
+// pixel (the thin face's place) and their lone sides drew the wide face over it. With creases
+// bounding the extents (source_sample.glsl) the wide face ends at the crease and the thin face's
+// band holds the rest; the joins across creases stand. Where the thin face's band and the back
+// face's contour band share a pixel (they meet at the same edge), the nearer surface over the
+// band's extent is the band layer. Measured in the middle views at 96x64 (point coverage 22.57
+// dB, SSIM 0.9092): both 37.76 dB, 0.9565; without the creases 37.07, 0.9481; without the band
+// order 36.56, 0.9457.
+SceneData louvres() {
+  SceneData s;
+  s.name = "louvres";
+  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.85f}));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  for (int i = 0; i < 9; ++i) {
+    test::addBox(s, {0, 0, 0}, {0.2, 0.8, 0.025}, 1);
+    s.instances.back().world = glm::rotate(glm::translate(glm::dmat4(1.0), {-2.0 + 0.5 * i, 0.0, 0.0}),
+                                           glm::radians(-30.0), glm::dvec3(0, 1, 0));
+  }
+  return s;
+}
+
+TEST(Coverage, CreasesEndLoneSides) {
+  const auto id = renderer().makeResident(louvres());
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  const PointAndExtent r = againstReference(id, rail);
+  std::printf("louvres: middle %.2f -> %.2f dB, SSIM %.4f -> %.4f\n", test::middlePsnr(r.qp),
+              test::middlePsnr(r.qe), r.qp.ssim.mean, r.qe.ssim.mean);
+  EXPECT_GE(test::middlePsnr(r.qe), 37.4);
+  EXPECT_GE(r.qe.ssim.mean, 0.952);
+  EXPECT_EQ(differingViews(r.peeled.views, r.estimated.views), 0);
+  EXPECT_GE(r.qe.perView.front().q.psnr_db, 45.0);
+  EXPECT_GE(r.qe.perView.back().q.psnr_db, 45.0);
+  renderer().release(id);
+}
+
 // Under resolve shading the extent's code travels in the normal's w and the material in the
 // texture coordinates' coarse halves (source_sample.glsl): the same silhouettes as under source
 // shading, the panels' and an alpha-masked card's of wavy stripes (whose alpha bands carry their

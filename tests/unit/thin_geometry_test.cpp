@@ -141,4 +141,42 @@ TEST(OpenEdges, AClosedBoxHasNone) {
   EXPECT_EQ(edges, 4);
 }
 
+// Creases: every edge of a closed box (its faces meet at 90 degrees) but no face's diagonal; a
+// rectangle's diagonal is none; a card folded by 30 degrees has none, by 90 degrees its fold
+// is one, in either winding (double-sided geometry may face either way); open edges never are.
+TEST(MeshEdges, CreasesWhereFacesTurnByMoreThan45Degrees) {
+  Primitive box;
+  const glm::vec3 corners[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  for (const auto& v : corners) box.vertices.push_back({v, {0, 0, 1}, {0, 0}});
+  box.indices = {4, 5, 6, 4, 6, 7, 0, 2, 1, 0, 3, 2, 1, 2, 6, 1, 6, 5, 0, 4, 7, 0, 7, 3,
+                 3, 7, 6, 3, 6, 2, 0, 1, 5, 0, 5, 4};
+  const MeshEdges b = meshEdges(box);
+  int creases = 0;
+  for (auto bits : b.crease) creases += (bits & 1) + ((bits >> 1) & 1) + ((bits >> 2) & 1);
+  EXPECT_EQ(creases, 2 * 12);  // the box's 12 edges, each seen from its two triangles
+  EXPECT_EQ(meshEdges(rectangle(1.0f, 1.0f)).crease, (std::vector<std::uint8_t>{0, 0}));
+  // Two unit squares sharing the edge x = 0 (triangles 0 1 2, 0 2 3 and 0 3 4, 0 4 5), the
+  // second turned by `degrees` about it.
+  const auto fold = [](double degrees, bool flip) {
+    const float c = static_cast<float>(std::cos(degrees * 3.14159265358979323846 / 180.0));
+    const float s = static_cast<float>(std::sin(degrees * 3.14159265358979323846 / 180.0));
+    Primitive p;
+    p.vertices = {{{0, 0, 0}, {0, 0, 1}, {0, 0}}, {{1, 0, 0}, {0, 0, 1}, {0, 0}},
+                  {{1, 1, 0}, {0, 0, 1}, {0, 0}}, {{0, 1, 0}, {0, 0, 1}, {0, 0}},
+                  {{-c, 1, s}, {0, 0, 1}, {0, 0}}, {{-c, 0, s}, {0, 0, 1}, {0, 0}}};
+    p.indices = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5};
+    if (flip) p.indices = {0, 1, 2, 0, 2, 3, 0, 4, 3, 0, 5, 4};
+    return meshEdges(p).crease;
+  };
+  for (bool flip : {false, true}) {
+    EXPECT_EQ(fold(30.0, flip), (std::vector<std::uint8_t>{0, 0, 0, 0})) << flip;
+    const auto folded = fold(90.0, flip);
+    EXPECT_EQ(folded[0], 0) << flip;
+    EXPECT_NE(folded[1], 0) << flip;  // 0 2 3's edge 3 -> 0 ...
+    EXPECT_NE(folded[2], 0) << flip;  // ... is 0 3 4's edge 0 -> 3 (or 4 3 0's)
+    EXPECT_EQ(folded[3], 0) << flip;
+  }
+}
+
 }  // namespace

@@ -84,13 +84,16 @@ inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::stri
 }
 // The uniforms of coverage extent's source programs (scene.vert.glsl, coverage.geom.glsl,
 // source_sample.glsl): triangles' and bands' clip z and alpha bands' window depth, and for the
-// sweep the layer's size. The bands lie behind every triangle: with reversed-Z (NDC z in [0, 1],
+// sweep the layer's size and how window depth follows from NDC z. The bands lie behind every triangle: with reversed-Z (NDC z in [0, 1],
 // nearer larger, far 0) triangles as drawn and bands scaled by 2^-64 (exact in float, relative
 // precision kept); otherwise NDC z in [-1, 1] halved, triangles in the near half
 // (z' = z / 2 - 1/2) and bands in the far one (z / 2 + 1/2), window depth w' = w + 1/2 from a
 // triangle's.
 inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, bool swept) {
-  if (swept) prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
+  if (swept) {
+    prog.set("uCoverageSize", glm::vec2(in.options.width, in.options.height));
+    prog.set("uWindowZ", in.depth.reversed ? glm::vec2(1.0f, 0.0f) : glm::vec2(0.5f, 0.5f));
+  }
   prog.set("uCoverageDepth", in.depth.reversed ? glm::vec4(1.0f, 0.0f, 0x1p-64f, 0.0f)
                                                : glm::vec4(0.5f, -0.5f, 0.5f, 0.5f));
   prog.set("uBandDepth", in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(1.0f, 0.5f));

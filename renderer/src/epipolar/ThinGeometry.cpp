@@ -42,6 +42,7 @@ struct EdgeHash {
     return static_cast<size_t>(h);
   }
 };
+double creaseCosine() { return std::cos(kCreaseDegrees * 3.14159265358979323846 / 180.0); }
 EdgeKey edgeKey(glm::vec3 a, glm::vec3 b) {
   const bool swap = a.x != b.x ? a.x > b.x : a.y != b.y ? a.y > b.y : a.z > b.z;
   return swap ? EdgeKey{b, a} : EdgeKey{a, b};
@@ -74,7 +75,7 @@ std::vector<std::uint8_t> thinCapable(const Primitive& p) {
       if (auto it = around.find(edgeOf(s, k)); it != around.end())
         it->second.push_back({static_cast<std::uint32_t>(t), glm::vec3(normalOf(s))});
   }
-  const double crease = std::cos(kCreaseDegrees * 3.14159265358979323846 / 180.0);
+  const double crease = creaseCosine();
   for (size_t t = 0; t < n; ++t) {
     const Shape s = shapeOf(p, 3 * t);
     if (!needleShaped(s)) continue;
@@ -100,6 +101,7 @@ MeshEdges meshEdges(const Primitive& p) {
   MeshEdges out;
   out.open.assign(n, 0);
   out.opposite.assign(3 * n, kNoNeighbour);
+  out.crease.assign(n, 0);
   if (n == 0) return out;
   // Corners by position (meshes repeat vertices for normals and UVs): each vertex gets the
   // smallest index among those at its position, from a sort rather than a map (a million-
@@ -139,6 +141,13 @@ MeshEdges meshEdges(const Primitive& p) {
       // The corner of each triangle that is not on the edge.
       out.opposite[a] = p.indices[3 * (b / 3) + (b % 3 + 2) % 3];
       out.opposite[b] = p.indices[3 * (a / 3) + (a % 3 + 2) % 3];
+      const Shape sa = shapeOf(p, 3 * (a / 3)), sb = shapeOf(p, 3 * (b / 3));
+      const glm::dvec3 na = glm::cross(sa.v[1] - sa.v[0], sa.v[2] - sa.v[0]);
+      const glm::dvec3 nb = glm::cross(sb.v[1] - sb.v[0], sb.v[2] - sb.v[0]);
+      if (std::abs(glm::dot(na, nb)) < creaseCosine() * glm::length(na) * glm::length(nb)) {
+        out.crease[a / 3] |= static_cast<std::uint8_t>(1u << (a % 3));
+        out.crease[b / 3] |= static_cast<std::uint8_t>(1u << (b % 3));
+      }
     }
     i = j;
   }

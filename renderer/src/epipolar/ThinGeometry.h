@@ -39,9 +39,14 @@ std::vector<std::uint8_t> openEdges(const Primitive& primitive);
 // sweep's adjacency (sweep_select.comp.glsl), by which it tells where a folded card or a solid turns
 // away from the camera, a contour, where the surface ends on screen as at an open edge.
 inline constexpr std::uint32_t kNoNeighbour = 0xffffffffu;
+// crease: bit k where the edge from corner k is shared by one other triangle that turns by more
+// than kCreaseDegrees (either winding): a box's edge, a slat's, where two faces of one solid
+// meet. The surface goes on across it but not as itself: a sample's extent ends there
+// (source_sample.glsl), so that a lone side does not paint one face over the other.
 struct MeshEdges {
   std::vector<std::uint8_t> open;
   std::vector<std::uint32_t> opposite;
+  std::vector<std::uint8_t> crease;
 };
 MeshEdges meshEdges(const Primitive& primitive);
 
