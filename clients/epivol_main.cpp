@@ -605,7 +605,7 @@ int main(int argc, char** argv) {
   RenderArgs ra;
   app.add_flag("--list-devices", ra.listDevices, "Print the display presets of render --device and exit");
   auto* render = app.add_subcommand("render", "Render all views of a camera rail (the default command)");
-  render->add_option("--scene", ra.scene, "Scene: a .gltf/.glb path, or builtin:atrium (default), builtin:pickets, builtin:highlights, builtin:wires, builtin:cube");
+  render->add_option("--scene", ra.scene, "Scene: a .gltf/.glb path, or builtin:atrium (default), builtin:pickets, builtin:highlights, builtin:wires, builtin:louvres, builtin:cube");
   render->add_option("--detail", ra.detail, "Detail level of builtin scenes, 0..4 (default 1)");
   render->add_option("--pipeline", ra.pipeline, "dual (default: epipolar from the two end cameras), center, hierarchical (the ends, then "
                     "midpoints while --heuristic predicts holes), deferred, multiview");

@@ -224,5 +224,32 @@ TEST(Procedural, WiresAreNeedles) {
   EXPECT_GT(static_cast<double>(needles), 0.15 * static_cast<double>(triangles));  // 1200 of 6448
 }
 
+// builtin:louvres is the creases' benchmark scene: its louvres and trellis bars are closed solids
+// (no open edge), each triangle wound to face where its normal points (back-face culling keeps
+// the outside), and every louvre's and bar's four long edges are creases.
+TEST(Procedural, LouvresAreClosedSolidsWithCreases) {
+  const SceneData s = builtinScene("louvres", 0);
+  ASSERT_TRUE(s.viewHint.has_value());
+  int solids = 0;
+  for (const Primitive& p : s.primitives) {
+    const std::string& name = s.materials.at(static_cast<size_t>(p.material)).name;
+    if (name != "louvres" && name != "trellis") continue;
+    ++solids;
+    const MeshEdges e = meshEdges(p);
+    EXPECT_EQ(std::count(e.open.begin(), e.open.end(), 0), static_cast<std::ptrdiff_t>(e.open.size())) << name;
+    int creased = 0;
+    for (auto bits : e.crease) creased += (bits & 1) + ((bits >> 1) & 1) + ((bits >> 2) & 1);
+    // Each box has 12 edges, each creased from both sides, and some split along their length.
+    const size_t boxes = name == "louvres" ? 48 : 34;
+    EXPECT_GE(creased, static_cast<int>(boxes * 12 * 2)) << name;
+    for (size_t t = 0; t + 2 < p.indices.size(); t += 3) {
+      const Vertex &a = p.vertices[p.indices[t]], &b = p.vertices[p.indices[t + 1]], &c = p.vertices[p.indices[t + 2]];
+      ASSERT_GT(glm::dot(glm::cross(b.position - a.position, c.position - a.position), a.normal), 0.0f)
+          << name << " triangle " << t / 3;
+    }
+  }
+  EXPECT_EQ(solids, 2);
+}
+
 }  // namespace
 }  // namespace epivol

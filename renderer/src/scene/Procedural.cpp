@@ -676,13 +676,78 @@ SceneData wires(int detail) {
   return s;
 }
 
+// A box on three edge vectors from corner `lo` (a right-handed orthogonal frame, so the faces
+// wind as box()'s): a slat or a bar turned any way. Built as box() is in its own axes and then
+// turned, so the faces' shared edges have the same vertex positions to the bit (a turned sum
+// rounds differently in each face: the edges would come apart as open ones).
+void orientedBox(Builder& b, int mat, glm::vec3 lo, glm::vec3 x, glm::vec3 y, glm::vec3 z, float perMetre,
+                 float tile) {
+  const glm::vec3 size(glm::length(x), glm::length(y), glm::length(z));
+  const glm::mat3 turn(x / size.x, y / size.y, z / size.z);
+  const glm::vec3 ex(size.x, 0, 0), ey(0, size.y, 0), ez(0, 0, size.z);
+  const auto face = [&](glm::vec3 corner, glm::vec3 eu, glm::vec3 ev, glm::vec3 normal) {
+    const glm::vec3 du = glm::normalize(eu), dv = glm::normalize(ev);
+    b.patch(mat, segments(glm::length(eu), perMetre), segments(glm::length(ev), perMetre),
+            [&](float u, float v) {
+              const glm::vec3 p = corner + eu * u + ev * v;
+              return Vertex{lo + turn * p, turn * normal, glm::vec2(glm::dot(p, du), -glm::dot(p, dv)) / tile};
+            });
+  };
+  const glm::vec3 o(0.0f);
+  face(o, ey, ez, {-1, 0, 0});
+  face(o + ex, ey, ez, {1, 0, 0});
+  face(o, ex, ez, {0, -1, 0});
+  face(o + ey, ex, ez, {0, 1, 0});
+  face(o, ex, ey, {0, 0, -1});
+  face(o + ez, ex, ey, {0, 0, 1});
+}
+
+// Solid thin occluders turned to the rail (issue 9; coverage extent's creases): four banks of
+// louvres on vertical axes, 8 cm by 1 cm in section every 10 cm, turned by -30, 20, 45 and 70
+// degrees, 2 m before a brick wall, and above them a trellis of 2.5 cm bars on both diagonals
+// every 30 cm. A louvre shows a wide face and beside it a thin one, often under a pixel across
+// at 5 m. Nothing moves with detail but the segmentation.
+SceneData louvres(int detail) {
+  Builder b("louvres", detail);
+  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
+  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
+  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const int wood = b.material(makeMaterial("louvres", {0.88f, 0.86f, 0.8f}, glm::vec3(0.04f), 32));
+  const int bars = b.material(makeMaterial("trellis", {0.55f, 0.42f, 0.3f}, glm::vec3(0.04f), 32));
+  SceneData s = b.build([&] {
+    box(b, wall, {-4.0f, 0.0f, -3.2f}, {4.0f, 4.0f, -3.0f}, 4, 2);
+    box(b, floor, {-4.0f, -0.1f, -3.0f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    const std::array<float, 4> degrees{-30.0f, 20.0f, 45.0f, 70.0f};
+    for (int bank = 0; bank < 4; ++bank) {
+      const float a = degrees[bank] * kPi / 180.0f;
+      const glm::vec3 across(std::cos(a), 0.0f, -std::sin(a)), through(std::sin(a), 0.0f, std::cos(a));
+      for (int i = 0; i < 12; ++i) {
+        const glm::vec3 centre(-2.75f + 1.3f * static_cast<float>(bank) + 0.1f * static_cast<float>(i), 0.0f, -1.0f);
+        orientedBox(b, wood, centre - 0.04f * across - 0.005f * through, 0.08f * across, {0.0f, 1.6f, 0.0f},
+                    0.01f * through, 4, 1);
+      }
+    }
+    for (int i = -8; i <= 8; ++i)
+      for (int side = -1; side <= 1; side += 2) {
+        const glm::vec3 along = glm::normalize(glm::vec3(static_cast<float>(side), 1.0f, 0.0f));
+        const glm::vec3 across = glm::cross(glm::vec3(0.0f, 0.0f, 1.0f), along);
+        const glm::vec3 start(0.3f * static_cast<float>(i) - 0.45f * static_cast<float>(side), 1.75f,
+                              -0.6f + (side > 0 ? 0.0f : 0.03f));
+        orientedBox(b, bars, start, 1.27f * along, 0.025f * across, {0.0f, 0.0f, 0.02f}, 4, 1);
+      }
+  });
+  s.viewHint = ViewHint{{0.0, 1.4, 5.0}, {0.0, 1.4, -3.0}};
+  return s;
+}
+
 struct Builtin {
   const char* name;
   SceneData (*build)(int detail);
 };
-constexpr std::array<Builtin, 5> kBuiltins{{{"atrium", &atrium},
+constexpr std::array<Builtin, 6> kBuiltins{{{"atrium", &atrium},
                                             {"cube", &cube},
                                             {"highlights", &highlights},
+                                            {"louvres", &louvres},
                                             {"pickets", &pickets},
                                             {"wires", &wires}}};
 
