@@ -50,7 +50,7 @@ uniform int uEdgeFlagBase;
 
 in Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } gi[];
 out Vary { vec3 pos; vec3 normal; vec2 uv; flat int view; } go;
-// The triangle in window coordinates, p q its longest edge and r the third vertex; coverR.z is
+// The triangle in window coordinates, p q its diagonal (below) and r the third vertex; coverR.z is
 // kind + 4 * open + 32 * crease: kind 0 for a triangle that is not thin, 1 for a thin one, 2 for a thin one's
 // bands, 3 for the bands along a wide one's open edges; open the open edges and crease the
 // creases, bit 0 for p q, 1 for q r, 2 for r p.
@@ -127,18 +127,25 @@ void main() {
   // narrow on screen too, but its neighbours cover what it does not.
   bool thin = (flags & 8u) != 0u && facing && height >= kThinLength && abs(area2) < kThinChord * height;
 
-  // Its longest edge: a strip or a slat is two such triangles sharing it as the diagonal, and
-  // the fragment shader completes each to the parallelogram across it.
+  // Its diagonal: a strip or a slat is two such triangles sharing it, and the fragment shader
+  // completes each to the parallelogram across it. That is the longest edge that goes on into
+  // the same surface (neither open, a contour nor a crease), else the longest: by length alone,
+  // a slat's narrow face cut into cells under a pixel wide has sides about as long as the
+  // diagonal, and a side taken for it left a triangle's extent at the diagonal.
+  uint ends = (flags | (flags >> 4)) & 7u;  // open edges, contours and creases
   int e = 0;
   float longest = -1.0;
-  for (int k = 0; k < 3; ++k) {
-    vec2 d = w[(k + 1) % 3] - w[k];
-    if (dot(d, d) > longest) { longest = dot(d, d); e = k; }
-  }
+  for (int pass = 0; pass < 2 && longest < 0.0; ++pass)
+    for (int k = 0; k < 3; ++k) {
+      vec2 d = w[(k + 1) % 3] - w[k];
+      if ((pass == 0 && (ends & (1u << uint(k))) != 0u) || dot(d, d) <= longest) continue;
+      longest = dot(d, d);
+      e = k;
+    }
   // A wide triangle's open edges and contours (where its surface ends): the fragment shader
   // bounds each sample's extent by them, and a band half a pixel outwards along each one that
   // rises gives the pixels beside it whose centres it misses a sample of how far into them the
-  // surface reaches. A thin triangle is completed across its longest edge instead.
+  // surface reaches. A thin triangle is completed across its diagonal instead.
   // Its creases (where two faces of a solid meet: a slat's or a box's edges) bound a wide one's
   // extents too, without bands: the face beyond has its own samples (coverageCode).
   uint open = flags & 7u, crease = (flags >> 4) & 7u;

@@ -34,8 +34,9 @@ void takeDerivatives() {}
 
 #ifdef COVERAGE_EXTENT
 // Coverage extent, stage 2 of 2 (stage 1: coverage.geom.glsl). For a swept thin triangle, the
-// part of this pixel its chord on the row centre covers, completed across the triangle's longest
-// edge, where that edge is shared, to the parallelogram (a strip's other half); for a wide one, the part on the inner side
+// part of this pixel its chord on the row centre covers, completed across the triangle's
+// diagonal (coverage.geom.glsl), where that edge is shared, to the parallelogram (a strip's
+// other half); for a wide one, the part on the inner side
 // of its open edges and creases (openSpan), where one crosses the pixel on the row centre. Stored
 // in the colour's alpha, which source shading leaves at 1 (under resolve shading in the
 // normal's w, whose material moves into the coordinates' coarse halves), as coverage_code.glsl
@@ -101,8 +102,8 @@ vec2 rowChord(vec2 a, vec2 b, vec2 c, float y) {
 }
 
 // The part of this fragment's pixel on the row centre that its triangle's surface covers, in
-// window x: a thin triangle's chord (completed across a shared longest edge: a lone needle has
-// no other half), a wide one's part inside its open edges and creases (it goes on across the
+// window x: a thin triangle's chord (completed across its diagonal, coverage.geom.glsl: a lone
+// needle has no other half), a wide one's part inside its open edges and creases (it goes on across the
 // others), the whole pixel otherwise. `right`: the part lies right of the pixel centre (a
 // band's, or a wide triangle's whose open edge leaves its right side); `atCrease`: which ends a
 // crease makes.

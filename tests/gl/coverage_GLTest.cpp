@@ -409,9 +409,11 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
 // bounding the extents (source_sample.glsl) the wide face ends at the crease and the thin face's
 // band holds the rest; the joins across creases stand. Where the thin face's band and the back
 // face's contour band share a pixel (they meet at the same edge), the nearer surface over the
-// band's extent is the band layer. Measured in the middle views at 96x64 (point coverage 22.57
-// dB, SSIM 0.9092): both 37.76 dB, 0.9565; without the creases 37.07, 0.9481; without the band
-// order 36.56, 0.9457.
+// band's extent is the band layer. And a thin triangle is completed across its diagonal, the
+// longest edge that goes on into its face, not across its longest edge, which on a face this
+// narrow may be its side. Measured in the middle views at 96x64 (point coverage 22.57 dB, SSIM
+// 0.9092): all three 46.65 dB, 0.9936; without the creases 43.40, 0.9866; without the band
+// order 40.53, 0.9780; completed across the longest edge 37.76, 0.9565.
 SceneData louvres() {
   SceneData s;
   s.name = "louvres";
@@ -432,8 +434,8 @@ TEST(Coverage, CreasesEndLoneSides) {
   const PointAndExtent r = againstReference(id, rail);
   std::printf("louvres: middle %.2f -> %.2f dB, SSIM %.4f -> %.4f\n", test::middlePsnr(r.qp),
               test::middlePsnr(r.qe), r.qp.ssim.mean, r.qe.ssim.mean);
-  EXPECT_GE(test::middlePsnr(r.qe), 37.4);
-  EXPECT_GE(r.qe.ssim.mean, 0.952);
+  EXPECT_GE(test::middlePsnr(r.qe), 45.0);
+  EXPECT_GE(r.qe.ssim.mean, 0.99);
   EXPECT_EQ(differingViews(r.peeled.views, r.estimated.views), 0);
   EXPECT_GE(r.qe.perView.front().q.psnr_db, 45.0);
   EXPECT_GE(r.qe.perView.back().q.psnr_db, 45.0);
