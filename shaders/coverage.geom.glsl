@@ -61,6 +61,11 @@ flat out vec3 coverR;
 // (source_sample.glsl, bandWindowDepth) rather than its edge's.
 flat out vec3 coverWindowZ;
 uniform vec2 uWindowZ;  // window depth = NDC z * x + y
+// A thin triangle's strip lines (ThinGeometry.h, thinStrips; bits 7-27 of its flags: 1 + the
+// index, two texels each): the two edges of its strip beside it, in its plane coordinates. Out
+// as window positions of their ends, (x0, y0, x1, y1) each; both zero where it has none.
+layout(binding = BIND_EDGE_STRIPS) uniform samplerBuffer uEdgeStrips;
+flat out vec4 coverStripA, coverStripB;
 
 const float kThinChord = 1.0;
 const float kThinLength = 2.0;
@@ -73,6 +78,7 @@ vec2 gWindow[3];
 vec4 gCoverPQ = vec4(0.0);  // what coverPQ and coverR say, written before every vertex (outputs are
 vec3 gCoverR = vec3(0.0);   // undefined after EmitVertex)
 vec3 gCoverWindowZ = vec3(0.0);
+vec4 gStripA = vec4(0.0), gStripB = vec4(0.0);
 
 vec2 windowOf(vec4 c) { return (c.xy / c.w * 0.5 + 0.5) * uCoverageSize; }
 
@@ -84,6 +90,8 @@ void emitVertex(int k, float dx, bool band) {
   coverPQ = gCoverPQ;
   coverR = gCoverR;
   coverWindowZ = gCoverWindowZ;
+  coverStripA = gStripA;
+  coverStripB = gStripB;
   vec4 c = gl_in[k].gl_Position;
   c.x += dx * 2.0 / uCoverageSize.x * c.w;  // dx pixels along the row
   // The vertex shader has put the triangle's depth where bands cannot reach (uCoverageDepth.xy);
@@ -106,6 +114,20 @@ void emitBand(int chain[3], int n, float dx, float area2) {
   EndPrimitive();
 }
 
+// The clip position of the point with plane coordinates ab (v0 + a (v1 - v0) + b (v2 - v0)):
+// clip positions are affine in the point.
+vec4 planeClip(vec2 ab) {
+  return gl_in[0].gl_Position + ab.x * (gl_in[1].gl_Position - gl_in[0].gl_Position) +
+         ab.y * (gl_in[2].gl_Position - gl_in[0].gl_Position);
+}
+
+// A strip line's ends in window coordinates; false when one lies behind the camera.
+bool stripLine(vec4 planar, out vec4 window) {
+  vec4 a = planeClip(planar.xy), b = planeClip(planar.zw);
+  window = vec4(windowOf(a), windowOf(b));
+  return a.w > 1e-6 && b.w > 1e-6;
+}
+
 void main() {
   bool inFront = true;
   for (int k = 0; k < 3; ++k) {
@@ -126,6 +148,16 @@ void main() {
   // Only a triangle that may be a thin object's: a wide surface's facet along its open edge is
   // narrow on screen too, but its neighbours cover what it does not.
   bool thin = (flags & 8u) != 0u && facing && height >= kThinLength && abs(area2) < kThinChord * height;
+  uint strip = flags >> 7;
+  if (thin && strip != 0u) {
+    vec4 a, b;
+    bool front = stripLine(texelFetch(uEdgeStrips, int(2u * (strip - 1u))), a);
+    front = stripLine(texelFetch(uEdgeStrips, int(2u * (strip - 1u) + 1u)), b) && front;
+    if (front) {
+      gStripA = a;
+      gStripB = b;
+    }
+  }
 
   // Its diagonal: a strip or a slat is two such triangles sharing it, and the fragment shader
   // completes each to the parallelogram across it. That is the longest edge that goes on into

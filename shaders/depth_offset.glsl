@@ -25,7 +25,7 @@ bool behindLayer(float z, float prev) { return behindLayerCovering(z, prev, 1.0)
 
 // With coverage extent (coverage.geom.glsl), layer k + 1 of a pixel follows layer k, whose
 // colour alpha `prevAlpha` (coverage_code.glsl) tells a sample with an extent (|alpha| > 1.5:
-// a thin triangle's, or one where an open edge or an alpha edge crosses its pixel) and a band's
+// a thin triangle's, or one where an open edge, a crease or an alpha edge crosses its pixel) and a band's
 // (alpha < 0: the sweep's or an alpha band). The ordinary layers come first and the bands'
 // after them, whatever their depths:
 //   - after a sample without an extent, the extended depth offset as without the sweep; after

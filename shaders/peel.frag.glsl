@@ -41,6 +41,6 @@ void main() {
   oSpecular = s.specular;
 #endif
 #ifdef COVERAGE_EXTENT
-  gl_FragDepth = sourceWindowDepth();  // an alpha band's behind every triangle's
+  gl_FragDepth = sourceWindowDepth();  // a band's (alpha or swept) behind every triangle's
 #endif
 }

@@ -49,10 +49,12 @@ void takeDerivatives() {}
 flat in vec4 coverPQ;
 flat in vec3 coverR;
 flat in vec3 coverWindowZ;
+flat in vec4 coverStripA, coverStripB;
 #else
 const vec4 coverPQ = vec4(0.0);
 const vec3 coverR = vec3(0.0);
 const vec3 coverWindowZ = vec3(0.0);
+const vec4 coverStripA = vec4(0.0), coverStripB = vec4(0.0);
 #endif
 
 // What coverage.geom.glsl says of this fragment's triangle: its kind (0 wide, 1 thin, 2 a thin
@@ -115,8 +117,15 @@ vec2 surfaceSpan(out bool right, out bvec2 atCrease) {
   right = false;
   if (kind == 1 || kind == 2) {
     vec2 own = rowChord(p, q, r, y);
+    // A strip's lines (coverage.geom.glsl): its chord is the strip's, between them.
+    vec4 a = coverStripA, b = coverStripB;
+    if (a != b && abs(a.w - a.y) > 1e-6 && abs(b.w - b.y) > 1e-6) {
+      float xa = mix(a.x, a.z, (y - a.y) / (a.w - a.y)), xb = mix(b.x, b.z, (y - b.y) / (b.w - b.y));
+      right = own.x > centre;
+      return vec2(min(xa, xb), max(xa, xb));
+    }
     vec2 span = own;
-    if ((open & 1) == 0 && y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
+    if (((open | crease) & 1) == 0 && y >= min(p.y, q.y) && y <= max(p.y, q.y)) {
       vec2 other = rowChord(p, q, p + q - r, y);
       span = vec2(min(span.x, other.x), max(span.y, other.y));
     }
@@ -197,13 +206,14 @@ void takeAlphaExtent() {
   if (uAlphaCutoff >= 0.0 && gAlbedo.a < uAlphaCutoff) discard;
 #endif
 }
-// A swept band's window depth (as its triangle's) where its extent lies (coverageCode,
-// bandWindowDepth); < 0 until set.
-float gBandDepth = -1.0;
+// A swept band's window depth (as its triangle's) at the middle of its extent (coverageCode,
+// bandWindowDepth), where gHasBandDepth.
+bool gHasBandDepth = false;
+float gBandDepth = 0.0;
 // The window depth this fragment is ordered by: an alpha band's and a swept band's behind every
 // triangle.
 float sourceWindowDepth() {
-  if (gBandDepth >= 0.0) return gBandDepth * uBandDepth.x + uBandDepth.y;
+  if (gHasBandDepth) return gBandDepth * uBandDepth.x + uBandDepth.y;
   return gAlphaBand ? gl_FragCoord.z * uBandDepth.x + uBandDepth.y : gl_FragCoord.z;
 }
 // The window depth of a swept band's triangle at window x on this fragment's row: its plane's
@@ -212,14 +222,17 @@ float sourceWindowDepth() {
 // corners), and that stays its sample's depth; but two bands beside one centre, a slat's thin
 // face and its back face's contour along the same edge, tie there, where on the part of the
 // pixel they cover the nearer surface is nearer. So the nearest band is chosen by this.
-float bandWindowDepth(float x) {
+// False for a triangle without area on screen: the band keeps its edge's depth.
+bool bandWindowDepth(float x, out float depth) {
   vec2 p = coverPQ.xy, q = coverPQ.zw, r = coverR.xy, f = vec2(x, gl_FragCoord.y);
   float area = (q.x - p.x) * (r.y - p.y) - (r.x - p.x) * (q.y - p.y);
   vec3 z = coverWindowZ;
-  if (abs(area) < 1e-6) return (z.x + z.y + z.z) / 3.0;
+  depth = 0.0;
+  if (abs(area) < 1e-6) return false;
   float bq = ((f.x - p.x) * (r.y - p.y) - (r.x - p.x) * (f.y - p.y)) / area;
   float br = ((q.x - p.x) * (f.y - p.y) - (f.x - p.x) * (q.y - p.y)) / area;
-  return clamp(dot(vec3(1.0 - bq - br, bq, br), z), min(z.x, min(z.y, z.z)), max(z.x, max(z.y, z.z)));
+  depth = clamp(dot(vec3(1.0 - bq - br, bq, br), z), min(z.x, min(z.y, z.z)), max(z.x, max(z.y, z.z)));
+  return true;
 }
 
 // Whether this fragment is a band's (coverage.geom.glsl): its layers follow the ordinary ones.
@@ -245,7 +258,7 @@ float coverageCode() {
   vec2 q31 = floor(e * 31.0 + 0.5);
   if (!band) return encodeCoverage(q31, false, atCrease);
   if (span.x > span.y || span.y < x0 || span.x > x0 + 1.0) discard;
-  if (kind >= 2) gBandDepth = bandWindowDepth(0.5 * (max(span.x, x0) + min(span.y, x0 + 1.0)));
+  if (kind >= 2) gHasBandDepth = bandWindowDepth(0.5 * (max(span.x, x0) + min(span.y, x0 + 1.0)), gBandDepth);
   if (right) return encodeCoverage(vec2(max(q31.x, 16.0), max(q31.y, 16.0)), true, bvec2(false));
   return encodeCoverage(vec2(q31.x, min(q31.y, 15.0)), true, bvec2(false));
 }

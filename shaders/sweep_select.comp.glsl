@@ -12,7 +12,8 @@
 // start up, the rest from its end down (the two commands count them and place the second).
 // Each workgroup reserves its part of each with one atomic; the order within them is not kept.
 // Input flags (ResidentScene): bits 0-2 open edges, 3 may be thin, 4-6 has a neighbour, 8-10
-// creases.
+// creases, 11-31 its strip lines (1 + index, 0 for none); out: 0-3 as in, 4-6 creases, 7-27 the
+// strip.
 layout(local_size_x = 256) in;
 
 layout(std430, binding = 0) readonly buffer Vertices { float vertices[]; };      // 8 floats each (Vertex)
@@ -64,9 +65,9 @@ void main() {
       vec3 n = cross(p[k], p[(k + 1) % 3]);
       if (dot(n, p[(k + 2) % 3]) * dot(n, o) > 0.0) flags |= 1u << k;
     }
-    // Open edges and contours (bits 0-2), may be thin (bit 3), and its creases (bits 4-6), which
-    // bound its samples' extents where it is swept but do not make it so.
-    flags = (flags & 15u) | (((flags >> 8) & 7u) << 4);
+    // Open edges and contours (bits 0-2), may be thin (bit 3), its creases (bits 4-6), which
+    // bound its samples' extents where it is swept but do not make it so, and its strip.
+    flags = (flags & 15u) | (((flags >> 8) & 7u) << 4) | ((flags >> 11) << 7);
   }
   bool sweep = valid && (flags & 15u) != 0u;
   uint slot = sweep ? atomicAdd(sSwept, 1u) : valid ? atomicAdd(sPlain, 1u) : 0u;

@@ -11,6 +11,11 @@
 #include "epivol/Error.h"
 
 namespace epivol {
+
+namespace {
+// The strip index has 21 bits of the edge flags' word.
+constexpr std::size_t kMaxStrips = (std::size_t(1) << 21) - 1;
+}  // namespace
 namespace {
 // glTF's default sampler: trilinear, repeating.
 void setSampling(GLenum target) {
@@ -56,8 +61,9 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, indices_.id());
   glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(ni * sizeof(std::uint32_t)),
                nullptr, GL_STATIC_DRAW);
-  std::vector<std::uint16_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
+  std::vector<std::uint32_t> flags;  // of the swept triangles, in draw order (edgeFlags_)
   std::vector<std::uint32_t> adjacency;  // of the swept triangles, in draw order (adjacency_)
+  std::vector<glm::vec4> strips;         // of the thin ones with strip lines, two texels each (edgeStrips_)
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
     const auto& p = scene.primitives[i];
     glBufferSubData(GL_ARRAY_BUFFER, static_cast<GLintptr>(baseVertex[i] * sizeof(Vertex)),
@@ -67,12 +73,14 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     // thin object's, those with an open edge and those with a neighbour, where a contour may
     // be) last, in their order, so that the rest of each draw never goes near its geometry
     // shader; their open edges (bits 0-2), whether they may be thin (bit 3), which edges have a
-    // neighbour (bits 4-6) and which are creases (bits 8-10) go to the GPU, two bytes each, with their adjacency (each edge's
+    // neighbour (bits 4-6), which are creases (bits 8-10) and their strip lines (bits 11-31: 1 +
+    // the index in edgeStrips_, 0 for none) go to the GPU, a word each, with their adjacency (each edge's
     // neighbour's far corner, 6 indices a triangle), from which selectSwept picks per source
     // camera those it sweeps; the corners of those that may be thin stay on the CPU for
     // --coverage auto's count.
     const std::vector<std::uint8_t> capable = thinCapable(p);
     const MeshEdges edges = meshEdges(p);
+    const std::vector<StripLines> lines = thinStrips(p, capable, edges);
     std::vector<std::uint32_t> ordered;
     ordered.reserve(p.indices.size());
     auto& corners = thinCorners_.emplace_back();
@@ -85,8 +93,14 @@ ResidentScene::ResidentScene(const SceneData& scene) {
         if ((capable[t] != 0 || edges.open[t] != 0 || neighbours != 0) != (pass == 1)) continue;
         for (int k = 0; k < 3; ++k) ordered.push_back(p.indices[3 * t + k]);
         if (pass == 0) continue;
-        flags.push_back(static_cast<std::uint16_t>(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | neighbours |
-                                                   (edges.crease[t] << 8)));
+        std::uint32_t strip = 0;  // 1 + its index in edgeStrips_, 0 for none
+        if (lines[t].a != lines[t].b && strips.size() / 2 < kMaxStrips) {
+          strips.push_back(lines[t].a);
+          strips.push_back(lines[t].b);
+          strip = static_cast<std::uint32_t>(strips.size() / 2);
+        }
+        flags.push_back(edges.open[t] | (capable[t] != 0 ? 8u : 0u) | neighbours |
+                        (static_cast<std::uint32_t>(edges.crease[t]) << 8) | (strip << 11));
         for (int k = 0; k < 3; ++k) {
           const std::uint32_t far = edges.opposite[3 * t + k];
           adjacency.push_back(p.indices[3 * t + k]);
@@ -105,7 +119,13 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(flags.size() * sizeof(flags[0])), flags.data(),
                GL_STATIC_DRAW);
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
-  edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R16UI);
+  edgeFlags_ = gl::makeBufferTexture(edgeFlagBytes_, GL_R32UI);
+  if (strips.empty()) strips.resize(2, glm::vec4(0.0f));
+  glBindBuffer(GL_TEXTURE_BUFFER, edgeStripBytes_.id());
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(strips.size() * sizeof(glm::vec4)), strips.data(),
+               GL_STATIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  edgeStrips_ = gl::makeBufferTexture(edgeStripBytes_, GL_RGBA32F);
   setVertexLayout();
   glBindVertexArray(0);
   // The sweepable triangles' adjacency, read by the selection (selectSwept), in room for every
@@ -257,6 +277,8 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   if (edgeFlags) {
     glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
     glBindTexture(GL_TEXTURE_BUFFER, selected_->flags.id());
+    glActiveTexture(GL_TEXTURE0 + contract::kEdgeStrips);
+    glBindTexture(GL_TEXTURE_BUFFER, edgeStrips_.id());
     glActiveTexture(GL_TEXTURE0);
   }
   if (set != DrawSet::All) glBindBuffer(GL_DRAW_INDIRECT_BUFFER, selected_->commands.id());

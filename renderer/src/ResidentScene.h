@@ -148,7 +148,9 @@ class ResidentScene {
   std::vector<GLint> edgeFlagBase_;  // per primitive: its first sweepable triangle in edgeFlags_
                                      // (and in adjacency_, 6 indices each)
   gl::Buffer edgeFlagBytes_;
-  gl::Texture edgeFlags_;  // R16UI buffer texture per sweepable triangle: open edges, thin, neighbours, creases
+  gl::Texture edgeFlags_;  // R32UI buffer texture per sweepable triangle: open edges, thin, neighbours, creases, strip
+  gl::Buffer edgeStripBytes_;
+  gl::Texture edgeStrips_;  // RGBA32F buffer texture, two texels per sweepable triangle (thinStrips)
   SceneStats stats_;
 };
 

@@ -121,6 +121,60 @@ TEST(Coverage, SubPixelCombMiddleViews) {
   renderer().release(id);
 }
 
+// The comb's strips cut into `columns` across their width and 6 along (as procedural scenes and
+// subdivided meshes cut faces): each column's needles are the strip's, and their extent is the
+// strip's between its two sides (ThinGeometry.h, thinStrips), so the comb interpolates as the
+// uncut one does. Measured (middle views, 8 views at 96x64; point coverage 16.42 dB): 27.86 dB
+// in one, two and three columns; before (a column's needle without a side of the strip was not
+// thin, and each kept its own chord) 20.77 in two and 19.29 in three; with the strip lines but
+// without the middle columns' needles, 19.70 and 18.87.
+SceneData cutComb(int columns) {
+  SceneData s;
+  s.name = "cut comb";
+  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.9f}));
+  s.materials.push_back(test::flatMaterial({0.9f, 0.3f, 0.1f}));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  Primitive p;
+  p.material = 1;
+  constexpr int kRows = 6;
+  for (int i = 0; i < 40; ++i) {
+    const float x0 = -2.008f + 0.1f * static_cast<float>(i), z = 0.2f * static_cast<float>(i % 5);
+    const auto base = static_cast<std::uint32_t>(p.vertices.size());
+    for (int r = 0; r <= kRows; ++r)
+      for (int c = 0; c <= columns; ++c)
+        p.vertices.push_back({{x0 + 0.016f * static_cast<float>(c) / static_cast<float>(columns),
+                               -1.5f + 3.0f * static_cast<float>(r) / kRows, z},
+                              {0, 0, 1}, {0, 0}});
+    const auto at = [&](int c, int r) { return base + static_cast<std::uint32_t>(r * (columns + 1) + c); };
+    for (int r = 0; r < kRows; ++r)
+      for (int c = 0; c < columns; ++c)
+        p.indices.insert(p.indices.end(), {at(c, r), at(c + 1, r), at(c + 1, r + 1), at(c, r), at(c + 1, r + 1), at(c, r + 1)});
+  }
+  p.boundsMin = {-2.1f, -1.5f, 0.0f};
+  p.boundsMax = {2.0f, 1.5f, 0.8f};
+  s.primitives.push_back(std::move(p));
+  Instance inst;
+  inst.primitive = 1;
+  s.instances.push_back(inst);
+  return s;
+}
+
+TEST(Coverage, StripsCutIntoColumns) {
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 8, 1.0, 96.0 / 64.0, 1, 20));
+  double whole = 0;
+  for (int columns : {1, 2, 3}) {
+    const auto id = renderer().makeResident(cutComb(columns));
+    const auto [point, extent, peeled, estimated, qp, qe] = againstReference(id, rail);
+    std::printf("comb in %d columns: middle %.2f -> %.2f dB\n", columns, test::middlePsnr(qp), test::middlePsnr(qe));
+    if (columns == 1) whole = test::middlePsnr(qe);
+    EXPECT_GE(test::middlePsnr(qe), whole - 0.5) << columns << " columns";
+    EXPECT_GE(qe.perView.front().q.psnr_db, 45.0);
+    EXPECT_GE(qe.perView.back().q.psnr_db, 45.0);
+    EXPECT_EQ(differingViews(peeled.views, estimated.views), 0) << columns << " columns";
+    renderer().release(id);
+  }
+}
+
 // One strip at a time, across widths from a sixth to four fifths of a pixel and sub-pixel
 // offsets, on three views (the middle one interpolated): every view matches the reference
 // (measured exact, infinite PSNR), where point coverage misses the strips' middle view.

@@ -225,8 +225,8 @@ TEST(Procedural, WiresAreNeedles) {
 }
 
 // builtin:louvres is the creases' benchmark scene: its louvres and trellis bars are closed solids
-// (no open edge), each triangle wound to face where its normal points (back-face culling keeps
-// the outside), and every louvre's and bar's four long edges are creases.
+// (no open edge, so turning them kept their shared edges to the bit), each triangle wound the
+// way its normal points, and every louvre's and bar's four long edges are creases.
 TEST(Procedural, LouvresAreClosedSolidsWithCreases) {
   const SceneData s = builtinScene("louvres", 0);
   ASSERT_TRUE(s.viewHint.has_value());

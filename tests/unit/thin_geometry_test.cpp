@@ -173,10 +173,58 @@ TEST(MeshEdges, CreasesWhereFacesTurnByMoreThan45Degrees) {
     EXPECT_EQ(fold(30.0, flip), (std::vector<std::uint8_t>{0, 0, 0, 0})) << flip;
     const auto folded = fold(90.0, flip);
     EXPECT_EQ(folded[0], 0) << flip;
-    EXPECT_NE(folded[1], 0) << flip;  // 0 2 3's edge 3 -> 0 ...
-    EXPECT_NE(folded[2], 0) << flip;  // ... is 0 3 4's edge 0 -> 3 (or 4 3 0's)
+    EXPECT_EQ(folded[1], 0b100) << flip;  // 0 2 3's edge 3 -> 0 (its third) ...
+    // ... is 0 3 4's edge 0 -> 3 (its first), or 0 4 3's edge 3 -> 0 (its third)
+    EXPECT_EQ(folded[2], flip ? 0b100 : 0b001) << flip;
     EXPECT_EQ(folded[3], 0) << flip;
   }
+}
+
+// A strip 1 cm wide and 1 m long cut into `columns` across and `rows` along, as the procedural
+// scenes cut their faces (two triangles a cell).
+Primitive cutStrip(int columns, int rows) {
+  Primitive p;
+  for (int j = 0; j <= rows; ++j)
+    for (int i = 0; i <= columns; ++i)
+      p.vertices.push_back({{0.01f * static_cast<float>(i) / static_cast<float>(columns),
+                             static_cast<float>(j) / static_cast<float>(rows), 0.0f},
+                            {0, 0, 1}, {0, 0}});
+  const auto at = [&](int i, int j) { return static_cast<std::uint32_t>(j * (columns + 1) + i); };
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < columns; ++i)
+      p.indices.insert(p.indices.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+  return p;
+}
+
+// Every triangle of a strip cut into columns is bounded by the strip's two sides (x = 0 and x =
+// 1 cm), whichever column it lies in: its lines' ends, mapped back from plane coordinates, lie on
+// them. A strip of one column gets its sides too; a square (not thin) gets none.
+TEST(ThinStrips, EveryColumnIsBoundedByTheStripsSides) {
+  for (int columns : {1, 2, 3}) {
+    const Primitive p = cutStrip(columns, 4);
+    const auto capable = thinCapable(p);
+    const auto strips = thinStrips(p, capable, meshEdges(p));
+    for (size_t t = 0; t < strips.size(); ++t) {
+      ASSERT_NE(strips[t].a, strips[t].b) << columns << " columns, triangle " << t;
+      const glm::vec3 v0 = p.vertices[p.indices[3 * t]].position, v1 = p.vertices[p.indices[3 * t + 1]].position,
+                      v2 = p.vertices[p.indices[3 * t + 2]].position;
+      const auto point = [&](float a, float b) { return v0 + a * (v1 - v0) + b * (v2 - v0); };
+      std::vector<float> xs;
+      for (const glm::vec4& l : {strips[t].a, strips[t].b}) {
+        const glm::vec3 e0 = point(l.x, l.y), e1 = point(l.z, l.w);
+        EXPECT_NEAR(e0.x, e1.x, 1e-6) << "a line along the strip";
+        xs.push_back(e0.x);
+      }
+      std::sort(xs.begin(), xs.end());
+      EXPECT_NEAR(xs[0], 0.0f, 1e-6) << columns << " columns, triangle " << t;
+      EXPECT_NEAR(xs[1], 0.01f, 1e-6) << columns << " columns, triangle " << t;
+    }
+  }
+  const Primitive square = cutStrip(1, 1);
+  Primitive wide = square;
+  for (auto& v : wide.vertices) v.position.x *= 100.0f;
+  const auto strips = thinStrips(wide, thinCapable(wide), meshEdges(wide));
+  for (const auto& s : strips) EXPECT_EQ(s.a, s.b);
 }
 
 }  // namespace

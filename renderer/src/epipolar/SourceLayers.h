@@ -83,7 +83,8 @@ inline gl::ProgramDesc sourceProgram(const char* fragment, std::vector<std::stri
   return desc;
 }
 // The uniforms of coverage extent's source programs (scene.vert.glsl, coverage.geom.glsl,
-// source_sample.glsl): triangles' and bands' clip z and alpha bands' window depth, and for the
+// source_sample.glsl): triangles' and bands' clip z and the window depth of alpha bands and of
+// swept bands taken at their extent (bandWindowDepth), and for the
 // sweep the layer's size and how window depth follows from NDC z. The bands lie behind every triangle: with reversed-Z (NDC z in [0, 1],
 // nearer larger, far 0) triangles as drawn and bands scaled by 2^-64 (exact in float, relative
 // precision kept); otherwise NDC z in [-1, 1] halved, triangles in the near half

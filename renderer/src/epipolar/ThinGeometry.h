@@ -50,6 +50,21 @@ struct MeshEdges {
 };
 MeshEdges meshEdges(const Primitive& primitive);
 
+// The strips thin triangles belong to (coverage extent): a thin object is often cut into
+// several triangles across its width as well as along it (a slat's 1 cm face, a wire in two
+// columns), and a triangle's own chord, even completed across its diagonal, is then a part of
+// the strip's. Per triangle of `primitive`, two lines that bound its strip on either side, near
+// it: each a boundary edge of its strip (the coplanar thin triangles it reaches across shared
+// edges that are neither open nor creases), the nearest on that side that runs beside it, as
+// its two ends in the triangle's own plane coordinates (a, b: v0 + a (v1 - v0) + b (v2 - v0)),
+// so the sweep can project them with the triangle's own clip positions. All zero where the
+// triangle may not be thin, or no such pair is found (then its chord is completed as before).
+struct StripLines {
+  glm::vec4 a{0.0f}, b{0.0f};  // (a0, b0, a1, b1) of each line
+};
+std::vector<StripLines> thinStrips(const Primitive& primitive, const std::vector<std::uint8_t>& capable,
+                                   const MeshEdges& edges);
+
 // The sweep's test (coverage.geom.glsl, which this mirrors): a triangle with window positions
 // w[3] (pixels) and view-space corners v[3] is swept when its widest horizontal chord is under
 // a pixel, it is at least kThinLength pixels tall and its normal is within acos(kFacing) of

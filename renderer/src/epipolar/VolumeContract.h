@@ -22,6 +22,9 @@ inline constexpr int kComputeRunLimit = 32;
 inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
 // Texture unit of the coverage sweep's open edges (coverage.geom.glsl; ResidentScene::draw).
 inline constexpr int kEdgeFlags = 4;
+// Texture unit of the sweep's strip lines (two RGBA32F texels per sweepable triangle, in the
+// static order the edge flags' index bits name; epipolar/ThinGeometry.h, thinStrips).
+inline constexpr int kEdgeStrips = 7;
 // Texture units of the neighbouring source's depth and normal layers (2-D arrays) in the
 // compute interpolator's dispatches towards it (DepthLayers, OTHER_DEPTH).
 inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
@@ -41,7 +44,8 @@ inline std::vector<std::string> defines() {
           d("EPI_COMPUTE_RUN_LIMIT", kComputeRunLimit),
           d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
-          d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_OTHER_DEPTH", kOtherDepth),
+          d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_EDGE_STRIPS", kEdgeStrips),
+          d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
