@@ -432,13 +432,19 @@ TEST(Coverage, AlphaNeedlesBetweenPixelCentres) {
   renderer().release(id);
 }
 
+// A scene of a wall at z = -2 (material 0) and nothing yet before it (material 1: `colour`).
+SceneData wallAnd(const char* name, glm::vec3 colour) {
+  SceneData s;
+  s.name = name;
+  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
+  s.materials.push_back(test::flatMaterial(colour));
+  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  return s;
+}
+
 // Flat panels before a wall: every silhouette is an open edge.
 SceneData panels() {
-  SceneData s;
-  s.name = "panels";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
-  s.materials.push_back(test::flatMaterial({0.2f, 0.4f, 0.8f}));
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  SceneData s = wallAnd("panels", {0.2f, 0.4f, 0.8f});
   test::addQuad(s, {-0.8, 0, 0}, 0.4, 0.6, 1);
   test::addQuad(s, {0.9, 0.2, 0.6}, 0.3, 0.3, 1);
   test::addQuad(s, {0.1, -0.5, 1.0}, 0.2, 0.5, 0);
@@ -469,11 +475,7 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
 // 0.9092): all three 46.65 dB, 0.9936; without the creases 43.40, 0.9866; without the band
 // order 40.53, 0.9780; completed across the longest edge 37.76, 0.9565.
 SceneData louvres() {
-  SceneData s;
-  s.name = "louvres";
-  s.materials.push_back(test::flatMaterial({0.8f, 0.7f, 0.6f}));
-  s.materials.push_back(test::flatMaterial({0.9f, 0.9f, 0.85f}));
-  test::addQuad(s, {0, 0, -2}, 4, 3, 0);
+  SceneData s = wallAnd("louvres", {0.9f, 0.9f, 0.85f});
   for (int i = 0; i < 9; ++i) {
     test::addBox(s, {0, 0, 0}, {0.2, 0.8, 0.025}, 1);
     s.instances.back().world = glm::rotate(glm::translate(glm::dmat4(1.0), {-2.0 + 0.5 * i, 0.0, 0.0}),

@@ -123,13 +123,19 @@ TEST(MeshEdges, NeighboursFarCornersAcrossSharedEdges) {
   EXPECT_EQ(f.open, (std::vector<std::uint8_t>{0b011, 0b110, 0b110}));
 }
 
-TEST(OpenEdges, AClosedBoxHasNone) {
+// A closed unit cube, its corners shared by its faces' triangles.
+Primitive unitCube() {
   Primitive box;
   const glm::vec3 corners[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
                                 {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
   for (const auto& v : corners) box.vertices.push_back({v, {0, 0, 1}, {0, 0}});
   box.indices = {4, 5, 6, 4, 6, 7, 0, 2, 1, 0, 3, 2, 1, 2, 6, 1, 6, 5, 0, 4, 7, 0, 7, 3,
                  3, 7, 6, 3, 6, 2, 0, 1, 5, 0, 5, 4};
+  return box;
+}
+
+TEST(OpenEdges, AClosedBoxHasNone) {
+  Primitive box = unitCube();
   const auto open = openEdges(box);
   EXPECT_EQ(std::count(open.begin(), open.end(), 0), 12);
   const auto far = meshEdges(box).opposite;  // closed: every edge has its one neighbour
@@ -145,13 +151,7 @@ TEST(OpenEdges, AClosedBoxHasNone) {
 // rectangle's diagonal is none; a card folded by 30 degrees has none, by 90 degrees its fold
 // is one, in either winding (double-sided geometry may face either way); open edges never are.
 TEST(MeshEdges, CreasesWhereFacesTurnByMoreThan45Degrees) {
-  Primitive box;
-  const glm::vec3 corners[8] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
-                                {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
-  for (const auto& v : corners) box.vertices.push_back({v, {0, 0, 1}, {0, 0}});
-  box.indices = {4, 5, 6, 4, 6, 7, 0, 2, 1, 0, 3, 2, 1, 2, 6, 1, 6, 5, 0, 4, 7, 0, 7, 3,
-                 3, 7, 6, 3, 6, 2, 0, 1, 5, 0, 5, 4};
-  const MeshEdges b = meshEdges(box);
+  const MeshEdges b = meshEdges(unitCube());
   int creases = 0;
   for (auto bits : b.crease) creases += (bits & 1) + ((bits >> 1) & 1) + ((bits >> 2) & 1);
   EXPECT_EQ(creases, 2 * 12);  // the box's 12 edges, each seen from its two triangles

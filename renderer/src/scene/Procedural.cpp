@@ -565,20 +565,34 @@ SceneData cube(int detail) {
   });
 }
 
+// The room of the thin-occluder scenes: a brick wall 20 cm thick whose face is at z = `wallZ`,
+// 8 m wide and 4 m high, and a tiled floor from it to z = 2.
+struct BrickRoom {
+  int wall = 0, floor = 0;
+  void build(Builder& b, float wallZ) const {
+    box(b, wall, {-4.0f, 0.0f, wallZ - 0.2f}, {4.0f, 4.0f, wallZ}, 4, 2);
+    box(b, floor, {-4.0f, -0.1f, wallZ}, {4.0f, 0.0f, 2.0f}, 4, 2);
+  }
+};
+BrickRoom brickRoom(Builder& b) {
+  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
+  BrickRoom r;
+  r.wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
+  r.floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  return r;
+}
+
 // Thin interleaved occluders in front of a textured wall, the case where two source cameras are
 // not enough (issue 9): a fence of pickets 4 cm wide every 15 cm, 2 m in front of horizontal
 // slats 6 cm high every 25 cm, 1.5 m in front of a brick wall; a tiled floor. Nothing moves with
 // detail but the segmentation.
 SceneData pickets(int detail) {
   Builder b("pickets", detail);
-  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
-  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
-  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const BrickRoom room = brickRoom(b);
   const int wood = b.material(makeMaterial("pickets", {0.85f, 0.8f, 0.7f}, glm::vec3(0.04f), 32));
   const int slat = b.material(makeMaterial("slats", {0.35f, 0.45f, 0.6f}, glm::vec3(0.04f), 32));
   SceneData s = b.build([&] {
-    box(b, wall, {-4.0f, 0.0f, -3.7f}, {4.0f, 4.0f, -3.5f}, 4, 2);
-    box(b, floor, {-4.0f, -0.1f, -3.5f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    room.build(b, -3.5f);
     for (int j = 0; j < 12; ++j) {
       const float y = 0.3f + 0.25f * static_cast<float>(j);
       box(b, slat, {-3.5f, y, -2.0f}, {3.5f, y + 0.06f, -1.95f}, 4, 1);
@@ -645,14 +659,11 @@ SceneData highlights(int detail) {
 // the segmentation.
 SceneData wires(int detail) {
   Builder b("wires", detail);
-  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
-  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
-  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const BrickRoom room = brickRoom(b);
   const int steel = b.material(makeMaterial("wires", {0.9f, 0.88f, 0.8f}, glm::vec3(0.2f), 64));
   const int grass = b.material(makeMaterial("grass", {0.25f, 0.55f, 0.15f}, glm::vec3(0.02f), 8));
   SceneData s = b.build([&] {
-    box(b, wall, {-4.0f, 0.0f, -3.2f}, {4.0f, 4.0f, -3.0f}, 4, 2);
-    box(b, floor, {-4.0f, -0.1f, -3.0f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    room.build(b, -3.0f);
     for (int i = 0; i < 48; ++i) {
       const float x = -2.35f + 0.1f * static_cast<float>(i), z = -0.6f * static_cast<float>(i % 3);
       quad(b, steel, {x, 0.0f, z}, {0.006f, 0.0f, 0.0f}, {0.0f, 2.4f, 0.0f}, {0, 0, 1}, 4, 1);
@@ -709,14 +720,11 @@ void orientedBox(Builder& b, int mat, glm::vec3 lo, glm::vec3 x, glm::vec3 y, gl
 // at 5 m. Nothing moves with detail but the segmentation.
 SceneData louvres(int detail) {
   Builder b("louvres", detail);
-  const int brick = b.texture(bricks()), tiles = b.texture(floorTiles());
-  const int wall = b.material(makeMaterial("wall", glm::vec3(1.0f), glm::vec3(0.02f), 16, brick));
-  const int floor = b.material(makeMaterial("floor", glm::vec3(1.0f), glm::vec3(0.02f), 16, tiles));
+  const BrickRoom room = brickRoom(b);
   const int wood = b.material(makeMaterial("louvres", {0.88f, 0.86f, 0.8f}, glm::vec3(0.04f), 32));
   const int bars = b.material(makeMaterial("trellis", {0.55f, 0.42f, 0.3f}, glm::vec3(0.04f), 32));
   SceneData s = b.build([&] {
-    box(b, wall, {-4.0f, 0.0f, -3.2f}, {4.0f, 4.0f, -3.0f}, 4, 2);
-    box(b, floor, {-4.0f, -0.1f, -3.0f}, {4.0f, 0.0f, 2.0f}, 4, 2);
+    room.build(b, -3.0f);
     const std::array<float, 4> degrees{-30.0f, 20.0f, 45.0f, 70.0f};
     for (int bank = 0; bank < 4; ++bank) {
       const float a = degrees[bank] * kPi / 180.0f;
