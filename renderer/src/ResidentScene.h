@@ -45,7 +45,9 @@ class ResidentScene {
   // or to the others (Unswept), so the rest skip its geometry shader. A program
   // that declares uEdgeFlagBase (coverage.geom.glsl) gets the swept triangles' open edges: a
   // buffer texture at unit contract::kEdgeFlags, a word per triangle in draw order (bits 0-2
-  // its open edges and contours, bit 3 whether it may be a thin object's, bits 4-6 its creases). Swept and Unswept
+  // its open edges and contours, bit 3 whether it may be a thin object's, bits 4-6 its creases,
+  // bits 7-27 1 + the index of its strip lines, 0 for none), and those strip lines: a buffer
+  // texture at unit contract::kEdgeStrips (epipolar/ThinGeometry.h, thinStrips). Swept and Unswept
   // draw what the last selectSwept chose (one instance only).
   // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
   // blend): coverage extent's alpha extent is compiled only into the programs for the latter.

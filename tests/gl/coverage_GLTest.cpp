@@ -468,8 +468,8 @@ TEST(Coverage, OpenEdgesPlaceSilhouettes) {
 // pixel (the thin face's place) and their lone sides drew the wide face over it. With creases
 // bounding the extents (source_sample.glsl) the wide face ends at the crease and the thin face's
 // band holds the rest; the joins across creases stand. Where the thin face's band and the back
-// face's contour band share a pixel (they meet at the same edge), the nearer surface over the
-// band's extent is the band layer. And a thin triangle is completed across its diagonal, the
+// face's contour band share a pixel (they meet at the same edge), the surface nearer at the
+// middle of the band's extent is the band layer. And a thin triangle is completed across its diagonal, the
 // longest edge that goes on into its face, not across its longest edge, which on a face this
 // narrow may be its side. Measured in the middle views at 96x64 (point coverage 22.57 dB, SSIM
 // 0.9092): all three 46.65 dB, 0.9936; without the creases 43.40, 0.9866; without the band
