@@ -124,7 +124,7 @@ const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
 // Per sample: RESOLVE: u, v unorm16; material and Lambert term (attributesAt). Otherwise its
-// colour as half4, kept only for coverage extent's code in its alpha (coverageOf): the pixel
+// colour as half4, kept only for coverage extent's code in its alpha (codeOf): the pixel
 // loop reads the colour pairs from uPairs.
 shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
@@ -334,19 +334,14 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 // interpolate.geom.glsl emits them.
 #ifdef COVERAGE_EXTENT
 // Coverage extent (coverage.geom.glsl, source_sample.glsl, coverage_code.glsl): the part [lo,
-// hi] of its pixel a sample's surface covers, from the colour's alpha; z = 1 when it was
-// recorded, 0 for an ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden
-// as before); w = 1 for a band's sample, which misses its pixel centre.
+// hi] of its pixel a sample's surface covers, from the colour's alpha; none recorded for an
+// ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden as before).
 CoverageExtent codeOf(int x) {
 #ifdef RESOLVE
   return decodeCoverage(sNormal[sampleIndex(x)].w);  // resolve shading's layers keep the code there
 #else
   return decodeCoverage(unpackHalf2x16(sColour[sampleIndex(x)].y).y);
 #endif
-}
-vec4 coverageOf(int x) {
-  CoverageExtent e = codeOf(x);
-  return vec4(e.span, e.recorded ? 1.0 : 0.0, e.band ? 1.0 : 0.0);
 }
 // A crease ends a lone side but not a join: the next face goes on from it.
 bool coverageApart(int x, bool oneSurface) {
@@ -355,8 +350,8 @@ bool coverageApart(int x, bool oneSurface) {
   return !contiguous && (!oneSurface || l.band || r.band);
 }
 // Where a quad of the sample at x starts or ends: its centre, moved into its extent e.
-float anchorIn(int x, vec4 e) { return clamp(float(x) + 0.5, float(x) + e.x, float(x) + e.y); }
-float anchorOf(int x) { return anchorIn(x, coverageOf(x)); }
+float anchorIn(int x, CoverageExtent e) { return clamp(float(x) + 0.5, float(x) + e.span.x, float(x) + e.span.y); }
+float anchorOf(int x) { return anchorIn(x, codeOf(x)); }
 #endif
 
 void buildQuads(int x, int y, int stride) {
@@ -374,10 +369,10 @@ void buildQuads(int x, int y, int stride) {
 #ifdef COVERAGE_EXTENT
   // A thin sample's quads end at its extent: lone sides span exactly it, and a join between two
   // samples of one thin strip meets where the strip crosses their common pixel edge.
-  vec4 extent = coverageOf(x);
-  if (extent.z > 0.0) {
-    loneLeft = float(x) + extent.x;
-    loneRight = float(x) + extent.y;
+  CoverageExtent extent = codeOf(x);
+  if (extent.recorded) {
+    loneLeft = float(x) + extent.span.x;
+    loneRight = float(x) + extent.span.y;
   }
   c.xs = anchorIn(x, extent);
   if (x + 1 < w) r.xs = anchorOf(x + 1);

@@ -42,7 +42,7 @@ void takeDerivatives() {}
 // normal's w, whose material moves into the coordinates' coarse halves), as coverage_code.glsl
 // says: the extent in 31sts of the pixel, negated for a band's fragment (coverage.geom.glsl; its
 // layers follow the ordinary ones), and which ends are creases. A fragment of the swept outline whose chord misses the pixel is
-// discarded. The compute interpolator (interpolate.comp.glsl, coverageOf) spans a lone side
+// discarded. The compute interpolator (interpolate.comp.glsl, codeOf) spans a lone side
 // over exactly it. Without COVERAGE_SWEPT the draw has no sweep (its primitive has no swept
 // triangle): every fragment is an ordinary one.
 #ifdef COVERAGE_SWEPT

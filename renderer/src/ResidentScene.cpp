@@ -11,12 +11,10 @@
 #include "epivol/Error.h"
 
 namespace epivol {
-
 namespace {
 // The strip index has 21 bits of the edge flags' word.
 constexpr std::size_t kMaxStrips = (std::size_t(1) << 21) - 1;
-}  // namespace
-namespace {
+
 // glTF's default sampler: trilinear, repeating.
 void setSampling(GLenum target) {
   glTexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
@@ -80,7 +78,7 @@ ResidentScene::ResidentScene(const SceneData& scene) {
     // --coverage auto's count.
     const std::vector<std::uint8_t> capable = thinCapable(p);
     const MeshEdges edges = meshEdges(p);
-    const std::vector<StripLines> lines = thinStrips(p, capable, edges);
+    const std::vector<StripLines> lines = thinStrips(p, capable);
     std::vector<std::uint32_t> ordered;
     ordered.reserve(p.indices.size());
     auto& corners = thinCorners_.emplace_back();

@@ -203,7 +203,7 @@ TEST(ThinStrips, EveryColumnIsBoundedByTheStripsSides) {
   for (int columns : {1, 2, 3}) {
     const Primitive p = cutStrip(columns, 4);
     const auto capable = thinCapable(p);
-    const auto strips = thinStrips(p, capable, meshEdges(p));
+    const auto strips = thinStrips(p, capable);
     for (size_t t = 0; t < strips.size(); ++t) {
       ASSERT_NE(strips[t].a, strips[t].b) << columns << " columns, triangle " << t;
       const glm::vec3 v0 = p.vertices[p.indices[3 * t]].position, v1 = p.vertices[p.indices[3 * t + 1]].position,
@@ -223,7 +223,7 @@ TEST(ThinStrips, EveryColumnIsBoundedByTheStripsSides) {
   const Primitive square = cutStrip(1, 1);
   Primitive wide = square;
   for (auto& v : wide.vertices) v.position.x *= 100.0f;
-  const auto strips = thinStrips(wide, thinCapable(wide), meshEdges(wide));
+  const auto strips = thinStrips(wide, thinCapable(wide));
   for (const auto& s : strips) EXPECT_EQ(s.a, s.b);
 }
 

@@ -43,6 +43,8 @@ struct EdgeHash {
   }
 };
 constexpr double kStripColumns = 4.0;
+// Two triangles of one strip: their normals within about 1.8 degrees (either winding).
+constexpr double kCoplanar = 0.9995;
 double creaseCosine() { return std::cos(kCreaseDegrees * 3.14159265358979323846 / 180.0); }
 EdgeKey edgeKey(glm::vec3 a, glm::vec3 b) {
   const bool swap = a.x != b.x ? a.x > b.x : a.y != b.y ? a.y > b.y : a.z > b.z;
@@ -118,7 +120,7 @@ std::vector<std::uint8_t> thinCapable(const Primitive& p) {
         const auto& faces = around.at(edgeOf(s, k));
         if (faces.size() != 2) continue;
         const Face& f = faces[0].triangle == t ? faces[1] : faces[0];
-        if (seen[f.triangle] || std::abs(glm::dot(glm::dvec3(f.normal), normal)) < 0.9995) continue;
+        if (seen[f.triangle] || std::abs(glm::dot(glm::dvec3(f.normal), normal)) < kCoplanar) continue;
         if (!needleShaped(shapeOf(p, 3 * f.triangle))) continue;
         seen[f.triangle] = 1;
         members.push_back(f.triangle);
@@ -212,8 +214,7 @@ MeshEdges meshEdges(const Primitive& p) {
 
 std::vector<std::uint8_t> openEdges(const Primitive& p) { return meshEdges(p).open; }
 
-std::vector<StripLines> thinStrips(const Primitive& p, const std::vector<std::uint8_t>& capable,
-                                   const MeshEdges& edges) {
+std::vector<StripLines> thinStrips(const Primitive& p, const std::vector<std::uint8_t>& capable) {
   const size_t n = p.indices.size() / 3;
   std::vector<StripLines> out(n);
   // Thin triangles by their edges' positions, to find the one across each shared edge.
@@ -229,13 +230,13 @@ std::vector<StripLines> thinStrips(const Primitive& p, const std::vector<std::ui
     normal[t] = glm::normalize(c);
     for (int k = 0; k < 3; ++k) around[keyOf(t, k)].push_back(static_cast<std::uint32_t>(t));
   }
-  // Across edge k of t into the same strip: one other thin triangle, coplanar, no crease.
+  // Across edge k of t into the same strip: one other thin triangle, coplanar (so neither an
+  // open edge nor a crease).
   const auto across = [&](size_t t, int k) -> std::int64_t {
-    if ((edges.open[t] >> k) & 1 || (edges.crease[t] >> k) & 1) return -1;
     const auto it = around.find(keyOf(t, k));
     if (it == around.end() || it->second.size() != 2) return -1;
     const std::uint32_t u = it->second[0] == t ? it->second[1] : it->second[0];
-    if (std::abs(glm::dot(normal[t], normal[u])) < 0.9995) return -1;
+    if (std::abs(glm::dot(normal[t], normal[u])) < kCoplanar) return -1;
     return u;
   };
   constexpr size_t kMaxStrip = 1024;  // a larger coplanar thin patch keeps the old completion

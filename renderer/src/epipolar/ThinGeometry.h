@@ -62,8 +62,7 @@ MeshEdges meshEdges(const Primitive& primitive);
 struct StripLines {
   glm::vec4 a{0.0f}, b{0.0f};  // (a0, b0, a1, b1) of each line
 };
-std::vector<StripLines> thinStrips(const Primitive& primitive, const std::vector<std::uint8_t>& capable,
-                                   const MeshEdges& edges);
+std::vector<StripLines> thinStrips(const Primitive& primitive, const std::vector<std::uint8_t>& capable);
 
 // The sweep's test (coverage.geom.glsl, which this mirrors): a triangle with window positions
 // w[3] (pixels) and view-space corners v[3] is swept when its widest horizontal chord is under
