@@ -68,8 +68,8 @@ uniform float uKeyLow;
 // With RESOLVE, what attributesAt reads (sColour.xy, sFootprint) instead.
 layout(binding = BIND_IMAGE_PAIRS, rgba32ui) uniform coherent uimageBuffer uPairs;
 // Records captured; quads built, and of those the ones added to the other source's views; rows
-// interpolated (those not skipped below).
-layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun; };
+// interpolated (those not skipped below); a deeper layer's quads behind the front (FRONT_CULL).
+layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads; };
 // Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
 // where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
@@ -130,7 +130,7 @@ shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
-shared uint sActive, sQuads, sLacking;
+shared uint sActive, sQuads, sLacking, sFront;
 shared uint sAny;  // the segment has a sample in this layer
 // Per block of the segment, which of its pixels have a sample (bit k: pixel x0 + k): capture
 // visits only those (on llvmpipe a loop iteration costs its whole body, whatever it skips).
@@ -151,6 +151,73 @@ bool anyHidden(int i0, int i1) {
   return (sHiddenBits[w0] & low) != 0u || (sHiddenBits[w1] & high) != 0u;
 }
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
+
+#if defined(FRONT_JOINS) || defined(FRONT_CULL)
+// A deeper layer's quad lies behind this source's first layer, the front. Seen from a view whose
+// shift is a (x(v) = xs + a (1/z - 1/D)), the ray to a point of it at source column xs, 1/z = w,
+// crosses the source row at x' = xs - a (w' - w) when it has come to 1/z = w'. Where the front is
+// one unbroken surface (joined pixels) from the point to some x' with
+// |x' - xs| >= |a| (w_f(x') - w) + margin, the ray has passed through the front before x'
+// (VisibilityEstimation's erosion, with the point's own depth in place of the far plane's): the
+// point is hidden in that view and loses its depth test. With x' the front's run end (its last
+// pixel with a join beyond) on the side the rays cross to, and the front joined across the whole
+// quad, the test is linear along the quad: the view loop draws only the part it does not prove
+// hidden. The views are the same; only depth tests that would fail are left out.
+// FRONT_JOINS: the first layer's dispatch records its joins; FRONT_CULL: a deeper layer's.
+layout(binding = BIND_IMAGE_JOINS, r32ui) uniform coherent uimageBuffer uJoins;
+layout(binding = BIND_FRONT_DEPTH) uniform sampler2DArray uFrontDepth;
+uniform int uFrontLayer;   // the front's layer in uFrontDepth
+uniform int uJoinBase;     // this source's first row of join words
+uniform float uFrontMargin;
+uniform float uFrontStep;  // |a| from one view to the next
+// The front must lie nearer than the quad by this much relative 1/z (beyond any depth bias of
+// either and the keys' quantisation) for the test to prove anything.
+const float kFrontGap = 0.02;
+uint gJoins = 0u;  // the block's joins: bit k, pixel x0 + k is joined (kind 1) to x0 + k + 1
+int gFrontDir = 1;  // the side the rays of this dispatch's views cross to (+1: right, a < 0)
+uint gFront = 0u;   // frontOf the record being built, for each of its quads
+int joinRow(int y) { return (uJoinBase + y) * ((int(uSize.x) + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT); }
+float frontW(int x, int y) {
+  float z = texelFetch(uFrontDepth, ivec3(x, y, uFrontLayer), 0).r;
+  return z > 0.0 ? 1.0 / z : 0.0;
+}
+// The front's run end on side gFrontDir of the quad over source pixels pa .. pb of row y, as
+// xe + 1 in the low 16 bits and its 1/z (rounded up) as a half in the high ones; 0 where the
+// front is not joined across the quad or not nearer than it by kFrontGap (wa, wb: the quad's
+// 1/z at its ends).
+uint frontOf(int pa, int pb, int y, float wa, float wb) {
+  int row = joinRow(y), words = (int(uSize.x) + 31) / 32;
+  int end = -1;
+  if (gFrontDir > 0) {  // the first boundary at or right of pa that is not joined
+    // Two words at most: a run found longer is taken to end there (which proves less).
+    int last = min((pa >> 5) + 1, words - 1);
+    for (int k = pa >> 5; k <= last && end < 0; ++k) {
+      uint open = ~imageLoad(uJoins, row + k).r & (k == (pa >> 5) ? ~0u << uint(pa & 31) : ~0u);
+      if (open != 0u) end = k * 32 + findLSB(open);
+    }
+    if (end < 0) end = last * 32 + 31;
+    if (end < pb) return 0u;
+  } else {  // the first boundary at or left of pb - 1 that is not joined, the pixel after it
+    end = max(((pb - 1) >> 5) - 1, 0) * 32;
+    for (int k = (pb - 1) >> 5; k >= max(((pb - 1) >> 5) - 1, 0) && pb > 0; --k) {
+      uint open = ~imageLoad(uJoins, row + k).r & (k == ((pb - 1) >> 5) ? ~0u >> uint(31 - ((pb - 1) & 31)) : ~0u);
+      if (open != 0u) {
+        end = k * 32 + findMSB(open) + 1;
+        break;
+      }
+    }
+    if (end > pa) return 0u;
+  }
+  int xe = end - gFrontDir;  // the join beyond x' must exist too
+  if (xe < 0 || xe >= int(uSize.x)) return 0u;
+  float we = frontW(xe, y), g = 1.0 + kFrontGap;
+  if (we < wa * g || we < wb * g || frontW(pa, y) < wa * g || frontW(pb, y) < wb * g) return 0u;
+  // Worth its test in the view loop only if it hides an end of the quad from two views or more.
+  float xs = gFrontDir > 0 ? float(pa) + 0.5 : float(pb) + 0.5, ws = gFrontDir > 0 ? wa : wb;
+  if (float(gFrontDir) * (float(xe) + 0.5 - xs) - uFrontMargin < 2.0 * uFrontStep * (we - ws)) return 0u;
+  return uint(xe + 1) | (packHalf2x16(vec2(we * 1.001, 0.0)) << 16);
+}
+#endif
 
 int sampleIndex(int x) { return x - gSeg0 + 1; }
 
@@ -302,7 +369,7 @@ Sample segmentSample(ivec2 p) {
   return s;
 }
 
-int gBlock = 0, gCount = 0, gOutside = 0;
+int gBlock = 0, gCount = 0, gOutside = 0, gFronted = 0;
 float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
@@ -324,8 +391,13 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   bool hidden = anyHidden(sampleIndex(pa), sampleIndex(pb));
   bool outside = uHasOther != 0 && (hidden || min(oa, ob) < kFrustumMargin ||
                                     max(oa, ob) > uSize.x - kFrustumMargin || facing < kGrazing);
+  uint front = 0u;
+#ifdef FRONT_CULL
+  front = gFront;
+  gFronted += front != 0u ? 1 : 0;
+#endif
   sQuadK[i] = uvec4(floatBitsToUint(uNear / a.z - farA), floatBitsToUint(uNear / b.z - farB),
-                    uint(pixels | (outside ? kOutside : 0)), 0u);
+                    uint(pixels | (outside ? kOutside : 0)), front);
   gOutside += outside ? 1 : 0;
   ++gCount;
 }
@@ -377,6 +449,16 @@ void buildQuads(int x, int y, int stride) {
   c.xs = anchorIn(x, extent);
   if (x + 1 < w) r.xs = anchorOf(x + 1);
 #endif
+#ifdef FRONT_CULL
+  // The record's quads lie within x .. x + its run or join: one front for all of them.
+  int reachEnd = stride > 0 ? x + stride : joinRight ? x + 1 : x;
+  gFront = frontOf(x, reachEnd, y, 1.0 / c.z, 1.0 / fetch(ivec2(reachEnd, y)).z);
+#endif
+#ifdef FRONT_JOINS
+  int bit = x & 31;  // blocks start at multiples of 32
+  if (right == 1) gJoins |= 1u << uint(bit);
+  if (stride > 0) gJoins |= (stride >= 32 ? ~0u : (1u << uint(stride)) - 1u) << uint(bit);
+#endif
   Sample edge = c;
   if (!joinLeft) {
     edge.xs = loneLeft;
@@ -402,6 +484,10 @@ void captureBlock(int block, int x0, int y) {
   gBlock = block;
   gCount = 0;
   gOutside = 0;
+  gFronted = 0;
+#ifdef FRONT_JOINS
+  gJoins = 0u;
+#endif
   // Blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter. A record starts at each pixel
   // with a sample that no run before it covers (a run's last pixel starts the next record).
   uint left = sOccupied[block];
@@ -416,7 +502,13 @@ void captureBlock(int block, int x0, int y) {
   }
   sQuadCount[block] = gCount;
   sBlockOutside[block] = gOutside;
+#ifdef FRONT_JOINS
+  imageStore(uJoins, joinRow(y) + x0 / EPI_COMPUTE_RUN_LIMIT, uvec4(gJoins));
+#endif
   if (found > 0u) atomicAdd(sActive, found);
+#ifdef FRONT_CULL
+  if (gFronted > 0) atomicAdd(sFront, uint(gFronted));
+#endif
   if (uHasOther != 0 && gCount > 0) {
     atomicAdd(sQuads, uint(gCount));
     atomicAdd(sLacking, uint(gOutside));
@@ -504,10 +596,15 @@ void main() {
   gYs = ys;
   gRow = y * w;
   float halfW = 0.5 * uSize.x * uP00;
+#ifdef FRONT_CULL
+  // The middle view's side (with dual, every view but those past the source's end).
+  gFrontDir = halfW * (uSrcOffset - uViewOffset0 - 0.5 * float(uViews - 1) * uViewStep) < 0.0 ? 1 : -1;
+#endif
   if (lane == 0) {
     sActive = 0u;
     sQuads = 0u;
     sLacking = 0u;
+    sFront = 0u;
   }
 
   // Segments go in the direction of the occlusion scan: with the other source to the left, the
@@ -573,7 +670,13 @@ void main() {
     barrier();
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
-    if (sAny == 0u) continue;
+    if (sAny == 0u) {
+#ifdef FRONT_JOINS
+      // The front's runs are read across segments: an empty one has no joins.
+      for (int b = lane; b < blocks; b += LOCAL_SIZE) imageStore(uJoins, joinRow(y) + (gSeg0 >> 5) + b, uvec4(0u));
+#endif
+      continue;
+    }
 #ifndef OTHER_DEPTH
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
@@ -639,6 +742,11 @@ void main() {
 #endif
       // The other source's own view is its first layer exactly: nothing of this one belongs there.
       if (!primary && v == uOtherView) continue;
+#ifdef FRONT_CULL
+      // The front test holds for the views whose rays cross to gFrontDir's side.
+      bool frontSide = (shift < 0.0) == (gFrontDir > 0);
+      float reach = abs(shift);
+#endif
       for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
         int k = primary ? sOrder[i] : sLackingOrder[i];
         uvec4 qk = sQuadK[k];
@@ -649,6 +757,25 @@ void main() {
         int p0 = max(int(ceil(xa - 0.5)), 0);
         int p1 = min(int(ceil(xb - 0.5)) - 1, w - 1);
         if (p0 > p1) continue;  // empty, or turned its back to this view (xb <= xa)
+        float inv = 1.0 / (xb - xa);
+#ifdef FRONT_CULL
+        if (qk.w != 0u && frontSide) {
+          // Hidden where f0 + f1 u > 0, u = (px + 0.5 - xa) / (xb - xa) along the span.
+          float xe = float(qk.w & 0xFFFFu) - 0.5, we = unpackHalf2x16(qk.w >> 16).x, dir = float(gFrontDir);
+          float f0 = dir * (xe - qx.x) - uFrontMargin - reach * (we - qx.y - uInvFocus);
+          float f1 = reach * (qx.w - qx.y) - dir * (qx.z - qx.x);
+          if (f1 == 0.0) {
+            if (f0 > 0.0) continue;
+          } else {
+            float pT = clamp(xa - 0.5 + (-f0 / f1) * (xb - xa), -1.0e6, 1.0e6);
+            if (f1 > 0.0)
+              p1 = min(p1, int(floor(pT)) + 1);
+            else
+              p0 = max(p0, int(ceil(pT)) - 1);
+            if (p0 > p1) continue;
+          }
+        }
+#endif
         int pa = pixels & 0x7FFF, pb = (pixels >> 15) & 0x7FFF;
 #ifdef RESOLVE
         // Joins and lone sides blend their two ends: read them once per quad (the same for
@@ -658,18 +785,19 @@ void main() {
 #endif
         float kA = uNear * (qx.y + uInvFocus) - uintBitsToFloat(qk.x) * dist,
               kB = uNear * (qx.w + uInvFocus) - uintBitsToFloat(qk.y) * dist;
-        float inv = 1.0 / (xb - xa);
 #ifdef RESOLVE
         float logStretch = log2(max((qx.z - qx.x) * inv, 1e-6));  // source pixels per view pixel
 #endif
         float dk = (kB - kA) * inv;
-        float d = kA + (float(p0) + 0.5 - xa) * dk;
-        // The key quantised (below) and the source column, both linear along the span.
+        // The key, quantised (below), and the source column, all linear along the span, each
+        // from the pixel's distance to the span's start (not stepped: a span clipped at its
+        // start by FRONT_CULL draws its other pixels to the bit as it would unclipped).
         float keyScale = 65534.0 / (1.0 - uKeyLow);
-        float q = (d - uKeyLow) * keyScale + 0.5, dq1 = dk * keyScale;
+        float q0 = (kA - uKeyLow) * keyScale + 0.5, dq1 = dk * keyScale;
         float dxs = (qx.z - qx.x) * inv;
-        float xs = qx.x + (float(p0) + 0.5 - xa) * dxs;
-        for (int px = p0; px <= p1; ++px, d += dk, q += dq1, xs += dxs) {
+        for (int px = p0; px <= p1; ++px) {
+          float t = float(px) + 0.5 - xa;
+          float d = kA + t * dk, q = q0 + t * dq1, xs = qx.x + t * dxs;
           // A branch, not a continue: on llvmpipe a loop's continue mask costs more than an if's.
 #ifdef WIDE_KEYS
           bool nearer = d > imageLoad(uKeys, line + px).r;
@@ -735,5 +863,6 @@ void main() {
     atomicAdd(activePixels, sActive);
     atomicAdd(quadsBuilt, sQuads);
     atomicAdd(quadsLacking, sLacking);
+    if (sFront > 0u) atomicAdd(frontQuads, sFront);
   }
 }

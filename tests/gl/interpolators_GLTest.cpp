@@ -134,6 +134,38 @@ TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
   renderer().release(id);
 }
 
+// Dual with single-pass acquisition draws a deeper layer's quad only where its source's first
+// layer, the front, does not prove it hidden (FRONT_CULL in interpolate.comp.glsl): the depth
+// tests left out are ones it would lose, so the views must be the same to the bit with the test
+// off (EPIVOL_FRONT_CULL=0), on a parallel and an off-axis rail, with source and resolve shading
+// (point coverage: the test is off with coverage extent, whose samples may cover part of a pixel).
+// The atrium's pillars stand before its walls: quads lie behind the front, and some are counted.
+// (A margin of -6 pixels in place of +1.75 fails it.)
+TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  for (bool offAxis : {false, true}) {
+    RailParams p = defaultRailFor(atrium.worldBounds(), 16, 160.0 / 120.0, atrium.viewHint);
+    if (offAxis) p.focus = glm::length(p.target - p.center);
+    const CameraRail rail(p);
+    for (Shading shading : {Shading::Source, Shading::Resolve}) {
+      SCOPED_TRACE(std::string(offAxis ? "off-axis" : "parallel") + (shading == Shading::Resolve ? " resolve" : " source"));
+      RenderOptions o = options(Pipeline::Dual, 160, 120);
+      o.shading = shading;
+      o.acquisition = Acquisition::SinglePass;
+      o.coverage = Coverage::Point;  // with coverage extent the test is off (a sample may cover part of its pixel)
+      setenv("EPIVOL_FRONT_CULL", "0", 1);
+      const Frame8 off = render(id, rail, o, Interpolator::Compute);
+      unsetenv("EPIVOL_FRONT_CULL");
+      const Frame8 on = render(id, rail, o, Interpolator::Compute);
+      EXPECT_EQ(off.stats.counters.at("epipolar_front_quads"), 0);
+      EXPECT_GT(on.stats.counters.at("epipolar_front_quads"), 0);
+      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+    }
+  }
+  renderer().release(id);
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against

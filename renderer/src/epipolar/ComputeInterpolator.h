@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 #include "epipolar/ResolveShading.h"
 #include "epipolar/SourceLayers.h"
@@ -91,6 +92,20 @@ class ComputeInterpolator {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
     }
+    // Where this source's own depth layers are at hand (dual, single pass: `kept`), its first
+    // layer's dispatch records which of its pixels are joined, and each deeper layer's sample
+    // learns from them and the first layer's depth how far along the rail it stays hidden
+    // behind that front: its quads are skipped in the views where they could not win a texel.
+    // Not with coverage extent: a joined sample of the front may cover part of its pixel only.
+    const bool cull = frontCull() && in.options.coverage == Coverage::Point;
+    const DepthLayers front = source < kept.size() && cull ? kept[source] : DepthLayers{};
+    if (front.depth) {
+      defines.push_back(layer.index == 0 ? "FRONT_JOINS" : "FRONT_CULL");
+      const std::uint64_t blocks = (in.options.width + contract::kComputeRunLimit - 1) / contract::kComputeRunLimit;
+      const std::uint64_t words = sources.size() * static_cast<std::uint64_t>(in.options.height) * blocks;
+      if (words > joinTexels_) ensureImageBuffer(joins_, joinsView_, joinTexels_, words, 4, GL_R32UI);
+      in.memory["epipolar_front_joins"] = joinTexels_ * 4;
+    }
     // Per neighbouring source, the views between the two: those this source is nearest to, and
     // the rest, where the neighbour is nearer and this one adds only what it may lack.
     bool asked = false;
@@ -109,6 +124,19 @@ class ComputeInterpolator {
         prog.set("uOtherLayers", other.layers);
         prog.set("uOtherSrcShift", srcShift(rail, sources[served.other]));
         asked = true;
+      }
+      if (front.depth) {
+        if (layer.index > 0) {
+          glActiveTexture(GL_TEXTURE0 + contract::kFrontDepth);
+          glBindTexture(GL_TEXTURE_2D_ARRAY, front.depth->id());
+          glActiveTexture(GL_TEXTURE0);
+          prog.set("uFrontLayer", front.base);
+          prog.set("uFrontMargin", kFrontMarginPixels);
+          const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
+          prog.set("uFrontStep", static_cast<float>(std::abs(0.5 * in.options.width * rail.p00() * step)));
+        }
+        prog.set("uJoinBase", static_cast<int>(source) * in.options.height);
+        glBindImageTexture(contract::kImageJoins, joinsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
       }
       dispatch(in, prog, sources.size(), cam, layer, served);
     }
@@ -174,20 +202,22 @@ class ComputeInterpolator {
 
   // Read once per frame, after the last layer: records captured (active pixels), with two or
   // more sources the quads built and those added to a neighbour's views, and the source rows
-  // interpolated over all dispatches (rows without a sample in their layer are skipped).
+  // interpolated over all dispatches (rows without a sample in their layer are skipped), and
+  // the deeper layers' quads that lie behind their source's first layer (FRONT_CULL: drawn only
+  // where that does not prove them hidden).
   struct Counts {
-    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0;
+    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0, frontQuads = 0;
   };
   Counts counts() const {
-    GLuint v[4] = {0, 0, 0, 0};
+    GLuint v[5] = {0, 0, 0, 0, 0};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
     glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-    return {v[0], v[1], v[2], v[3]};
+    return {v[0], v[1], v[2], v[3], v[4]};
   }
 
  private:
-  static constexpr GLsizeiptr kCounterBytes = 16;  // Counters of interpolate.comp.glsl
+  static constexpr GLsizeiptr kCounterBytes = 20;  // Counters of interpolate.comp.glsl
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
   // The segment of 256 takes about 27 KiB of shared memory (28 with resolve shading); GL 4.3's
   // minimum, and llvmpipe's, is 32 KiB. Piecewise specular keeps splits + 2 half lobes and a
@@ -213,10 +243,21 @@ class ComputeInterpolator {
     view = gl::makeBufferTexture(buffer, format);
   }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
+  // Pixels every point of a deeper sample's quads lies within (they reach the neighbouring
+  // pixel centres, a lone side half a pixel and uWiden; a coalesced run of the front deviates
+  // from its samples by a quarter pixel of disparity): the front must reach this far past the
+  // ray's crossing (VisibilityEstimation's margin and the run's tolerance).
+  static constexpr float kFrontMarginPixels = 1.75f;
+  // EPIVOL_FRONT_CULL=0 turns the deeper layers' front test off (tests and measurements: the
+  // views are the same either way).
+  static bool frontCull() {
+    const char* env = std::getenv("EPIVOL_FRONT_CULL");
+    return !(env && std::string(env) == "0");
+  }
   ProgramCache& programs_;
-  gl::Buffer keys_{gl::NoCreate}, counters_, pairs_{gl::NoCreate};
-  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate};
-  std::uint64_t keyTexels_ = 0, pairTexels_ = 0;
+  gl::Buffer keys_{gl::NoCreate}, counters_, pairs_{gl::NoCreate}, joins_{gl::NoCreate};
+  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate}, joinsView_{gl::NoCreate};
+  std::uint64_t keyTexels_ = 0, pairTexels_ = 0, joinTexels_ = 0;
   ResolveShading::Targets resolve_;
   bool wideKeys_ = false;
   double keyLow_ = 0.0;

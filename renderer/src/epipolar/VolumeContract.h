@@ -28,6 +28,9 @@ inline constexpr int kEdgeStrips = 7;
 // Texture units of the neighbouring source's depth and normal layers (2-D arrays) in the
 // compute interpolator's dispatches towards it (DepthLayers, OTHER_DEPTH).
 inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
+// Texture unit of the interpolated source's own depth layers (a 2-D array; its first layer is
+// the front a deeper layer's samples hide behind: FRONT_CULL).
+inline constexpr int kFrontDepth = 8;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
 // (LayerTextures::rowLayers), the Lines volume's depth.
 inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3;
@@ -35,6 +38,9 @@ inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3;
 // deep rails, float depth keys (R32F), and the current layer's colour pairs per source pixel
 // (RGBA32UI), all texture-buffer views of storage buffers.
 inline constexpr int kImageLines = 0, kImageKeys = 1, kImagePairs = 2;
+// Image unit of the first layer's joins, one bit per pixel boundary (R32UI, a word per block of
+// kComputeRunLimit pixels): written with the first layer, read with the deeper ones (FRONT_CULL).
+inline constexpr int kImageJoins = 3;
 // Storage buffers the output pass reads a Lines volume from.
 inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 
@@ -46,10 +52,10 @@ inline std::vector<std::string> defines() {
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_EDGE_STRIPS", kEdgeStrips),
           d("BIND_OTHER_DEPTH", kOtherDepth),
-          d("BIND_OTHER_NORMAL", kOtherNormal),
+          d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
-          d("BIND_IMAGE_PAIRS", kImagePairs),
+          d("BIND_IMAGE_PAIRS", kImagePairs),    d("BIND_IMAGE_JOINS", kImageJoins),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }
 
