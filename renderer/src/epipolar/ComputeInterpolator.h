@@ -93,10 +93,11 @@ class ComputeInterpolator {
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
     }
     // Where this source's own depth layers are at hand (dual, single pass: `kept`), its first
-    // layer's dispatch records which of its pixels are joined, and each deeper layer's sample
-    // learns from them and the first layer's depth how far along the rail it stays hidden
-    // behind that front: its quads are skipped in the views where they could not win a texel.
-    // Not with coverage extent: a joined sample of the front may cover part of its pixel only.
+    // layer's dispatch records which of its pixels are joined (FRONT_JOINS). Each deeper quad
+    // behind that front then carries the front's run end and depth (FRONT_CULL), and each view
+    // draws only the part of its span the front does not prove hidden: the depth tests left out
+    // are ones it would lose. Not with coverage extent: a joined sample of the front may cover
+    // part of its pixel only.
     const bool cull = frontCull() && in.options.coverage == Coverage::Point;
     const DepthLayers front = source < kept.size() && cull ? kept[source] : DepthLayers{};
     if (front.depth) {
