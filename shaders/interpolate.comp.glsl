@@ -169,14 +169,14 @@ layout(binding = BIND_FRONT_DEPTH) uniform sampler2DArray uFrontDepth;
 uniform int uFrontLayer;   // the front's layer in uFrontDepth
 uniform int uJoinBase;     // this source's first row of join words
 uniform float uFrontMargin;
-uniform float uFrontStep;  // |a| from one view to the next
 // The front must lie nearer than the quad by this much relative 1/z (beyond any depth bias of
 // either and the keys' quantisation) for the test to prove anything.
 const float kFrontGap = 0.02;
 uint gJoins = 0u;  // the block's joins: bit k, pixel x0 + k is joined (kind 1) to x0 + k + 1
 int gFrontDir = 1;  // the side the rays of this dispatch's views cross to (+1: right, a < 0)
 uint gFront = 0u;   // frontOf the record being built, for each of its quads
-int joinRow(int y) { return (uJoinBase + y) * ((int(uSize.x) + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT); }
+int joinWords() { return (int(uSize.x) + 31) / 32; }  // a word per block of a row
+int joinRow(int y) { return (uJoinBase + y) * joinWords(); }
 float frontW(int x, int y) {
   float z = texelFetch(uFrontDepth, ivec3(x, y, uFrontLayer), 0).r;
   return z > 0.0 ? 1.0 / z : 0.0;
@@ -186,7 +186,7 @@ float frontW(int x, int y) {
 // front is not joined across the quad or not nearer than it by kFrontGap (wa, wb: the quad's
 // 1/z at its ends).
 uint frontOf(int pa, int pb, int y, float wa, float wb) {
-  int row = joinRow(y), words = (int(uSize.x) + 31) / 32;
+  int row = joinRow(y), words = joinWords();
   int end = -1;
   if (gFrontDir > 0) {  // the first boundary at or right of pa that is not joined
     // Two words at most: a run found longer is taken to end there (which proves less).
@@ -212,9 +212,11 @@ uint frontOf(int pa, int pb, int y, float wa, float wb) {
   if (xe < 0 || xe >= int(uSize.x)) return 0u;
   float we = frontW(xe, y), g = 1.0 + kFrontGap;
   if (we < wa * g || we < wb * g || frontW(pa, y) < wa * g || frontW(pb, y) < wb * g) return 0u;
-  // Worth its test in the view loop only if it hides an end of the quad from two views or more.
+  // Worth its test in the view loop only if it hides an end of the quad from two views or more
+  // (|a| grows by (W/2) P00 |b(v + 1) - b(v)| from one view to the next).
   float xs = gFrontDir > 0 ? float(pa) + 0.5 : float(pb) + 0.5, ws = gFrontDir > 0 ? wa : wb;
-  if (float(gFrontDir) * (float(xe) + 0.5 - xs) - uFrontMargin < 2.0 * uFrontStep * (we - ws)) return 0u;
+  float viewStep = abs(0.5 * uSize.x * uP00 * uViewStep);
+  if (float(gFrontDir) * (float(xe) + 0.5 - xs) - uFrontMargin < 2.0 * viewStep * (we - ws)) return 0u;
   return uint(xe + 1) | (packHalf2x16(vec2(we * 1.001, 0.0)) << 16);
 }
 #endif
@@ -503,7 +505,7 @@ void captureBlock(int block, int x0, int y) {
   sQuadCount[block] = gCount;
   sBlockOutside[block] = gOutside;
 #ifdef FRONT_JOINS
-  imageStore(uJoins, joinRow(y) + x0 / EPI_COMPUTE_RUN_LIMIT, uvec4(gJoins));
+  imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(gJoins));
 #endif
   if (found > 0u) atomicAdd(sActive, found);
 #ifdef FRONT_CULL

@@ -133,8 +133,6 @@ class ComputeInterpolator {
           glActiveTexture(GL_TEXTURE0);
           prog.set("uFrontLayer", front.base);
           prog.set("uFrontMargin", kFrontMarginPixels);
-          const double step = n > 1 ? rail.offset(1) - rail.offset(0) : 0.0;
-          prog.set("uFrontStep", static_cast<float>(std::abs(0.5 * in.options.width * rail.p00() * step)));
         }
         prog.set("uJoinBase", static_cast<int>(source) * in.options.height);
         glBindImageTexture(contract::kImageJoins, joinsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
