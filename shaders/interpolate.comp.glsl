@@ -5,7 +5,7 @@
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples (depth, normal, colour) are copied once into shared memory, and
-//      each sample's colour beside its right neighbour's into the row of uPairs;
+//      each sample's colour into the row of uRowTexels;
 //   2. capture: invocations scan blocks of EPI_COMPUTE_RUN_LIMIT pixels (CaptureActivePixels,
 //      with the coalescing of epipolar.glsl) and build the quads the geometry interpolator
 //      emits (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus
@@ -35,6 +35,9 @@
 // anyway by the bias. Nor does it add anything to the other source's own view, which that
 // source's first layer is exactly. This halves the work of dual and makes its source views
 // exact (the geometry path's were 46-48 dB at 210x280 on the atrium).
+#ifdef LINE_WORDS
+#extension GL_ARB_gpu_shader_int64 : require
+#endif
 #define SEGMENT_SAMPLES
 #include "common.glsl"
 #include "epipolar.glsl"
@@ -57,16 +60,49 @@ layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 // (far / near) / 65534 relative at the far plane. Where that is coarser than the bias resolves
 // (deep rails, see ComputeInterpolator), WIDE_KEYS keeps a float key per texel beside it.
 layout(binding = BIND_IMAGE_LINES, rgba16ui) uniform coherent uimageBuffer uLines;
+#ifdef LINE_WORDS
+// The same texels as 64-bit words, for the stores (llvmpipe; ComputeInterpolator::lineWords):
+// there an image store of four 16-bit words is two loops over the lanes, one 32-bit word each,
+// and a 64-bit storage-buffer store one loop. Both views are coherent, so each load sees the
+// invocation's own stores.
+layout(std430, binding = BIND_LINE_WORDS) coherent buffer LineWords { uint64_t lineWords[]; };
+#endif
+// A texel of the lines (or resolve shading's attribute lines) as its four 16-bit words.
+void storeTexel(int texel, uvec4 words) {
+#ifdef LINE_WORDS
+  lineWords[texel] = packUint2x32(uvec2(words.x | (words.y << 16), words.z | (words.w << 16)));
+#else
+  imageStore(uLines, texel, words);
+#endif
+}
+// The half nearest to f (ties to even; +-inf beyond the halves), as packHalf2x16 gives it for
+// every value but NaN. On llvmpipe packHalf2x16 takes about three times the instructions
+// (LINE_WORDS: the same software path).
+uint halfBits(float f) {
+#ifdef LINE_WORDS
+  uint u = floatBitsToUint(f), a = u & 0x7FFFFFFFu;
+  uint normal = (a + 0x0FFFu + ((a >> 13) & 1u) - 0x38000000u) >> 13;  // exponent 127 -> 15
+  uint subnormal = uint(roundEven(uintBitsToFloat(a) * 16777216.0));    // below 2^-14: units of 2^-24
+  return ((u >> 16) & 0x8000u) | (a < 0x38800000u ? subnormal : min(normal, 0x7C00u));
+#else
+  return packHalf2x16(vec2(f, 0.0));
+#endif
+}
 #ifdef WIDE_KEYS
 layout(binding = BIND_IMAGE_KEYS, r32f) uniform coherent imageBuffer uKeys;
 #endif
 uniform float uKeyLow;
-// The current layer's colour pairs per source pixel, index y * W + x: its colour as half4 and, in
-// zw, its right neighbour's (its own where that is empty), the two a fragment blends, in one
-// load. An image, written by the workgroup that reads it (its row): an image load is one gather,
-// a load from shared memory a loop over the lanes (the main job's stage -5 %).
-// With RESOLVE, what attributesAt reads (sColour.xy, sFootprint) instead.
-layout(binding = BIND_IMAGE_PAIRS, rgba32ui) uniform coherent uimageBuffer uPairs;
+// The current layer's texels of the source row as the pixel loop reads them, index y * W + x: each
+// pixel's colour as floats (a fragment blends two of them). An image, written by the workgroup
+// that reads it (its row): an image load is one gather, a load from shared memory a loop over the
+// lanes. Floats, not halves: on llvmpipe the six half-to-float conversions of a pair cost more
+// than a second gather (the main job's stage -12 %). With RESOLVE, what attributesAt reads
+// (sColour.xy, sFootprint) instead.
+#ifdef RESOLVE
+layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32ui) uniform coherent uimageBuffer uRowTexels;
+#else
+layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32f) uniform coherent imageBuffer uRowTexels;
+#endif
 // Records captured; quads built, and of those the ones added to the other source's views; rows
 // interpolated (those not skipped below); a deeper layer's quads behind the front (FRONT_CULL).
 layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads; };
@@ -125,7 +161,7 @@ shared float sDepth[kSamples];
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
 // Per sample: RESOLVE: u, v unorm16; material and Lambert term (attributesAt). Otherwise its
 // colour as half4, kept only for coverage extent's code in its alpha (codeOf): the pixel
-// loop reads the colour pairs from uPairs.
+// loop reads the colours from uRowTexels.
 shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
@@ -366,7 +402,7 @@ Sample segmentSample(ivec2 p) {
   Sample s;
   s.xs = float(p.x) + 0.5;
   s.z = sDepth[i];
-  s.color = vec4(0.0);  // unused here: fragments take their colour from uPairs
+  s.color = vec4(0.0);  // unused here: fragments take their colour from uRowTexels
   s.normal = sNormal[i].xyz;
   return s;
 }
@@ -526,12 +562,10 @@ float sourceBlend(float xs, int pa, int pb, out int sx) {
 }
 
 vec3 colourAt(float xs, int pixels) {
-  int x;
-  float t = sourceBlend(xs, pixels & 0x7FFF, (pixels >> 15) & 0x7FFF, x);
-  // At x == pb, t is 0: the neighbour's colour (a real one) weighs nothing.
-  uvec4 c = imageLoad(uPairs, gRow + x);
-  vec3 a = vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x);
-  vec3 b = vec3(unpackHalf2x16(c.z), unpackHalf2x16(c.w).x);
+  int x, pb = (pixels >> 15) & 0x7FFF;
+  float t = sourceBlend(xs, pixels & 0x7FFF, pb, x);
+  // At x == pb, t is 0 and the pixel's own colour is taken.
+  vec3 a = imageLoad(uRowTexels, gRow + x).rgb, b = imageLoad(uRowTexels, gRow + min(x + 1, pb)).rgb;
   return mix(a, b, t);
 }
 
@@ -556,8 +590,8 @@ Attributes attributesOf(uvec3 c) {
   return Attributes(unpackUnorm2x16(c.x), c.y & 0xFFFFu, float(c.y >> 16) * (1.0 / 65535.0), f);
 }
 Attributes attributesAt(int i) { return attributesOf(uvec3(sColour[i], sFootprint[i])); }
-// Those of source pixel x, from uPairs (the pixel loop).
-Attributes attributesAtPixel(int x) { return attributesOf(imageLoad(uPairs, gRow + x).xyz); }
+// Those of source pixel x, from uRowTexels (the pixel loop).
+Attributes attributesAtPixel(int x) { return attributesOf(imageLoad(uRowTexels, gRow + x).xyz); }
 const uint kNdlMax = (1u << NDL_BITS) - 1u;
 void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, float logStretch) {
   vec2 uv, footprint;
@@ -582,9 +616,8 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
   uvec2 uvq = uvec2(uv * 16384.0 + 0.5) & 16383u;  // wraps: 1.0 is 0
   // Texture units, over [-16, 0) (the resolve pass adds log2 of the texture's size).
   uint lod = uint(clamp((max(footprint.x + logStretch, footprint.y) + 16.0) * 16.0 + 0.5, 0.0, 255.0));
-  imageStore(uLines, texel, uvec4(key, (uvq.x << 2) | (lod >> 6), (uvq.y << 2) | ((lod >> 4) & 3u),
-                                  ((lod & 15u) << 12) | (material << NDL_BITS) |
-                                      uint(ndl * float(kNdlMax) + 0.5)));
+  storeTexel(texel, uvec4(key, (uvq.x << 2) | (lod >> 6), (uvq.y << 2) | ((lod >> 4) & 3u),
+                          ((lod & 15u) << 12) | (material << NDL_BITS) | uint(ndl * float(kNdlMax) + 0.5)));
 }
 #endif
 
@@ -646,16 +679,12 @@ void main() {
                            material | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
-        if (inside) imageStore(uPairs, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
+        if (inside) imageStore(uRowTexels, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
-        // The right neighbour's colour beside it (a texel fetch costs what a shared load does).
-        bool right = x + 1 < w && texelFetch(uLayerDepth, p + ivec2(1, 0), 0).r > 0.0;
-        vec4 cr = right ? texelFetch(uLayerColor, p + ivec2(1, 0), 0) : c;
-        uvec4 pair = uvec4(packHalf2x16(c.rg), packHalf2x16(c.ba), packHalf2x16(cr.rg), packHalf2x16(cr.ba));
 #ifdef COVERAGE_EXTENT
-        sColour[i] = pair.xy;
+        sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
 #endif
-        if (inside) imageStore(uPairs, gRow + x, pair);
+        if (inside) imageStore(uRowTexels, gRow + x, c);
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)
           prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
@@ -848,8 +877,7 @@ void main() {
               colour += shadeSpecular(spec, normalize(n), pos);
             }
 #endif
-            uint rg = packHalf2x16(colour.rg), b = packHalf2x16(vec2(colour.b, 0.0));
-            imageStore(uLines, line + px, uvec4(dq, rg & 0xFFFFu, rg >> 16, b));
+            storeTexel(line + px, uvec4(dq, halfBits(colour.r), halfBits(colour.g), halfBits(colour.b)));
 #ifdef DEPTH_OUT
             lineDepth[line + px] = 1.0 / invZ;
 #endif

@@ -166,6 +166,46 @@ TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
   renderer().release(id);
 }
 
+// On llvmpipe the pixel loop stores each texel as one 64-bit word and converts its colour to
+// halves itself (LINE_WORDS in interpolate.comp.glsl; fewer instructions there than an image
+// store of four 16-bit words and packHalf2x16). The views, read back as floats from the
+// volume's halves, must be the same to the bit as with the image store (EPIVOL_LINE_WORDS=0):
+// dual with source and resolve shading on a parallel and an off-axis rail, center, and
+// piecewise specular highlights (bright colours). (Rounding the halves toward zero fails it.)
+TEST(Interpolators, LineWordsDoNotChangeTheViews) {
+  struct Case {
+    const char* scene;
+    Pipeline pipeline;
+    Shading shading;
+    bool offAxis, specular;
+  };
+  for (const Case& c : {Case{"atrium", Pipeline::Dual, Shading::Source, false, false},
+                        Case{"atrium", Pipeline::Dual, Shading::Source, true, false},
+                        Case{"atrium", Pipeline::Dual, Shading::Resolve, false, false},
+                        Case{"atrium", Pipeline::Center, Shading::Source, false, false},
+                        Case{"highlights", Pipeline::Dual, Shading::Source, false, true}}) {
+    const SceneData scene = builtinScene(c.scene, 0);
+    const auto id = renderer().makeResident(scene);
+    RailParams p = defaultRailFor(scene.worldBounds(), 12, 160.0 / 120.0, scene.viewHint);
+    if (c.offAxis) p.focus = glm::length(p.target - p.center);
+    const CameraRail rail(p);
+    RenderOptions o = options(c.pipeline, 160, 120);
+    o.shading = c.shading;
+    o.specular = c.specular;
+    SCOPED_TRACE(std::string(c.scene) + (c.pipeline == Pipeline::Dual ? " dual" : " center") +
+                 (c.shading == Shading::Resolve ? " resolve" : " source") + (c.offAxis ? " off-axis" : ""));
+    setenv("EPIVOL_LINE_WORDS", "0", 1);
+    o.interpolator = Interpolator::Compute;
+    const test::Frame off = test::renderViews(id, rail, o);
+    unsetenv("EPIVOL_LINE_WORDS");
+    const test::Frame on = test::renderViews(id, rail, o);
+    EXPECT_EQ(off.stats.counters.at("epipolar_line_words"), 0);
+    if (on.stats.counters.at("epipolar_line_words") == 0) GTEST_SKIP() << "64-bit stores are for llvmpipe with 64-bit integers";
+    for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+    renderer().release(id);
+  }
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against

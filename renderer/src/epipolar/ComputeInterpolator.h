@@ -36,13 +36,16 @@ class ComputeInterpolator {
     wideKeys_ = params.farPlane > kPackedDepthRatio * params.nearPlane;
     keyLow_ = params.nearPlane / (2.0 * params.farPlane);  // near / (z + bias), bias <= z
     ensureImageBuffer(keys_, keysView_, keyTexels_, wideKeys_ ? texels : 0, 4, GL_R32F);
-    // Per source pixel of a layer, its colour and its right neighbour's (four halves each): the
-    // pixel loop reads them as an image (one gather; a shared-memory load is a loop over lanes).
-    ensureImageBuffer(pairs_, pairsView_, pairTexels_,
-                      static_cast<std::uint64_t>(in.options.width) * in.options.height, 16, GL_RGBA32UI);
+    // Per source pixel of a layer, what the pixel loop reads of it: its colour as four floats, or
+    // resolve shading's attributes (an image: one gather; a shared-memory load is a loop over
+    // lanes on llvmpipe).
+    resolve_ = resolve;
+    if (rowTexelFormat() != rowTexelFormat_) rowTexelCount_ = 0;  // reallocated with a view in the format
+    rowTexelFormat_ = rowTexelFormat();
+    ensureImageBuffer(rowTexels_, rowTexelsView_, rowTexelCount_,
+                      static_cast<std::uint64_t>(in.options.width) * in.options.height, 16, rowTexelFormat_);
     // The lines' image view follows the volume's buffer, which may have been reallocated.
     linesView_ = gl::makeBufferTexture(in.volume.colorLines(), GL_RGBA16UI);
-    resolve_ = resolve;
     // Empty texels: key 0 (nothing), colour 0, depth +inf.
     auto clear = [](const gl::Buffer& b, GLuint pattern) {
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
@@ -54,8 +57,9 @@ class ComputeInterpolator {
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
-    in.memory["epipolar_colour_pairs"] = pairTexels_ * 16;
+    in.memory["epipolar_row_texels"] = rowTexelCount_ * 16;
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
+    in.counters["epipolar_line_words"] = lineWords(in.caps) ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
   }
 
@@ -88,6 +92,7 @@ class ComputeInterpolator {
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
     if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
+    if (lineWords(in.caps)) defines.push_back("LINE_WORDS");
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
@@ -175,7 +180,11 @@ class ComputeInterpolator {
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
-    glBindImageTexture(contract::kImagePairs, pairsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32UI);
+    if (lineWords(in.caps))
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineWords,
+                       resolve_.attributes ? resolve_.buffer->id() : in.volume.colorLines().id());
+    glBindImageTexture(contract::kImageRowTexels, rowTexelsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE,
+                       rowTexelFormat());
     if (wideKeys_)
       glBindImageTexture(contract::kImageKeys, keysView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32F);
     if (in.volume.hasDepth())
@@ -241,6 +250,17 @@ class ComputeInterpolator {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     view = gl::makeBufferTexture(buffer, format);
   }
+  // The row texels' format: colour as floats, or resolve shading's attributes.
+  GLenum rowTexelFormat() const { return resolve_.attributes ? GL_RGBA32UI : GL_RGBA32F; }
+  // On llvmpipe, with 64-bit integers, the pixel loop stores a texel as one 64-bit word (one
+  // loop over the lanes, where an image store of four 16-bit words is two) and converts its
+  // colour to halves in fewer instructions than packHalf2x16 (LINE_WORDS): the main job's stage
+  // -8 %, the views the same to the bit. On a GPU nothing changes. EPIVOL_LINE_WORDS=0 turns it
+  // off, for tests and measurements.
+  static bool lineWords(const gl::Capabilities& caps) {
+    const char* env = std::getenv("EPIVOL_LINE_WORDS");
+    return caps.softwareLanes > 0 && caps.int64 && !(env && std::string(env) == "0");
+  }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   // Pixels every point of a deeper sample's quads lies within (they reach the neighbouring
   // pixel centres, a lone side half a pixel and uWiden; a coalesced run of the front deviates
@@ -254,9 +274,10 @@ class ComputeInterpolator {
     return !(env && std::string(env) == "0");
   }
   ProgramCache& programs_;
-  gl::Buffer keys_{gl::NoCreate}, counters_, pairs_{gl::NoCreate}, joins_{gl::NoCreate};
-  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, pairsView_{gl::NoCreate}, joinsView_{gl::NoCreate};
-  std::uint64_t keyTexels_ = 0, pairTexels_ = 0, joinTexels_ = 0;
+  gl::Buffer keys_{gl::NoCreate}, counters_, rowTexels_{gl::NoCreate}, joins_{gl::NoCreate};
+  gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, rowTexelsView_{gl::NoCreate}, joinsView_{gl::NoCreate};
+  std::uint64_t keyTexels_ = 0, rowTexelCount_ = 0, joinTexels_ = 0;
+  GLenum rowTexelFormat_ = 0;
   ResolveShading::Targets resolve_;
   bool wideKeys_ = false;
   double keyLow_ = 0.0;

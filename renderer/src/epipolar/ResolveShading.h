@@ -60,6 +60,7 @@ class ResolveShading {
   // empty), with the Lambert term's bits.
   struct Targets {
     const gl::Texture* attributes = nullptr;
+    const gl::Buffer* buffer = nullptr;  // the storage behind `attributes`
     int ndlBits = 0;
   };
   Targets beginFrame(FrameInputs& in, int ndlBits) {
@@ -77,7 +78,7 @@ class ResolveShading {
     glClearBufferData(GL_SHADER_STORAGE_BUFFER, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["resolve_attributes"] = texels_ * 8;
-    return {&view_, ndlBits};
+    return {&view_, &attributes_, ndlBits};
   }
 
   // Shades every texel of the volume's colour lines (`lines`, its RGBA16UI view) from the

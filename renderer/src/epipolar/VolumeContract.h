@@ -32,12 +32,14 @@ inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
 // the front a deeper layer's samples hide behind: FRONT_CULL).
 inline constexpr int kFrontDepth = 8;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
-// (LayerTextures::rowLayers), the Lines volume's depth.
-inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3;
+// (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's texels
+// again as 64-bit words for its stores (LINE_WORDS).
+inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
-// deep rails, float depth keys (R32F), and the current layer's colour pairs per source pixel
-// (RGBA32UI), all texture-buffer views of storage buffers.
-inline constexpr int kImageLines = 0, kImageKeys = 1, kImagePairs = 2;
+// deep rails, float depth keys (R32F), and the current layer's texels of each source row (colour
+// as RGBA32F, or resolve shading's attributes as RGBA32UI), all texture-buffer views of storage
+// buffers.
+inline constexpr int kImageLines = 0, kImageKeys = 1, kImageRowTexels = 2;
 // Image unit of the first layer's joins, one bit per pixel boundary (R32UI, a word per block of
 // kComputeRunLimit pixels): written with the first layer, read with the deeper ones (FRONT_CULL).
 inline constexpr int kImageJoins = 3;
@@ -54,8 +56,9 @@ inline std::vector<std::string> defines() {
           d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
+          d("BIND_LINE_WORDS", kLineWords),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
-          d("BIND_IMAGE_PAIRS", kImagePairs),    d("BIND_IMAGE_JOINS", kImageJoins),
+          d("BIND_IMAGE_ROW_TEXELS", kImageRowTexels),    d("BIND_IMAGE_JOINS", kImageJoins),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
 }
 

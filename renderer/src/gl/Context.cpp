@@ -186,6 +186,7 @@ Context::Context(bool debugOutput) {
   glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &textureBuffer);
   caps_.maxTextureBufferTexels = static_cast<std::uint64_t>(std::max<GLint64>(textureBuffer, 0));
   caps_.softwareLanes = softwareLanesOf(info_.renderer);
+  caps_.int64 = hasGlExtension("GL_ARB_gpu_shader_int64");
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,

@@ -20,6 +20,7 @@ struct Capabilities {
   std::uint64_t maxTextureBufferTexels = 0;  // GL_MAX_TEXTURE_BUFFER_SIZE
   // SIMD lanes of a software rasterizer that runs shaders on the CPU (llvmpipe), 0 on a GPU.
   int softwareLanes = 0;
+  bool int64 = false;  // GL_ARB_gpu_shader_int64: 64-bit integers in shaders
 };
 
 // The SIMD lanes llvmpipe reports in its renderer string ("llvmpipe (LLVM 15.0.6, 256 bits)":
