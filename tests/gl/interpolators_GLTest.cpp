@@ -73,7 +73,7 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
 }
 
 // The compute interpolator works a source row in segments of 256 samples (shared memory holds
-// one at a time); its runs, joins and colour pairs must carry across a segment's ends as within
+// one at a time); its runs, joins and row colours must carry across a segment's ends as within
 // one. At 600 pixels wide the rows have three segments; the columns around x = 256 and x = 512
 // must agree with the geometry path (which has no segments) as the rest does: measured 47.4 dB
 // between the two and 98.0-100 % of each column's channels within 2 levels, bounded at 42 dB
