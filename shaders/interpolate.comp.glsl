@@ -103,6 +103,21 @@ layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32ui) uniform coherent uimageBuffer 
 #else
 layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32f) uniform coherent imageBuffer uRowTexels;
 #endif
+#ifdef LINE_WORDS
+// The same texels as two 64-bit words each, for the stores (two loops over the lanes where the
+// image store of four words is four).
+layout(std430, binding = BIND_ROW_WORDS) coherent buffer RowWords { uint64_t rowWords[]; };
+#endif
+void storeRowTexel(int texel, uvec4 words) {
+#ifdef LINE_WORDS
+  rowWords[2 * texel] = packUint2x32(words.xy);
+  rowWords[2 * texel + 1] = packUint2x32(words.zw);
+#elif defined(RESOLVE)
+  imageStore(uRowTexels, texel, words);
+#else
+  imageStore(uRowTexels, texel, uintBitsToFloat(words));
+#endif
+}
 // Records captured; quads built, and of those the ones added to the other source's views; rows
 // interpolated (those not skipped below); a deeper layer's quads behind the front (FRONT_CULL).
 layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads; };
@@ -679,12 +694,12 @@ void main() {
                            material | (uint(ndl * 65535.0 + 0.5) << 16));
         vec4 f = texelFetch(uLayerSpecular, p, 0);
         sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
-        if (inside) imageStore(uRowTexels, gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
+        if (inside) storeRowTexel(gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
 #ifdef COVERAGE_EXTENT
         sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
 #endif
-        if (inside) imageStore(uRowTexels, gRow + x, c);
+        if (inside) storeRowTexel(gRow + x, floatBitsToUint(c));
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)
           prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
@@ -697,7 +712,7 @@ void main() {
       }
     }
     if (any) sAny = 1u;
-    memoryBarrierImage();
+    memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
     barrier();
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).

@@ -180,9 +180,11 @@ class ComputeInterpolator {
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
-    if (lineWords(in.caps))
+    if (lineWords(in.caps)) {
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineWords,
                        resolve_.attributes ? resolve_.buffer->id() : in.volume.colorLines().id());
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowWords, rowTexels_.id());
+    }
     glBindImageTexture(contract::kImageRowTexels, rowTexelsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE,
                        rowTexelFormat());
     if (wideKeys_)

@@ -32,9 +32,9 @@ inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
 // the front a deeper layer's samples hide behind: FRONT_CULL).
 inline constexpr int kFrontDepth = 8;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
-// (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's texels
-// again as 64-bit words for its stores (LINE_WORDS).
-inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4;
+// (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's and
+// the row image's texels again as 64-bit words for their stores (LINE_WORDS).
+inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4, kRowWords = 5;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), and the current layer's texels of each source row (colour
 // as RGBA32F, or resolve shading's attributes as RGBA32UI), all texture-buffer views of storage
@@ -56,7 +56,7 @@ inline std::vector<std::string> defines() {
           d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
-          d("BIND_LINE_WORDS", kLineWords),
+          d("BIND_LINE_WORDS", kLineWords),      d("BIND_ROW_WORDS", kRowWords),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_IMAGE_ROW_TEXELS", kImageRowTexels),    d("BIND_IMAGE_JOINS", kImageJoins),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
