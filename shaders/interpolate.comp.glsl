@@ -167,13 +167,20 @@ shared int sQuadCount[kBlocks];
 shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
 // The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
 // loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
-shared int sOrder[kQuads];
-shared int sLackingOrder[kQuads];
+// One array, the lacking ones from kQuads: each view reads its next quad with one load (a choice
+// between two arrays is two loads on llvmpipe, both made).
+shared int sOrder[2 * kQuads];
 shared int sOrdered, sLackingOrdered;
 // The segment's samples, from one pixel left of it to one right of the next block's first.
 const int kSamples = SEGMENT + 3;
 shared float sDepth[kSamples];
-shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent
+#if defined(SPECULAR) || defined(RESOLVE)
+// Kept only where the pixel loop or the coverage code reads them; capture fetches its normals
+// from the layer (a gather, where storing a vec4 to shared memory is four loops over the lanes
+// on llvmpipe).
+#define SHARED_NORMALS
+shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent (resolve: coverage code)
+#endif
 // Per sample: RESOLVE: u, v unorm16; material and Lambert term (attributesAt). Otherwise its
 // colour as half4, kept only for coverage extent's code in its alpha (codeOf): the pixel
 // loop reads the colours from uRowTexels.
@@ -194,12 +201,13 @@ int gRow = 0;   // y * W
 const int kHiddenWords = (kSamples + 31) / 32 + 1;
 shared uint sHiddenBits[kHiddenWords];
 void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
-// Whether any sample i0 .. i1 (at most 33 apart) is marked.
+// Whether any sample i0 .. i1 (at most 33 apart) is marked. Two loads, whichever case (on
+// llvmpipe both sides of a branch are made).
 bool anyHidden(int i0, int i1) {
   uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
   int w0 = i0 >> 5, w1 = i1 >> 5;
-  if (w0 == w1) return (sHiddenBits[w0] & low & high) != 0u;
-  return (sHiddenBits[w0] & low) != 0u || (sHiddenBits[w1] & high) != 0u;
+  uint a = sHiddenBits[w0], b = sHiddenBits[w1];
+  return (w0 == w1 ? a & low & high : (a & low) | (b & high)) != 0u;
 }
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
@@ -418,7 +426,11 @@ Sample segmentSample(ivec2 p) {
   s.xs = float(p.x) + 0.5;
   s.z = sDepth[i];
   s.color = vec4(0.0);  // unused here: fragments take their colour from uRowTexels
+#ifdef SHARED_NORMALS
   s.normal = sNormal[i].xyz;
+#else
+  s.normal = texelFetch(uLayerNormal, p, 0).xyz;
+#endif
   return s;
 }
 
@@ -681,14 +693,17 @@ void main() {
       if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
         int k = x - gSeg0;
         if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
-        sNormal[i] = texelFetch(uLayerNormal, p, 0);
+        vec4 normal = texelFetch(uLayerNormal, p, 0);
+#ifdef SHARED_NORMALS
+        sNormal[i] = normal;
+#endif
         vec4 c = texelFetch(uLayerColor, p, 0);
 #ifdef RESOLVE
         // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
         // bits each, as the texel stores them; the material from the coarse halves' integer
         // parts, the Lambert term beside it (as source shading shades it here); the texel
         // footprint (source_sample.glsl). The exponent's place holds the coverage code.
-        float ndl = max(dot(sNormal[i].xyz, uLightDir), 0.0);
+        float ndl = max(dot(normal.xyz, uLightDir), 0.0);
         uint material = uint(c.r) + 4u * uint(c.b);
         sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
                            material | (uint(ndl * 65535.0 + 0.5) << 16));
@@ -702,7 +717,7 @@ void main() {
         if (inside) storeRowTexel(gRow + x, floatBitsToUint(c));
 #ifdef SPEC_PIECEWISE
         if (uSpecularOn != 0)
-          prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(sNormal[i].xyz), sNormal[i].w);
+          prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(normal.xyz), normal.w);
 #endif
 #endif
 #ifdef OTHER_DEPTH
@@ -768,7 +783,7 @@ void main() {
       }
       for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
         sOrder[at++] = k;
-        if ((sQuadK[k].z & uint(kOutside)) != 0u) sLackingOrder[lackingAt++] = k;
+        if ((sQuadK[k].z & uint(kOutside)) != 0u) sOrder[kQuads + lackingAt++] = k;
       }
       if (b == blocks - 1) {
         sOrdered = at;
@@ -794,7 +809,7 @@ void main() {
       float reach = abs(shift);
 #endif
       for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
-        int k = primary ? sOrder[i] : sLackingOrder[i];
+        int k = sOrder[(primary ? 0 : kQuads) + i];
         uvec4 qk = sQuadK[k];
         int pixels = int(qk.z);
         vec4 qx = sQuadX[k];
