@@ -529,18 +529,26 @@ void buildQuads(int x, int y, int stride) {
     edge.xs = loneLeft;
     addQuad(edge, c, x, x, 1.0, slope);
   }
+  // Then its run, its join to the right neighbour or its lone right side, in one call: on
+  // llvmpipe every call site runs, whichever branch its lanes take.
+  Sample end = c;
+  int last = x;
+  float lone = 1.0;
   if (stride > 0) {
-    Sample end = fetch(p + ivec2(stride, 0));
+    end = fetch(p + ivec2(stride, 0));
 #ifdef COVERAGE_EXTENT
     end.xs = anchorOf(x + stride);
 #endif
-    addQuad(c, end, x, x + stride, 0.0, slope);
+    last = x + stride;
+    lone = 0.0;
   } else if (joinRight) {
-    addQuad(c, r, x, x + 1, right == 2 ? 1.0 : 0.0, slope);
+    end = r;
+    last = x + 1;
+    lone = right == 2 ? 1.0 : 0.0;
   } else {
-    edge.xs = loneRight;
-    addQuad(c, edge, x, x, 1.0, slope);
+    end.xs = loneRight;
   }
+  addQuad(c, end, x, last, lone, slope);
 }
 
 // CaptureActivePixels for one block: the records of capture.geom.glsl, turned into quads.
@@ -683,7 +691,9 @@ void main() {
     for (int i = lane; i < kHiddenWords; i += LOCAL_SIZE) sHiddenBits[i] = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
     bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)
-    for (int i = lane; i < kSamples; i += LOCAL_SIZE) {
+    // The segment's samples and the three beyond it that runs and joins reach (a last, narrower
+    // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations).
+    for (int i = lane, loaded = min(kSamples, segW + 3); i < loaded; i += LOCAL_SIZE) {
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
       ivec2 p = ivec2(clamp(x, 0, w - 1), y);
