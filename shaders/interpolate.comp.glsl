@@ -76,8 +76,8 @@ void storeTexel(int texel, uvec4 words) {
 #endif
 }
 // The half nearest to f (ties to even; +-inf beyond the halves), as packHalf2x16 gives it for
-// every value but NaN. On llvmpipe packHalf2x16 takes about three times the instructions
-// (LINE_WORDS: the same software path).
+// every value but NaN. With LINE_WORDS (llvmpipe) in integer code: there packHalf2x16 is a
+// software conversion of about three times the instructions.
 uint halfBits(float f) {
 #ifdef LINE_WORDS
   uint u = floatBitsToUint(f), a = u & 0x7FFFFFFFu;

@@ -194,15 +194,16 @@ TEST(Interpolators, LineWordsDoNotChangeTheViews) {
     o.specular = c.specular;
     SCOPED_TRACE(std::string(c.scene) + (c.pipeline == Pipeline::Dual ? " dual" : " center") +
                  (c.shading == Shading::Resolve ? " resolve" : " source") + (c.offAxis ? " off-axis" : ""));
-    setenv("EPIVOL_LINE_WORDS", "0", 1);
     o.interpolator = Interpolator::Compute;
+    setenv("EPIVOL_LINE_WORDS", "0", 1);
     const test::Frame off = test::renderViews(id, rail, o);
     unsetenv("EPIVOL_LINE_WORDS");
     const test::Frame on = test::renderViews(id, rail, o);
+    renderer().release(id);
     EXPECT_EQ(off.stats.counters.at("epipolar_line_words"), 0);
+    // On a GPU both frames take the image store: nothing to compare (CI runs on llvmpipe).
     if (on.stats.counters.at("epipolar_line_words") == 0) GTEST_SKIP() << "64-bit stores are for llvmpipe with 64-bit integers";
     for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
-    renderer().release(id);
   }
 }
 

@@ -58,8 +58,9 @@ class ComputeInterpolator {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
     in.memory["epipolar_row_texels"] = rowTexelCount_ * 16;
+    lineWords_ = in.caps.softwareLanes > 0 && in.caps.int64 && !envOff("EPIVOL_LINE_WORDS");
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
-    in.counters["epipolar_line_words"] = lineWords(in.caps) ? 1 : 0;
+    in.counters["epipolar_line_words"] = lineWords_ ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
   }
 
@@ -92,7 +93,7 @@ class ComputeInterpolator {
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
     if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
-    if (lineWords(in.caps)) defines.push_back("LINE_WORDS");
+    if (lineWords_) defines.push_back("LINE_WORDS");
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
@@ -103,7 +104,7 @@ class ComputeInterpolator {
     // draws only the part of its span the front does not prove hidden: the depth tests left out
     // are ones it would lose. Not with coverage extent: a joined sample of the front may cover
     // part of its pixel only.
-    const bool cull = frontCull() && in.options.coverage == Coverage::Point;
+    const bool cull = !envOff("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
     const DepthLayers front = source < kept.size() && cull ? kept[source] : DepthLayers{};
     if (front.depth) {
       defines.push_back(layer.index == 0 ? "FRONT_JOINS" : "FRONT_CULL");
@@ -180,7 +181,7 @@ class ComputeInterpolator {
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
-    if (lineWords(in.caps)) {
+    if (lineWords_) {
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kLineWords,
                        resolve_.attributes ? resolve_.buffer->id() : in.volume.colorLines().id());
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowWords, rowTexels_.id());
@@ -254,26 +255,18 @@ class ComputeInterpolator {
   }
   // The row texels' format: colour as floats, or resolve shading's attributes.
   GLenum rowTexelFormat() const { return resolve_.attributes ? GL_RGBA32UI : GL_RGBA32F; }
-  // On llvmpipe, with 64-bit integers, the pixel loop stores a texel as one 64-bit word (one
-  // loop over the lanes, where an image store of four 16-bit words is two) and converts its
-  // colour to halves in fewer instructions than packHalf2x16 (LINE_WORDS): the main job's stage
-  // -8 %, the views the same to the bit. On a GPU nothing changes. EPIVOL_LINE_WORDS=0 turns it
-  // off, for tests and measurements.
-  static bool lineWords(const gl::Capabilities& caps) {
-    const char* env = std::getenv("EPIVOL_LINE_WORDS");
-    return caps.softwareLanes > 0 && caps.int64 && !(env && std::string(env) == "0");
-  }
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   // Pixels every point of a deeper sample's quads lies within (they reach the neighbouring
   // pixel centres, a lone side half a pixel and uWiden; a coalesced run of the front deviates
   // from its samples by a quarter pixel of disparity): the front must reach this far past the
   // ray's crossing (VisibilityEstimation's margin and the run's tolerance).
   static constexpr float kFrontMarginPixels = 1.75f;
-  // EPIVOL_FRONT_CULL=0 turns the deeper layers' front test off (tests and measurements: the
-  // views are the same either way).
-  static bool frontCull() {
-    const char* env = std::getenv("EPIVOL_FRONT_CULL");
-    return !(env && std::string(env) == "0");
+  // Whether environment variable `name` is "0": EPIVOL_FRONT_CULL=0 turns the deeper layers'
+  // front test off, EPIVOL_LINE_WORDS=0 the 64-bit stores (tests and measurements: the views
+  // are the same either way).
+  static bool envOff(const char* name) {
+    const char* env = std::getenv(name);
+    return env && std::string(env) == "0";
   }
   ProgramCache& programs_;
   gl::Buffer keys_{gl::NoCreate}, counters_, rowTexels_{gl::NoCreate}, joins_{gl::NoCreate};
@@ -282,6 +275,12 @@ class ComputeInterpolator {
   GLenum rowTexelFormat_ = 0;
   ResolveShading::Targets resolve_;
   bool wideKeys_ = false;
+  // On llvmpipe, with 64-bit integers, the pixel loop stores a texel as one 64-bit word (one
+  // loop over the lanes, where an image store of four 16-bit words is two), the segment its row
+  // texels as two, and the colour is rounded to halves in fewer instructions than packHalf2x16
+  // (LINE_WORDS): the main job's stage about -20 %, the views the same to the bit. On a GPU
+  // nothing changes.
+  bool lineWords_ = false;
   double keyLow_ = 0.0;
 };
 
