@@ -697,6 +697,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
   FrameInputs in{im.stateKey.at(sceneId), scene, rail, options, im.volume, im.timer, caps, depth, Lighting{},
                  stats.memoryBytes, stats.counters, im.emptyVao};
   im.timer.begin();
+  scene.beginFrame();
   pipeline.render(in);
   glFinish();
   stats.stagesMs = im.timer.resolve(stats.gpuMs);
@@ -707,6 +708,10 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
     if (autoCoverage) {  // counted only where they decide
       stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
       stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
+    }
+    if (stats.memoryBytes.count("sample_cull")) {  // of the last source camera
+      stats.counters["sample_cull_triangles"] = static_cast<double>(scene.drawnTriangles());
+      stats.counters["sample_cull_kept"] = static_cast<double>(scene.culledKept());
     }
     if (options.coverage == Coverage::Extent) {
       stats.counters["coverage_sweepable_triangles"] = static_cast<double>(scene.sweptTriangles());

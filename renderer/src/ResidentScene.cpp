@@ -130,6 +130,8 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   // triangle's (SceneData::estimatedGpuBytes counts that much: nearly every triangle is).
   adjacencyBytes_ = std::max<std::uint64_t>(2 * ni, 6) * sizeof(std::uint32_t);
   vertexBytes_ = nv * sizeof(Vertex);
+  vertexCount_ = nv;
+  triangleCount_ = ni / 3;
   edgeFlagCount_ = flags.size();
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, adjacency_.id());
   glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(adjacencyBytes_), nullptr, GL_STATIC_DRAW);
@@ -212,7 +214,8 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   stats_.bounds = scene.worldBounds();
   stats_.materials = static_cast<int>(materials_.size());
   stats_.textures = static_cast<int>(scene.textures.size());
-  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes + adjacencyBytes_;
+  // Sample culling's buffers are counted from the start: the first epipolar frame allocates them.
+  stats_.gpuBytes = nv * sizeof(Vertex) + ni * sizeof(std::uint32_t) + textureBytes + adjacencyBytes_ + cullBufferBytes();
 }
 
 bool ResidentScene::setWorld(std::span<const glm::dmat4> worlds) {
@@ -270,7 +273,9 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
   int boundMaterial = -1;
   const bool materialIndex = program.declares("uMaterialIndex");  // resolve shading's sources
   const bool edgeFlags = program.declares("uEdgeFlagBase");        // coverage extent's sweep
-  if ((set != DrawSet::All || edgeFlags) && !selected_)
+  if (set == DrawSet::Culled && (!cull_ || !cullKey_ || edgeFlags || instances != 1))
+    throw Error("culled draws need cullToSamples first, one instance and no sweep");
+  if (((set != DrawSet::All && set != DrawSet::Culled) || edgeFlags) && !selected_)
     throw Error("the sweep draws what selectSwept chose: nothing is chosen");
   if (edgeFlags) {
     glActiveTexture(GL_TEXTURE0 + contract::kEdgeFlags);
@@ -279,14 +284,17 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     glBindTexture(GL_TEXTURE_BUFFER, edgeStrips_.id());
     glActiveTexture(GL_TEXTURE0);
   }
-  if (set != DrawSet::All) glBindBuffer(GL_DRAW_INDIRECT_BUFFER, selected_->commands.id());
+  if (set != DrawSet::All)
+    glBindBuffer(GL_DRAW_INDIRECT_BUFFER, set == DrawSet::Culled ? cull_->commands.id() : selected_->commands.id());
   for (size_t di = 0; di < draws_.size(); ++di) {
     const Draw& d = draws_[di];
     // The draw's triangles, or of those coverage extent may sweep (the last ones) the ones
     // selectSwept chose for the sweep (Swept), or the others (Unswept: the rest of the draw's
     // range and the selection's other list).
     const GLsizei sweepable = 3 * sweptCount_[static_cast<size_t>(d.primitive)];
-    const GLsizei count = set == DrawSet::All ? d.count : set == DrawSet::Swept ? sweepable : d.count - sweepable;
+    const GLsizei count = set == DrawSet::All || set == DrawSet::Culled ? d.count
+                          : set == DrawSet::Swept                      ? sweepable
+                                                                       : d.count - sweepable;
     if (count == 0 && (set != DrawSet::Unswept || sweepable == 0)) continue;
     if (materials != MaterialSet::All && cutOff(d) != (materials == MaterialSet::CutOff)) continue;
     if (d.material != boundMaterial) {
@@ -312,6 +320,11 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
     // gl_PrimitiveIDIn counts from 0 in each draw: its first triangle's flags.
     if (edgeFlags) program.set("uEdgeFlagBase", selectRegion_[di]);
     const auto command = [&](int k) { return reinterpret_cast<void*>((10 * di + 5 * static_cast<size_t>(k)) * sizeof(GLuint)); };
+    if (set == DrawSet::Culled) {
+      glBindVertexArray(cull_->vao.id());
+      glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, reinterpret_cast<void*>(5 * di * sizeof(GLuint)));
+      continue;
+    }
     if (set == DrawSet::Swept) {
       glBindVertexArray(selected_->vao.id());
       glDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, command(0));
@@ -471,6 +484,179 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
   glUseProgram(static_cast<GLuint>(program));
   glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT |
                   GL_BUFFER_UPDATE_BARRIER_BIT);
+}
+
+namespace {
+// sample_cull.comp.glsl's chunk and workgroup: 8 triangles an invocation, 64 invocations
+// (sampleCullBytes counts their words).
+constexpr std::uint64_t kCullChunk = 8, kCullGroup = 64, kCullGroupTriangles = kCullChunk * kCullGroup;
+}  // namespace
+
+std::uint64_t ResidentScene::drawnTriangles() const {
+  std::uint64_t n = 0;
+  for (const Draw& d : draws_) n += static_cast<std::uint64_t>(d.count / 3);
+  return n;
+}
+
+std::vector<GLuint> ResidentScene::cullFirstGroups() const {
+  std::vector<GLuint> first;
+  GLuint groups = 0;
+  for (const Draw& d : draws_) {
+    first.push_back(groups);
+    groups += static_cast<GLuint>((static_cast<std::uint64_t>(d.count / 3) + kCullGroupTriangles - 1) /
+                                  kCullGroupTriangles);
+  }
+  first.push_back(groups);
+  return first;
+}
+
+std::uint64_t ResidentScene::cullBufferBytes() const {
+  std::vector<std::uint64_t> triangles;
+  for (const Draw& d : draws_) triangles.push_back(static_cast<std::uint64_t>(d.count / 3));
+  return sampleCullBytes(triangles);
+}
+
+bool ResidentScene::cullFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const {
+  return triangleCount_ <= maxTextureBufferTexels && 2 * vertexCount_ <= maxTextureBufferTexels &&
+         drawnTriangles() * 3 * sizeof(GLuint) <= maxStorageBlockBytes && drawnTriangles() < (1ull << 31);
+}
+
+bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4& viewRelative,
+                                  const glm::dvec3& railCenter, const SampleView& view) const {
+  const CullKey key{view, viewRelative, railCenter, worldSerial_, frameSerial_};
+  if (cullKey_ == key) return false;
+  cullKey_ = key;
+  if (!cull_) {
+    cull_ = std::make_unique<Cull>();
+    Cull& c = *cull_;
+    c.firstGroup = cullFirstGroups();
+    const GLuint groups = c.firstGroup.back();
+    const std::uint64_t listBytes = std::max<std::uint64_t>(drawnTriangles(), 1) * 3 * sizeof(GLuint);
+    const std::uint64_t chunkBytes = std::max<GLuint>(groups, 1) * kCullGroup * sizeof(GLuint);
+    const std::uint64_t groupBytes = std::max<GLuint>(groups, 1) * sizeof(GLuint);
+    const auto storage = [](const gl::Buffer& b, std::uint64_t bytes, const void* data) {
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(bytes), data, GL_DYNAMIC_DRAW);
+    };
+    storage(c.chunks, chunkBytes, nullptr);
+    storage(c.groups, groupBytes, nullptr);
+    storage(c.drawGroups, c.firstGroup.size() * sizeof(GLuint), c.firstGroup.data());
+    // Each draw's command: one instance from its base vertex; the scan writes count and first.
+    std::vector<GLuint> commands(5 * std::max<size_t>(draws_.size(), 1), 0);
+    for (size_t di = 0; di < draws_.size(); ++di) {
+      commands[5 * di + 1] = 1;
+      commands[5 * di + 3] = static_cast<GLuint>(draws_[di].baseVertex);
+    }
+    storage(c.commands, commands.size() * sizeof(GLuint), commands.data());
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+    glBindVertexArray(c.vao.id());
+    glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, c.list.id());
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(listBytes), nullptr, GL_DYNAMIC_DRAW);
+    setVertexLayout();
+    glBindVertexArray(0);
+    glBindBuffer(GL_ARRAY_BUFFER, 0);
+    c.triangles = gl::makeBufferTexture(indices_, GL_RGB32UI);
+    c.vertices = gl::makeBufferTexture(vertices_, GL_RGBA32F);
+    cullBytes_ = cullBufferBytes();
+  }
+  const Cull& c = *cull_;
+  // The pass this culls for may have bound storage buffers already (single-pass acquisition's
+  // nodes): they are put back afterwards, as the program is.
+  GLint64 bound[4][3];
+  for (GLuint b = 0; b < 4; ++b) {
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound[b][0]);
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound[b][1]);
+    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound[b][2]);
+  }
+  GLint program = 0;
+  glGetIntegerv(GL_CURRENT_PROGRAM, &program);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, c.chunks.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, c.groups.id());
+  glActiveTexture(GL_TEXTURE0 + contract::kCullTriangles);
+  glBindTexture(GL_TEXTURE_BUFFER, c.triangles.id());
+  glActiveTexture(GL_TEXTURE0 + contract::kCullVertices);
+  glBindTexture(GL_TEXTURE_BUFFER, c.vertices.id());
+  glActiveTexture(GL_TEXTURE0);
+  // Per draw, at most 65535 workgroups a dispatch (GL's least maximum).
+  constexpr std::uint64_t kMaxGroups = 65535;
+  const auto perDraw = [&](const gl::Program& prog, auto&& setDraw) {
+    prog.use();
+    for (size_t di = 0; di < draws_.size(); ++di) {
+      const Draw& d = draws_[di];
+      const std::uint64_t triangles = static_cast<std::uint64_t>(d.count / 3);
+      if (triangles == 0) continue;
+      setDraw(d);
+      for (std::uint64_t g = 0; g * kCullGroupTriangles < triangles; g += kMaxGroups) {
+        const std::uint64_t count = std::min(triangles - g * kCullGroupTriangles, kMaxGroups * kCullGroupTriangles);
+        prog.set("uFirstTriangle", static_cast<int>(d.firstIndex / 3 + g * kCullGroupTriangles));
+        prog.set("uCount", static_cast<int>(count));
+        prog.set("uFirstGroup", static_cast<int>(c.firstGroup[di] + g));
+        glDispatchCompute(static_cast<GLuint>((count + kCullGroupTriangles - 1) / kCullGroupTriangles), 1, 1);
+      }
+    }
+  };
+  programs.mark.use();
+  programs.mark.set("uSize", glm::vec2(view.size));
+  programs.mark.set("uCameras", view.count);
+  // scene.vert.glsl's transform (the camera's offset along x, the projection, the NDC shift of
+  // x by w) and the viewport, (x, y) -> (x + w, y + w) * size / 2, in one matrix a camera.
+  const auto window = [&](const glm::vec2& camera) {
+    glm::dmat4 offset(1.0), shift(1.0), viewport(1.0);
+    offset[3][0] = -camera.x;
+    shift[3][0] = camera.y;
+    viewport[0][0] = viewport[3][0] = 0.5 * view.size.x;
+    viewport[1][1] = viewport[3][1] = 0.5 * view.size.y;
+    return viewport * shift * glm::dmat4(view.projection) * offset;
+  };
+  const auto row = [](const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
+  const GLint rowsX = programs.mark.uniform("uWindowX");
+  perDraw(programs.mark, [&](const Draw& d) {
+    const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
+    std::array<glm::vec4, SampleView::kMaxCameras> x{};
+    glm::dmat4 m(1.0);
+    for (int i = 0; i < view.count; ++i) {
+      m = window(view.cameras[static_cast<size_t>(i)]) * mv;
+      x[static_cast<size_t>(i)] = row(m, 0);
+    }
+    glUniform4fv(rowsX, view.count, &x[0].x);
+    programs.mark.set("uWindowY", row(m, 1));
+    programs.mark.set("uWindowW", row(m, 3));
+    programs.mark.set("uBaseVertex", d.baseVertex);
+    programs.mark.set("uCullBack", materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1);
+  });
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  programs.scan.use();
+  programs.scan.set("uDraws", static_cast<int>(draws_.size()));
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, c.drawGroups.id());
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 3, c.commands.id());
+  glDispatchCompute(1, 1, 1);
+  glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, c.list.id());
+  perDraw(programs.scatter, [](const Draw&) {});
+  for (GLuint b = 0; b < 4; ++b) {
+    const auto buffer = static_cast<GLuint>(bound[b][0]);
+    if (buffer != 0 && bound[b][2] > 0)
+      glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound[b][1]),
+                        static_cast<GLsizeiptr>(bound[b][2]));
+    else
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
+  }
+  glUseProgram(static_cast<GLuint>(program));
+  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT);
+  return true;
+}
+
+std::uint64_t ResidentScene::culledKept() const {
+  if (!cull_) return 0;
+  std::vector<GLuint> commands(5 * draws_.size());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, cull_->commands.id());
+  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)),
+                     commands.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  std::uint64_t n = 0;
+  for (size_t di = 0; di < draws_.size(); ++di) n += commands[5 * di] / 3;
+  return n;
 }
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {

@@ -2,6 +2,7 @@
 // A scene made resident on the GPU: one vertex buffer and one index buffer for all primitives,
 // textures with mipmaps, and the draw list. World transforms stay in double on the CPU; each
 // frame turns them into camera-relative float model-view matrices.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -51,7 +52,8 @@ class ResidentScene {
   // draw what the last selectSwept chose (one instance only).
   // `materials` limits it to the draws whose material is opaque or has an alpha cut-off (mask,
   // blend): coverage extent's alpha extent is compiled only into the programs for the latter.
-  enum class DrawSet { All, Swept, Unswept };
+  // Culled draws what the last cullToSamples kept (one instance only).
+  enum class DrawSet { All, Swept, Unswept, Culled };
   enum class MaterialSet { All, Opaque, CutOff };
   void draw(const gl::Program& program, const glm::dmat4& viewRelative,
             const glm::dvec3& railCenter, int instances, DrawSet set = DrawSet::All,
@@ -63,6 +65,37 @@ class ResidentScene {
   // the same (as many as fit kSelectionBytes, at least two).
   void selectSwept(const gl::Program& select, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
                    double cameraOffset) const;
+  // Sample culling (shaders/sample_cull.comp.glsl): of every draw's triangles, those that may
+  // cover a pixel centre of the view of any of up to kMaxCameras source cameras, in their order,
+  // for draw(Culled). The cameras: scene.vert.glsl's uView (offset along the rail, NDC shift),
+  // sharing its uProj and the view's size in pixels. A call for the cameras of the last one, in
+  // the same frame (beginFrame) and pose, keeps what it chose; any other culls again, so every
+  // frame pays for its own.
+  struct SampleView {
+    static constexpr int kMaxCameras = 8;
+    glm::mat4 projection;
+    std::array<glm::vec2, kMaxCameras> cameras{};
+    int count = 0;
+    glm::ivec2 size;
+    bool operator==(const SampleView&) const = default;
+  };
+  struct CullPrograms {
+    const gl::Program& mark;
+    const gl::Program& scan;
+    const gl::Program& scatter;
+  };
+  // Returns whether it culled (false: the last call's choice stands).
+  bool cullToSamples(const CullPrograms& programs, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
+                     const SampleView& view) const;
+  // Whether cullToSamples can run: the index buffer as a buffer texture of a texel a triangle,
+  // the vertices of two texels each, and the list in one storage block.
+  bool cullFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const;
+  std::uint64_t cullBytes() const { return cullBytes_; }  // its buffers, once allocated
+  std::uint64_t culledKept() const;                        // triangles the last cull kept (reads back)
+  std::uint64_t drawnTriangles() const;                    // of every draw, one instance each
+  // A new frame: the next cullToSamples culls again, even for the same view.
+  void beginFrame() const { ++frameSerial_; }
+
   // Whether the selection's buffers fit one storage block (the vertices, the adjacency, the
   // lists) and one texture buffer (the flags): coverage extent needs them to.
   bool selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const;
@@ -139,6 +172,29 @@ class ResidentScene {
   mutable Selection* selected_ = nullptr;
   mutable std::uint64_t selectionUses_ = 0;
   mutable std::uint64_t selectionBytes_ = 0;
+  // Sample culling's buffers (allocated by the first cullToSamples): per chunk of 8 triangles
+  // its kept bits and place, per workgroup of 512 its count and first place, per draw its first
+  // workgroup, the list (3 indices a triangle of every draw) and a command per draw.
+  struct CullKey {
+    SampleView view;
+    glm::dmat4 viewRelative;
+    glm::dvec3 railCenter;
+    std::uint64_t worldSerial, frameSerial;
+    bool operator==(const CullKey&) const = default;
+  };
+  struct Cull {
+    gl::VertexArray vao;
+    gl::Buffer chunks, groups, drawGroups, list, commands;
+    gl::Texture triangles{gl::NoCreate}, vertices{gl::NoCreate};
+    std::vector<GLuint> firstGroup;  // per draw, and the total after the last
+  };
+  std::vector<GLuint> cullFirstGroups() const;  // per draw its first workgroup, then their number
+  std::uint64_t cullBufferBytes() const;        // what the first cullToSamples allocates
+  mutable std::unique_ptr<Cull> cull_;
+  mutable std::optional<CullKey> cullKey_;
+  mutable std::uint64_t frameSerial_ = 0;
+  mutable std::uint64_t cullBytes_ = 0;
+  std::uint64_t vertexCount_ = 0, triangleCount_ = 0;  // in the buffers (draws may share them)
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}
   std::vector<gl::Texture> textures_;              // per texture: a view of its layer

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <vector>
 #include <string>
 
 #include "epivol/Renderer.h"
@@ -270,3 +272,75 @@ TEST(SinglePassAcquisition, NamesParse) {
 }
 
 }  // namespace
+
+// Sample culling (ResidentScene::cullToSamples, shaders/sample_cull.comp.glsl) leaves out of the
+// source passes the triangles that cannot cover a pixel centre of any of the frame's source
+// views. The rasterizer would draw nothing of them, so every view must be the same to the bit as
+// without it (EPIVOL_SAMPLE_CULL=0), and on a dense mesh most triangles must go: atrium at
+// detail 3 (92k triangles a draw of 64x48 pixels) with single pass and peeling, the geometry
+// interpolator, an off-axis rail, the centre and hierarchical source sets; a rail inside the
+// atrium (corners behind the camera and triangles across its eye plane, left to the clipper);
+// the cube's single-sided faces, half of them facing away.
+TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
+  struct Case {
+    const char* name;
+    const char* scene;
+    int detail;
+    Pipeline pipeline;
+    Acquisition acquisition;
+    Interpolator interpolator;
+    bool offAxis, inside;
+    double mostKept;  // of the triangles, at most this fraction is kept
+  };
+  const std::vector<Case> cases = {Case{"dual single pass", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.1},
+                        Case{"dual peeling", "atrium", 3, Pipeline::Dual, Acquisition::Peel, Interpolator::Compute, false, false, 0.1},
+                        Case{"dual geometry", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Geometry, false, false, 0.1},
+                        Case{"dual off-axis", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, true, false, 0.1},
+                        Case{"center", "atrium", 3, Pipeline::Center, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.1},
+                        Case{"hierarchical", "atrium", 3, Pipeline::Hierarchical, Acquisition::Peel, Interpolator::Compute, false, false, 0.1},
+                        Case{"inside", "atrium", 2, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, true, 0.5},
+                        Case{"cube", "cube", 4, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.6}};
+  // Each scene is built and made resident once (atrium at detail 3 takes seconds).
+  std::map<std::pair<std::string, int>, std::pair<SceneData, Renderer::SceneId>> resident;
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    auto it = resident.find({c.scene, c.detail});
+    if (it == resident.end()) {
+      SceneData built = builtinScene(c.scene, c.detail);
+      const auto sceneId = renderer().makeResident(built);
+      it = resident.emplace(std::pair<std::string, int>{c.scene, c.detail}, std::pair{std::move(built), sceneId}).first;
+    }
+    const SceneData& scene = it->second.first;
+    const auto id = it->second.second;
+    RailParams p = defaultRailFor(scene.worldBounds(), 8, 64.0 / 48.0, scene.viewHint);
+    if (c.offAxis) p.focus = glm::length(p.target - p.center);
+    if (c.inside) {  // between the columns, looking across the atrium floor
+      p.center = {0.0, 1.2, 1.0};
+      p.target = {0.0, 1.0, -3.0};
+      p.nearPlane = 0.05;
+      p.fovDeg = 70.0;
+    }
+    const CameraRail rail(p);
+    RenderOptions o;
+    o.pipeline = c.pipeline;
+    o.width = 64;
+    o.height = 48;
+    o.acquisition = c.acquisition;
+    o.interpolator = c.interpolator;
+    o.coverage = Coverage::Point;
+    setenv("EPIVOL_SAMPLE_CULL", "0", 1);
+    const Frame off = render(id, rail, o);
+    unsetenv("EPIVOL_SAMPLE_CULL");
+    const Frame on = render(id, rail, o);
+    expectNoGlError();
+    EXPECT_EQ(off.stats.counters.count("sample_cull_kept"), 0u);
+    const double all = counter(on.stats, "sample_cull_triangles"), kept = counter(on.stats, "sample_cull_kept");
+    EXPECT_EQ(all, static_cast<double>(scene.triangleCount()));
+    EXPECT_GT(kept, 0.0);
+    EXPECT_LE(kept, c.mostKept * all);
+    EXPECT_GT(on.stats.memoryBytes.at("sample_cull"), 0u);
+    const Difference d = difference(off, on);
+    EXPECT_EQ(d.pixels, 0) << "max |difference| " << d.maxAbs;
+  }
+  for (const auto& [key, r] : resident) renderer().release(r.second);
+}

@@ -119,8 +119,14 @@ struct SceneData {
 
   std::uint64_t triangleCount() const;  // over instances
   Bounds worldBounds() const;           // over instances, in double
-  std::uint64_t estimatedGpuBytes() const;  // vertex, index, adjacency and texture bytes once resident
+  // Vertex, index, adjacency, texture and sample culling bytes once resident (ResidentScene).
+  std::uint64_t estimatedGpuBytes() const;
 };
+
+// Sample culling's buffers for draws of these triangle counts (ResidentScene::cullToSamples):
+// the list, 12 bytes a triangle; per workgroup of 512 triangles its chunks' words and count; per
+// draw its first workgroup and an indirect command.
+std::uint64_t sampleCullBytes(const std::vector<std::uint64_t>& drawTriangles);
 
 // Every instance's world transform with `animation` evaluated at `seconds` (clamped to the
 // animation's key range; LINEAR lerps, rotations slerp, STEP holds, CUBICSPLINE is Hermite), in

@@ -261,13 +261,6 @@ class ComputeInterpolator {
   // from its samples by a quarter pixel of disparity): the front must reach this far past the
   // ray's crossing (VisibilityEstimation's margin and the run's tolerance).
   static constexpr float kFrontMarginPixels = 1.75f;
-  // Whether environment variable `name` is "0": EPIVOL_FRONT_CULL=0 turns the deeper layers'
-  // front test off, EPIVOL_LINE_WORDS=0 the 64-bit stores (tests and measurements: the views
-  // are the same either way).
-  static bool envOff(const char* name) {
-    const char* env = std::getenv(name);
-    return env && std::string(env) == "0";
-  }
   ProgramCache& programs_;
   gl::Buffer keys_{gl::NoCreate}, counters_, rowTexels_{gl::NoCreate}, joins_{gl::NoCreate};
   gl::Texture keysView_{gl::NoCreate}, linesView_{gl::NoCreate}, rowTexelsView_{gl::NoCreate}, joinsView_{gl::NoCreate};

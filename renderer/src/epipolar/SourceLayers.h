@@ -9,6 +9,7 @@
 // The pipeline calls, per source: acquire(), then for k = 0, 1, ... layer(k) and nonEmpty(k),
 // interpolating each layer before asking for the next. With conservative visibility estimation
 // (epipolar/VisibilityEstimation.h) each strategy masks layer k + 1 by what layer k hides.
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -100,6 +101,11 @@ inline void setCoverageUniforms(const gl::Program& prog, const FrameInputs& in, 
   prog.set("uBandDepth", in.depth.reversed ? glm::vec2(0x1p-64f, 0.0f) : glm::vec2(1.0f, 0.5f));
 }
 
+// uSrcShift of shaders/epipolar.glsl: how far the focus plane shifts NDC x for source camera `cam`.
+inline float srcShift(const CameraRail& rail, const SourceCamera& cam) {
+  return static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0);
+}
+
 // Draws the scene for a pass of source camera `cam` that writes source layers with fragment
 // shader `fragment`, with `setup(program)` setting the pass's own uniforms on each program used.
 // With coverage extent the triangles it sweeps from that camera (ResidentScene::selectSwept,
@@ -122,7 +128,18 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera
     if (extent) setCoverageUniforms(prog, in, swept);
     in.scene.draw(prog, in.rail.viewRelative(), in.rail.params().center, 1, set, materials);
   };
-  if (!extent) return pass(false, Set::All, Materials::All);
+  if (!extent) {
+    // Only the triangles that may cover a pixel centre of this camera's view (sample culling):
+    // for every source camera of the frame at once where it is one of them and they are few
+    // enough (the dual pair: one cull for both), else for this one.
+    const auto& offsets = in.sourceOffsets;
+    const bool all = std::find(offsets.begin(), offsets.end(), cam.offset) != offsets.end() &&
+                     offsets.size() <= ResidentScene::SampleView::kMaxCameras;
+    std::vector<glm::vec2> cameras;
+    for (double offset : all ? offsets : std::vector<double>{cam.offset})
+      cameras.emplace_back(static_cast<float>(offset), srcShift(in.rail, SourceCamera{offset, 0.0}));
+    return pass(false, cullScene(programs, in, cameras) ? Set::Culled : Set::All, Materials::All);
+  }
   const bool cutOff = in.scene.hasCutOff();
   const auto passes = [&](bool swept, Set set) {
     pass(swept, set, cutOff ? Materials::Opaque : Materials::All);
@@ -187,11 +204,6 @@ class SourceAcquisition {
 void setDepthOffsetUniforms(const gl::Program& prog, const FrameInputs& in);
 // uView of shaders/scene.vert.glsl for a source camera: (offset b, NDC shift of the focus plane).
 void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceCamera& cam);
-
-// uSrcShift of shaders/epipolar.glsl: how far the focus plane shifts NDC x for source camera `cam`.
-inline float srcShift(const CameraRail& rail, const SourceCamera& cam) {
-  return static_cast<float>(rail.params().focus ? rail.p00() * cam.offset / *rail.params().focus : 0.0);
-}
 
 // The rail as shaders/epipolar.glsl declares it for a source camera's rows (uSize, uP00, uP11,
 // uSrcShift, uViewStep, uViews): one place for every pass that includes it.

@@ -31,6 +31,9 @@ inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
 // Texture unit of the interpolated source's own depth layers (a 2-D array; its first layer is
 // the front a deeper layer's samples hide behind: FRONT_CULL).
 inline constexpr int kFrontDepth = 8;
+// Texture units of sample culling (shaders/sample_cull.comp.glsl; ResidentScene::cullToSamples):
+// the scene's index buffer (RGB32UI, a texel a triangle) and vertices (RGBA32F, two a vertex).
+inline constexpr int kCullTriangles = 9, kCullVertices = 10;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
 // (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's and
 // the row image's texels again as 64-bit words for their stores (LINE_WORDS).
@@ -53,6 +56,7 @@ inline std::vector<std::string> defines() {
           d("BIND_LAYER_COLOR", kLayerColor),    d("BIND_LAYER_DEPTH", kLayerDepth),
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_EDGE_STRIPS", kEdgeStrips),
+          d("BIND_CULL_TRIANGLES", kCullTriangles), d("BIND_CULL_VERTICES", kCullVertices),
           d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),

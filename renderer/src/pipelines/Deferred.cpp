@@ -37,6 +37,8 @@ class DeferredPipeline final : public PipelineImpl {
     const glm::dmat4 viewRel = in.rail.viewRelative();
     const glm::dvec3 center = in.rail.params().center;
     const float inf = INFINITY;
+    const char* cullEnv = std::getenv("EPIVOL_REFERENCE_SAMPLE_CULL");
+    const bool referenceCull = cullEnv && std::string(cullEnv) == "1";
     for (int v = 0; v < in.rail.views(); ++v) {
       const glm::vec2 cam(static_cast<float>(in.rail.offset(v)),
                           static_cast<float>(in.rail.ndcShift(v)));
@@ -54,7 +56,12 @@ class DeferredPipeline final : public PipelineImpl {
       gbuffer.use();
       in.setShading(gbuffer);
       gbuffer.set("uView", cam);
-      in.scene.draw(gbuffer, viewRel, center, 1);
+      // The reference draws every triangle; EPIVOL_REFERENCE_SAMPLE_CULL=1 culls each view's to
+      // its pixel centres as the epipolar sources are (to measure what that would give it).
+      const bool culled = referenceCull && cullScene(programs_, in, {cam});
+      gbuffer.use();
+      in.scene.draw(gbuffer, viewRel, center, 1,
+                    culled ? ResidentScene::DrawSet::Culled : ResidentScene::DrawSet::All);
       glDisable(GL_DEPTH_TEST);
       glDisable(GL_CULL_FACE);
       in.timer.mark("gbuffer");

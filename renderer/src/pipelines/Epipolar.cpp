@@ -42,6 +42,8 @@ class EpipolarPipeline final : public PipelineImpl {
     const bool hierarchical = strategy_ == SourceStrategy::Hierarchical;
     const std::vector<SourceCamera> sources =
         hierarchical ? chooseSources(in) : sourceSet(in.rail, strategy_ == SourceStrategy::Dual);
+    in.sourceOffsets.clear();
+    for (const SourceCamera& s : sources) in.sourceOffsets.push_back(s.offset);
     const std::uint64_t pixels = static_cast<std::uint64_t>(in.options.width) * in.options.height;
     const bool compute = in.options.interpolator == Interpolator::Compute;
     // Resolve shading (Renderer::renderFrame has checked that the scene fits).

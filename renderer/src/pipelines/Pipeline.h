@@ -1,9 +1,11 @@
 #pragma once
 // What every pipeline gets for one frame, and the interface it implements. A pipeline fills the
 // view volume with all N views of the rail; it records its GPU stages on the frame's timer.
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "ResidentScene.h"
 #include "ViewVolume.h"
@@ -45,6 +47,9 @@ struct FrameInputs {
   std::map<std::string, std::uint64_t>& memory;  // pipeline-owned GPU bytes by kind
   std::map<std::string, double>& counters;
   const gl::VertexArray& emptyVao;  // bound for full-screen passes (core profile needs a VAO)
+  // Offsets along the rail of the frame's source cameras, where the pipeline knows them before
+  // it acquires any: sample culling then culls once for all of them.
+  std::vector<double> sourceOffsets{};
 
   glm::mat4 projection(int view) const;  // symmetric part only: shifts are applied in shaders
   // Sets uLightDir/uLightColor/uAmbient/uProj on a program that includes common.glsl.
@@ -75,8 +80,20 @@ std::unique_ptr<PipelineImpl> makeMultiviewPipeline(ProgramCache& programs);
 enum class SourceStrategy { Center, Dual, Hierarchical };
 std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, SourceStrategy strategy);
 
+// Sample culling (ResidentScene::cullToSamples) for the frame's cameras `cameras` (offset along
+// the rail, NDC shift; at most SampleView::kMaxCameras), then draw(DrawSet::Culled). False where
+// it is off (EPIVOL_SAMPLE_CULL=0) or the scene's buffers would not fit: then draw them all.
+bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras);
+
 // Small helpers shared by the pipelines.
 using gl::makeTexture2D;
+// Whether environment variable `name` is "0": the switches that turn an optimisation off whose
+// views are the same either way, for tests and measurements (EPIVOL_FRONT_CULL,
+// EPIVOL_LINE_WORDS, EPIVOL_SAMPLE_CULL).
+inline bool envOff(const char* name) {
+  const char* env = std::getenv(name);
+  return env && std::string(env) == "0";
+}
 void checkFramebuffer(const char* what);
 
 }  // namespace epivol

@@ -45,7 +45,24 @@ std::uint64_t SceneData::estimatedGpuBytes() const {
   }
   // Textures are sampled with a full mip chain, which adds a third to the base level.
   for (const Texture& t : textures) bytes += t.rgba.size() + t.rgba.size() / 3;
+  std::vector<std::uint64_t> drawTriangles;
+  for (const Instance& inst : instances)
+    if (inst.primitive >= 0 && static_cast<std::size_t>(inst.primitive) < primitives.size())
+      drawTriangles.push_back(primitives[static_cast<std::size_t>(inst.primitive)].indices.size() / 3);
+  bytes += sampleCullBytes(drawTriangles);
   return bytes;
+}
+
+std::uint64_t sampleCullBytes(const std::vector<std::uint64_t>& drawTriangles) {
+  constexpr std::uint64_t kGroupTriangles = 512, kGroupWords = 64 + 1;
+  std::uint64_t triangles = 0, groups = 0;
+  for (std::uint64_t t : drawTriangles) {
+    triangles += t;
+    groups += (t + kGroupTriangles - 1) / kGroupTriangles;
+  }
+  const std::uint64_t draws = drawTriangles.size();
+  return 4 * (3 * std::max<std::uint64_t>(triangles, 1) + kGroupWords * std::max<std::uint64_t>(groups, 1) +
+              (draws + 1) + 5 * std::max<std::uint64_t>(draws, 1));
 }
 
 glm::dmat4 SceneNode::local() const {

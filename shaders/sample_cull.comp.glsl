@@ -1,0 +1,179 @@
+#version 430 core
+// Sample culling (beyond the thesis; ResidentScene::cullToSamples): before a source camera's
+// passes, the triangles that cannot cover a pixel centre of its view are left out of its draws.
+// A dense mesh seen small has many more triangles than pixels, and on llvmpipe each costs vertex
+// work and set-up in the one thread that feeds the rasterizer, whether it covers a sample or not
+// (atrium@3 at 256x256: 1.47M triangles, about 100k fragments a source). A triangle is dropped
+// only where the rasterizer would draw nothing of it, so the passes write the same layers:
+//   - its window-space bounds, widened by CULL_EPS pixels (more than the rasterizer's snapping
+//     to 1/256 pixel and the float rounding of the two transforms), hold no pixel centre of the
+//     view, or
+//   - its material is single-sided and it faces away by more than the same widening allows.
+// A triangle with a corner at or behind the eye plane (w <= 0), or any bound not finite, is
+// kept: the clipper decides. The kept triangles keep their order (the fragment lists and
+// peeling's ties see the same sequence), in three dispatches:
+//   CULL_MARK     per draw, 64 invocations a workgroup, CULL_CHUNK consecutive triangles each:
+//                 a bit per triangle kept, and each chunk's first place among its workgroup's
+//   CULL_SCAN     one workgroup: every workgroup's first place in the list, over all draws, and
+//                 each draw's indirect command (count and first index)
+//   CULL_SCATTER  per draw, the same grid: the kept triangles' corners into the list
+// The list holds a draw's corners as its index buffer does (draw-relative; the command adds its
+// base vertex).
+#define CULL_CHUNK 8   // ResidentScene.cpp, kCullChunk (the kept bits of a chunk's word)
+#define CULL_GROUP 64
+#define CULL_CAMERAS 8  // ResidentScene::SampleView::kMaxCameras
+layout(local_size_x = CULL_GROUP) in;
+
+// Per chunk: bits 0-7 which of its triangles are kept, bits 8-31 its first place in its workgroup.
+layout(std430, binding = 0) buffer Chunks { uint chunks[]; };
+// Per workgroup (all draws' in draw order): how many it keeps; after CULL_SCAN, its first place.
+layout(std430, binding = 1) buffer Groups { uint groups[]; };
+
+#if defined(CULL_MARK) || defined(CULL_SCATTER)
+uniform int uFirstTriangle;  // the draw's first triangle in the scene's index buffer
+uniform int uCount;          // its triangles
+uniform int uFirstGroup;     // its first workgroup in Groups (and 64 times that in Chunks)
+#endif
+
+#ifdef CULL_MARK
+layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;  // RGB32UI: a triangle's corners
+layout(binding = BIND_CULL_VERTICES) uniform samplerBuffer uVertices;     // RGBA32F: two texels a vertex
+// The draw's model-view, each camera's offset, the projection, each camera's NDC shift
+// (scene.vert.glsl) and the viewport, composed in double on the host: a corner's window x * w
+// from each camera, y * w and w (the cameras share the rest: they differ by an offset along x).
+uniform vec4 uWindowX[CULL_CAMERAS];
+uniform vec4 uWindowY;
+uniform vec4 uWindowW;
+uniform int uCameras;
+uniform vec2 uSize;       // the view in pixels
+uniform int uBaseVertex;
+uniform int uCullBack;    // 1: single-sided (GL_CULL_FACE, counter-clockwise front faces)
+
+const float CULL_EPS = 1.0 / 64.0;
+
+// Whether [lo, hi], widened by the float rounding of this transform and the vertex shader's
+// (relative to the window coordinates and the view: the terms of the sums they come from),
+// holds a pixel centre i + 0.5 of the view's `size` pixels; `eps` the widening. Not finite: yes.
+bool holdsCentre(float lo, float hi, float size, out float eps) {
+  eps = CULL_EPS + 1e-5 * (max(abs(lo), abs(hi)) + size);
+  if (isnan(lo) || isinf(lo) || isnan(hi) || isinf(hi)) return true;
+  return max(ceil(lo - eps - 0.5), 0.0) <= min(floor(hi + eps - 0.5), size - 1.0);
+}
+
+bool mayCoverSample(int t) {
+  uvec3 c = texelFetch(uTriangles, uFirstTriangle + t).xyz;
+  vec4 a0 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.x))).xyz, 1.0);
+  vec4 a1 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.y))).xyz, 1.0);
+  vec4 a2 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.z))).xyz, 1.0);
+  vec3 w = vec3(dot(uWindowW, a0), dot(uWindowW, a1), dot(uWindowW, a2));
+  if (!all(greaterThan(w, vec3(0.0)))) return true;
+  vec3 y = vec3(dot(uWindowY, a0), dot(uWindowY, a1), dot(uWindowY, a2)) / w;
+  float epsY;
+  if (!holdsCentre(min(y.x, min(y.y, y.z)), max(y.x, max(y.y, y.z)), uSize.y, epsY)) return false;
+  for (int i = 0; i < uCameras; ++i) {
+    vec3 x = vec3(dot(uWindowX[i], a0), dot(uWindowX[i], a1), dot(uWindowX[i], a2)) / w;
+    float epsX;
+    if (!holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, epsX)) continue;
+    if (uCullBack != 0) {
+      vec2 e1 = vec2(x.y - x.x, y.y - y.x), e2 = vec2(x.z - x.x, y.z - y.x), e3 = e2 - e1;
+      float area2 = e1.x * e2.y - e1.y * e2.x;  // > 0: counter-clockwise, front-facing
+      float eps = max(epsX, epsY);
+      if (area2 < -4.0 * eps * (length(e1) + length(e2) + length(e3) + 4.0 * eps)) continue;
+    }
+    return true;
+  }
+  return false;
+}
+
+shared uint sPlace[CULL_GROUP];
+
+void main() {
+  uint local = gl_LocalInvocationID.x;
+  int chunk = int(gl_WorkGroupID.x) * CULL_GROUP + int(local);
+  uint kept = 0u;
+  for (int k = 0; k < CULL_CHUNK; ++k) {
+    int t = chunk * CULL_CHUNK + k;
+    if (t < uCount && mayCoverSample(t)) kept |= 1u << k;
+  }
+  sPlace[local] = uint(bitCount(kept));
+  barrier();
+  if (local == 0u) {
+    uint n = 0u;
+    for (int i = 0; i < CULL_GROUP; ++i) {
+      uint c = sPlace[i];
+      sPlace[i] = n;
+      n += c;
+    }
+    groups[uFirstGroup + int(gl_WorkGroupID.x)] = n;
+  }
+  barrier();
+  chunks[(uFirstGroup + int(gl_WorkGroupID.x)) * CULL_GROUP + int(local)] = kept | (sPlace[local] << 8);
+}
+#endif
+
+#ifdef CULL_SCAN
+// Per draw, its first workgroup, and after the last draw the number of workgroups.
+layout(std430, binding = 2) readonly buffer DrawGroups { uint drawGroups[]; };
+// Per draw a DrawElementsIndirectCommand: count, instances, first index, base vertex, base
+// instance (the host fills in all but the count and the first index).
+layout(std430, binding = 3) buffer Commands { uint commands[]; };
+uniform int uDraws;
+
+shared uint sSum[CULL_GROUP];
+shared uint sKept;
+
+void main() {
+  uint local = gl_LocalInvocationID.x;
+  uint total = drawGroups[uDraws];
+  uint per = (total + uint(CULL_GROUP) - 1u) / uint(CULL_GROUP);
+  uint begin = min(local * per, total), end = min(begin + per, total);
+  uint n = 0u;
+  for (uint g = begin; g < end; ++g) n += groups[g];
+  sSum[local] = n;
+  barrier();
+  if (local == 0u) {
+    uint s = 0u;
+    for (int i = 0; i < CULL_GROUP; ++i) {
+      uint c = sSum[i];
+      sSum[i] = s;
+      s += c;
+    }
+    sKept = s;
+  }
+  barrier();
+  uint at = sSum[local];
+  for (uint g = begin; g < end; ++g) {
+    uint c = groups[g];
+    groups[g] = at;
+    at += c;
+  }
+  memoryBarrierBuffer();
+  barrier();
+  for (int d = int(local); d < uDraws; d += CULL_GROUP) {
+    uint g0 = drawGroups[d], g1 = drawGroups[d + 1];
+    uint first = g0 < total ? groups[g0] : sKept;
+    uint last = g1 < total ? groups[g1] : sKept;
+    commands[5 * d] = 3u * (last - first);
+    commands[5 * d + 2] = 3u * first;
+  }
+}
+#endif
+
+#ifdef CULL_SCATTER
+layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;
+layout(std430, binding = 2) writeonly buffer List { uint list[]; };
+
+void main() {
+  int chunk = int(gl_WorkGroupID.x) * CULL_GROUP + int(gl_LocalInvocationID.x);
+  uint c = chunks[uFirstGroup * CULL_GROUP + chunk];
+  uint at = groups[uFirstGroup + int(gl_WorkGroupID.x)] + (c >> 8);
+  for (int k = 0; k < CULL_CHUNK; ++k) {
+    if ((c & (1u << k)) == 0u) continue;
+    uvec3 corners = texelFetch(uTriangles, uFirstTriangle + chunk * CULL_CHUNK + k).xyz;
+    list[3u * at] = corners.x;
+    list[3u * at + 1u] = corners.y;
+    list[3u * at + 2u] = corners.z;
+    ++at;
+  }
+}
+#endif
