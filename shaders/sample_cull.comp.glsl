@@ -11,17 +11,20 @@
 //   - its material is single-sided and it faces away by more than the same widening allows.
 // A triangle with a corner at or behind the eye plane (w <= 0), or any bound not finite, is
 // kept: the clipper decides. The kept triangles keep their order (the fragment lists and
-// peeling's ties see the same sequence), in three dispatches:
-//   CULL_MARK     per draw, 64 invocations a workgroup, CULL_CHUNK consecutive triangles each:
-//                 a bit per triangle kept, and each chunk's first place among its workgroup's
+// peeling's ties see the same sequence), in three dispatches over every draw at once (a
+// dispatch costs about 0.1 ms on llvmpipe: one a draw would be most of a scene of many):
+//   CULL_MARK     64 invocations a workgroup, CULL_CHUNK consecutive triangles of one draw each
+//                 (a workgroup's are one draw's): a bit per triangle kept, and each chunk's
+//                 first place among its workgroup's
 //   CULL_SCAN     one workgroup: every workgroup's first place in the list, over all draws, and
 //                 each draw's indirect command (count and first index)
-//   CULL_SCATTER  per draw, the same grid: the kept triangles' corners into the list
+//   CULL_SCATTER  the same grid: the kept triangles' corners into the list
 // The list holds a draw's corners as its index buffer does (draw-relative; the command adds its
 // base vertex).
 #define CULL_CHUNK 8   // ResidentScene.cpp, kCullChunk (the kept bits of a chunk's word)
 #define CULL_GROUP 64
 #define CULL_CAMERAS 8  // ResidentScene::SampleView::kMaxCameras
+#define CULL_DRAW_TEXELS (4 + CULL_CAMERAS)  // ResidentScene.cpp, kCullDrawTexels
 layout(local_size_x = CULL_GROUP) in;
 
 // Per chunk: bits 0-7 which of its triangles are kept, bits 8-31 its first place in its workgroup.
@@ -30,24 +33,27 @@ layout(std430, binding = 0) buffer Chunks { uint chunks[]; };
 layout(std430, binding = 1) buffer Groups { uint groups[]; };
 
 #if defined(CULL_MARK) || defined(CULL_SCATTER)
-uniform int uFirstTriangle;  // the draw's first triangle in the scene's index buffer
-uniform int uCount;          // its triangles
-uniform int uFirstGroup;     // its first workgroup in Groups (and 64 times that in Chunks)
+layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;  // RGB32UI: a triangle's corners
+// Per workgroup its draw (R32UI), and per draw CULL_DRAW_TEXELS texels (ResidentScene::Cull):
+// ints (first triangle in the index buffer, triangles, base vertex, first workgroup), ints
+// (single-sided: 1), then as floats the window rows below: y, w, and x for each camera.
+layout(binding = BIND_CULL_GROUP_DRAWS) uniform usamplerBuffer uGroupDraws;
+layout(binding = BIND_CULL_DRAW_INTS) uniform isamplerBuffer uDrawInts;
+uniform int uGroupBase;  // this dispatch's first workgroup (at most 65535 a dispatch)
+
+int workgroup() { return uGroupBase + int(gl_WorkGroupID.x); }
+int drawOf(int group) { return int(texelFetch(uGroupDraws, group).x); }
 #endif
 
 #ifdef CULL_MARK
-layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;  // RGB32UI: a triangle's corners
-layout(binding = BIND_CULL_VERTICES) uniform samplerBuffer uVertices;     // RGBA32F: two texels a vertex
-// The draw's model-view, each camera's offset, the projection, each camera's NDC shift
-// (scene.vert.glsl) and the viewport, composed in double on the host: a corner's window x * w
-// from each camera, y * w and w (the cameras share the rest: they differ by an offset along x).
-uniform vec4 uWindowX[CULL_CAMERAS];
-uniform vec4 uWindowY;
-uniform vec4 uWindowW;
+layout(binding = BIND_CULL_VERTICES) uniform samplerBuffer uVertices;   // RGBA32F: two texels a vertex
+// A draw's window rows: its model-view, each camera's offset, the projection, each camera's NDC
+// shift (scene.vert.glsl) and the viewport, composed in double on the host: a corner's window
+// x * w from each camera, y * w and w (the cameras share the rest: they differ by an offset
+// along x).
+layout(binding = BIND_CULL_DRAW_ROWS) uniform samplerBuffer uDrawRows;
 uniform int uCameras;
-uniform vec2 uSize;       // the view in pixels
-uniform int uBaseVertex;
-uniform int uCullBack;    // 1: single-sided (GL_CULL_FACE, counter-clockwise front faces)
+uniform vec2 uSize;  // the view in pixels
 
 const float CULL_EPS = 1.0 / 64.0;
 
@@ -60,21 +66,27 @@ bool holdsCentre(float lo, float hi, float size, out float eps) {
   return max(ceil(lo - eps - 0.5), 0.0) <= min(floor(hi + eps - 0.5), size - 1.0);
 }
 
-bool mayCoverSample(int t) {
-  uvec3 c = texelFetch(uTriangles, uFirstTriangle + t).xyz;
-  vec4 a0 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.x))).xyz, 1.0);
-  vec4 a1 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.y))).xyz, 1.0);
-  vec4 a2 = vec4(texelFetch(uVertices, 2 * (uBaseVertex + int(c.z))).xyz, 1.0);
-  vec3 w = vec3(dot(uWindowW, a0), dot(uWindowW, a1), dot(uWindowW, a2));
+// Whether triangle t of draw `draw` (its first triangle, count, base vertex, first workgroup in
+// `head`) may cover a pixel centre of any camera's view.
+bool mayCoverSample(int draw, ivec4 head, bool cullBack, int t) {
+  uvec3 c = texelFetch(uTriangles, head.x + t).xyz;
+  vec4 a0 = vec4(texelFetch(uVertices, 2 * (head.z + int(c.x))).xyz, 1.0);
+  vec4 a1 = vec4(texelFetch(uVertices, 2 * (head.z + int(c.y))).xyz, 1.0);
+  vec4 a2 = vec4(texelFetch(uVertices, 2 * (head.z + int(c.z))).xyz, 1.0);
+  int rows = CULL_DRAW_TEXELS * draw;
+  vec4 windowW = texelFetch(uDrawRows, rows + 3);
+  vec3 w = vec3(dot(windowW, a0), dot(windowW, a1), dot(windowW, a2));
   if (!all(greaterThan(w, vec3(0.0)))) return true;
-  vec3 y = vec3(dot(uWindowY, a0), dot(uWindowY, a1), dot(uWindowY, a2)) / w;
+  vec4 windowY = texelFetch(uDrawRows, rows + 2);
+  vec3 y = vec3(dot(windowY, a0), dot(windowY, a1), dot(windowY, a2)) / w;
   float epsY;
   if (!holdsCentre(min(y.x, min(y.y, y.z)), max(y.x, max(y.y, y.z)), uSize.y, epsY)) return false;
   for (int i = 0; i < uCameras; ++i) {
-    vec3 x = vec3(dot(uWindowX[i], a0), dot(uWindowX[i], a1), dot(uWindowX[i], a2)) / w;
+    vec4 windowX = texelFetch(uDrawRows, rows + 4 + i);
+    vec3 x = vec3(dot(windowX, a0), dot(windowX, a1), dot(windowX, a2)) / w;
     float epsX;
     if (!holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, epsX)) continue;
-    if (uCullBack != 0) {
+    if (cullBack) {
       vec2 e1 = vec2(x.y - x.x, y.y - y.x), e2 = vec2(x.z - x.x, y.z - y.x), e3 = e2 - e1;
       float area2 = e1.x * e2.y - e1.y * e2.x;  // > 0: counter-clockwise, front-facing
       float eps = max(epsX, epsY);
@@ -89,11 +101,14 @@ shared uint sPlace[CULL_GROUP];
 
 void main() {
   uint local = gl_LocalInvocationID.x;
-  int chunk = int(gl_WorkGroupID.x) * CULL_GROUP + int(local);
+  int group = workgroup(), draw = drawOf(group);
+  ivec4 head = texelFetch(uDrawInts, CULL_DRAW_TEXELS * draw);
+  bool cullBack = texelFetch(uDrawInts, CULL_DRAW_TEXELS * draw + 1).x != 0;
+  int chunk = (group - head.w) * CULL_GROUP + int(local);
   uint kept = 0u;
   for (int k = 0; k < CULL_CHUNK; ++k) {
     int t = chunk * CULL_CHUNK + k;
-    if (t < uCount && mayCoverSample(t)) kept |= 1u << k;
+    if (t < head.y && mayCoverSample(draw, head, cullBack, t)) kept |= 1u << k;
   }
   sPlace[local] = uint(bitCount(kept));
   barrier();
@@ -104,10 +119,10 @@ void main() {
       sPlace[i] = n;
       n += c;
     }
-    groups[uFirstGroup + int(gl_WorkGroupID.x)] = n;
+    groups[group] = n;
   }
   barrier();
-  chunks[(uFirstGroup + int(gl_WorkGroupID.x)) * CULL_GROUP + int(local)] = kept | (sPlace[local] << 8);
+  chunks[group * CULL_GROUP + int(local)] = kept | (sPlace[local] << 8);
 }
 #endif
 
@@ -160,16 +175,19 @@ void main() {
 #endif
 
 #ifdef CULL_SCATTER
-layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;
 layout(std430, binding = 2) writeonly buffer List { uint list[]; };
 
 void main() {
-  int chunk = int(gl_WorkGroupID.x) * CULL_GROUP + int(gl_LocalInvocationID.x);
-  uint c = chunks[uFirstGroup * CULL_GROUP + chunk];
-  uint at = groups[uFirstGroup + int(gl_WorkGroupID.x)] + (c >> 8);
+  int group = workgroup();
+  ivec4 head = texelFetch(uDrawInts, CULL_DRAW_TEXELS * drawOf(group));
+  int chunk = group * CULL_GROUP + int(gl_LocalInvocationID.x);
+  uint c = chunks[chunk];
+  uint at = groups[group] + (c >> 8);
+  // The chunk's first triangle in the index buffer: its draw's, and its place among the draw's.
+  int t0 = head.x + (chunk - CULL_GROUP * head.w) * CULL_CHUNK;
   for (int k = 0; k < CULL_CHUNK; ++k) {
     if ((c & (1u << k)) == 0u) continue;
-    uvec3 corners = texelFetch(uTriangles, uFirstTriangle + chunk * CULL_CHUNK + k).xyz;
+    uvec3 corners = texelFetch(uTriangles, t0 + k).xyz;
     list[3u * at] = corners.x;
     list[3u * at + 1u] = corners.y;
     list[3u * at + 2u] = corners.z;

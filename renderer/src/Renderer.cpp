@@ -709,7 +709,7 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
       stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
     }
-    if (stats.memoryBytes.count("sample_cull")) {  // of the last source camera
+    if (stats.counters.count("sample_cull")) {  // of the last cull
       stats.counters["sample_cull_triangles"] = static_cast<double>(scene.drawnTriangles());
       stats.counters["sample_cull_kept"] = static_cast<double>(scene.culledKept());
     }

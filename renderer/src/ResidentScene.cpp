@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstring>
 #include <string>
 
 #include "epipolar/ThinGeometry.h"
@@ -490,6 +491,8 @@ namespace {
 // sample_cull.comp.glsl's chunk and workgroup: 8 triangles an invocation, 64 invocations
 // (sampleCullBytes counts their words).
 constexpr std::uint64_t kCullChunk = 8, kCullGroup = 64, kCullGroupTriangles = kCullChunk * kCullGroup;
+// Texels of a draw's table: two of ints, the window rows y and w, and x for each camera.
+constexpr size_t kCullDrawTexels = 4 + ResidentScene::SampleView::kMaxCameras;
 }  // namespace
 
 std::uint64_t ResidentScene::drawnTriangles() const {
@@ -526,23 +529,27 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   const CullKey key{view, viewRelative, railCenter, worldSerial_, frameSerial_};
   if (cullKey_ == key) return false;
   cullKey_ = key;
+  const size_t draws = std::max<size_t>(draws_.size(), 1);
   if (!cull_) {
     cull_ = std::make_unique<Cull>();
     Cull& c = *cull_;
     c.firstGroup = cullFirstGroups();
-    const GLuint groups = c.firstGroup.back();
-    const std::uint64_t listBytes = std::max<std::uint64_t>(drawnTriangles(), 1) * 3 * sizeof(GLuint);
-    const std::uint64_t chunkBytes = std::max<GLuint>(groups, 1) * kCullGroup * sizeof(GLuint);
-    const std::uint64_t groupBytes = std::max<GLuint>(groups, 1) * sizeof(GLuint);
+    const GLuint groups = std::max<GLuint>(c.firstGroup.back(), 1);
     const auto storage = [](const gl::Buffer& b, std::uint64_t bytes, const void* data) {
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
       glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(bytes), data, GL_DYNAMIC_DRAW);
     };
-    storage(c.chunks, chunkBytes, nullptr);
-    storage(c.groups, groupBytes, nullptr);
+    storage(c.chunks, static_cast<std::uint64_t>(groups) * kCullGroup * sizeof(GLuint), nullptr);
+    storage(c.groups, groups * sizeof(GLuint), nullptr);
     storage(c.drawGroups, c.firstGroup.size() * sizeof(GLuint), c.firstGroup.data());
+    std::vector<GLuint> groupDraws(groups, 0);  // each workgroup's draw
+    for (size_t di = 0; di < draws_.size(); ++di)
+      std::fill(groupDraws.begin() + c.firstGroup[di], groupDraws.begin() + c.firstGroup[di + 1],
+                static_cast<GLuint>(di));
+    storage(c.groupDraws, groupDraws.size() * sizeof(GLuint), groupDraws.data());
+    storage(c.drawTable, draws * kCullDrawTexels * 16, nullptr);
     // Each draw's command: one instance from its base vertex; the scan writes count and first.
-    std::vector<GLuint> commands(5 * std::max<size_t>(draws_.size(), 1), 0);
+    std::vector<GLuint> commands(5 * draws, 0);
     for (size_t di = 0; di < draws_.size(); ++di) {
       commands[5 * di + 1] = 1;
       commands[5 * di + 3] = static_cast<GLuint>(draws_[di].baseVertex);
@@ -552,15 +559,53 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
     glBindVertexArray(c.vao.id());
     glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, c.list.id());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(listBytes), nullptr, GL_DYNAMIC_DRAW);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+                 static_cast<GLsizeiptr>(std::max<std::uint64_t>(drawnTriangles(), 1) * 3 * sizeof(GLuint)), nullptr,
+                 GL_DYNAMIC_DRAW);
     setVertexLayout();
     glBindVertexArray(0);
     glBindBuffer(GL_ARRAY_BUFFER, 0);
     c.triangles = gl::makeBufferTexture(indices_, GL_RGB32UI);
     c.vertices = gl::makeBufferTexture(vertices_, GL_RGBA32F);
-    cullBytes_ = cullBufferBytes();
+    c.groupDrawsView = gl::makeBufferTexture(c.groupDraws, GL_R32UI);
+    c.drawInts = gl::makeBufferTexture(c.drawTable, GL_RGBA32I);
+    c.drawRows = gl::makeBufferTexture(c.drawTable, GL_RGBA32F);
   }
   const Cull& c = *cull_;
+  // Each draw's table (sample_cull.comp.glsl): its first triangle, triangles, base vertex and
+  // first workgroup; whether single-sided; then its window rows y, w and x a camera: scene.vert.glsl's
+  // transform (the camera's offset along x, the projection, the NDC shift of x by w) and the
+  // viewport, (x, y) -> (x + w, y + w) * size / 2, composed in double.
+  const auto window = [&](const glm::vec2& camera) {
+    glm::dmat4 offset(1.0), shift(1.0), viewport(1.0);
+    offset[3][0] = -camera.x;
+    shift[3][0] = camera.y;
+    viewport[0][0] = viewport[3][0] = 0.5 * view.size.x;
+    viewport[1][1] = viewport[3][1] = 0.5 * view.size.y;
+    return viewport * shift * glm::dmat4(view.projection) * offset;
+  };
+  const auto row = [](const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
+  std::vector<glm::vec4> table(draws * kCullDrawTexels, glm::vec4(0.0f));
+  for (size_t di = 0; di < draws_.size(); ++di) {
+    const Draw& d = draws_[di];
+    glm::vec4* t = &table[di * kCullDrawTexels];
+    const GLint ints[8] = {static_cast<GLint>(d.firstIndex / 3), d.count / 3, d.baseVertex,
+                           static_cast<GLint>(c.firstGroup[di]),
+                           materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1, 0, 0, 0};
+    std::memcpy(t, ints, sizeof(ints));
+    const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
+    for (int i = 0; i < view.count; ++i) {
+      const glm::dmat4 m = window(view.cameras[static_cast<size_t>(i)]) * mv;
+      if (i == 0) {
+        t[2] = row(m, 1);
+        t[3] = row(m, 3);
+      }
+      t[4 + i] = row(m, 0);
+    }
+  }
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, c.drawTable.id());
+  glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(table.size() * sizeof(glm::vec4)), table.data());
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   // The pass this culls for may have bound storage buffers already (single-pass acquisition's
   // nodes): they are put back afterwards, as the program is.
   GLint64 bound[4][3];
@@ -573,58 +618,29 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   glGetIntegerv(GL_CURRENT_PROGRAM, &program);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, c.chunks.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, c.groups.id());
-  glActiveTexture(GL_TEXTURE0 + contract::kCullTriangles);
-  glBindTexture(GL_TEXTURE_BUFFER, c.triangles.id());
-  glActiveTexture(GL_TEXTURE0 + contract::kCullVertices);
-  glBindTexture(GL_TEXTURE_BUFFER, c.vertices.id());
+  for (const auto& [unit, texture] : {std::pair{contract::kCullTriangles, &c.triangles},
+                                      std::pair{contract::kCullVertices, &c.vertices},
+                                      std::pair{contract::kCullGroupDraws, &c.groupDrawsView},
+                                      std::pair{contract::kCullDrawInts, &c.drawInts},
+                                      std::pair{contract::kCullDrawRows, &c.drawRows}}) {
+    glActiveTexture(GL_TEXTURE0 + unit);
+    glBindTexture(GL_TEXTURE_BUFFER, texture->id());
+  }
   glActiveTexture(GL_TEXTURE0);
-  // Per draw, at most 65535 workgroups a dispatch (GL's least maximum).
-  constexpr std::uint64_t kMaxGroups = 65535;
-  const auto perDraw = [&](const gl::Program& prog, auto&& setDraw) {
+  // Every draw's workgroups at once, at most 65535 a dispatch (GL's least maximum).
+  const auto allGroups = [&](const gl::Program& prog) {
     prog.use();
-    for (size_t di = 0; di < draws_.size(); ++di) {
-      const Draw& d = draws_[di];
-      const std::uint64_t triangles = static_cast<std::uint64_t>(d.count / 3);
-      if (triangles == 0) continue;
-      setDraw(d);
-      for (std::uint64_t g = 0; g * kCullGroupTriangles < triangles; g += kMaxGroups) {
-        const std::uint64_t count = std::min(triangles - g * kCullGroupTriangles, kMaxGroups * kCullGroupTriangles);
-        prog.set("uFirstTriangle", static_cast<int>(d.firstIndex / 3 + g * kCullGroupTriangles));
-        prog.set("uCount", static_cast<int>(count));
-        prog.set("uFirstGroup", static_cast<int>(c.firstGroup[di] + g));
-        glDispatchCompute(static_cast<GLuint>((count + kCullGroupTriangles - 1) / kCullGroupTriangles), 1, 1);
-      }
+    constexpr GLuint kMaxGroups = 65535;
+    const GLuint groups = c.firstGroup.back();
+    for (GLuint g = 0; g < groups; g += kMaxGroups) {
+      prog.set("uGroupBase", static_cast<int>(g));
+      glDispatchCompute(std::min(kMaxGroups, groups - g), 1, 1);
     }
   };
   programs.mark.use();
   programs.mark.set("uSize", glm::vec2(view.size));
   programs.mark.set("uCameras", view.count);
-  // scene.vert.glsl's transform (the camera's offset along x, the projection, the NDC shift of
-  // x by w) and the viewport, (x, y) -> (x + w, y + w) * size / 2, in one matrix a camera.
-  const auto window = [&](const glm::vec2& camera) {
-    glm::dmat4 offset(1.0), shift(1.0), viewport(1.0);
-    offset[3][0] = -camera.x;
-    shift[3][0] = camera.y;
-    viewport[0][0] = viewport[3][0] = 0.5 * view.size.x;
-    viewport[1][1] = viewport[3][1] = 0.5 * view.size.y;
-    return viewport * shift * glm::dmat4(view.projection) * offset;
-  };
-  const auto row = [](const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
-  const GLint rowsX = programs.mark.uniform("uWindowX");
-  perDraw(programs.mark, [&](const Draw& d) {
-    const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
-    std::array<glm::vec4, SampleView::kMaxCameras> x{};
-    glm::dmat4 m(1.0);
-    for (int i = 0; i < view.count; ++i) {
-      m = window(view.cameras[static_cast<size_t>(i)]) * mv;
-      x[static_cast<size_t>(i)] = row(m, 0);
-    }
-    glUniform4fv(rowsX, view.count, &x[0].x);
-    programs.mark.set("uWindowY", row(m, 1));
-    programs.mark.set("uWindowW", row(m, 3));
-    programs.mark.set("uBaseVertex", d.baseVertex);
-    programs.mark.set("uCullBack", materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1);
-  });
+  allGroups(programs.mark);
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
   programs.scan.use();
   programs.scan.set("uDraws", static_cast<int>(draws_.size()));
@@ -633,7 +649,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   glDispatchCompute(1, 1, 1);
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, c.list.id());
-  perDraw(programs.scatter, [](const Draw&) {});
+  allGroups(programs.scatter);
   for (GLuint b = 0; b < 4; ++b) {
     const auto buffer = static_cast<GLuint>(bound[b][0]);
     if (buffer != 0 && bound[b][2] > 0)

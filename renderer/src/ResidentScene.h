@@ -90,7 +90,6 @@ class ResidentScene {
   // Whether cullToSamples can run: the index buffer as a buffer texture of a texel a triangle,
   // the vertices of two texels each, and the list in one storage block.
   bool cullFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const;
-  std::uint64_t cullBytes() const { return cullBytes_; }  // its buffers, once allocated
   std::uint64_t culledKept() const;                        // triangles the last cull kept (reads back)
   std::uint64_t drawnTriangles() const;                    // of every draw, one instance each
   // A new frame: the next cullToSamples culls again, even for the same view.
@@ -173,8 +172,9 @@ class ResidentScene {
   mutable std::uint64_t selectionUses_ = 0;
   mutable std::uint64_t selectionBytes_ = 0;
   // Sample culling's buffers (allocated by the first cullToSamples): per chunk of 8 triangles
-  // its kept bits and place, per workgroup of 512 its count and first place, per draw its first
-  // workgroup, the list (3 indices a triangle of every draw) and a command per draw.
+  // its kept bits and place, per workgroup of 512 its count and first place and its draw, per
+  // draw its first workgroup and its table (12 texels: sample_cull.comp.glsl), the list (3
+  // indices a triangle of every draw) and a command per draw.
   struct CullKey {
     SampleView view;
     glm::dmat4 viewRelative;
@@ -184,16 +184,16 @@ class ResidentScene {
   };
   struct Cull {
     gl::VertexArray vao;
-    gl::Buffer chunks, groups, drawGroups, list, commands;
-    gl::Texture triangles{gl::NoCreate}, vertices{gl::NoCreate};
+    gl::Buffer chunks, groups, drawGroups, groupDraws, drawTable, list, commands;
+    gl::Texture triangles{gl::NoCreate}, vertices{gl::NoCreate}, groupDrawsView{gl::NoCreate},
+        drawInts{gl::NoCreate}, drawRows{gl::NoCreate};
     std::vector<GLuint> firstGroup;  // per draw, and the total after the last
   };
   std::vector<GLuint> cullFirstGroups() const;  // per draw its first workgroup, then their number
-  std::uint64_t cullBufferBytes() const;        // what the first cullToSamples allocates
+  std::uint64_t cullBufferBytes() const;        // what the first cullToSamples allocates (in stats_.gpuBytes)
   mutable std::unique_ptr<Cull> cull_;
   mutable std::optional<CullKey> cullKey_;
   mutable std::uint64_t frameSerial_ = 0;
-  mutable std::uint64_t cullBytes_ = 0;
   std::uint64_t vertexCount_ = 0, triangleCount_ = 0;  // in the buffers (draws may share them)
   std::vector<TextureGroup> groups_;
   std::vector<std::pair<int, int>> textureLayer_;  // per texture: {group, layer}

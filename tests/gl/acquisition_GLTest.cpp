@@ -333,12 +333,13 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
     unsetenv("EPIVOL_SAMPLE_CULL");
     const Frame on = render(id, rail, o);
     expectNoGlError();
+    EXPECT_EQ(off.stats.counters.count("sample_cull"), 0u);
     EXPECT_EQ(off.stats.counters.count("sample_cull_kept"), 0u);
     const double all = counter(on.stats, "sample_cull_triangles"), kept = counter(on.stats, "sample_cull_kept");
     EXPECT_EQ(all, static_cast<double>(scene.triangleCount()));
     EXPECT_GT(kept, 0.0);
     EXPECT_LE(kept, c.mostKept * all);
-    EXPECT_GT(on.stats.memoryBytes.at("sample_cull"), 0u);
+    EXPECT_EQ(counter(on.stats, "sample_cull"), 1);
     const Difference d = difference(off, on);
     EXPECT_EQ(d.pixels, 0) << "max |difference| " << d.maxAbs;
   }

@@ -509,9 +509,10 @@ TEST(SceneData, BoundsAreExactUnderRotationAndCountInstances) {
   t.rgba.resize(3 * 1024);
   s.textures.push_back(t);
   // Vertices, indices and their adjacency (6 a triangle), the texture with its mip chain, and
-  // sample culling's words: per instance 3 for its triangle, 65 for its workgroup, 1 for its
-  // first workgroup and 5 for its command, and 1 for the workgroups' count.
-  EXPECT_EQ(s.estimatedGpuBytes(), 3 * sizeof(Vertex) + 3 * 4 + 6 * 4 + 3 * 1024 + 1024 + 4 * (2 * (3 + 65 + 1 + 5) + 1));
+  // sample culling's words: per instance 3 for its triangle, 66 for its workgroup, 1 for its
+  // first workgroup, 5 for its command and 48 for its table, and 1 for the workgroups' count.
+  EXPECT_EQ(s.estimatedGpuBytes(),
+            3 * sizeof(Vertex) + 3 * 4 + 6 * 4 + 3 * 1024 + 1024 + 4 * (2 * (3 + 66 + 1 + 5 + 48) + 1));
 
   Bounds empty;
   EXPECT_TRUE(empty.empty);

@@ -124,8 +124,8 @@ struct SceneData {
 };
 
 // Sample culling's buffers for draws of these triangle counts (ResidentScene::cullToSamples):
-// the list, 12 bytes a triangle; per workgroup of 512 triangles its chunks' words and count; per
-// draw its first workgroup and an indirect command.
+// the list, 12 bytes a triangle; per workgroup of 512 triangles its chunks' words, count and
+// draw; per draw its first workgroup, an indirect command and its table (192 bytes).
 std::uint64_t sampleCullBytes(const std::vector<std::uint64_t>& drawTriangles);
 
 // Every instance's world transform with `animation` evaluated at `seconds` (clamped to the

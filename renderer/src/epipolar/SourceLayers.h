@@ -138,7 +138,7 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera
     std::vector<glm::vec2> cameras;
     for (double offset : all ? offsets : std::vector<double>{cam.offset})
       cameras.emplace_back(static_cast<float>(offset), srcShift(in.rail, SourceCamera{offset, 0.0}));
-    return pass(false, cullScene(programs, in, cameras) ? Set::Culled : Set::All, Materials::All);
+    return pass(false, cullScene(programs, in, cameras, "acquisition") ? Set::Culled : Set::All, Materials::All);
   }
   const bool cutOff = in.scene.hasCutOff();
   const auto passes = [&](bool swept, Set set) {

@@ -32,8 +32,10 @@ inline constexpr int kOtherDepth = 5, kOtherNormal = 6;
 // the front a deeper layer's samples hide behind: FRONT_CULL).
 inline constexpr int kFrontDepth = 8;
 // Texture units of sample culling (shaders/sample_cull.comp.glsl; ResidentScene::cullToSamples):
-// the scene's index buffer (RGB32UI, a texel a triangle) and vertices (RGBA32F, two a vertex).
-inline constexpr int kCullTriangles = 9, kCullVertices = 10;
+// the scene's index buffer (RGB32UI, a texel a triangle) and vertices (RGBA32F, two a vertex),
+// each workgroup's draw (R32UI), and the draws' table as ints and as floats (RGBA32I, RGBA32F).
+inline constexpr int kCullTriangles = 9, kCullVertices = 10, kCullGroupDraws = 11, kCullDrawInts = 12,
+                     kCullDrawRows = 13;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
 // (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's and
 // the row image's texels again as 64-bit words for their stores (LINE_WORDS).
@@ -57,6 +59,8 @@ inline std::vector<std::string> defines() {
           d("BIND_LAYER_NORMAL", kLayerNormal),  d("BIND_LAYER_SPECULAR", kLayerSpecular),
           d("BIND_EDGE_FLAGS", kEdgeFlags),      d("BIND_EDGE_STRIPS", kEdgeStrips),
           d("BIND_CULL_TRIANGLES", kCullTriangles), d("BIND_CULL_VERTICES", kCullVertices),
+          d("BIND_CULL_GROUP_DRAWS", kCullGroupDraws), d("BIND_CULL_DRAW_INTS", kCullDrawInts),
+          d("BIND_CULL_DRAW_ROWS", kCullDrawRows),
           d("BIND_OTHER_DEPTH", kOtherDepth),
           d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),

@@ -58,7 +58,7 @@ class DeferredPipeline final : public PipelineImpl {
       gbuffer.set("uView", cam);
       // The reference draws every triangle; EPIVOL_REFERENCE_SAMPLE_CULL=1 culls each view's to
       // its pixel centres as the epipolar sources are (to measure what that would give it).
-      const bool culled = referenceCull && cullScene(programs_, in, {cam});
+      const bool culled = referenceCull && cullScene(programs_, in, {cam}, "gbuffer");
       gbuffer.use();
       in.scene.draw(gbuffer, viewRel, center, 1,
                     culled ? ResidentScene::DrawSet::Culled : ResidentScene::DrawSet::All);

@@ -21,19 +21,19 @@ void FrameInputs::setShading(const gl::Program& program) const {
   if (program.declares("uProj")) program.set("uProj", projection(0));  // scene passes only
 }
 
-bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras) {
+bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras, const char* stage) {
   if (envOff("EPIVOL_SAMPLE_CULL") || cameras.empty() || cameras.size() > ResidentScene::SampleView::kMaxCameras ||
       !in.scene.cullFits(in.caps.maxStorageBlockBytes, in.caps.maxTextureBufferTexels))
     return false;
   ResidentScene::SampleView view{in.projection(0), {}, 0, glm::ivec2(in.options.width, in.options.height)};
   for (const glm::vec2& c : cameras) view.cameras[static_cast<size_t>(view.count++)] = c;
-  const auto stage = [&](const char* name) -> const gl::Program& {
+  const auto program = [&](const char* name) -> const gl::Program& {
     return programs.get({{{GL_COMPUTE_SHADER, "sample_cull.comp.glsl"}}, {name}});
   };
-  if (in.scene.cullToSamples({stage("CULL_MARK"), stage("CULL_SCAN"), stage("CULL_SCATTER")}, in.rail.viewRelative(),
-                             in.rail.params().center, view))
-    in.timer.mark("sample_cull");
-  in.memory["sample_cull"] = in.scene.cullBytes();
+  const ResidentScene::CullPrograms cull{program("CULL_MARK"), program("CULL_SCAN"), program("CULL_SCATTER")};
+  in.timer.mark(stage);  // what came before is the caller's
+  if (in.scene.cullToSamples(cull, in.rail.viewRelative(), in.rail.params().center, view)) in.timer.mark("sample_cull");
+  in.counters["sample_cull"] = 1;  // its buffers are the scene's (ResidentScene::stats().gpuBytes)
   return true;
 }
 

@@ -83,7 +83,8 @@ std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, Sourc
 // Sample culling (ResidentScene::cullToSamples) for the frame's cameras `cameras` (offset along
 // the rail, NDC shift; at most SampleView::kMaxCameras), then draw(DrawSet::Culled). False where
 // it is off (EPIVOL_SAMPLE_CULL=0) or the scene's buffers would not fit: then draw them all.
-bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras);
+// The work before it is timed as `stage` (the caller's), the cull as stage "sample_cull".
+bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras, const char* stage);
 
 // Small helpers shared by the pipelines.
 using gl::makeTexture2D;

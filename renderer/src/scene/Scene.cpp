@@ -54,15 +54,16 @@ std::uint64_t SceneData::estimatedGpuBytes() const {
 }
 
 std::uint64_t sampleCullBytes(const std::vector<std::uint64_t>& drawTriangles) {
-  constexpr std::uint64_t kGroupTriangles = 512, kGroupWords = 64 + 1;
+  // A workgroup's chunk words, count and draw; a draw's first workgroup, command and 12-texel table.
+  constexpr std::uint64_t kGroupTriangles = 512, kGroupWords = 64 + 1 + 1, kDrawWords = 1 + 5 + 48;
   std::uint64_t triangles = 0, groups = 0;
   for (std::uint64_t t : drawTriangles) {
     triangles += t;
     groups += (t + kGroupTriangles - 1) / kGroupTriangles;
   }
   const std::uint64_t draws = drawTriangles.size();
-  return 4 * (3 * std::max<std::uint64_t>(triangles, 1) + kGroupWords * std::max<std::uint64_t>(groups, 1) +
-              (draws + 1) + 5 * std::max<std::uint64_t>(draws, 1));
+  return 4 * (3 * std::max<std::uint64_t>(triangles, 1) + kGroupWords * std::max<std::uint64_t>(groups, 1) + 1 +
+              kDrawWords * std::max<std::uint64_t>(draws, 1));
 }
 
 glm::dmat4 SceneNode::local() const {
