@@ -32,6 +32,19 @@ layout(std430, binding = 0) buffer Chunks { uint chunks[]; };
 // Per workgroup (all draws' in draw order): how many it keeps; after CULL_SCAN, its first place.
 layout(std430, binding = 1) buffer Groups { uint groups[]; };
 
+// A value per invocation, turned by invocation 0 into their exclusive prefix sums (a serial loop
+// of 64 is cheaper on llvmpipe than a tree of barriers); returns the total, to invocation 0.
+shared uint sPrefix[CULL_GROUP];
+uint prefixSums() {
+  uint n = 0u;
+  for (int i = 0; i < CULL_GROUP; ++i) {
+    uint c = sPrefix[i];
+    sPrefix[i] = n;
+    n += c;
+  }
+  return n;
+}
+
 #if defined(CULL_MARK) || defined(CULL_SCATTER)
 layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;  // RGB32UI: a triangle's corners
 // Per workgroup its draw (R32UI), and per draw CULL_DRAW_TEXELS texels (ResidentScene::Cull):
@@ -97,8 +110,6 @@ bool mayCoverSample(int draw, ivec4 head, bool cullBack, int t) {
   return false;
 }
 
-shared uint sPlace[CULL_GROUP];
-
 void main() {
   uint local = gl_LocalInvocationID.x;
   int group = workgroup(), draw = drawOf(group);
@@ -110,19 +121,11 @@ void main() {
     int t = chunk * CULL_CHUNK + k;
     if (t < head.y && mayCoverSample(draw, head, cullBack, t)) kept |= 1u << k;
   }
-  sPlace[local] = uint(bitCount(kept));
+  sPrefix[local] = uint(bitCount(kept));
   barrier();
-  if (local == 0u) {
-    uint n = 0u;
-    for (int i = 0; i < CULL_GROUP; ++i) {
-      uint c = sPlace[i];
-      sPlace[i] = n;
-      n += c;
-    }
-    groups[group] = n;
-  }
+  if (local == 0u) groups[group] = prefixSums();
   barrier();
-  chunks[group * CULL_GROUP + int(local)] = kept | (sPlace[local] << 8);
+  chunks[group * CULL_GROUP + int(local)] = kept | (sPrefix[local] << 8);
 }
 #endif
 
@@ -134,7 +137,6 @@ layout(std430, binding = 2) readonly buffer DrawGroups { uint drawGroups[]; };
 layout(std430, binding = 3) buffer Commands { uint commands[]; };
 uniform int uDraws;
 
-shared uint sSum[CULL_GROUP];
 shared uint sKept;
 
 void main() {
@@ -144,19 +146,11 @@ void main() {
   uint begin = min(local * per, total), end = min(begin + per, total);
   uint n = 0u;
   for (uint g = begin; g < end; ++g) n += groups[g];
-  sSum[local] = n;
+  sPrefix[local] = n;
   barrier();
-  if (local == 0u) {
-    uint s = 0u;
-    for (int i = 0; i < CULL_GROUP; ++i) {
-      uint c = sSum[i];
-      sSum[i] = s;
-      s += c;
-    }
-    sKept = s;
-  }
+  if (local == 0u) sKept = prefixSums();
   barrier();
-  uint at = sSum[local];
+  uint at = sPrefix[local];
   for (uint g = begin; g < end; ++g) {
     uint c = groups[g];
     groups[g] = at;

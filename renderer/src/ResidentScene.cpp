@@ -37,6 +37,38 @@ void setVertexLayout() {
   glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, sizeof(Vertex),
                         reinterpret_cast<void*>(offsetof(Vertex, uv)));
 }
+// A compute pass run in the middle of another's set-up (single-pass acquisition has bound its
+// nodes): the storage buffer bindings 0 .. count - 1 and the program as they were, put back when
+// it goes.
+class KeepStorageBindings {
+ public:
+  explicit KeepStorageBindings(GLuint count) : count_(count) {
+    for (GLuint b = 0; b < count_; ++b) {
+      glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound_[b][0]);
+      glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound_[b][1]);
+      glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound_[b][2]);
+    }
+    glGetIntegerv(GL_CURRENT_PROGRAM, &program_);
+  }
+  KeepStorageBindings(const KeepStorageBindings&) = delete;
+  KeepStorageBindings& operator=(const KeepStorageBindings&) = delete;
+  ~KeepStorageBindings() {
+    for (GLuint b = 0; b < count_; ++b) {
+      const auto buffer = static_cast<GLuint>(bound_[b][0]);
+      if (buffer != 0 && bound_[b][2] > 0)
+        glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound_[b][1]),
+                          static_cast<GLsizeiptr>(bound_[b][2]));
+      else
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
+    }
+    glUseProgram(static_cast<GLuint>(program_));
+  }
+
+ private:
+  GLuint count_;
+  GLint64 bound_[8][3] = {};
+  GLint program_ = 0;
+};
 }  // namespace
 
 ResidentScene::ResidentScene(const SceneData& scene) {
@@ -437,16 +469,7 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, selected_->commands.id());
   glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)), commands.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-  // The pass this selects for may have bound storage buffers already (single-pass acquisition's
-  // nodes): they are put back afterwards.
-  GLint64 bound[5][3];
-  for (GLuint b = 0; b < 5; ++b) {
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound[b][0]);
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound[b][1]);
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound[b][2]);
-  }
-  GLint program = 0;
-  glGetIntegerv(GL_CURRENT_PROGRAM, &program);
+  const KeepStorageBindings keep(5);
   select.use();
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, vertices_.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, adjacency_.id());
@@ -474,15 +497,6 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
       glDispatchCompute(static_cast<GLuint>((count + 255) / 256), 1, 1);
     }
   }
-  for (GLuint b = 0; b < 5; ++b) {
-    const auto buffer = static_cast<GLuint>(bound[b][0]);
-    if (buffer != 0 && bound[b][2] > 0)
-      glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound[b][1]),
-                        static_cast<GLsizeiptr>(bound[b][2]));
-    else
-      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
-  }
-  glUseProgram(static_cast<GLuint>(program));
   glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_TEXTURE_FETCH_BARRIER_BIT |
                   GL_BUFFER_UPDATE_BARRIER_BIT);
 }
@@ -606,16 +620,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, c.drawTable.id());
   glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(table.size() * sizeof(glm::vec4)), table.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-  // The pass this culls for may have bound storage buffers already (single-pass acquisition's
-  // nodes): they are put back afterwards, as the program is.
-  GLint64 bound[4][3];
-  for (GLuint b = 0; b < 4; ++b) {
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_BINDING, b, &bound[b][0]);
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_START, b, &bound[b][1]);
-    glGetInteger64i_v(GL_SHADER_STORAGE_BUFFER_SIZE, b, &bound[b][2]);
-  }
-  GLint program = 0;
-  glGetIntegerv(GL_CURRENT_PROGRAM, &program);
+  const KeepStorageBindings keep(4);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, c.chunks.id());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, c.groups.id());
   for (const auto& [unit, texture] : {std::pair{contract::kCullTriangles, &c.triangles},
@@ -650,15 +655,6 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, c.list.id());
   allGroups(programs.scatter);
-  for (GLuint b = 0; b < 4; ++b) {
-    const auto buffer = static_cast<GLuint>(bound[b][0]);
-    if (buffer != 0 && bound[b][2] > 0)
-      glBindBufferRange(GL_SHADER_STORAGE_BUFFER, b, buffer, static_cast<GLintptr>(bound[b][1]),
-                        static_cast<GLsizeiptr>(bound[b][2]));
-    else
-      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, b, buffer);
-  }
-  glUseProgram(static_cast<GLuint>(program));
   glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT);
   return true;
 }
