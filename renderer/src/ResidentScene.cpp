@@ -424,16 +424,20 @@ bool ResidentScene::selectionFits(std::uint64_t maxStorageBlockBytes, std::uint6
          listTriangles() <= maxTextureBufferTexels && edgeFlagCount_ <= maxTextureBufferTexels;
 }
 
-std::uint64_t ResidentScene::selectedSweptTriangles() const {
-  if (!selected_) return 0;
-  std::vector<GLuint> commands(10 * draws_.size());
-  glBindBuffer(GL_SHADER_STORAGE_BUFFER, selected_->commands.id());
+// Triangles of the first of `perDraw` indirect commands of each of `draws` draws (reads back).
+static std::uint64_t commandTriangles(const gl::Buffer& buffer, size_t draws, size_t perDraw) {
+  std::vector<GLuint> commands(5 * perDraw * draws);
+  glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffer.id());
   glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)),
                      commands.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   std::uint64_t n = 0;
-  for (size_t di = 0; di < draws_.size(); ++di) n += commands[10 * di] / 3;
+  for (size_t di = 0; di < draws; ++di) n += commands[5 * perDraw * di] / 3;
   return n;
+}
+
+std::uint64_t ResidentScene::selectedSweptTriangles() const {
+  return selected_ ? commandTriangles(selected_->commands, draws_.size(), 2) : 0;
 }
 
 void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& viewRelative,
@@ -660,15 +664,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
 }
 
 std::uint64_t ResidentScene::culledKept() const {
-  if (!cull_) return 0;
-  std::vector<GLuint> commands(5 * draws_.size());
-  glBindBuffer(GL_SHADER_STORAGE_BUFFER, cull_->commands.id());
-  glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)),
-                     commands.data());
-  glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-  std::uint64_t n = 0;
-  for (size_t di = 0; di < draws_.size(); ++di) n += commands[5 * di] / 3;
-  return n;
+  return cull_ ? commandTriangles(cull_->commands, draws_.size(), 1) : 0;
 }
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {
