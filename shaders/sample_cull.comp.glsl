@@ -59,6 +59,8 @@ int drawOf(int group) { return int(texelFetch(uGroupDraws, group).x); }
 #endif
 
 #ifdef CULL_MARK
+#include "sample_test.glsl"
+
 layout(binding = BIND_CULL_VERTICES) uniform samplerBuffer uVertices;   // RGBA32F: two texels a vertex
 // A draw's window rows: its model-view, each camera's offset, the projection, each camera's NDC
 // shift (scene.vert.glsl) and the viewport, composed in double on the host: a corner's window
@@ -67,17 +69,6 @@ layout(binding = BIND_CULL_VERTICES) uniform samplerBuffer uVertices;   // RGBA3
 layout(binding = BIND_CULL_DRAW_ROWS) uniform samplerBuffer uDrawRows;
 uniform int uCameras;
 uniform vec2 uSize;  // the view in pixels
-
-const float CULL_EPS = 1.0 / 64.0;
-
-// Whether [lo, hi], widened by the float rounding of this transform and the vertex shader's
-// (relative to the window coordinates and the view: the terms of the sums they come from),
-// holds a pixel centre i + 0.5 of the view's `size` pixels; `eps` the widening. Not finite: yes.
-bool holdsCentre(float lo, float hi, float size, out float eps) {
-  eps = CULL_EPS + 1e-5 * (max(abs(lo), abs(hi)) + size);
-  if (isnan(lo) || isinf(lo) || isnan(hi) || isinf(hi)) return true;
-  return max(ceil(lo - eps - 0.5), 0.0) <= min(floor(hi + eps - 0.5), size - 1.0);
-}
 
 // Whether triangle t of draw `draw` (its first triangle, count, base vertex, first workgroup in
 // `head`) may cover a pixel centre of any camera's view.
@@ -98,14 +89,9 @@ bool mayCoverSample(int draw, ivec4 head, bool cullBack, int t) {
     vec4 windowX = texelFetch(uDrawRows, rows + 4 + i);
     vec3 x = vec3(dot(windowX, a0), dot(windowX, a1), dot(windowX, a2)) / w;
     float epsX;
-    if (!holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, epsX)) continue;
-    if (cullBack) {
-      vec2 e1 = vec2(x.y - x.x, y.y - y.x), e2 = vec2(x.z - x.x, y.z - y.x), e3 = e2 - e1;
-      float area2 = e1.x * e2.y - e1.y * e2.x;  // > 0: counter-clockwise, front-facing
-      float eps = max(epsX, epsY);
-      if (area2 < -4.0 * eps * (length(e1) + length(e2) + length(e3) + 4.0 * eps)) continue;
-    }
-    return true;
+    if (holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, epsX) &&
+        !(cullBack && facesAway(x, y, max(epsX, epsY))))
+      return true;
   }
   return false;
 }

@@ -11,6 +11,9 @@
 // much as the rest of the pass. Both go to one list, the draw's region of it: the swept from its
 // start up, the rest from its end down (the two commands count them and place the second).
 // Each workgroup reserves its part of each with one atomic; the order within them is not kept.
+// With SAMPLE_CULL the triangles not swept that cannot cover a pixel centre of this camera's view
+// (sample_test.glsl) are left out: drawn without the sweep, the rasterizer would draw nothing of
+// them. Swept ones are kept whatever their size (the sweep covers parts of pixels).
 // Input flags (ResidentScene): bits 0-2 open edges, 3 may be thin, 4-6 has a neighbour, 8-10
 // creases, 11-31 its strip lines (1 + index, 0 for none); out: 0-3 as in, 4-6 creases, 7-27 the
 // strip.
@@ -32,13 +35,21 @@ uniform int uCount;       // how many
 uniform int uBaseVertex;  // the draw's first vertex
 uniform int uRegion;      // the draw's first triangle in the lists
 uniform int uCommand;     // the draw's swept command (the plain one follows)
+#ifdef SAMPLE_CULL
+#include "sample_test.glsl"
+uniform vec4 uWindowX, uWindowY, uWindowW;  // the draw's window rows from this camera (sample_test.glsl)
+uniform vec2 uSize;                         // the view in pixels
+uniform int uSingleSided;
+#endif
 
 shared uint sSwept, sPlain, sSweptBase, sPlainBase;
 
-vec3 cameraSpace(uint index) {
+vec4 objectSpace(uint index) {
   uint v = 8u * (uint(uBaseVertex) + index);
-  return (uModelView * vec4(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0)).xyz - vec3(uCamera, 0.0, 0.0);
+  return vec4(vertices[v], vertices[v + 1u], vertices[v + 2u], 1.0);
 }
+
+vec3 cameraSpace(uint index) { return (uModelView * objectSpace(index)).xyz - vec3(uCamera, 0.0, 0.0); }
 
 void main() {
   if (gl_LocalInvocationIndex == 0u) {
@@ -50,6 +61,7 @@ void main() {
   bool valid = t < uCount;
   uint flags = 0u;
   uint corner[3];
+  bool covers = true;  // may cover a pixel centre (SAMPLE_CULL)
   if (valid) {
     flags = texelFetch(uEdgeFlags, uFirst + t).r;
     uint a = 6u * uint(uFirst + t);
@@ -68,9 +80,14 @@ void main() {
     // Open edges and contours (bits 0-2), may be thin (bit 3), its creases (bits 4-6), which
     // bound its samples' extents where it is swept but do not make it so, and its strip.
     flags = (flags & 15u) | (((flags >> 8) & 7u) << 4) | ((flags >> 11) << 7);
+#ifdef SAMPLE_CULL
+    covers = mayCoverSampleOf(objectSpace(corner[0]), objectSpace(corner[1]), objectSpace(corner[2]), uWindowX,
+                              uWindowY, uWindowW, uSize, uSingleSided != 0);
+#endif
   }
   bool sweep = valid && (flags & 15u) != 0u;
-  uint slot = sweep ? atomicAdd(sSwept, 1u) : valid ? atomicAdd(sPlain, 1u) : 0u;
+  bool plain = valid && !sweep && covers;
+  uint slot = sweep ? atomicAdd(sSwept, 1u) : plain ? atomicAdd(sPlain, 1u) : 0u;
   barrier();
   if (gl_LocalInvocationIndex == 0u) {
     sSweptBase = sSwept > 0u ? uint(uRegion) + atomicAdd(commands[5 * uCommand], 3u * sSwept) / 3u : 0u;
@@ -81,7 +98,7 @@ void main() {
     }
   }
   barrier();
-  if (!valid) return;
+  if (!sweep && !plain) return;
   uint at = (sweep ? sSweptBase : sPlainBase) + slot;
   for (int k = 0; k < 3; ++k) list[3u * at + uint(k)] = corner[k];
   if (sweep) sweptFlags[at] = flags;

@@ -709,13 +709,15 @@ FrameStats Renderer::renderFrame(SceneId sceneId, const CameraRail& rail,
       stats.counters["coverage_thin_triangles"] = static_cast<double>(thin);
       stats.counters["coverage_masked_triangles"] = static_cast<double>(masked);
     }
-    if (stats.counters.count("sample_cull")) {  // of the last cull
+    if (stats.counters.count("sample_cull") && options.coverage != Coverage::Extent) {  // of the last cull
       stats.counters["sample_cull_triangles"] = static_cast<double>(scene.drawnTriangles());
       stats.counters["sample_cull_kept"] = static_cast<double>(scene.culledKept());
     }
     if (options.coverage == Coverage::Extent) {
       stats.counters["coverage_sweepable_triangles"] = static_cast<double>(scene.sweptTriangles());
       stats.counters["coverage_swept_triangles"] = static_cast<double>(scene.selectedSweptTriangles());
+      // Of the rest, those the last selection kept (all of them without sample culling).
+      stats.counters["coverage_plain_triangles"] = static_cast<double>(scene.selectedPlainTriangles());
     }
   }
   // CPU time of the whole process over the frame: on a software rasterizer this is the frame's

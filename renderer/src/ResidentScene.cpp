@@ -424,25 +424,45 @@ bool ResidentScene::selectionFits(std::uint64_t maxStorageBlockBytes, std::uint6
          listTriangles() <= maxTextureBufferTexels && edgeFlagCount_ <= maxTextureBufferTexels;
 }
 
-// Triangles of the first of `perDraw` indirect commands of each of `draws` draws (reads back).
-static std::uint64_t commandTriangles(const gl::Buffer& buffer, size_t draws, size_t perDraw) {
+// scene.vert.glsl's transform from a camera's view space (its offset along x, the projection, the
+// NDC shift of x by w) and the viewport, (x, y) -> (x + w, y + w) * size / 2, composed in double:
+// after a model-view, rows 0, 1 and 3 give window x * w, y * w and w (sample_test.glsl).
+static glm::dmat4 windowTransform(const ResidentScene::SampleView& view, const glm::vec2& camera) {
+  glm::dmat4 offset(1.0), shift(1.0), viewport(1.0);
+  offset[3][0] = -camera.x;
+  shift[3][0] = camera.y;
+  viewport[0][0] = viewport[3][0] = 0.5 * view.size.x;
+  viewport[1][1] = viewport[3][1] = 0.5 * view.size.y;
+  return viewport * shift * glm::dmat4(view.projection) * offset;
+}
+
+static glm::vec4 windowRow(const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); }
+
+// Triangles of command `which` of the `perDraw` indirect commands of each of `draws` draws
+// (reads back).
+static std::uint64_t commandTriangles(const gl::Buffer& buffer, size_t draws, size_t perDraw, size_t which) {
   std::vector<GLuint> commands(5 * perDraw * draws);
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, buffer.id());
   glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(commands.size() * sizeof(GLuint)),
                      commands.data());
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   std::uint64_t n = 0;
-  for (size_t di = 0; di < draws; ++di) n += commands[5 * perDraw * di] / 3;
+  for (size_t di = 0; di < draws; ++di) n += commands[5 * (perDraw * di + which)] / 3;
   return n;
 }
 
 std::uint64_t ResidentScene::selectedSweptTriangles() const {
-  return selected_ ? commandTriangles(selected_->commands, draws_.size(), 2) : 0;
+  return selected_ ? commandTriangles(selected_->commands, draws_.size(), 2, 0) : 0;
+}
+
+std::uint64_t ResidentScene::selectedPlainTriangles() const {
+  return selected_ ? commandTriangles(selected_->commands, draws_.size(), 2, 1) : 0;
 }
 
 void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& viewRelative,
-                                const glm::dvec3& railCenter, double cameraOffset) const {
-  const SelectKey key{viewRelative, railCenter, cameraOffset, worldSerial_};
+                                const glm::dvec3& railCenter, double cameraOffset,
+                                const std::optional<SampleView>& cull) const {
+  const SelectKey key{viewRelative, railCenter, cameraOffset, worldSerial_, cull};
   for (const auto& sel : selections_)
     if (sel->key == key) {
       selected_ = sel.get();
@@ -489,6 +509,14 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
     const GLsizei n = sweptCount_[static_cast<size_t>(d.primitive)];
     if (n == 0) continue;
     select.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
+    if (cull) {
+      const glm::dmat4 m = windowTransform(*cull, cull->cameras[0]) * modelView(d, viewRelative, railCenter);
+      select.set("uWindowX", windowRow(m, 0));
+      select.set("uWindowY", windowRow(m, 1));
+      select.set("uWindowW", windowRow(m, 3));
+      select.set("uSize", glm::vec2(cull->size));
+      select.set("uSingleSided", materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1);
+    }
     select.set("uBaseVertex", d.baseVertex);
     select.set("uRegion", selectRegion_[di]);
     select.set("uCommand", static_cast<int>(2 * di));
@@ -591,18 +619,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   }
   const Cull& c = *cull_;
   // Each draw's table (sample_cull.comp.glsl): its first triangle, triangles, base vertex and
-  // first workgroup; whether single-sided; then its window rows y, w and x a camera: scene.vert.glsl's
-  // transform (the camera's offset along x, the projection, the NDC shift of x by w) and the
-  // viewport, (x, y) -> (x + w, y + w) * size / 2, composed in double.
-  const auto window = [&](const glm::vec2& camera) {
-    glm::dmat4 offset(1.0), shift(1.0), viewport(1.0);
-    offset[3][0] = -camera.x;
-    shift[3][0] = camera.y;
-    viewport[0][0] = viewport[3][0] = 0.5 * view.size.x;
-    viewport[1][1] = viewport[3][1] = 0.5 * view.size.y;
-    return viewport * shift * glm::dmat4(view.projection) * offset;
-  };
-  const auto row = [](const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); };
+  // first workgroup; whether single-sided; then its window rows y, w and x a camera.
   std::vector<glm::vec4> table(draws * kCullDrawTexels, glm::vec4(0.0f));
   for (size_t di = 0; di < draws_.size(); ++di) {
     const Draw& d = draws_[di];
@@ -613,12 +630,12 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
     std::memcpy(t, ints, sizeof(ints));
     const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
     for (int i = 0; i < view.count; ++i) {
-      const glm::dmat4 m = window(view.cameras[static_cast<size_t>(i)]) * mv;
+      const glm::dmat4 m = windowTransform(view, view.cameras[static_cast<size_t>(i)]) * mv;
       if (i == 0) {
-        t[2] = row(m, 1);
-        t[3] = row(m, 3);
+        t[2] = windowRow(m, 1);
+        t[3] = windowRow(m, 3);
       }
-      t[4 + i] = row(m, 0);
+      t[4 + i] = windowRow(m, 0);
     }
   }
   glBindBuffer(GL_SHADER_STORAGE_BUFFER, c.drawTable.id());
@@ -664,7 +681,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
 }
 
 std::uint64_t ResidentScene::culledKept() const {
-  return cull_ ? commandTriangles(cull_->commands, draws_.size(), 1) : 0;
+  return cull_ ? commandTriangles(cull_->commands, draws_.size(), 1, 0) : 0;
 }
 
 std::uint64_t ResidentScene::thinTriangles(const CameraRail& rail, int width, int height) const {

@@ -37,6 +37,21 @@ class ResidentScene {
   static constexpr std::size_t kThinSample = 32768;
   std::uint64_t thinTriangles(const CameraRail& rail, int width, int height) const;
 
+  // Sample culling (shaders/sample_cull.comp.glsl): of every draw's triangles, those that may
+  // cover a pixel centre of the view of any of up to kMaxCameras source cameras, in their order,
+  // for draw(Culled). The cameras: scene.vert.glsl's uView (offset along the rail, NDC shift),
+  // sharing its uProj and the view's size in pixels. A call for the cameras of the last one, in
+  // the same frame (beginFrame) and pose, keeps what it chose; any other culls again, so every
+  // frame pays for its own.
+  struct SampleView {
+    static constexpr int kMaxCameras = 8;
+    glm::mat4 projection;
+    std::array<glm::vec2, kMaxCameras> cameras{};
+    int count = 0;
+    glm::ivec2 size;
+    bool operator==(const SampleView&) const = default;
+  };
+
   // Issues every draw with `program` bound: per instance the camera-relative model-view
   // (viewRelative * (world - railCenter)), the normal matrix, and the material. `instances` is
   // the instance count of each draw (the number of views for layered rendering).
@@ -63,22 +78,12 @@ class ResidentScene {
   // thin, have an open edge, or have a contour from it; draw(Swept) then draws them and
   // draw(Unswept) the rest. Reuses the choice of a recent call whose camera and scene pose were
   // the same (as many as fit kSelectionBytes, at least two).
+  // With `cull` (that camera's view, one camera; `select` compiled with SAMPLE_CULL) it also
+  // leaves out the triangles not swept that cannot cover one of its pixel centres, as
+  // cullToSamples does.
   void selectSwept(const gl::Program& select, const glm::dmat4& viewRelative, const glm::dvec3& railCenter,
-                   double cameraOffset) const;
-  // Sample culling (shaders/sample_cull.comp.glsl): of every draw's triangles, those that may
-  // cover a pixel centre of the view of any of up to kMaxCameras source cameras, in their order,
-  // for draw(Culled). The cameras: scene.vert.glsl's uView (offset along the rail, NDC shift),
-  // sharing its uProj and the view's size in pixels. A call for the cameras of the last one, in
-  // the same frame (beginFrame) and pose, keeps what it chose; any other culls again, so every
-  // frame pays for its own.
-  struct SampleView {
-    static constexpr int kMaxCameras = 8;
-    glm::mat4 projection;
-    std::array<glm::vec2, kMaxCameras> cameras{};
-    int count = 0;
-    glm::ivec2 size;
-    bool operator==(const SampleView&) const = default;
-  };
+                   double cameraOffset, const std::optional<SampleView>& cull = std::nullopt) const;
+  // Sample culling's three programs (CULL_MARK, CULL_SCAN, CULL_SCATTER).
   struct CullPrograms {
     const gl::Program& mark;
     const gl::Program& scan;
@@ -100,6 +105,7 @@ class ResidentScene {
   bool selectionFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const;
   std::uint64_t selectionBytes() const { return selectionBytes_; }  // its lists, as allocated
   std::uint64_t selectedSweptTriangles() const;  // how many the last selectSwept chose (reads back)
+  std::uint64_t selectedPlainTriangles() const;  // and of the rest it may sweep, how many it kept
   bool hasCutOff() const;  // some draw's material has an alpha cut-off
   std::uint64_t cutOffTriangles() const;  // of the draws whose material has one
   bool hasSwept() const;  // some primitive has triangles the sweep takes
@@ -142,6 +148,7 @@ class ResidentScene {
     glm::dvec3 railCenter;
     double cameraOffset;
     std::uint64_t worldSerial;
+    std::optional<SampleView> cull;
     bool operator==(const SelectKey&) const = default;
   };
   gl::Buffer adjacency_;

@@ -280,7 +280,9 @@ TEST(SinglePassAcquisition, NamesParse) {
 // detail 3 (92k triangles a draw of 64x48 pixels) with single pass and peeling, the geometry
 // interpolator, an off-axis rail, the centre and hierarchical source sets; a rail inside the
 // atrium (corners behind the camera and triangles across its eye plane, left to the clipper);
-// the cube's single-sided faces, half of them facing away.
+// the cube's single-sided faces, half of them facing away. With coverage extent (and resolve
+// shading, which takes it) the sweep's selection leaves out the triangles it does not sweep
+// that cover no pixel centre, and keeps every one it sweeps.
 TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
   struct Case {
     const char* name;
@@ -290,7 +292,9 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
     Acquisition acquisition;
     Interpolator interpolator;
     bool offAxis, inside;
-    double mostKept;  // of the triangles, at most this fraction is kept
+    double mostKept;  // of the triangles (with coverage extent: of those not swept), at most this fraction is kept
+    Coverage coverage = Coverage::Point;
+    Shading shading = Shading::Source;
   };
   const std::vector<Case> cases = {Case{"dual single pass", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.1},
                         Case{"dual peeling", "atrium", 3, Pipeline::Dual, Acquisition::Peel, Interpolator::Compute, false, false, 0.1},
@@ -299,7 +303,9 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
                         Case{"center", "atrium", 3, Pipeline::Center, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.1},
                         Case{"hierarchical", "atrium", 3, Pipeline::Hierarchical, Acquisition::Peel, Interpolator::Compute, false, false, 0.1},
                         Case{"inside", "atrium", 2, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, true, 0.5},
-                        Case{"cube", "cube", 4, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.6}};
+                        Case{"cube", "cube", 4, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.6},
+                        Case{"extent", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.2, Coverage::Extent},
+                        Case{"resolve", "atrium", 3, Pipeline::Dual, Acquisition::Peel, Interpolator::Compute, true, false, 0.2, Coverage::Auto, Shading::Resolve}};
   // Each scene is built and made resident once (atrium at detail 3 takes seconds).
   std::map<std::pair<std::string, int>, std::pair<SceneData, Renderer::SceneId>> resident;
   for (const Case& c : cases) {
@@ -327,7 +333,8 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
     o.height = 48;
     o.acquisition = c.acquisition;
     o.interpolator = c.interpolator;
-    o.coverage = Coverage::Point;
+    o.coverage = c.coverage;
+    o.shading = c.shading;
     setenv("EPIVOL_SAMPLE_CULL", "0", 1);
     const Frame off = render(id, rail, o);
     unsetenv("EPIVOL_SAMPLE_CULL");
@@ -335,11 +342,19 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
     expectNoGlError();
     EXPECT_EQ(off.stats.counters.count("sample_cull"), 0u);
     EXPECT_EQ(off.stats.counters.count("sample_cull_kept"), 0u);
-    const double all = counter(on.stats, "sample_cull_triangles"), kept = counter(on.stats, "sample_cull_kept");
-    EXPECT_EQ(all, static_cast<double>(scene.triangleCount()));
-    EXPECT_GT(kept, 0.0);
-    EXPECT_LE(kept, c.mostKept * all);
     EXPECT_EQ(counter(on.stats, "sample_cull"), 1);
+    if (c.coverage == Coverage::Point) {
+      const double all = counter(on.stats, "sample_cull_triangles"), kept = counter(on.stats, "sample_cull_kept");
+      EXPECT_EQ(all, static_cast<double>(scene.triangleCount()));
+      EXPECT_GT(kept, 0.0);
+      EXPECT_LE(kept, c.mostKept * all);
+    } else {
+      EXPECT_EQ(counter(on.stats, "coverage_extent"), 1);
+      EXPECT_EQ(counter(on.stats, "coverage_swept_triangles"), counter(off.stats, "coverage_swept_triangles"));
+      const double all = counter(off.stats, "coverage_plain_triangles"), kept = counter(on.stats, "coverage_plain_triangles");
+      EXPECT_GT(kept, 0.0);
+      EXPECT_LE(kept, c.mostKept * all);
+    }
     const Difference d = difference(off, on);
     EXPECT_EQ(d.pixels, 0) << "max |difference| " << d.maxAbs;
   }

@@ -11,6 +11,7 @@
 // (epipolar/VisibilityEstimation.h) each strategy masks layer k + 1 by what layer k hides.
 #include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -146,8 +147,17 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera
     if (cutOff) pass(swept, set, Materials::CutOff);
   };
   if (!in.scene.hasSwept()) return passes(false, Set::All);
-  in.scene.selectSwept(programs.get({{{GL_COMPUTE_SHADER, "sweep_select.comp.glsl"}}, {}}), in.rail.viewRelative(),
-                       in.rail.params().center, cam.offset);
+  // The selection leaves out the triangles it does not sweep that cover no pixel centre of this
+  // camera's view (sample culling, for this camera alone).
+  std::optional<ResidentScene::SampleView> cull;
+  if (!envOff("EPIVOL_SAMPLE_CULL")) {
+    cull = ResidentScene::SampleView{in.projection(0), {}, 1, glm::ivec2(in.options.width, in.options.height)};
+    cull->cameras[0] = glm::vec2(static_cast<float>(cam.offset), srcShift(in.rail, cam));
+    in.counters["sample_cull"] = 1;
+  }
+  in.scene.selectSwept(programs.get({{{GL_COMPUTE_SHADER, "sweep_select.comp.glsl"}},
+                                     cull ? std::vector<std::string>{"SAMPLE_CULL"} : std::vector<std::string>{}}),
+                       in.rail.viewRelative(), in.rail.params().center, cam.offset, cull);
   in.memory["coverage_selection"] = in.scene.selectionBytes();
   passes(false, Set::Unswept);
   passes(true, Set::Swept);
