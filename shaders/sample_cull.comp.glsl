@@ -1,6 +1,7 @@
 #version 430 core
-// Sample culling (beyond the thesis; ResidentScene::cullToSamples): before a source camera's
-// passes, the triangles that cannot cover a pixel centre of its view are left out of its draws.
+// Sample culling (beyond the thesis; ResidentScene::cullToSamples): before the source cameras'
+// passes, the triangles that cannot cover a pixel centre of any of their views (up to
+// CULL_CAMERAS together; the test is sample_test.glsl's) are left out of their draws.
 // A dense mesh seen small has many more triangles than pixels, and on llvmpipe each costs vertex
 // work and set-up in the one thread that feeds the rasterizer, whether it covers a sample or not
 // (atrium@3 at 256x256: 1.47M triangles, about 100k fragments a source). A triangle is dropped
@@ -33,7 +34,7 @@ layout(std430, binding = 0) buffer Chunks { uint chunks[]; };
 layout(std430, binding = 1) buffer Groups { uint groups[]; };
 
 // A value per invocation, turned by invocation 0 into their exclusive prefix sums (a serial loop
-// of 64 is cheaper on llvmpipe than a tree of barriers); returns the total, to invocation 0.
+// over the 64); returns the total, to invocation 0.
 shared uint sPrefix[CULL_GROUP];
 uint prefixSums() {
   uint n = 0u;
