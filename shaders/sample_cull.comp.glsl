@@ -30,8 +30,9 @@ layout(local_size_x = CULL_GROUP) in;
 
 // Per chunk: bits 0-7 which of its triangles are kept, bits 8-31 its first place in its workgroup.
 layout(std430, binding = 0) buffer Chunks { uint chunks[]; };
-// Per workgroup (all draws' in draw order): how many it keeps; after CULL_SCAN, its first place.
-layout(std430, binding = 1) buffer Groups { uint groups[]; };
+// Per workgroup (all draws' in draw order): how many it keeps; after CULL_SCAN, its first place
+// (coherent: the scan reads what its other invocations wrote).
+layout(std430, binding = 1) coherent buffer Groups { uint groups[]; };
 
 // A value per invocation, turned by invocation 0 into their exclusive prefix sums (a serial loop
 // over the 64); returns the total, to invocation 0.
@@ -49,8 +50,9 @@ uint prefixSums() {
 #if defined(CULL_MARK) || defined(CULL_SCATTER)
 layout(binding = BIND_CULL_TRIANGLES) uniform usamplerBuffer uTriangles;  // RGB32UI: a triangle's corners
 // Per workgroup its draw (R32UI), and per draw CULL_DRAW_TEXELS texels (ResidentScene::Cull):
-// ints (first triangle in the index buffer, triangles, base vertex, first workgroup), ints
-// (single-sided: 1), then as floats the window rows below: y, w, and x for each camera.
+// ints (first triangle in the index buffer, triangles, base vertex, first workgroup); an int
+// (single-sided: 1) and as floats the rounding bounds of x * w, y * w and w (sample_test.glsl);
+// then as floats the window rows below: y, w, and x for each camera.
 layout(binding = BIND_CULL_GROUP_DRAWS) uniform usamplerBuffer uGroupDraws;
 layout(binding = BIND_CULL_DRAW_INTS) uniform isamplerBuffer uDrawInts;
 uniform int uGroupBase;  // this dispatch's first workgroup (at most 65535 a dispatch)
@@ -81,16 +83,19 @@ bool mayCoverSample(int draw, ivec4 head, bool cullBack, int t) {
   int rows = CULL_DRAW_TEXELS * draw;
   vec4 windowW = texelFetch(uDrawRows, rows + 3);
   vec3 w = vec3(dot(windowW, a0), dot(windowW, a1), dot(windowW, a2));
-  if (!all(greaterThan(w, vec3(0.0)))) return true;
+  if (leftToClipper(w)) return true;
+  float minW = min(w.x, min(w.y, w.z));
+  vec3 terms = texelFetch(uDrawRows, rows + 1).yzw;  // the sums' rounding (sample_test.glsl)
   vec4 windowY = texelFetch(uDrawRows, rows + 2);
   vec3 y = vec3(dot(windowY, a0), dot(windowY, a1), dot(windowY, a2)) / w;
   float epsY;
-  if (!holdsCentre(min(y.x, min(y.y, y.z)), max(y.x, max(y.y, y.z)), uSize.y, epsY)) return false;
+  if (!holdsCentre(min(y.x, min(y.y, y.z)), max(y.x, max(y.y, y.z)), uSize.y, terms.y, terms.z, minW, epsY))
+    return false;
   for (int i = 0; i < uCameras; ++i) {
     vec4 windowX = texelFetch(uDrawRows, rows + 4 + i);
     vec3 x = vec3(dot(windowX, a0), dot(windowX, a1), dot(windowX, a2)) / w;
     float epsX;
-    if (holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, epsX) &&
+    if (holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, terms.x, terms.z, minW, epsX) &&
         !(cullBack && facesAway(x, y, max(epsX, epsY))))
       return true;
   }

@@ -38,6 +38,7 @@ uniform int uCommand;     // the draw's swept command (the plain one follows)
 #ifdef SAMPLE_CULL
 #include "sample_test.glsl"
 uniform vec4 uWindowX, uWindowY, uWindowW;  // the draw's window rows from this camera (sample_test.glsl)
+uniform vec3 uWindowTerms;                  // and the rounding bounds of their sums
 uniform vec2 uSize;                         // the view in pixels
 uniform int uSingleSided;
 #endif
@@ -82,7 +83,7 @@ void main() {
     flags = (flags & 15u) | (((flags >> 8) & 7u) << 4) | ((flags >> 11) << 7);
 #ifdef SAMPLE_CULL
     covers = mayCoverSampleOf(objectSpace(corner[0]), objectSpace(corner[1]), objectSpace(corner[2]), uWindowX,
-                              uWindowY, uWindowW, uSize, uSingleSided != 0);
+                              uWindowY, uWindowW, uWindowTerms, uSize, uSingleSided != 0);
 #endif
   }
   bool sweep = valid && (flags & 15u) != 0u;

@@ -78,6 +78,13 @@ ResidentScene::ResidentScene(const SceneData& scene) {
   std::vector<std::uint64_t> firstIndex(scene.primitives.size());
   std::uint64_t nv = 0, ni = 0;
   for (size_t i = 0; i < scene.primitives.size(); ++i) {
+    const Primitive& p = scene.primitives[i];
+    if (p.indices.size() % 3 != 0)
+      throw Error("scene '" + scene.name + "': primitive " + std::to_string(i) + " has " +
+                  std::to_string(p.indices.size()) + " indices, not a multiple of 3");
+    glm::vec3 extent(0.0f);
+    for (const Vertex& v : p.vertices) extent = glm::max(extent, glm::abs(v.position));
+    primitiveExtent_.push_back(extent);
     baseVertex[i] = static_cast<GLint>(nv);
     firstIndex[i] = ni;
     nv += scene.primitives[i].vertices.size();
@@ -438,6 +445,35 @@ static glm::dmat4 windowTransform(const ResidentScene::SampleView& view, const g
 
 static glm::vec4 windowRow(const glm::dmat4& m, int r) { return glm::vec4(m[0][r], m[1][r], m[2][r], m[3][r]); }
 
+// The vertex shader's sums (model-view, offset, projection, shift) and the cull's own (a row
+// times a corner) round relative to their terms, which for vertices far from their model's
+// origin may be much larger than the result: bound each of window x * w, y * w and w by the
+// magnitude of every camera-space coordinate (the primitive's extent through |model-view|, and
+// the cameras' offsets) through |viewport * shift * projection|, with room for a dozen roundings.
+glm::vec3 ResidentScene::windowTerms(const SampleView& view, const Draw& d, const glm::dmat4& mv) const {
+  const glm::dvec3 a(primitiveExtent_[static_cast<size_t>(d.primitive)]);
+  glm::dvec4 t(0.0, 0.0, 0.0, 1.0);  // |camera-space coordinate| bounds
+  for (int i = 0; i < 3; ++i)
+    t[i] = std::abs(mv[0][i]) * a.x + std::abs(mv[1][i]) * a.y + std::abs(mv[2][i]) * a.z + std::abs(mv[3][i]);
+  double offset = 0.0;
+  for (int c = 0; c < view.count; ++c) offset = std::max(offset, std::abs(static_cast<double>(view.cameras[static_cast<size_t>(c)].x)));
+  t.x += offset;
+  constexpr double kRounding = 16.0 * 0x1p-23;
+  glm::dvec3 terms(0.0);
+  for (int c = 0; c < view.count; ++c) {
+    glm::vec2 camera = view.cameras[static_cast<size_t>(c)];
+    camera.x = 0.0f;  // the offset is in t.x
+    const glm::dmat4 r = windowTransform(view, camera);
+    for (int row : {0, 1, 3}) {
+      double sum = 0.0;
+      for (int i = 0; i < 4; ++i) sum += std::abs(r[i][row]) * t[i];
+      const int k = row == 3 ? 2 : row;
+      terms[k] = std::max(terms[k], kRounding * sum);
+    }
+  }
+  return glm::vec3(terms);
+}
+
 // Triangles of command `which` of the `perDraw` indirect commands of each of `draws` draws
 // (reads back).
 static std::uint64_t commandTriangles(const gl::Buffer& buffer, size_t draws, size_t perDraw, size_t which) {
@@ -514,6 +550,7 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
       select.set("uWindowX", windowRow(m, 0));
       select.set("uWindowY", windowRow(m, 1));
       select.set("uWindowW", windowRow(m, 3));
+      select.set("uWindowTerms", windowTerms(*cull, d, modelView(d, viewRelative, railCenter)));
       select.set("uSize", glm::vec2(cull->size));
       select.set("uSingleSided", materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1);
     }
@@ -566,8 +603,12 @@ std::uint64_t ResidentScene::cullBufferBytes() const {
 }
 
 bool ResidentScene::cullFits(std::uint64_t maxStorageBlockBytes, std::uint64_t maxTextureBufferTexels) const {
+  const std::uint64_t groups = cullFirstGroups().back();
   return triangleCount_ <= maxTextureBufferTexels && 2 * vertexCount_ <= maxTextureBufferTexels &&
-         drawnTriangles() * 3 * sizeof(GLuint) <= maxStorageBlockBytes && drawnTriangles() < (1ull << 31);
+         groups <= maxTextureBufferTexels && draws_.size() * kCullDrawTexels <= maxTextureBufferTexels &&
+         drawnTriangles() * 3 * sizeof(GLuint) <= maxStorageBlockBytes &&
+         groups * kCullGroup * sizeof(GLuint) <= maxStorageBlockBytes &&
+         draws_.size() * 5 * sizeof(GLuint) <= maxStorageBlockBytes && drawnTriangles() < (1ull << 31);
 }
 
 bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4& viewRelative,
@@ -581,9 +622,11 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
     Cull& c = *cull_;
     c.firstGroup = cullFirstGroups();
     const GLuint groups = std::max<GLuint>(c.firstGroup.back(), 1);
-    const auto storage = [](const gl::Buffer& b, std::uint64_t bytes, const void* data) {
+    std::uint64_t allocated = 0;  // must be what the scene's bytes count (cullBufferBytes)
+    const auto storage = [&](const gl::Buffer& b, std::uint64_t bytes, const void* data) {
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, b.id());
       glBufferData(GL_SHADER_STORAGE_BUFFER, static_cast<GLsizeiptr>(bytes), data, GL_DYNAMIC_DRAW);
+      allocated += bytes;
     };
     storage(c.chunks, static_cast<std::uint64_t>(groups) * kCullGroup * sizeof(GLuint), nullptr);
     storage(c.groups, groups * sizeof(GLuint), nullptr);
@@ -605,9 +648,12 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
     glBindVertexArray(c.vao.id());
     glBindBuffer(GL_ARRAY_BUFFER, vertices_.id());
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, c.list.id());
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER,
-                 static_cast<GLsizeiptr>(std::max<std::uint64_t>(drawnTriangles(), 1) * 3 * sizeof(GLuint)), nullptr,
-                 GL_DYNAMIC_DRAW);
+    const std::uint64_t listBytes = std::max<std::uint64_t>(drawnTriangles(), 1) * 3 * sizeof(GLuint);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(listBytes), nullptr, GL_DYNAMIC_DRAW);
+    allocated += listBytes;
+    if (allocated != cullBufferBytes())
+      throw Error("sample culling allocated " + std::to_string(allocated) + " bytes where the scene counts " +
+                  std::to_string(cullBufferBytes()));
     setVertexLayout();
     glBindVertexArray(0);
     glBindBuffer(GL_ARRAY_BUFFER, 0);
@@ -619,7 +665,8 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   }
   const Cull& c = *cull_;
   // Each draw's table (sample_cull.comp.glsl): its first triangle, triangles, base vertex and
-  // first workgroup; whether single-sided; then its window rows y, w and x a camera.
+  // first workgroup; whether single-sided and its sums' rounding bounds; then its window rows y,
+  // w and x a camera.
   std::vector<glm::vec4> table(draws * kCullDrawTexels, glm::vec4(0.0f));
   for (size_t di = 0; di < draws_.size(); ++di) {
     const Draw& d = draws_[di];
@@ -629,6 +676,10 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
                            materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1, 0, 0, 0};
     std::memcpy(t, ints, sizeof(ints));
     const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
+    const glm::vec3 terms = windowTerms(view, d, mv);
+    t[1].y = terms.x;
+    t[1].z = terms.y;
+    t[1].w = terms.z;
     for (int i = 0; i < view.count; ++i) {
       const glm::dmat4 m = windowTransform(view, view.cameras[static_cast<size_t>(i)]) * mv;
       if (i == 0) {
@@ -676,7 +727,8 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
   glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, c.list.id());
   allGroups(programs.scatter);
-  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT);
+  // Drawn from (commands, indices) and read back (culledKept).
+  glMemoryBarrier(GL_COMMAND_BARRIER_BIT | GL_ELEMENT_ARRAY_BARRIER_BIT | GL_BUFFER_UPDATE_BARRIER_BIT);
   return true;
 }
 

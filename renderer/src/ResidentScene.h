@@ -196,6 +196,9 @@ class ResidentScene {
         drawInts{gl::NoCreate}, drawRows{gl::NoCreate};
     std::vector<GLuint> firstGroup;  // per draw, and the total after the last
   };
+  // The rounding bounds of a draw's window sums (sample_test.glsl) from these cameras.
+  glm::vec3 windowTerms(const SampleView& view, const Draw& d, const glm::dmat4& modelView) const;
+  std::vector<glm::vec3> primitiveExtent_;       // per primitive: the largest |coordinate| of its vertices
   std::vector<GLuint> cullFirstGroups() const;  // per draw its first workgroup, then their number
   std::uint64_t cullBufferBytes() const;        // what the first cullToSamples allocates (in stats_.gpuBytes)
   mutable std::unique_ptr<Cull> cull_;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <vector>
 #include <string>
@@ -280,7 +281,8 @@ TEST(SinglePassAcquisition, NamesParse) {
 // detail 3 (92k triangles a draw of 64x48 pixels) with single pass and peeling, the geometry
 // interpolator, an off-axis rail, the centre and hierarchical source sets; a rail inside the
 // atrium (corners behind the camera and triangles across its eye plane, left to the clipper);
-// the cube's single-sided faces, half of them facing away. With coverage extent (and resolve
+// the cube's single-sided faces, half of them facing away (the face behind the front one covers
+// the same pixel centres: only the back-face test leaves it out, so at most a quarter is kept). With coverage extent (and resolve
 // shading, which takes it) the sweep's selection leaves out the triangles it does not sweep
 // that cover no pixel centre, and keeps every one it sweeps.
 TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
@@ -303,7 +305,7 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
                         Case{"center", "atrium", 3, Pipeline::Center, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.1},
                         Case{"hierarchical", "atrium", 3, Pipeline::Hierarchical, Acquisition::Peel, Interpolator::Compute, false, false, 0.1},
                         Case{"inside", "atrium", 2, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, true, 0.5},
-                        Case{"cube", "cube", 4, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.6},
+                        Case{"cube", "cube", 4, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.25},
                         Case{"extent", "atrium", 3, Pipeline::Dual, Acquisition::SinglePass, Interpolator::Compute, false, false, 0.2, Coverage::Extent},
                         Case{"resolve", "atrium", 3, Pipeline::Dual, Acquisition::Peel, Interpolator::Compute, true, false, 0.2, Coverage::Auto, Shading::Resolve}};
   // Each scene is built and made resident once (atrium at detail 3 takes seconds).
@@ -357,6 +359,10 @@ TEST(SampleCulling, ViewsAreUnchangedAndDenseMeshesShrink) {
     }
     const Difference d = difference(off, on);
     EXPECT_EQ(d.pixels, 0) << "max |difference| " << d.maxAbs;
+    // The same to the bit, NaNs too.
+    for (size_t v = 0; v < on.views.size(); ++v)
+      EXPECT_EQ(std::memcmp(on.views[v].rgba.data(), off.views[v].rgba.data(), on.views[v].rgba.size() * sizeof(float)), 0)
+          << "view " << v;
   }
   for (const auto& [key, r] : resident) renderer().release(r.second);
 }
