@@ -290,6 +290,8 @@ bool ResidentScene::hasSwept() const {
   return false;
 }
 
+bool ResidentScene::singleSided(const Draw& d) const { return !materials_[static_cast<size_t>(d.material)].doubleSided; }
+
 bool ResidentScene::cutOff(const Draw& d) const {
   return materials_[static_cast<size_t>(d.material)].alphaMode != AlphaMode::Opaque;
 }
@@ -348,10 +350,10 @@ void ResidentScene::draw(const gl::Program& program, const glm::dmat4& viewRelat
                                                                    : 0.5f);
       program.set("uSpecular", glm::vec4(m.specularColor, m.specularExponent));
       if (materialIndex) program.set("uMaterialIndex", d.material);
-      if (m.doubleSided)
-        glDisable(GL_CULL_FACE);
-      else
+      if (singleSided(d))
         glEnable(GL_CULL_FACE);
+      else
+        glDisable(GL_CULL_FACE);
       boundMaterial = d.material;
     }
     const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
@@ -544,15 +546,16 @@ void ResidentScene::selectSwept(const gl::Program& select, const glm::dmat4& vie
     const Draw& d = draws_[di];
     const GLsizei n = sweptCount_[static_cast<size_t>(d.primitive)];
     if (n == 0) continue;
-    select.set("uModelView", glm::mat4(modelView(d, viewRelative, railCenter)));
+    const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
+    select.set("uModelView", glm::mat4(mv));
     if (cull) {
-      const glm::dmat4 m = windowTransform(*cull, cull->cameras[0]) * modelView(d, viewRelative, railCenter);
+      const glm::dmat4 m = windowTransform(*cull, cull->cameras[0]) * mv;
       select.set("uWindowX", windowRow(m, 0));
       select.set("uWindowY", windowRow(m, 1));
       select.set("uWindowW", windowRow(m, 3));
-      select.set("uWindowTerms", windowTerms(*cull, d, modelView(d, viewRelative, railCenter)));
+      select.set("uWindowTerms", windowTerms(*cull, d, mv));
       select.set("uSize", glm::vec2(cull->size));
-      select.set("uSingleSided", materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1);
+      select.set("uSingleSided", singleSided(d) ? 1 : 0);
     }
     select.set("uBaseVertex", d.baseVertex);
     select.set("uRegion", selectRegion_[di]);
@@ -673,7 +676,7 @@ bool ResidentScene::cullToSamples(const CullPrograms& programs, const glm::dmat4
     glm::vec4* t = &table[di * kCullDrawTexels];
     const GLint ints[8] = {static_cast<GLint>(d.firstIndex / 3), d.count / 3, d.baseVertex,
                            static_cast<GLint>(c.firstGroup[di]),
-                           materials_[static_cast<size_t>(d.material)].doubleSided ? 0 : 1, 0, 0, 0};
+                           singleSided(d) ? 1 : 0, 0, 0, 0};
     std::memcpy(t, ints, sizeof(ints));
     const glm::dmat4 mv = modelView(d, viewRelative, railCenter);
     const glm::vec3 terms = windowTerms(view, d, mv);

@@ -137,6 +137,7 @@ class ResidentScene {
     int primitive;
   };
   bool cutOff(const Draw& d) const;  // its material has an alpha cut-off
+  bool singleSided(const Draw& d) const;  // its back faces are culled (GL_CULL_FACE; sample culling)
   static glm::dmat4 modelView(const Draw& d, const glm::dmat4& viewRelative, const glm::dvec3& railCenter);
   gl::VertexArray vao_;
   gl::Buffer vertices_, indices_;

@@ -151,8 +151,7 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera
   // camera's view (sample culling, for this camera alone).
   std::optional<ResidentScene::SampleView> cull;
   if (!envOff("EPIVOL_SAMPLE_CULL")) {
-    cull = ResidentScene::SampleView{in.projection(0), {}, 1, glm::ivec2(in.options.width, in.options.height)};
-    cull->cameras[0] = glm::vec2(static_cast<float>(cam.offset), srcShift(in.rail, cam));
+    cull = sampleView(in, {glm::vec2(static_cast<float>(cam.offset), srcShift(in.rail, cam))});
     in.counters["sample_cull"] = 1;
   }
   in.scene.selectSwept(programs.get({{{GL_COMPUTE_SHADER, "sweep_select.comp.glsl"}},

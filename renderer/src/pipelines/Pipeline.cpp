@@ -21,12 +21,17 @@ void FrameInputs::setShading(const gl::Program& program) const {
   if (program.declares("uProj")) program.set("uProj", projection(0));  // scene passes only
 }
 
+ResidentScene::SampleView sampleView(const FrameInputs& in, const std::vector<glm::vec2>& cameras) {
+  ResidentScene::SampleView view{in.projection(0), {}, 0, glm::ivec2(in.options.width, in.options.height)};
+  for (const glm::vec2& c : cameras) view.cameras.at(static_cast<size_t>(view.count++)) = c;
+  return view;
+}
+
 bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::vec2>& cameras, const char* stage) {
   if (envOff("EPIVOL_SAMPLE_CULL") || cameras.empty() || cameras.size() > ResidentScene::SampleView::kMaxCameras ||
       !in.scene.cullFits(in.caps.maxStorageBlockBytes, in.caps.maxTextureBufferTexels))
     return false;
-  ResidentScene::SampleView view{in.projection(0), {}, 0, glm::ivec2(in.options.width, in.options.height)};
-  for (const glm::vec2& c : cameras) view.cameras[static_cast<size_t>(view.count++)] = c;
+  const ResidentScene::SampleView view = sampleView(in, cameras);
   const auto program = [&](const char* name) -> const gl::Program& {
     return programs.get({{{GL_COMPUTE_SHADER, "sample_cull.comp.glsl"}}, {name}});
   };

@@ -80,6 +80,10 @@ std::unique_ptr<PipelineImpl> makeMultiviewPipeline(ProgramCache& programs);
 enum class SourceStrategy { Center, Dual, Hierarchical };
 std::unique_ptr<PipelineImpl> makeEpipolarPipeline(ProgramCache& programs, SourceStrategy strategy);
 
+// The frame's view as sample culling tests it, from cameras (offset along the rail, NDC shift;
+// at most SampleView::kMaxCameras).
+ResidentScene::SampleView sampleView(const FrameInputs& in, const std::vector<glm::vec2>& cameras);
+
 // Sample culling (ResidentScene::cullToSamples) for the frame's cameras `cameras` (offset along
 // the rail, NDC shift; at most SampleView::kMaxCameras), then draw(DrawSet::Culled). False where
 // it is off (EPIVOL_SAMPLE_CULL=0) or the scene's buffers would not fit: then draw them all.
