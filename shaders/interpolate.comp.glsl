@@ -158,21 +158,75 @@ const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
 const int kQuads = kBlocks * kBlockQuads;
 
 // Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D); the fall of its depth keys per unit of
-// normalised distance (s_a, s_b) and its source pixel range with the kOutside flag. The keys at
-// the source camera, near / z, follow from 1/z. Two loads a quad and view: on llvmpipe every
-// load from shared memory is a loop over the SIMD lanes, whatever its width.
+// normalised distance (s_a, s_b) and its source pixel range with the kOutside flag, and the
+// front (FRONT_CULL). The keys at the source camera, near / z, follow from 1/z. Two loads a
+// quad and view.
+#ifdef QUAD_TEXELS
+// On llvmpipe (ComputeInterpolator, quadTexels_) the quads are two texels each of this
+// workgroup's slot of a storage buffer, read through an image: there an image load is one
+// gather, where a load from shared memory is a loop over the SIMD lanes for each of its
+// components (the view loop's three loads a quad and view, its index among them, were a
+// quarter of atrium@3's stage). The slot holds 2 kQuads quads: capture writes the first half,
+// the ordering copies them in order to the second half, then the lacking ones in order to the
+// first, so that the view loop reads its i-th quad with two gathers and no index. A workgroup
+// serves every n-th row (main), so the slots follow the workgroups, not the image's height.
+layout(binding = BIND_IMAGE_QUADS, rgba32ui) uniform coherent uimageBuffer uQuads;
+#ifdef LINE_WORDS
+layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { uint64_t quadWords[]; };
+#endif
+const int kSlotTexels = 4 * kQuads;
+int gQuadSlot = 0;  // the slot's first texel
+void storeQuadTexel(int texel, uvec4 words) {
+#ifdef LINE_WORDS
+  quadWords[2 * texel] = packUint2x32(words.xy);
+  quadWords[2 * texel + 1] = packUint2x32(words.zw);
+#else
+  imageStore(uQuads, texel, words);
+#endif
+}
+uvec4 quadTexel(int i, int part) { return imageLoad(uQuads, gQuadSlot + 2 * i + part); }
+void storeQuad(int i, vec4 x, uvec4 k) {
+  storeQuadTexel(gQuadSlot + 2 * i, floatBitsToUint(x));
+  storeQuadTexel(gQuadSlot + 2 * i + 1, k);
+}
+void copyQuad(int from, int to) {
+  storeQuadTexel(gQuadSlot + 2 * to, quadTexel(from, 0));
+  storeQuadTexel(gQuadSlot + 2 * to + 1, quadTexel(from, 1));
+}
+vec4 quadX(int i) { return uintBitsToFloat(quadTexel(i, 0)); }
+uvec4 quadK(int i) { return quadTexel(i, 1); }
+#else
 shared vec4 sQuadX[kQuads];
-shared uvec4 sQuadK[kQuads];  // (s_a, s_b as bits, pixel range, unused)
+shared uvec4 sQuadK[kQuads];
+void storeQuad(int i, vec4 x, uvec4 k) {
+  sQuadX[i] = x;
+  sQuadK[i] = k;
+}
+vec4 quadX(int i) { return sQuadX[i]; }
+uvec4 quadK(int i) { return sQuadK[i]; }
+#endif
 shared int sQuadCount[kBlocks];
 shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
 // The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
 // loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
 // One array, the lacking ones from kQuads: each view reads its next quad with one load (a choice
 // between two arrays is two loads on llvmpipe, both made).
+#ifndef QUAD_TEXELS
 shared int sOrder[2 * kQuads];
+#endif
 shared int sOrdered, sLackingOrdered;
 // The segment's samples, from one pixel left of it to one right of the next block's first.
 const int kSamples = SEGMENT + 3;
+#if (SEGMENT + 3 + LOCAL_SIZE - 1) / LOCAL_SIZE > 96
+#error "a lane notes its samples in 96 bits (main)"
+#endif
+// Takes the lowest set bit out of `bits` (not all zero) and returns its index.
+int takeLowest(inout uvec3 bits) {
+  int w = bits.x != 0u ? 0 : bits.y != 0u ? 1 : 2;
+  uint word = bits[w];
+  bits[w] = word & (word - 1u);
+  return 32 * w + findLSB(word);
+}
 shared float sDepth[kSamples];
 #if defined(SPECULAR) || defined(RESOLVE)
 // Kept only where the pixel loop or the coverage code reads them; capture fetches its normals
@@ -445,7 +499,7 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   float farA = uNear / (a.z + clamp(kA, -0.5 * a.z, a.z));
   float farB = uNear / (b.z + clamp(kB, -0.5 * b.z, b.z));
   int i = gBlock * kBlockQuads + gCount;
-  sQuadX[i] = vec4(a.xs, 1.0 / a.z - uInvFocus, b.xs, 1.0 / b.z - uInvFocus);
+  vec4 x = vec4(a.xs, 1.0 / a.z - uInvFocus, b.xs, 1.0 / b.z - uInvFocus);
   int pixels = pa | (pb << 15);
   // Outside the other source's frustum: it cannot hold this part of the surface.
   float oa = a.xs + uOtherShift * (1.0 / a.z - uInvFocus);
@@ -461,8 +515,8 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   front = gFront;
   gFronted += front != 0u ? 1 : 0;
 #endif
-  sQuadK[i] = uvec4(floatBitsToUint(uNear / a.z - farA), floatBitsToUint(uNear / b.z - farB),
-                    uint(pixels | (outside ? kOutside : 0)), front);
+  storeQuad(i, x, uvec4(floatBitsToUint(uNear / a.z - farA), floatBitsToUint(uNear / b.z - farB),
+                        uint(pixels | (outside ? kOutside : 0)), front));
   gOutside += outside ? 1 : 0;
   ++gCount;
 }
@@ -656,8 +710,48 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
 }
 #endif
 
-void main() {
-  int y = int(gl_WorkGroupID.x);
+// The segment's quads in order, and of those the ones flagged kOutside (the lacking ones), for
+// the view loop: their indices (sOrder), or with QUAD_TEXELS the quads themselves.
+void orderQuads(int lane, int blocks) {
+  for (int b = lane; b < blocks; b += LOCAL_SIZE) {
+    int at = 0, lackingAt = 0;
+    for (int c = 0; c < b; ++c) {
+      at += sQuadCount[c];
+      lackingAt += sBlockOutside[c];
+    }
+    for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
+#ifdef QUAD_TEXELS
+      copyQuad(k, kQuads + at++);
+      lackingAt += (quadK(k).z & uint(kOutside)) != 0u ? 1 : 0;  // copied below
+#else
+      sOrder[at++] = k;
+      if ((sQuadK[k].z & uint(kOutside)) != 0u) sOrder[kQuads + lackingAt++] = k;
+#endif
+    }
+    if (b == blocks - 1) {
+      sOrdered = at;
+      sLackingOrdered = lackingAt;
+    }
+  }
+#ifdef QUAD_TEXELS
+  memoryBarrier();  // the quads in order are read by all lanes, and no longer in capture's place
+  barrier();
+  for (int b = lane; b < blocks; b += LOCAL_SIZE) {
+    int at = 0, lackingAt = 0;
+    for (int c = 0; c < b; ++c) {
+      at += sQuadCount[c];
+      lackingAt += sBlockOutside[c];
+    }
+    for (int i = kQuads + at, last = i + sQuadCount[b]; i < last; ++i)
+      if ((quadK(i).z & uint(kOutside)) != 0u) copyQuad(i, lackingAt++);
+  }
+  memoryBarrier();
+#endif
+  barrier();
+}
+
+// Epipolar plane y: its segments' samples, quads and views.
+void interpolateRow(int y) {
   // Deeper layers are mostly empty: a row without a sample in this one adds nothing.
   if (uRowSkip != 0 && rowLayers[uRowBase + y] <= uint(uLayerIndex)) return;
   int lane = int(gl_LocalInvocationID.x);
@@ -690,17 +784,29 @@ void main() {
     for (int i = lane; i < kBlocks; i += LOCAL_SIZE) sOccupied[i] = 0u;
     for (int i = lane; i < kHiddenWords; i += LOCAL_SIZE) sHiddenBits[i] = 0u;
     barrier();  // the previous segment's quads and samples are no longer read
-    bool any = false;  // one store a lane, not one a sample (a shared store is a loop over lanes)
     // The segment's samples and the three beyond it that runs and joins reach (a last, narrower
-    // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations).
-    for (int i = lane, loaded = min(kSamples, segW + 3); i < loaded; i += LOCAL_SIZE) {
+    // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations). Their
+    // depths first, each lane noting which of its samples (lane + m LOCAL_SIZE) are there; then
+    // the rest of only those: deeper layers are mostly empty, and on llvmpipe a loop costs its
+    // longest lane's iterations whatever its branches skip (atrium@3's second layers, about half
+    // full, take half the iterations; a full layer the same).
+    const int loaded = min(kSamples, segW + 3);
+    uvec3 mine = uvec3(0u);  // bit m of word m / 32: this lane's m-th sample has a depth
+    for (int i = lane, m = 0; i < loaded; i += LOCAL_SIZE, ++m) {
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
-      ivec2 p = ivec2(clamp(x, 0, w - 1), y);
-      float z = inside ? texelFetch(uLayerDepth, p, 0).r : 0.0;
+      float z = inside ? texelFetch(uLayerDepth, ivec2(clamp(x, 0, w - 1), y), 0).r : 0.0;
       sDepth[i] = z;
-      any = any || z > 0.0;
-      if (z > 0.0) {  // deeper layers are mostly empty: fetch the rest only where needed
+      if (z > 0.0) mine[m >> 5] |= 1u << uint(m & 31);
+    }
+    bool any = mine != uvec3(0u);  // one store a lane, not one a sample (a shared store is a loop over lanes)
+    while (mine != uvec3(0u)) {
+      int i = lane + takeLowest(mine) * LOCAL_SIZE;
+      int x = gSeg0 - 1 + i;  // inside the row: only those have a depth
+      bool inside = true;
+      ivec2 p = ivec2(x, y);
+      float z = texelFetch(uLayerDepth, p, 0).r;
+      {
         int k = x - gSeg0;
         if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
         vec4 normal = texelFetch(uLayerNormal, p, 0);
@@ -784,23 +890,11 @@ void main() {
     barrier();
 #endif
     for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
+#ifdef QUAD_TEXELS
+    memoryBarrier();  // the quads (an image, or with LINE_WORDS its storage view) are read by all lanes
+#endif
     barrier();
-    for (int b = lane; b < blocks; b += LOCAL_SIZE) {
-      int at = 0, lackingAt = 0;
-      for (int c = 0; c < b; ++c) {
-        at += sQuadCount[c];
-        lackingAt += sBlockOutside[c];
-      }
-      for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
-        sOrder[at++] = k;
-        if ((sQuadK[k].z & uint(kOutside)) != 0u) sOrder[kQuads + lackingAt++] = k;
-      }
-      if (b == blocks - 1) {
-        sOrdered = at;
-        sLackingOrdered = lackingAt;
-      }
-    }
-    barrier();
+    orderQuads(lane, blocks);
 
     for (int v = uTouchFirst + lane; v <= uTouchLast; v += LOCAL_SIZE) {
       float bv = uViewOffset0 + float(v) * uViewStep;
@@ -819,10 +913,14 @@ void main() {
       float reach = abs(shift);
 #endif
       for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
+#ifdef QUAD_TEXELS
+        int k = (primary ? kQuads : 0) + i;
+#else
         int k = sOrder[(primary ? 0 : kQuads) + i];
-        uvec4 qk = sQuadK[k];
+#endif
+        uvec4 qk = quadK(k);
         int pixels = int(qk.z);
-        vec4 qx = sQuadX[k];
+        vec4 qx = quadX(k);
         float xa = qx.x + shift * qx.y;
         float xb = qx.z + shift * qx.w;
         int p0 = max(int(ceil(xa - 0.5)), 0);
@@ -935,4 +1033,14 @@ void main() {
     atomicAdd(quadsLacking, sLacking);
     if (sFront > 0u) atomicAdd(frontQuads, sFront);
   }
+}
+
+void main() {
+#ifdef QUAD_TEXELS
+  // The workgroups take every uSlots-th row each, from their own.
+  gQuadSlot = int(gl_WorkGroupID.x) * kSlotTexels;
+  for (int y = int(gl_WorkGroupID.x); y < int(uSize.y); y += int(gl_NumWorkGroups.x)) interpolateRow(y);
+#else
+  interpolateRow(int(gl_WorkGroupID.x));
+#endif
 }

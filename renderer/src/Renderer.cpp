@@ -14,6 +14,7 @@
 #include "ResidentScene.h"
 #include "ViewVolume.h"
 #include "epivol/Error.h"
+#include "epipolar/ComputeInterpolator.h"
 #include "epipolar/ResolveShading.h"
 #include "epipolar/SinglePassAcquisition.h"
 #include "gl/Context.h"
@@ -351,7 +352,7 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                               4);
         }
         cost.volumeBytes = texels * volumeTexelBytes;
-        cost.gpuBytes = texels * 4 + sourceBytes;
+        cost.gpuBytes = texels * 4 + sourceBytes + ComputeInterpolator::quadSlotBytes(options);
         break;
       }
       // By epipolar plane: one layer per image row, each W x (views + 2 virtual views).

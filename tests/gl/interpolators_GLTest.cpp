@@ -207,6 +207,61 @@ TEST(Interpolators, LineWordsDoNotChangeTheViews) {
   }
 }
 
+// On llvmpipe the compute interpolator keeps a segment's quads in a storage buffer, a slot per
+// workgroup, read through an image (QUAD_TEXELS in interpolate.comp.glsl: a gather where a
+// shared-memory load is a loop over the lanes), and each workgroup serves every 32nd row. The
+// views must be the same to the bit as with the quads in shared memory (EPIVOL_QUAD_TEXELS=0):
+// dual with single pass (both sources' layers asked, deeper layers behind the front) and with
+// peeling, resolve shading, coverage extent, piecewise specular (segments of 128), center with
+// the quads stored through the image (EPIVOL_LINE_WORDS=0), at 300 pixels wide (a second,
+// narrower segment) and 40 or 120 rows (slots serving one row or several).
+TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
+  struct Case {
+    const char* name;
+    const char* scene;
+    Pipeline pipeline;
+    int width, height;
+    void (*set)(RenderOptions&);
+    bool imageStores;
+  };
+  const Case cases[] = {
+      {"dual single pass", "atrium", Pipeline::Dual, 300, 40, [](RenderOptions& o) { o.acquisition = Acquisition::SinglePass; }, false},
+      {"dual peel", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.acquisition = Acquisition::Peel; }, false},
+      {"resolve", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.shading = Shading::Resolve; }, false},
+      {"extent", "pickets", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.coverage = Coverage::Extent; }, false},
+      {"piecewise", "highlights", Pipeline::Dual, 300, 40,
+       [](RenderOptions& o) {
+         o.specular = true;
+         o.specularMode = SpecularMode::Piecewise;
+       },
+       false},
+      {"center, image stores", "atrium", Pipeline::Center, 300, 40, [](RenderOptions&) {}, true}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const SceneData scene = builtinScene(c.scene, 0);
+    const auto id = renderer().makeResident(scene);
+    const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, double(c.width) / c.height, scene.viewHint));
+    RenderOptions o = options(c.pipeline, c.width, c.height);
+    o.interpolator = Interpolator::Compute;
+    c.set(o);
+    if (c.imageStores) setenv("EPIVOL_LINE_WORDS", "0", 1);
+    setenv("EPIVOL_QUAD_TEXELS", "0", 1);
+    const test::Frame off = test::renderViews(id, rail, o);
+    unsetenv("EPIVOL_QUAD_TEXELS");
+    const test::Frame on = test::renderViews(id, rail, o);
+    unsetenv("EPIVOL_LINE_WORDS");
+    renderer().release(id);
+    EXPECT_EQ(off.stats.counters.at("epipolar_quad_texels"), 0);
+    // On a GPU both frames keep the quads in shared memory: nothing to compare (CI runs on llvmpipe).
+    if (on.stats.counters.at("epipolar_quad_texels") == 0) GTEST_SKIP() << "quad texels are for llvmpipe";
+    EXPECT_GT(on.stats.counters.at("active_pixels"), 0);
+    EXPECT_EQ(on.stats.counters.at("active_pixels"), off.stats.counters.at("active_pixels"));
+    EXPECT_EQ(on.stats.counters.at("epipolar_quads"), off.stats.counters.at("epipolar_quads"));
+    EXPECT_EQ(on.stats.counters.at("epipolar_rows"), off.stats.counters.at("epipolar_rows"));
+    for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+  }
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against

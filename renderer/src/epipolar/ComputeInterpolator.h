@@ -59,8 +59,14 @@ class ComputeInterpolator {
     in.memory["epipolar_visibility"] = keyTexels_ * 4;
     in.memory["epipolar_row_texels"] = rowTexelCount_ * 16;
     lineWords_ = in.caps.softwareLanes > 0 && in.caps.int64 && !envOff("EPIVOL_LINE_WORDS");
+    quadTexels_ = in.caps.softwareLanes > 0 && !envOff("EPIVOL_QUAD_TEXELS");
+    if (quadTexels_) {
+      ensureImageBuffer(quads_, quadsView_, quadTexelCount_, quadSlotBytes(in.options) / 16, 16, GL_RGBA32UI);
+      in.memory["epipolar_quads"] = quadTexelCount_ * 16;
+    }
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
     in.counters["epipolar_line_words"] = lineWords_ ? 1 : 0;
+    in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
   }
 
@@ -94,6 +100,7 @@ class ComputeInterpolator {
     if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (lineWords_) defines.push_back("LINE_WORDS");
+    if (quadTexels_) defines.push_back("QUAD_TEXELS");
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
@@ -201,13 +208,28 @@ class ComputeInterpolator {
     prog.set("uHasOther", served.hasOther ? 1 : 0);
     prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
     prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
-    glDispatchCompute(static_cast<GLuint>(in.options.height), 1, 1);
+    // With quad texels each slot's workgroup takes every groups-th row.
+    const GLuint rows = static_cast<GLuint>(in.options.height);
+    const GLuint groups = quadTexels_ ? std::min<GLuint>(rows, kQuadSlots) : rows;
+    if (quadTexels_) {
+      glBindImageTexture(contract::kImageQuads, quadsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32UI);
+      if (lineWords_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kQuadWords, quads_.id());
+    }
+    glDispatchCompute(groups, 1, 1);
     // The next layer reads the same lines as images, the output pass as a storage buffer.
     glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
                     GL_BUFFER_UPDATE_BARRIER_BIT);
   }
 
  public:
+  // The quad slots' bytes on llvmpipe (estimateFrame counts them everywhere): a slot per
+  // workgroup, twice the quads a segment may make (two at most a pixel), two texels of 16
+  // bytes a quad (kSlotTexels of interpolate.comp.glsl).
+  static std::uint64_t quadSlotBytes(const RenderOptions& o) {
+    const std::uint64_t slots = std::min<std::uint64_t>(kQuadSlots, static_cast<std::uint64_t>(o.height));
+    return slots * 2 * (2 * static_cast<std::uint64_t>(segmentFor(o))) * 2 * 16;
+  }
+
   // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
   const gl::Texture& linesView() const { return linesView_; }
 
@@ -220,7 +242,7 @@ class ComputeInterpolator {
     std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0, frontQuads = 0;
   };
   Counts counts() const {
-    GLuint v[5] = {0, 0, 0, 0, 0};
+    GLuint v[kCounterBytes / 4] = {};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
     glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -229,6 +251,11 @@ class ComputeInterpolator {
 
  private:
   static constexpr GLsizeiptr kCounterBytes = 20;  // Counters of interpolate.comp.glsl
+  // Quad slots on llvmpipe, one per workgroup, each serving every kQuadSlots-th row: more than
+  // the threads llvmpipe runs workgroups on (LP_MAX_THREADS, 16 in Mesa 22), so that they share
+  // the rows evenly. 32 KiB each at segments of 256 (1 MiB, 0.09 bytes per output pixel on the
+  // main job).
+  static constexpr GLuint kQuadSlots = 32;
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
   // The segment of 256 takes about 27 KiB of shared memory (28 with resolve shading); GL 4.3's
   // minimum, and llvmpipe's, is 32 KiB. Piecewise specular keeps splits + 2 half lobes and a
@@ -274,6 +301,13 @@ class ComputeInterpolator {
   // (LINE_WORDS): the main job's stage about -20 %, the views the same to the bit. On a GPU
   // nothing changes.
   bool lineWords_ = false;
+  // On llvmpipe the segment's quads are kept in a storage buffer and read through an image
+  // (QUAD_TEXELS, interpolate.comp.glsl; docs/BENCHMARKS.md (ab)), the views the same to the
+  // bit. A GPU keeps them in shared memory, where a load the whole workgroup makes is one.
+  bool quadTexels_ = false;
+  gl::Buffer quads_{gl::NoCreate};
+  gl::Texture quadsView_{gl::NoCreate};
+  std::uint64_t quadTexelCount_ = 0;
   double keyLow_ = 0.0;
 };
 

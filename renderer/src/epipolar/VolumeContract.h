@@ -38,8 +38,9 @@ inline constexpr int kCullTriangles = 9, kCullVertices = 10, kCullGroupDraws = 1
                      kCullDrawRows = 13;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
 // (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's and
-// the row image's texels again as 64-bit words for their stores (LINE_WORDS).
-inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4, kRowWords = 5;
+// the row image's texels and the quads again as 64-bit words for their stores (LINE_WORDS).
+inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4, kRowWords = 5,
+                     kQuadWords = 6;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), and the current layer's texels of each source row (colour
 // as RGBA32F, or resolve shading's attributes as RGBA32UI), all texture-buffer views of storage
@@ -48,6 +49,9 @@ inline constexpr int kImageLines = 0, kImageKeys = 1, kImageRowTexels = 2;
 // Image unit of the first layer's joins, one bit per pixel boundary (R32UI, a word per block of
 // kComputeRunLimit pixels): written with the first layer, read with the deeper ones (FRONT_CULL).
 inline constexpr int kImageJoins = 3;
+// Image unit of the compute interpolator's quads on llvmpipe (RGBA32UI, two texels a quad, a
+// slot per workgroup: QUAD_TEXELS).
+inline constexpr int kImageQuads = 4;
 // Storage buffers the output pass reads a Lines volume from.
 inline constexpr int kOutLineColor = 0, kOutLineDepth = 1;
 
@@ -65,6 +69,7 @@ inline std::vector<std::string> defines() {
           d("BIND_OTHER_NORMAL", kOtherNormal),  d("BIND_FRONT_DEPTH", kFrontDepth),
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_LINE_WORDS", kLineWords),      d("BIND_ROW_WORDS", kRowWords),
+          d("BIND_QUAD_WORDS", kQuadWords),      d("BIND_IMAGE_QUADS", kImageQuads),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_IMAGE_ROW_TEXELS", kImageRowTexels),    d("BIND_IMAGE_JOINS", kImageJoins),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
