@@ -120,7 +120,8 @@ void storeRowTexel(int texel, uvec4 words) {
 }
 // Records captured; quads built, and of those the ones added to the other source's views; rows
 // interpolated (those not skipped below); a deeper layer's quads behind the front (FRONT_CULL).
-layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads; };
+// lackingTrimmed: the runs whose lacking part was trimmed (kLackingOnly).
+layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads, lackingTrimmed; };
 // Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
 // where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
@@ -148,6 +149,9 @@ const float kFrustumMargin = 2.0;  // pixels: a lone side's splat reaches past i
 const float kGrazing = 0.2;
 uniform float uOtherOffset;  // b_o - b_s: the other source in this source's view space (x)
 const int kOutside = 1 << 30;      // quad flag: outside the other source's frustum
+// Quad flag: only for the other source's views, the part of a run (kOutside) around its samples
+// the other source does not hold; the whole run serves this source's own views (addQuad).
+const uint kLackingOnly = 1u << 31;
 
 #if EPI_COMPUTE_RUN_LIMIT != 32
 #error "a block's pixels are the 32 bits of sOccupied's words"
@@ -166,15 +170,16 @@ const int kQuads = kBlocks * kBlockQuads;
 // workgroup's slot of a storage buffer, read through an image: there an image load is one
 // gather, where a load from shared memory is a loop over the SIMD lanes for each of its
 // components (the view loop's three loads a quad and view, its index among them, were a
-// quarter of atrium@3's stage). The slot holds 2 kQuads quads: capture writes the first half,
-// the ordering copies them in order to the second half, then the lacking ones in order to the
-// first, so that the view loop reads its i-th quad with two gathers and no index. A workgroup
+// quarter of atrium@3's stage). The slot holds 3 kQuads quads: capture writes the first third,
+// the ordering copies them in order to the second (this source's own views) and the lacking
+// ones in order to the third, so that the view loop reads its i-th quad with two gathers and no
+// index. A workgroup
 // serves every n-th row (main), so the slots follow the workgroups, not the image's height.
 layout(binding = BIND_IMAGE_QUADS, rgba32ui) uniform coherent uimageBuffer uQuads;
 #ifdef LINE_WORDS
 layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { uint64_t quadWords[]; };
 #endif
-const int kSlotTexels = 4 * kQuads;
+const int kSlotTexels = 6 * kQuads;
 int gQuadSlot = 0;  // the slot's first texel
 void storeQuadTexel(int texel, uvec4 words) {
 #ifdef LINE_WORDS
@@ -188,10 +193,6 @@ uvec4 quadTexel(int i, int part) { return imageLoad(uQuads, gQuadSlot + 2 * i + 
 void storeQuad(int i, vec4 x, uvec4 k) {
   storeQuadTexel(gQuadSlot + 2 * i, floatBitsToUint(x));
   storeQuadTexel(gQuadSlot + 2 * i + 1, k);
-}
-void copyQuad(int from, int to) {
-  storeQuadTexel(gQuadSlot + 2 * to, quadTexel(from, 0));
-  storeQuadTexel(gQuadSlot + 2 * to + 1, quadTexel(from, 1));
 }
 vec4 quadX(int i) { return uintBitsToFloat(quadTexel(i, 0)); }
 uvec4 quadK(int i) { return quadTexel(i, 1); }
@@ -207,6 +208,7 @@ uvec4 quadK(int i) { return sQuadK[i]; }
 #endif
 shared int sQuadCount[kBlocks];
 shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
+shared int sBlockTrimmed[kBlocks];  // of those, the ones flagged kLackingOnly
 // The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
 // loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
 // One array, the lacking ones from kQuads: each view reads its next quad with one load (a choice
@@ -242,7 +244,7 @@ shared uvec2 sColour[kSamples];
 #ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
-shared uint sActive, sQuads, sLacking, sFront;
+shared uint sActive, sQuads, sLacking, sFront, sTrimmed;
 shared uint sAny;  // the segment has a sample in this layer
 // Per block of the segment, which of its pixels have a sample (bit k: pixel x0 + k): capture
 // visits only those (on llvmpipe a loop iteration costs its whole body, whatever it skips).
@@ -262,6 +264,14 @@ bool anyHidden(int i0, int i1) {
   int w0 = i0 >> 5, w1 = i1 >> 5;
   uint a = sHiddenBits[w0], b = sHiddenBits[w1];
   return (w0 == w1 ? a & low & high : (a & low) | (b & high)) != 0u;
+}
+// The first and last marked sample of i0 .. i1 (at most 33 apart; some marked).
+ivec2 hiddenRange(int i0, int i1) {
+  uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
+  int w0 = i0 >> 5, w1 = i1 >> 5;
+  uint a = sHiddenBits[w0] & low, b = sHiddenBits[w1] & high;
+  if (w0 == w1) b = a = a & high;
+  return ivec2(a != 0u ? 32 * w0 + findLSB(a) : 32 * w1 + findLSB(b), b != 0u ? 32 * w1 + findMSB(b) : 32 * w0 + findMSB(a));
 }
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
@@ -488,7 +498,7 @@ Sample segmentSample(ivec2 p) {
   return s;
 }
 
-int gBlock = 0, gCount = 0, gOutside = 0, gFronted = 0;
+int gBlock = 0, gCount = 0, gOutside = 0, gFronted = 0, gTrimmed = 0;
 float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
@@ -515,10 +525,35 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   front = gFront;
   gFronted += front != 0u ? 1 : 0;
 #endif
-  storeQuad(i, x, uvec4(floatBitsToUint(uNear / a.z - farA), floatBitsToUint(uNear / b.z - farB),
-                        uint(pixels | (outside ? kOutside : 0)), front));
+  float sA = uNear / a.z - farA, sB = uNear / b.z - farB;
+  uvec4 k = uvec4(floatBitsToUint(sA), floatBitsToUint(sB), uint(pixels | (outside ? kOutside : 0)), front);
+  // A run lacking only because some of its samples are not held gives the other source's views
+  // only the part between the samples around those (a pair of neighbours is held where both
+  // samples are): the same quad over a shorter range, linear in the same parameter (LACKING_TRIM,
+  // counter epipolar_lacking_trimmed; EPIVOL_LACKING_TRIM=0 draws the whole run). Not with
+  // coverage extent, whose samples may cover part of their pixel only (PineTree's holes +0.015
+  // points with it).
+  vec4 xt = x;
+  uvec4 kt = k;
+  bool trim = false;
+#if defined(LACKING_TRIM) && !defined(COVERAGE_EXTENT)
+  if (outside && hidden && pb - pa >= 2 && min(oa, ob) >= kFrustumMargin && max(oa, ob) <= uSize.x - kFrustumMargin &&
+      facing >= kGrazing) {
+    ivec2 held = hiddenRange(sampleIndex(pa), sampleIndex(pb)) + (gSeg0 - 1);  // as pixels
+    int sa = max(pa, held.x - 1), sb = min(pb, held.y + 1);
+    trim = sa > pa || sb < pb;
+    float t0 = clamp((float(sa) + 0.5 - a.xs) / (b.xs - a.xs), 0.0, 1.0);
+    float t1 = clamp((float(sb) + 0.5 - a.xs) / (b.xs - a.xs), 0.0, 1.0);
+    xt = vec4(mix(x.x, x.z, t0), mix(x.y, x.w, t0), mix(x.x, x.z, t1), mix(x.y, x.w, t1));
+    kt = uvec4(floatBitsToUint(mix(sA, sB, t0)), floatBitsToUint(mix(sA, sB, t1)), k.z | kLackingOnly, front);
+  }
+#endif
+  if (trim) k.z &= ~uint(kOutside);
+  // One call site, one or two quads (on llvmpipe every call site runs, whatever its branch).
+  for (int j = 0, n = trim ? 2 : 1; j < n; ++j) storeQuad(i + j, j == 0 ? x : xt, j == 0 ? k : kt);
   gOutside += outside ? 1 : 0;
-  ++gCount;
+  gCount += trim ? 2 : 1;
+  gTrimmed += trim ? 1 : 0;
 }
 
 // The quads of the record starting at source pixel x (stride = pixels its run spans), as
@@ -612,6 +647,7 @@ void captureBlock(int block, int x0, int y) {
   gCount = 0;
   gOutside = 0;
   gFronted = 0;
+  gTrimmed = 0;
 #ifdef FRONT_JOINS
   gJoins = 0u;
 #endif
@@ -629,6 +665,7 @@ void captureBlock(int block, int x0, int y) {
   }
   sQuadCount[block] = gCount;
   sBlockOutside[block] = gOutside;
+  sBlockTrimmed[block] = gTrimmed;
 #ifdef FRONT_JOINS
   imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(gJoins));
 #endif
@@ -637,7 +674,8 @@ void captureBlock(int block, int x0, int y) {
   if (gFronted > 0) atomicAdd(sFront, uint(gFronted));
 #endif
   if (uHasOther != 0 && gCount > 0) {
-    atomicAdd(sQuads, uint(gCount));
+    atomicAdd(sQuads, uint(gCount - gTrimmed));
+    if (gTrimmed > 0) atomicAdd(sTrimmed, uint(gTrimmed));
     atomicAdd(sLacking, uint(gOutside));
   }
 }
@@ -716,17 +754,22 @@ void orderQuads(int lane, int blocks) {
   for (int b = lane; b < blocks; b += LOCAL_SIZE) {
     int at = 0, lackingAt = 0;
     for (int c = 0; c < b; ++c) {
-      at += sQuadCount[c];
+      at += sQuadCount[c] - sBlockTrimmed[c];
       lackingAt += sBlockOutside[c];
     }
     for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
+      uvec4 q = quadK(k);
+      bool own = (q.z & kLackingOnly) == 0u, lacking = (q.z & uint(kOutside)) != 0u;
 #ifdef QUAD_TEXELS
-      copyQuad(k, kQuads + at++);
-      lackingAt += (quadK(k).z & uint(kOutside)) != 0u ? 1 : 0;  // copied below
+      vec4 x = quadX(k);
+      if (own) storeQuad(kQuads + at, x, q);
+      if (lacking) storeQuad(2 * kQuads + lackingAt, x, q);
 #else
-      sOrder[at++] = k;
-      if ((sQuadK[k].z & uint(kOutside)) != 0u) sOrder[kQuads + lackingAt++] = k;
+      if (own) sOrder[at] = k;
+      if (lacking) sOrder[kQuads + lackingAt] = k;
 #endif
+      at += own ? 1 : 0;
+      lackingAt += lacking ? 1 : 0;
     }
     if (b == blocks - 1) {
       sOrdered = at;
@@ -734,18 +777,7 @@ void orderQuads(int lane, int blocks) {
     }
   }
 #ifdef QUAD_TEXELS
-  memoryBarrier();  // the quads in order are read by all lanes, and no longer in capture's place
-  barrier();
-  for (int b = lane; b < blocks; b += LOCAL_SIZE) {
-    int at = 0, lackingAt = 0;
-    for (int c = 0; c < b; ++c) {
-      at += sQuadCount[c];
-      lackingAt += sBlockOutside[c];
-    }
-    for (int i = kQuads + at, last = i + sQuadCount[b]; i < last; ++i)
-      if ((quadK(i).z & uint(kOutside)) != 0u) copyQuad(i, lackingAt++);
-  }
-  memoryBarrier();
+  memoryBarrier();  // the lists are read by all lanes
 #endif
   barrier();
 }
@@ -769,6 +801,7 @@ void interpolateRow(int y) {
     sQuads = 0u;
     sLacking = 0u;
     sFront = 0u;
+    sTrimmed = 0u;
   }
 
   // Segments go in the direction of the occlusion scan: with the other source to the left, the
@@ -914,7 +947,7 @@ void interpolateRow(int y) {
 #endif
       for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
 #ifdef QUAD_TEXELS
-        int k = (primary ? kQuads : 0) + i;
+        int k = (primary ? kQuads : 2 * kQuads) + i;
 #else
         int k = sOrder[(primary ? 0 : kQuads) + i];
 #endif
@@ -1032,6 +1065,7 @@ void interpolateRow(int y) {
     atomicAdd(quadsBuilt, sQuads);
     atomicAdd(quadsLacking, sLacking);
     if (sFront > 0u) atomicAdd(frontQuads, sFront);
+    if (sTrimmed > 0u) atomicAdd(lackingTrimmed, sTrimmed);
   }
 }
 

@@ -262,6 +262,46 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
   }
 }
 
+// A run the other source lacks only because some of its samples are hidden from it (not held by
+// its layers) is drawn into the other source's views only between the samples around those
+// (LACKING_TRIM): the parts between held pairs the other source draws itself. Against the
+// reference the views must be at least as good as with whole runs (EPIVOL_LACKING_TRIM=0): mean
+// PSNR and SSIM no lower beyond rounding, no view 0.05 dB worse, no more holes in any view, and
+// the source views themselves (where the other source draws nothing) the same to the bit; and
+// some runs must be trimmed.
+// (Trimming runs to their first pixel fails it.)
+TEST(Interpolators, TrimmedLackingRunsKeepTheViews) {
+  const SceneData atrium = builtinScene("atrium", 2);
+  const auto id = renderer().makeResident(atrium);
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 192.0 / 144.0, atrium.viewHint));
+  renderer().renderFrame(id, rail, options(Pipeline::Deferred, 192, 144));
+  const auto reference = bench::readViews8(renderer(), rail.views());
+  RenderOptions o = options(Pipeline::Dual, 192, 144);
+  o.interpolator = Interpolator::Compute;
+  setenv("EPIVOL_LACKING_TRIM", "0", 1);
+  const test::Frame8 whole = test::renderViews8(id, rail, o);
+  unsetenv("EPIVOL_LACKING_TRIM");
+  const test::Frame8 trimmed = test::renderViews8(id, rail, o);
+  renderer().release(id);
+  EXPECT_EQ(whole.stats.counters.at("epipolar_lacking_trimmed"), 0);
+  EXPECT_GT(trimmed.stats.counters.at("epipolar_lacking_trimmed"), 0);
+  const auto w = bench::evaluate(whole.views, reference), t = bench::evaluate(trimmed.views, reference);
+  std::printf("whole runs %.4f dB %.5f, trimmed %.4f dB %.5f, %.0f runs trimmed\n", w.psnr.mean, w.ssim.mean,
+              t.psnr.mean, t.ssim.mean, trimmed.stats.counters.at("epipolar_lacking_trimmed"));
+  EXPECT_GE(t.psnr.mean, w.psnr.mean - 0.005);
+  EXPECT_GE(t.ssim.mean, w.ssim.mean - 0.0001);
+  size_t changed = 0;
+  for (size_t v = 0; v < t.perView.size(); ++v) {
+    EXPECT_GE(t.perView[v].q.psnr_db, w.perView[v].q.psnr_db - 0.05) << "view " << v;
+    EXPECT_LE(t.perView[v].holeFraction, w.perView[v].holeFraction) << "view " << v;
+    changed += trimmed.views[v].rgba != whole.views[v].rgba ? 1 : 0;
+  }
+  // Source 0's view and source 1's take nothing from the other source.
+  EXPECT_EQ(trimmed.views.front().rgba, whole.views.front().rgba);
+  EXPECT_EQ(trimmed.views.back().rgba, whole.views.back().rgba);
+  EXPECT_GT(changed, 0u) << "trimming changed no view";
+}
+
 // With two sources the compute interpolator resolves each view from its nearer source and adds
 // from the other only what the nearer one may lack (frustum borders, surfaces facing away,
 // samples hidden along the epipolar line), and nothing at the other source's own view. Against

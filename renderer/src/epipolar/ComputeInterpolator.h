@@ -101,6 +101,7 @@ class ComputeInterpolator {
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (lineWords_) defines.push_back("LINE_WORDS");
     if (quadTexels_) defines.push_back("QUAD_TEXELS");
+    if (!envOff("EPIVOL_LACKING_TRIM")) defines.push_back("LACKING_TRIM");
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
@@ -223,11 +224,11 @@ class ComputeInterpolator {
 
  public:
   // The quad slots' bytes on llvmpipe (estimateFrame counts them everywhere): a slot per
-  // workgroup, twice the quads a segment may make (two at most a pixel), two texels of 16
-  // bytes a quad (kSlotTexels of interpolate.comp.glsl).
+  // workgroup, three times the quads a segment may make (two at most a pixel: captured, in
+  // order, lacking), two texels of 16 bytes a quad (kSlotTexels of interpolate.comp.glsl).
   static std::uint64_t quadSlotBytes(const RenderOptions& o) {
     const std::uint64_t slots = std::min<std::uint64_t>(kQuadSlots, static_cast<std::uint64_t>(o.height));
-    return slots * 2 * (2 * static_cast<std::uint64_t>(segmentFor(o))) * 2 * 16;
+    return slots * 3 * (2 * static_cast<std::uint64_t>(segmentFor(o))) * 2 * 16;
   }
 
   // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
@@ -239,22 +240,22 @@ class ComputeInterpolator {
   // the deeper layers' quads that lie behind their source's first layer (FRONT_CULL: drawn only
   // where that does not prove them hidden).
   struct Counts {
-    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0, frontQuads = 0;
+    std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0, frontQuads = 0, lackingTrimmed = 0;
   };
   Counts counts() const {
     GLuint v[kCounterBytes / 4] = {};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
     glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
-    return {v[0], v[1], v[2], v[3], v[4]};
+    return {v[0], v[1], v[2], v[3], v[4], v[5]};
   }
 
  private:
-  static constexpr GLsizeiptr kCounterBytes = 20;  // Counters of interpolate.comp.glsl
+  static constexpr GLsizeiptr kCounterBytes = 24;  // Counters of interpolate.comp.glsl
   // Quad slots on llvmpipe, one per workgroup, each serving every kQuadSlots-th row: more than
   // the threads llvmpipe runs workgroups on (LP_MAX_THREADS, 16 in Mesa 22), so that they share
-  // the rows evenly. 32 KiB each at segments of 256 (1 MiB, 0.09 bytes per output pixel on the
-  // main job).
+  // the rows evenly. 48 KiB each at segments of 256 (1.5 MiB, 0.14 bytes per output pixel on
+  // the main job).
   static constexpr GLuint kQuadSlots = 32;
   static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
   // The segment of 256 takes about 27 KiB of shared memory (28 with resolve shading); GL 4.3's

@@ -156,6 +156,7 @@ class EpipolarPipeline final : public PipelineImpl {
       in.counters["epipolar_lacking_quads"] = static_cast<double>(c.lackingQuads);
       in.counters["epipolar_rows"] = static_cast<double>(c.rows);
       in.counters["epipolar_front_quads"] = static_cast<double>(c.frontQuads);
+      in.counters["epipolar_lacking_trimmed"] = static_cast<double>(c.lackingTrimmed);
     } else {
       in.counters["active_pixels"] = static_cast<double>(interpolator_.activePixels());
     }
