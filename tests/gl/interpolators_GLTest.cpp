@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <utility>
 
 #include "Evaluation.h"
 #include "epivol/Renderer.h"
@@ -24,6 +25,16 @@ using test::Frame8;
 Frame8 render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt, Interpolator i) {
   opt.interpolator = i;
   return test::renderViews8(id, rail, opt);
+}
+
+// A frame rendered with the switch `env` at 0, then at its default (unset).
+template <class Render>
+auto switchedOffThenOn(const char* env, Render render) {
+  setenv(env, "0", 1);
+  auto off = render();
+  unsetenv(env);
+  auto on = render();
+  return std::make_pair(std::move(off), std::move(on));
 }
 
 RenderOptions options(Pipeline p, int w, int h) {
@@ -195,10 +206,7 @@ TEST(Interpolators, LineWordsDoNotChangeTheViews) {
     SCOPED_TRACE(std::string(c.scene) + (c.pipeline == Pipeline::Dual ? " dual" : " center") +
                  (c.shading == Shading::Resolve ? " resolve" : " source") + (c.offAxis ? " off-axis" : ""));
     o.interpolator = Interpolator::Compute;
-    setenv("EPIVOL_LINE_WORDS", "0", 1);
-    const test::Frame off = test::renderViews(id, rail, o);
-    unsetenv("EPIVOL_LINE_WORDS");
-    const test::Frame on = test::renderViews(id, rail, o);
+    const auto [off, on] = switchedOffThenOn("EPIVOL_LINE_WORDS", [&] { return test::renderViews(id, rail, o); });
     renderer().release(id);
     EXPECT_EQ(off.stats.counters.at("epipolar_line_words"), 0);
     // On a GPU both frames take the image store: nothing to compare (CI runs on llvmpipe).
@@ -245,10 +253,7 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
     o.interpolator = Interpolator::Compute;
     c.set(o);
     if (c.imageStores) setenv("EPIVOL_LINE_WORDS", "0", 1);
-    setenv("EPIVOL_QUAD_TEXELS", "0", 1);
-    const test::Frame off = test::renderViews(id, rail, o);
-    unsetenv("EPIVOL_QUAD_TEXELS");
-    const test::Frame on = test::renderViews(id, rail, o);
+    const auto [off, on] = switchedOffThenOn("EPIVOL_QUAD_TEXELS", [&] { return test::renderViews(id, rail, o); });
     unsetenv("EPIVOL_LINE_WORDS");
     renderer().release(id);
     EXPECT_EQ(off.stats.counters.at("epipolar_quad_texels"), 0);
@@ -278,10 +283,7 @@ TEST(Interpolators, TrimmedLackingRunsKeepTheViews) {
   const auto reference = bench::readViews8(renderer(), rail.views());
   RenderOptions o = options(Pipeline::Dual, 192, 144);
   o.interpolator = Interpolator::Compute;
-  setenv("EPIVOL_LACKING_TRIM", "0", 1);
-  const test::Frame8 whole = test::renderViews8(id, rail, o);
-  unsetenv("EPIVOL_LACKING_TRIM");
-  const test::Frame8 trimmed = test::renderViews8(id, rail, o);
+  const auto [whole, trimmed] = switchedOffThenOn("EPIVOL_LACKING_TRIM", [&] { return test::renderViews8(id, rail, o); });
   renderer().release(id);
   EXPECT_EQ(whole.stats.counters.at("epipolar_lacking_trimmed"), 0);
   EXPECT_GT(trimmed.stats.counters.at("epipolar_lacking_trimmed"), 0);
