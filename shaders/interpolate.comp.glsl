@@ -1,7 +1,8 @@
 #version 430 core
 // The compute interpolator: DrawDepthLayer without the rasterizer. One workgroup owns one
-// epipolar plane (one source row y); within it each invocation owns whole view lines of that
-// plane, so visibility is resolved with plain loads and stores (no atomics, no other writer).
+// epipolar plane (one source row y; with QUAD_TEXELS one after another, every 32nd); within it
+// each invocation owns whole view lines of that plane, so visibility is resolved with plain
+// loads and stores (no atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples (depth, normal, colour) are copied once into shared memory, and
@@ -156,7 +157,10 @@ const uint kLackingOnly = 1u << 31;
 #if EPI_COMPUTE_RUN_LIMIT != 32
 #error "a block's pixels are the 32 bits of sOccupied's words"
 #endif
-// A block of EPI_COMPUTE_RUN_LIMIT pixels makes at most two quads per pixel (a lone left side and one more).
+// A block of EPI_COMPUTE_RUN_LIMIT pixels makes at most two quads per pixel: a record stores a
+// lone left side and one more, and a run of three pixels or more (its record takes two of the
+// block's pixels at least, since runs end at the next block's first pixel, uRunLimit <=
+// EPI_COMPUTE_RUN_LIMIT) a third, its trimmed copy (LACKING_TRIM).
 const int kBlockQuads = 2 * EPI_COMPUTE_RUN_LIMIT;
 const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
 const int kQuads = kBlocks * kBlockQuads;
@@ -539,8 +543,8 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 #if defined(LACKING_TRIM) && !defined(COVERAGE_EXTENT)
   if (outside && hidden && pb - pa >= 2 && min(oa, ob) >= kFrustumMargin && max(oa, ob) <= uSize.x - kFrustumMargin &&
       facing >= kGrazing) {
-    ivec2 held = hiddenRange(sampleIndex(pa), sampleIndex(pb)) + (gSeg0 - 1);  // as pixels
-    int sa = max(pa, held.x - 1), sb = min(pb, held.y + 1);
+    ivec2 hiddenPixels = hiddenRange(sampleIndex(pa), sampleIndex(pb)) + (gSeg0 - 1);
+    int sa = max(pa, hiddenPixels.x - 1), sb = min(pb, hiddenPixels.y + 1);
     trim = sa > pa || sb < pb;
     float t0 = clamp((float(sa) + 0.5 - a.xs) / (b.xs - a.xs), 0.0, 1.0);
     float t1 = clamp((float(sb) + 0.5 - a.xs) / (b.xs - a.xs), 0.0, 1.0);
@@ -1071,7 +1075,7 @@ void interpolateRow(int y) {
 
 void main() {
 #ifdef QUAD_TEXELS
-  // The workgroups take every uSlots-th row each, from their own.
+  // Each workgroup takes every gl_NumWorkGroups.x-th row, from its own.
   gQuadSlot = int(gl_WorkGroupID.x) * kSlotTexels;
   for (int y = int(gl_WorkGroupID.x); y < int(uSize.y); y += int(gl_NumWorkGroups.x)) interpolateRow(y);
 #else

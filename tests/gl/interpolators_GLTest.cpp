@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
+#include <string>
 #include <utility>
 
 #include "Evaluation.h"
@@ -27,12 +29,30 @@ Frame8 render(Renderer::SceneId id, const CameraRail& rail, RenderOptions opt, I
   return test::renderViews8(id, rail, opt);
 }
 
+// Sets an environment variable (or unsets it: null) for its lifetime, then restores it.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const char* value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    value ? setenv(name, value, 1) : unsetenv(name);
+  }
+  ~ScopedEnv() { old_ ? setenv(name_, old_->c_str(), 1) : unsetenv(name_); }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
 // A frame rendered with the switch `env` at 0, then at its default (unset).
 template <class Render>
 auto switchedOffThenOn(const char* env, Render render) {
-  setenv(env, "0", 1);
-  auto off = render();
-  unsetenv(env);
+  auto off = [&] {
+    ScopedEnv e(env, "0");
+    return render();
+  }();
+  ScopedEnv e(env, nullptr);
   auto on = render();
   return std::make_pair(std::move(off), std::move(on));
 }
@@ -252,17 +272,22 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
     RenderOptions o = options(c.pipeline, c.width, c.height);
     o.interpolator = Interpolator::Compute;
     c.set(o);
-    if (c.imageStores) setenv("EPIVOL_LINE_WORDS", "0", 1);
+    std::optional<ScopedEnv> imageStores;
+    if (c.imageStores) imageStores.emplace("EPIVOL_LINE_WORDS", "0");
     const auto [off, on] = switchedOffThenOn("EPIVOL_QUAD_TEXELS", [&] { return test::renderViews(id, rail, o); });
-    unsetenv("EPIVOL_LINE_WORDS");
+    imageStores.reset();
     renderer().release(id);
     EXPECT_EQ(off.stats.counters.at("epipolar_quad_texels"), 0);
     // On a GPU both frames keep the quads in shared memory: nothing to compare (CI runs on llvmpipe).
     if (on.stats.counters.at("epipolar_quad_texels") == 0) GTEST_SKIP() << "quad texels are for llvmpipe";
     EXPECT_GT(on.stats.counters.at("active_pixels"), 0);
     EXPECT_EQ(on.stats.counters.at("active_pixels"), off.stats.counters.at("active_pixels"));
-    EXPECT_EQ(on.stats.counters.at("epipolar_quads"), off.stats.counters.at("epipolar_quads"));
-    EXPECT_EQ(on.stats.counters.at("epipolar_rows"), off.stats.counters.at("epipolar_rows"));
+    if (c.imageStores) {
+      EXPECT_EQ(on.stats.counters.at("epipolar_line_words"), 0) << "the quads must take imageStore";
+    }
+    for (const char* k : {"epipolar_quads", "epipolar_rows", "epipolar_lacking_quads", "epipolar_lacking_trimmed",
+                          "epipolar_front_quads"})
+      EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
     for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
   }
 }

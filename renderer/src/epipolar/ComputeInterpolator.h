@@ -62,8 +62,8 @@ class ComputeInterpolator {
     quadTexels_ = in.caps.softwareLanes > 0 && !envOff("EPIVOL_QUAD_TEXELS");
     if (quadTexels_) {
       ensureImageBuffer(quads_, quadsView_, quadTexelCount_, quadSlotBytes(in.options) / 16, 16, GL_RGBA32UI);
-      in.memory["epipolar_quads"] = quadTexelCount_ * 16;
     }
+    if (quadTexelCount_ > 0) in.memory["epipolar_quads"] = quadTexelCount_ * 16;  // kept when switched off
     in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
     in.counters["epipolar_line_words"] = lineWords_ ? 1 : 0;
     in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
