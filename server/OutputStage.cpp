@@ -53,6 +53,20 @@ std::uint64_t OutputStage::imageBytes(const OutputItem& item) const {
   return (item.image->rgba.size() + item.image->depth.size()) * sizeof(float);
 }
 
+// Encoded, a pixel is four bytes (PNG at most about that, RGBA8 exactly), eight as EXR halves,
+// and four more with depth.
+std::uint64_t OutputStage::wireBytes(const OutputItem& item) {
+  if (!item.image) return 0;
+  const std::uint64_t pixels = static_cast<std::uint64_t>(item.image->width) * item.image->height;
+  return pixels * (item.format == protocol::ImageFormat::Exr ? 8 : 4) + (item.image->depth.empty() ? 0 : pixels * 4);
+}
+
+std::uint64_t OutputStage::waitingFor(const std::string& peer) {
+  std::lock_guard lock(mutex_);
+  const auto it = waiting_.find(peer);
+  return it == waiting_.end() ? 0 : it->second;
+}
+
 void OutputStage::push(OutputItem item) {
   const std::uint64_t bytes = imageBytes(item);
   {
@@ -70,6 +84,7 @@ void OutputStage::push(OutputItem item) {
     if (item.kind == ReplyKind::WorkerStopped) {
       stopped_ = std::move(item);
     } else {
+      if (const std::uint64_t wire = wireBytes(item)) waiting_[item.peer] += wire;
       std::deque<OutputItem>& queue = items_[item.peer];
       if (queue.empty() && !served_.contains(item.peer)) {
         double least = 0;
@@ -115,7 +130,7 @@ void OutputStage::run() {
         break;  // closing, and everything is sent
       }
     }
-    const std::uint64_t bytes = imageBytes(item);
+    const std::uint64_t bytes = imageBytes(item), wire = wireBytes(item);  // handle() drops the image
     bool send = false;
     try {
       send = handle(item);
@@ -133,6 +148,12 @@ void OutputStage::run() {
       std::lock_guard lock(mutex_);
       queuedBytes_ -= bytes;
       if (item.lane == Lane::Small) smallBytes_ -= bytes;
+      // After the window has taken it (or the request ended): counted twice meanwhile, never
+      // not at all.
+      if (wire > 0) {
+        auto it = waiting_.find(item.peer);
+        if (it != waiting_.end() && (it->second -= std::min(it->second, wire)) == 0) waiting_.erase(it);
+      }
     }
     changed_.notify_all();
     if (item.kind == ReplyKind::WorkerStopped) {

@@ -75,12 +75,18 @@ class OutputStage {
   // it waits only while its own exceed a quarter of it: a small render's few slices never wait
   // for room that the main thread's stream has filled.
   void push(OutputItem item);
+  // About the bytes a client's slices and quilts pushed here will take once encoded, for those
+  // not through the encoder yet (RenderWorker adds them to the client's unread window when it
+  // decides whether to start the client's next render: a fast frame is done before its slices
+  // have reached the window).
+  std::uint64_t waitingFor(const std::string& peer);
 
  private:
   void run();
   // Encodes a slice or quilt, or rewrites a final reply; false when nothing is to be sent.
   bool handle(OutputItem& item);
   std::uint64_t imageBytes(const OutputItem& item) const;
+  static std::uint64_t wireBytes(const OutputItem& item);
 
   struct Overflow {
     int sent = 0;              // progress messages handed on before the window was full; -1:
@@ -101,6 +107,7 @@ class OutputStage {
   std::optional<OutputItem> stopped_;  // WorkerStopped: handed on after everything else
   std::uint64_t queuedBytes_ = 0;  // all lanes'
   std::uint64_t smallBytes_ = 0;   // the small lane's part
+  std::map<std::string, std::uint64_t> waiting_;  // wireBytes per client, until encoded
   bool closing_ = false;
   // Encoder thread only.
   std::map<std::pair<std::string, std::string>, int> sent_;  // progress sent per running request

@@ -407,7 +407,7 @@ void RenderWorker::run(zmq::context_t& context, const Config& config, Shared sha
     renderer->setBetweenStages(yield);
   }
   JobRunner runner(*renderer, output, config, shared, Lane::Main, {}, smallLaneUp_, yield);
-  while (std::optional<Job> job = shared.queue.pop(popOptions(shared, Lane::Main, smallLaneUp_))) {
+  while (std::optional<Job> job = shared.queue.pop(popOptions(shared, output, Lane::Main, smallLaneUp_))) {
     logStart(*job, Lane::Main);
     runner.run(*job);
   }
@@ -417,13 +417,15 @@ void RenderWorker::run(zmq::context_t& context, const Config& config, Shared sha
   output.push(OutputItem{.kind = ReplyKind::WorkerStopped});
 }
 
-RequestQueue::PopOptions RenderWorker::popOptions(Shared shared, Lane lane, bool smallLane) {
+RequestQueue::PopOptions RenderWorker::popOptions(Shared shared, OutputStage& output, Lane lane, bool smallLane) {
   RequestQueue::PopOptions options;
   options.lane = lane;
   // A client with more than half its window unread gets nothing new rendered until it reads:
   // its next render could only overflow the window (and end CANCELLED) after costing a frame.
-  options.paused = [&window = shared.window](const std::string& peer) {
-    return window.pending(peer) > window.capacity() / 2;
+  // Its slices still waiting for the encoder count as unread: a frame is often done before
+  // they have reached the window (a 128-view frame of the cube is).
+  options.paused = [&window = shared.window, &output](const std::string& peer) {
+    return window.pending(peer) + output.waitingFor(peer) > window.capacity() / 2;
   };
   if (smallLane) {
     options.laneOf = [&scenes = shared.scenes](const Job& job) {
@@ -455,7 +457,7 @@ void RenderWorker::runSmallLane(const Config& config, Shared shared, OutputStage
   ready.set_value(true);
   SceneCopies copies(*renderer, shared.scenes);
   JobRunner runner(*renderer, output, config, shared, Lane::Small, std::ref(copies));
-  const RequestQueue::PopOptions options = popOptions(shared, Lane::Small, true);
+  const RequestQueue::PopOptions options = popOptions(shared, output, Lane::Small, true);
   while (true) {
     std::optional<Job> job = shared.queue.pop(options);
     if (!job) {

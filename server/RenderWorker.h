@@ -61,7 +61,7 @@ class RenderWorker {
            std::promise<Ready> ready);
   void runSmallLane(const Config& config, Shared shared, OutputStage& output,
                     SmallLaneActivity& activity, std::promise<bool> ready);
-  static RequestQueue::PopOptions popOptions(Shared shared, Lane lane, bool smallLane);
+  static RequestQueue::PopOptions popOptions(Shared shared, OutputStage& output, Lane lane, bool smallLane);
   static void logStart(const Job& job, Lane lane);
 
   RequestQueue& queue_;
