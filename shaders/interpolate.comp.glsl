@@ -263,19 +263,21 @@ shared uint sHiddenBits[kHiddenWords];
 void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
 // Whether any sample i0 .. i1 (at most 33 apart) is marked. Two loads, whichever case (on
 // llvmpipe both sides of a branch are made).
-bool anyHidden(int i0, int i1) {
+// The marks of samples i0 .. i1 (at most 33 apart) in the words of i0 and i1, the others
+// masked out (both the same word when i0 and i1 share one).
+uvec2 hiddenWords(int i0, int i1) {
   uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
   int w0 = i0 >> 5, w1 = i1 >> 5;
   uint a = sHiddenBits[w0], b = sHiddenBits[w1];
-  return (w0 == w1 ? a & low & high : (a & low) | (b & high)) != 0u;
+  return w0 == w1 ? uvec2(a & low & high) : uvec2(a & low, b & high);
 }
-// The first and last marked sample of i0 .. i1 (at most 33 apart; some marked).
+bool anyHidden(int i0, int i1) { return hiddenWords(i0, i1) != uvec2(0u); }
+// The first and last marked sample of i0 .. i1 (some marked).
 ivec2 hiddenRange(int i0, int i1) {
-  uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
+  uvec2 m = hiddenWords(i0, i1);
   int w0 = i0 >> 5, w1 = i1 >> 5;
-  uint a = sHiddenBits[w0] & low, b = sHiddenBits[w1] & high;
-  if (w0 == w1) b = a = a & high;
-  return ivec2(a != 0u ? 32 * w0 + findLSB(a) : 32 * w1 + findLSB(b), b != 0u ? 32 * w1 + findMSB(b) : 32 * w0 + findMSB(a));
+  return ivec2(m.x != 0u ? 32 * w0 + findLSB(m.x) : 32 * w1 + findLSB(m.y),
+               m.y != 0u ? 32 * w1 + findMSB(m.y) : 32 * w0 + findMSB(m.x));
 }
 shared float sCrossing;  // the scan's carry between segments: the extreme moved column so far
 
@@ -521,9 +523,8 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   vec3 pa3 = sourcePosition(a.xs, gYs, a.z), pb3 = sourcePosition(b.xs, gYs, b.z);
   vec3 toOther = vec3(uOtherOffset, 0.0, 0.0);
   float facing = min(dot(a.normal, normalize(toOther - pa3)), dot(b.normal, normalize(toOther - pb3)));
-  bool hidden = anyHidden(sampleIndex(pa), sampleIndex(pb));
-  bool outside = uHasOther != 0 && (hidden || min(oa, ob) < kFrustumMargin ||
-                                    max(oa, ob) > uSize.x - kFrustumMargin || facing < kGrazing);
+  bool beyond = min(oa, ob) < kFrustumMargin || max(oa, ob) > uSize.x - kFrustumMargin || facing < kGrazing;
+  bool outside = uHasOther != 0 && (beyond || anyHidden(sampleIndex(pa), sampleIndex(pb)));
   uint front = 0u;
 #ifdef FRONT_CULL
   front = gFront;
@@ -541,8 +542,7 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   uvec4 kt = k;
   bool trim = false;
 #if defined(LACKING_TRIM) && !defined(COVERAGE_EXTENT)
-  if (outside && hidden && pb - pa >= 2 && min(oa, ob) >= kFrustumMargin && max(oa, ob) <= uSize.x - kFrustumMargin &&
-      facing >= kGrazing) {
+  if (outside && !beyond && pb - pa >= 2) {  // lacking only for hidden samples
     ivec2 hiddenPixels = hiddenRange(sampleIndex(pa), sampleIndex(pb)) + (gSeg0 - 1);
     int sa = max(pa, hiddenPixels.x - 1), sb = min(pb, hiddenPixels.y + 1);
     trim = sa > pa || sb < pb;
@@ -840,44 +840,41 @@ void interpolateRow(int y) {
     while (mine != uvec3(0u)) {
       int i = lane + takeLowest(mine) * LOCAL_SIZE;
       int x = gSeg0 - 1 + i;  // inside the row: only those have a depth
-      bool inside = true;
       ivec2 p = ivec2(x, y);
-      float z = texelFetch(uLayerDepth, p, 0).r;
-      {
-        int k = x - gSeg0;
-        if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
-        vec4 normal = texelFetch(uLayerNormal, p, 0);
+      float z = texelFetch(uLayerDepth, p, 0).r;  // a gather again, where sDepth is a loop over lanes
+      int k = x - gSeg0;
+      if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
+      vec4 normal = texelFetch(uLayerNormal, p, 0);
 #ifdef SHARED_NORMALS
-        sNormal[i] = normal;
+      sNormal[i] = normal;
 #endif
-        vec4 c = texelFetch(uLayerColor, p, 0);
+      vec4 c = texelFetch(uLayerColor, p, 0);
 #ifdef RESOLVE
-        // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
-        // bits each, as the texel stores them; the material from the coarse halves' integer
-        // parts, the Lambert term beside it (as source shading shades it here); the texel
-        // footprint (source_sample.glsl). The exponent's place holds the coverage code.
-        float ndl = max(dot(normal.xyz, uLightDir), 0.0);
-        uint material = uint(c.r) + 4u * uint(c.b);
-        sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
-                           material | (uint(ndl * 65535.0 + 0.5) << 16));
-        vec4 f = texelFetch(uLayerSpecular, p, 0);
-        sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
-        if (inside) storeRowTexel(gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
+      // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
+      // bits each, as the texel stores them; the material from the coarse halves' integer
+      // parts, the Lambert term beside it (as source shading shades it here); the texel
+      // footprint (source_sample.glsl). The exponent's place holds the coverage code.
+      float ndl = max(dot(normal.xyz, uLightDir), 0.0);
+      uint material = uint(c.r) + 4u * uint(c.b);
+      sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
+                         material | (uint(ndl * 65535.0 + 0.5) << 16));
+      vec4 f = texelFetch(uLayerSpecular, p, 0);
+      sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
+      storeRowTexel(gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
 #ifdef COVERAGE_EXTENT
-        sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
+      sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
 #endif
-        if (inside) storeRowTexel(gRow + x, floatBitsToUint(c));
+      storeRowTexel(gRow + x, floatBitsToUint(c));
 #ifdef SPEC_PIECEWISE
-        if (uSpecularOn != 0)
-          prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(normal.xyz), normal.w);
+      if (uSpecularOn != 0)
+        prepareSpecular(i, p, sourcePosition(float(x) + 0.5, ys, z), normalize(normal.xyz), normal.w);
 #endif
 #endif
 #ifdef OTHER_DEPTH
-        // Asked here, by the lane that loaded the sample: no loop and barrier of its own.
-        if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
+      // Asked here, by the lane that loaded the sample: no loop and barrier of its own.
+      if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
 #endif
-      }
     }
     if (any) sAny = 1u;
     memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
