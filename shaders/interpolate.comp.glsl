@@ -121,8 +121,17 @@ void storeRowTexel(int texel, uvec4 words) {
 }
 // Records captured; quads built, and of those the ones added to the other source's views; rows
 // interpolated (those not skipped below); a deeper layer's quads behind the front (FRONT_CULL).
-// lackingTrimmed: the runs whose lacking part was trimmed (kLackingOnly).
-layout(std430, binding = BIND_COUNTERS) buffer Counters { uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads, lackingTrimmed; };
+// lackingTrimmed: the runs whose lacking part was trimmed (kLackingOnly). loopLimited: the
+// workgroups that ran out of llvmpipe's loop iterations (main). slotLocks: the quad slots held
+// (QUAD_TEXELS).
+layout(std430, binding = BIND_COUNTERS) buffer Counters {
+  uint activePixels, quadsBuilt, quadsLacking, rowsRun, frontQuads, lackingTrimmed, loopLimited;
+  uint slotLocks[];
+};
+// The workgroup's views (gl_WorkGroupID.y of uViewChunks): every uViewChunks-th group of
+// LOCAL_SIZE views of the row, from its own (the row's capture repeated per chunk).
+uniform int uViewChunks;
+uniform int uTwo;  // 2, unknown to the compiler (main)
 // Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
 // where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
@@ -177,8 +186,8 @@ const int kQuads = kBlocks * kBlockQuads;
 // quarter of atrium@3's stage). The slot holds 3 kQuads quads: capture writes the first third,
 // the ordering copies them in order to the second (this source's own views) and the lacking
 // ones in order to the third, so that the view loop reads its i-th quad with two gathers and no
-// index. A workgroup
-// serves every n-th row (main), so the slots follow the workgroups, not the image's height.
+// index. Each workgroup holds a slot while it runs (main): llvmpipe runs a workgroup to its end
+// on one of its threads, so there are twice its threads (uSlots), not one a row.
 layout(binding = BIND_IMAGE_QUADS, rgba32ui) uniform coherent uimageBuffer uQuads;
 #ifdef LINE_WORDS
 layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { uint64_t quadWords[]; };
@@ -930,7 +939,7 @@ void interpolateRow(int y) {
     barrier();
     orderQuads(lane, blocks);
 
-    for (int v = uTouchFirst + lane; v <= uTouchLast; v += LOCAL_SIZE) {
+    for (int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE; v <= uTouchLast; v += LOCAL_SIZE * uViewChunks) {
       float bv = uViewOffset0 + float(v) * uViewStep;
       float shift = halfW * (uSrcOffset - bv);
       float dist = abs(bv - uSrcOffset) * uBiasNorm;
@@ -938,6 +947,13 @@ void interpolateRow(int y) {
       bool primary = v >= uPrimaryFirst && v <= uPrimaryLast;
 #ifdef SPEC_PIECEWISE
       float tv = uViews > 1 ? float(v) / float(uViews - 1) : 0.0;
+#endif
+#ifdef LOOP_BURN
+      // Tests only: LOOP_BURN more loop iterations a view (EPIVOL_COMPUTE_LOOP_BURN), so that
+      // a small frame runs out of llvmpipe's (main).
+      int burnt = 0;
+      for (int b = 0; b < LOOP_BURN * uTwo / 2; ++b) ++burnt;
+      if (burnt < 0) atomicAdd(loopLimited, 1u);
 #endif
       // The other source's own view is its first layer exactly: nothing of this one belongs there.
       if (!primary && v == uOtherView) continue;
@@ -1060,7 +1076,7 @@ void interpolateRow(int y) {
     }
   }
   barrier();
-  if (lane == 0) {
+  if (lane == 0 && gl_WorkGroupID.y == 0u) {  // each chunk captures the same
     atomicAdd(rowsRun, 1u);
     atomicAdd(activePixels, sActive);
     atomicAdd(quadsBuilt, sQuads);
@@ -1070,12 +1086,35 @@ void interpolateRow(int y) {
   }
 }
 
-void main() {
 #ifdef QUAD_TEXELS
-  // Each workgroup takes every gl_NumWorkGroups.x-th row, from its own.
-  gQuadSlot = int(gl_WorkGroupID.x) * kSlotTexels;
-  for (int y = int(gl_WorkGroupID.x); y < int(uSize.y); y += int(gl_NumWorkGroups.x)) interpolateRow(y);
-#else
+uniform int uSlots;
+shared int sSlot;
+#endif
+
+// One row (and chunk of views) a workgroup. llvmpipe ends every loop of a workgroup once all its
+// loops have taken LP_MAX_TGSI_LOOP_ITERATIONS (65535) iterations together, whatever their
+// bounds: a row past that would lose what it had left to draw. A loop of uTwo iterations at the
+// end runs once then; the workgroup counts itself in loopLimited, and ComputeInterpolator
+// draws the layer again in more chunks of views.
+void main() {
+  int lane = int(gl_LocalInvocationID.x);
+#ifdef QUAD_TEXELS
+  if (lane == 0) {
+    // The first free slot from the row's own: at most uSlots / 2 are held at once.
+    int s = int(gl_WorkGroupID.x) % uSlots;
+    while (atomicCompSwap(slotLocks[s], 0u, 1u) != 0u) s = (s + 1) % uSlots;
+    sSlot = s;
+  }
+  barrier();
+  gQuadSlot = sSlot * kSlotTexels;
+#endif
   interpolateRow(int(gl_WorkGroupID.x));
+  int turns = 0;
+  for (int i = 0; i < uTwo; ++i) ++turns;
+  if (lane == 0 && turns != uTwo) atomicAdd(loopLimited, 1u);
+#ifdef QUAD_TEXELS
+  memoryBarrier();
+  barrier();  // every lane is done with the slot
+  if (lane == 0) atomicExchange(slotLocks[sSlot], 0u);
 #endif
 }

@@ -352,7 +352,7 @@ FrameCost estimateFrame(const RenderLimits& limits, const RenderOptions& options
                               4);
         }
         cost.volumeBytes = texels * volumeTexelBytes;
-        cost.gpuBytes = texels * 4 + sourceBytes + ComputeInterpolator::quadSlotBytes(options);
+        cost.gpuBytes = texels * 4 + sourceBytes + ComputeInterpolator::quadSlotBytes(options, limits.softwareThreads);
         break;
       }
       // By epipolar plane: one layer per image row, each W x (views + 2 virtual views).
@@ -429,7 +429,7 @@ struct Renderer::Impl {
       : context(o.debugOutput), readbackPieceBytes(std::max<std::uint64_t>(o.readbackPieceBytes, 1)) {
     const auto& caps = context.caps();
     limits = {caps.maxTextureSize, caps.maxArrayLayers, caps.maxFramebufferLayers,
-              caps.maxStorageBlockBytes, caps.maxTextureBufferTexels};
+              caps.maxStorageBlockBytes, caps.maxTextureBufferTexels, caps.softwareThreads};
     // A software rasterizer's timestamps do not see deferred work; time its stages by the wall.
     const std::string& r = context.info().renderer;
     const char* env = std::getenv("EPIVOL_STAGE_CLOCK");

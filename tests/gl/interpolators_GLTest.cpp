@@ -104,8 +104,10 @@ TEST(Interpolators, ComputeMatchesGeometryWithOneSource) {
 }
 
 // The compute interpolator works a source row in segments of 256 samples (shared memory holds
-// one at a time); its runs, joins and row colours must carry across a segment's ends as within
-// one. At 600 pixels wide the rows have three segments; the columns around x = 256 and x = 512
+// one at a time; 512 on llvmpipe, whose quads are in slots); its runs, joins and row colours must
+// carry across a segment's ends as within one. At 600 pixels wide the rows have three segments
+// (on llvmpipe, as it runs, two: so it runs with the quads in shared memory too); the columns
+// around x = 256 and x = 512
 // must agree with the geometry path (which has no segments) as the rest does: measured 47.4 dB
 // between the two and 98.0-100 % of each column's channels within 2 levels, bounded at 42 dB
 // and 95 %. (Reading each later segment's first sample one place off gives 41.0 dB; zeroing
@@ -118,18 +120,22 @@ TEST(Interpolators, ComputeCarriesAcrossSegments) {
   RenderOptions o = options(Pipeline::Center, kW, kH);
   o.coverage = Coverage::Point;  // the geometry interpolator has no coverage extent
   const Frame8 g = render(id, rail, o, Interpolator::Geometry);
-  const Frame8 c = render(id, rail, o, Interpolator::Compute);
-  EXPECT_GE(bench::evaluate(c.views, g.views).psnr.mean, 42.0);
-  for (int x0 : {250, 506}) {
-    for (int x = x0; x < x0 + 12; ++x) {
-      size_t close = 0, total = 0;
-      for (size_t v = 0; v < c.views.size(); ++v)
-        for (int y = 0; y < kH; ++y)
-          for (int ch = 0; ch < 3; ++ch, ++total) {
-            const size_t k = (static_cast<size_t>(y) * kW + x) * 4 + ch;
-            close += std::abs(int(c.views[v].rgba[k]) - int(g.views[v].rgba[k])) <= 2;
-          }
-      EXPECT_GE(static_cast<double>(close) / total, 0.95) << "column " << x;
+  // As it runs, and with the quads in shared memory (on llvmpipe then segments of 256 as well).
+  const auto [shared, asRun] = switchedOffThenOn("EPIVOL_QUAD_TEXELS", [&] { return render(id, rail, o, Interpolator::Compute); });
+  for (const Frame8* c : {&asRun, &shared}) {
+    SCOPED_TRACE(c == &shared ? "quads in shared memory" : "as it runs");
+    EXPECT_GE(bench::evaluate(c->views, g.views).psnr.mean, 42.0);
+    for (int x0 : {250, 506}) {
+      for (int x = x0; x < x0 + 12; ++x) {
+        size_t close = 0, total = 0;
+        for (size_t v = 0; v < c->views.size(); ++v)
+          for (int y = 0; y < kH; ++y)
+            for (int ch = 0; ch < 3; ++ch, ++total) {
+              const size_t k = (static_cast<size_t>(y) * kW + x) * 4 + ch;
+              close += std::abs(int(c->views[v].rgba[k]) - int(g.views[v].rgba[k])) <= 2;
+            }
+        EXPECT_GE(static_cast<double>(close) / total, 0.95) << "column " << x;
+      }
     }
   }
   renderer().release(id);
@@ -241,8 +247,8 @@ TEST(Interpolators, LineWordsDoNotChangeTheViews) {
 // views must be the same to the bit as with the quads in shared memory (EPIVOL_QUAD_TEXELS=0):
 // dual with single pass (both sources' layers asked, deeper layers behind the front) and with
 // peeling, resolve shading, coverage extent, piecewise specular (segments of 128), center with
-// the quads stored through the image (EPIVOL_LINE_WORDS=0), at 300 pixels wide (a second,
-// narrower segment) and 40 or 120 rows (slots serving one row or several).
+// the quads stored through the image (EPIVOL_LINE_WORDS=0), at 300 pixels wide (with the quads
+// in slots one segment of 512, in shared memory two of 256) and 40 or 120 rows.
 TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
   struct Case {
     const char* name;
@@ -290,6 +296,47 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
       EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
     for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
   }
+}
+
+// llvmpipe ends every loop of a workgroup once its loops have taken 65535 iterations together
+// (LP_MAX_TGSI_LOOP_ITERATIONS): a row past that would silently lose what it had left to draw.
+// The compute interpolator counts such workgroups and draws the layer again with each row's
+// views in more workgroups (chunks). With EPIVOL_COMPUTE_LOOP_BURN=40000 each view a lane takes
+// costs 40000 iterations more: on llvmpipe (8 lanes) a dual row of 16 views takes two each, one
+// chunk runs out and two do not. The views must be the same to the bit as without the burn, the
+// layers drawn again on llvmpipe and the chunks kept for the next frames of that size, whose
+// views are the same again. (Not
+// drawing again, or drawing only the first chunk's views, fails it.)
+TEST(Interpolators, RowsOutOfLoopIterationsAreDrawnAgain) {
+  const SceneData atrium = builtinScene("atrium", 0);
+  const auto id = renderer().makeResident(atrium);
+  const CameraRail rail(defaultRailFor(atrium.worldBounds(), 16, 64.0 / 48.0, atrium.viewHint));
+  RenderOptions o = options(Pipeline::Dual, 64, 48);
+  o.interpolator = Interpolator::Compute;
+  const auto plain = test::renderViews(id, rail, o);
+  std::vector<test::Frame> burnt;
+  {
+    ScopedEnv burn("EPIVOL_COMPUTE_LOOP_BURN", "40000");
+    burnt.push_back(test::renderViews(id, rail, o));
+    burnt.push_back(test::renderViews(id, rail, o));
+  }
+  const auto after = test::renderViews(id, rail, o);  // without the burn, still in two chunks
+  renderer().release(id);
+  EXPECT_EQ(plain.stats.counters.at("epipolar_loop_redraws"), 0);
+  EXPECT_EQ(plain.stats.counters.at("epipolar_view_chunks"), 1);
+  if (plain.stats.counters.at("epipolar_loop_checked") == 1) {  // llvmpipe
+    EXPECT_GT(burnt[0].stats.counters.at("epipolar_loop_redraws"), 0);
+    EXPECT_EQ(burnt[0].stats.counters.at("epipolar_view_chunks"), 2);
+    EXPECT_EQ(burnt[1].stats.counters.at("epipolar_loop_redraws"), 0) << "the chunks are kept";
+    EXPECT_EQ(burnt[1].stats.counters.at("epipolar_view_chunks"), 2);
+    EXPECT_EQ(after.stats.counters.at("epipolar_view_chunks"), 2);
+  }
+  for (const auto& f : burnt) {
+    for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads"})
+      EXPECT_EQ(f.stats.counters.at(k), plain.stats.counters.at(k)) << k;
+    for (size_t v = 0; v < plain.views.size(); ++v) ASSERT_EQ(f.views[v].rgba, plain.views[v].rgba) << "view " << v;
+  }
+  for (size_t v = 0; v < plain.views.size(); ++v) ASSERT_EQ(after.views[v].rgba, plain.views[v].rgba) << "view " << v;
 }
 
 // A run the other source lacks only because some of its samples are hidden from it (not held by

@@ -1,10 +1,12 @@
 // gl::softwareLanesOf: the SIMD lanes of llvmpipe from its renderer string (the compute
-// interpolator sizes its workgroups by it), and none for any other renderer.
+// interpolator sizes its workgroups by it), and none for any other renderer. gl::softwareThreadsOf:
+// the threads llvmpipe runs workgroups on (the compute interpolator's quad slots follow them).
 #include <gtest/gtest.h>
 
 #include "gl/Context.h"
 
 using epivol::gl::softwareLanesOf;
+using epivol::gl::softwareThreadsOf;
 
 TEST(SoftwareLanes, LlvmpipeReportsItsVectorWidth) {
   EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, 256 bits)"), 8);
@@ -19,4 +21,13 @@ TEST(SoftwareLanes, OtherRenderersAndOddStringsHaveNone) {
   EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, bits)"), 0);
   EXPECT_EQ(softwareLanesOf("llvmpipe (LLVM 15.0.6, 100 bits)"), 0);
   EXPECT_EQ(softwareLanesOf("softpipe 256 bits)"), 0);
+}
+
+TEST(SoftwareThreads, LpNumThreadsOverridesTheProcessorsWithinLlvmpipesLimits) {
+  EXPECT_EQ(softwareThreadsOf(nullptr, 2), 2);
+  EXPECT_EQ(softwareThreadsOf("", 6), 6);
+  EXPECT_EQ(softwareThreadsOf("3", 2), 3);
+  EXPECT_EQ(softwareThreadsOf(nullptr, 64), 16);  // LP_MAX_THREADS
+  EXPECT_EQ(softwareThreadsOf("0", 8), 1);        // workgroups run on the calling thread
+  EXPECT_EQ(softwareThreadsOf(nullptr, 0), 1);    // the processors unknown
 }

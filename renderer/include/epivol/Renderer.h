@@ -186,6 +186,7 @@ struct RenderLimits {
   int maxFramebufferLayers = 0;  // GL_MAX_FRAMEBUFFER_LAYERS
   std::uint64_t maxStorageBlockBytes = 0;  // GL_MAX_SHADER_STORAGE_BLOCK_SIZE: a Lines volume
   std::uint64_t maxTextureBufferTexels = 0;  // GL_MAX_TEXTURE_BUFFER_SIZE: its image view
+  int softwareThreads = 0;  // a software rasterizer's threads (llvmpipe), 0 on a GPU
 };
 
 // What one frame and its readback cost, from the request alone (no GL call): the daemon checks

@@ -1,5 +1,6 @@
 #pragma once
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -8,7 +9,10 @@
 #include "epipolar/SourceLayers.h"
 #include "epipolar/SourceSet.h"
 #include "epipolar/VolumeContract.h"
+#include "epivol/Error.h"
 #include "gl/Textures.h"
+
+#include <spdlog/spdlog.h>
 
 namespace epivol {
 
@@ -53,6 +57,7 @@ class ComputeInterpolator {
     };
     if (wideKeys_) clear(keys_, 0);
     clear(counters_, 0);
+    counted_ = {};
     if (!resolve.attributes) clear(in.volume.colorLines(), 0);  // resolve writes every texel
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -60,24 +65,6 @@ class ComputeInterpolator {
     in.memory["epipolar_row_texels"] = rowTexelCount_ * 16;
     lineWords_ = in.caps.softwareLanes > 0 && in.caps.int64 && !envOff("EPIVOL_LINE_WORDS");
     quadTexels_ = in.caps.softwareLanes > 0 && !envOff("EPIVOL_QUAD_TEXELS");
-    if (quadTexels_) {
-      ensureImageBuffer(quads_, quadsView_, quadTexelCount_, quadSlotBytes(in.options) / 16, 16, GL_RGBA32UI);
-    }
-    if (quadTexelCount_ > 0) in.memory["epipolar_quads"] = quadTexelCount_ * 16;  // kept when switched off
-    in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
-    in.counters["epipolar_line_words"] = lineWords_ ? 1 : 0;
-    in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
-    in.counters["epipolar_held_asked"] = 0;
-  }
-
-  // Layer `layer` of source `source` of `sources`. `kept[o]`, where given, are source o's depth
-  // layers: the dispatch towards neighbour o then adds what o does not hold by asking them
-  // (OTHER_DEPTH) rather than estimating it from this layer.
-  void interpolate(FrameInputs& in, const std::vector<SourceCamera>& sources, size_t source,
-                   const LayerTextures& layer, const std::vector<DepthLayers>& kept = {}) {
-    const SourceCamera& cam = sources[source];
-    const CameraRail& rail = in.rail;
-    const int n = rail.views();
     // Invocations own view lines: on a GPU as many as the views, in whole groups of 8, at most
     // 64. On llvmpipe one SIMD group (8 lanes at 256 bits), each lane taking every 8th view: a
     // workgroup's groups run one after another there, and every group runs every loop of the
@@ -87,10 +74,31 @@ class ComputeInterpolator {
     // EPIVOL_COMPUTE_LANES overrides the lanes (0: as on a GPU), for tests and measurements.
     int lanes = in.caps.softwareLanes;
     if (const char* env = std::getenv("EPIVOL_COMPUTE_LANES")) lanes = std::atoi(env);
-    const int local = lanes > 0 ? std::clamp(lanes, 4, 64) : std::min(64, std::max(8, (n + 7) / 8 * 8));
+    local_ = lanes > 0 ? std::clamp(lanes, 4, 64) : std::min(64, std::max(8, (in.rail.views() + 7) / 8 * 8));
+    segment_ = segmentFor(in.options, quadTexels_, local_);
+    slots_ = quadTexels_ ? quadSlots(in.caps.softwareThreads) : 0;
+    if (quadTexels_) ensureImageBuffer(quads_, quadsView_, quadTexelCount_, slotBytes(slots_, segment_) / 16, 16, GL_RGBA32UI);
+    if (quadTexelCount_ > 0) in.memory["epipolar_quads"] = quadTexelCount_ * 16;  // kept when switched off
+    in.counters["epipolar_wide_keys"] = wideKeys_ ? 1 : 0;
+    in.counters["epipolar_line_words"] = lineWords_ ? 1 : 0;
+    in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
+    in.counters["epipolar_held_asked"] = 0;
+    in.counters["epipolar_loop_redraws"] = 0;
+    in.counters["epipolar_loop_checked"] = in.caps.softwareLanes > 0 ? 1 : 0;  // llvmpipe's loop limit
+    if (texels != chunkedTexels_) viewChunks_ = 1;
+    chunkedTexels_ = texels;
+  }
+
+  // Layer `layer` of source `source` of `sources`. `kept[o]`, where given, are source o's depth
+  // layers: the dispatch towards neighbour o then adds what o does not hold by asking them
+  // (OTHER_DEPTH) rather than estimating it from this layer.
+  void interpolate(FrameInputs& in, const std::vector<SourceCamera>& sources, size_t source,
+                   const LayerTextures& layer, const std::vector<DepthLayers>& kept = {}) {
+    const SourceCamera& cam = sources[source];
+    const CameraRail& rail = in.rail;
     const bool piecewise = in.options.specular && in.options.specularMode == SpecularMode::Piecewise;
-    std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local),
-                                        "SEGMENT " + std::to_string(segmentFor(in.options))};
+    std::vector<std::string> defines = {"COMPUTE", "LOCAL_SIZE " + std::to_string(local_),
+                                        "SEGMENT " + std::to_string(segment_)};
     if (in.options.specular) defines.push_back("SPECULAR");
     if (piecewise) {
       defines.push_back("SPEC_PIECEWISE");
@@ -102,6 +110,9 @@ class ComputeInterpolator {
     if (lineWords_) defines.push_back("LINE_WORDS");
     if (quadTexels_) defines.push_back("QUAD_TEXELS");
     if (!envOff("EPIVOL_LACKING_TRIM")) defines.push_back("LACKING_TRIM");
+    // Tests only: each view of a workgroup takes this many more loop iterations, so that a small
+    // frame runs out of llvmpipe's (interpolate.comp.glsl's main).
+    if (const char* burn = std::getenv("EPIVOL_COMPUTE_LOOP_BURN")) defines.push_back("LOOP_BURN " + std::to_string(std::atoi(burn)));
     if (resolve_.attributes) {
       defines.push_back("RESOLVE");
       defines.push_back("NDL_BITS " + std::to_string(resolve_.ndlBits));
@@ -155,6 +166,7 @@ class ComputeInterpolator {
     }
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
+    in.counters["epipolar_view_chunks"] = viewChunks_;
     in.timer.mark("interpolation");
   }
 
@@ -209,26 +221,51 @@ class ComputeInterpolator {
     prog.set("uHasOther", served.hasOther ? 1 : 0);
     prog.set("uOtherOffset", static_cast<float>(other - cam.offset));
     prog.set("uOtherShift", static_cast<float>(0.5 * in.options.width * rail.p00() * (cam.offset - other)));
-    // With quad texels each slot's workgroup takes every groups-th row.
-    const GLuint rows = static_cast<GLuint>(in.options.height);
-    const GLuint groups = quadTexels_ ? std::min<GLuint>(rows, kQuadSlots) : rows;
     if (quadTexels_) {
       glBindImageTexture(contract::kImageQuads, quadsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA32UI);
       if (lineWords_) glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kQuadWords, quads_.id());
+      prog.set("uSlots", slots_);
     }
-    glDispatchCompute(groups, 1, 1);
-    // The next layer reads the same lines as images, the output pass as a storage buffer.
-    glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
-                    GL_BUFFER_UPDATE_BARRIER_BIT);
+    prog.set("uTwo", 2);
+    // A workgroup a row and chunk of views. On llvmpipe a row whose loops ran out of iterations
+    // (interpolate.comp.glsl's main) is drawn again with its views in twice the chunks: drawing
+    // a quad again changes nothing, each view's texels being its own invocation's, in quad order.
+    const int groupsOfViews = (served.touchLast - served.touchFirst + local_) / local_;
+    for (;;) {
+      prog.set("uViewChunks", viewChunks_);
+      glDispatchCompute(static_cast<GLuint>(in.options.height), static_cast<GLuint>(viewChunks_), 1);
+      // The next layer reads the same lines as images, the output pass as a storage buffer.
+      glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
+                      GL_BUFFER_UPDATE_BARRIER_BIT);
+      if (in.caps.softwareLanes == 0) break;  // only llvmpipe limits loops
+      std::array<GLuint, kCounts> now{};
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
+      glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof now, now.data());
+      const GLuint limited = now[kLoopLimited];
+      if (limited == 0) {
+        counted_ = now;
+        break;
+      }
+      // Every row is drawn again: the counts as they were before this dispatch.
+      glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof counted_, counted_.data());
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+      if (viewChunks_ >= groupsOfViews)
+        throw Error("the compute interpolator's rows of " + std::to_string(in.options.width) +
+                        " pixels exceed llvmpipe's loop limit (LP_MAX_TGSI_LOOP_ITERATIONS, 65535) even with " +
+                        std::to_string(local_) + " views a workgroup; use --interpolator geometry or a narrower view",
+                    ErrorKind::TooLarge);
+      viewChunks_ = std::min(2 * viewChunks_, groupsOfViews);
+      ++in.counters["epipolar_loop_redraws"];
+      spdlog::debug("compute interpolator: {} rows out of loop iterations, views in {} chunks", limited, viewChunks_);
+    }
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   }
 
  public:
-  // The quad slots' bytes on llvmpipe (estimateFrame counts them everywhere): a slot per
-  // workgroup, three times the quads a segment may make (two at most a pixel: captured, in
-  // order, lacking), two texels of 16 bytes a quad (kSlotTexels of interpolate.comp.glsl).
-  static std::uint64_t quadSlotBytes(const RenderOptions& o) {
-    const std::uint64_t slots = std::min<std::uint64_t>(kQuadSlots, static_cast<std::uint64_t>(o.height));
-    return slots * 3 * (2 * static_cast<std::uint64_t>(segmentFor(o))) * 2 * 16;
+  // The quad slots' bytes on llvmpipe running on `threads` threads (estimateFrame; none on a GPU,
+  // threads 0), at most what beginFrame allocates.
+  static std::uint64_t quadSlotBytes(const RenderOptions& o, int threads) {
+    return threads > 0 ? slotBytes(quadSlots(threads), segmentFor(o, true, kMaxSoftwareLanes)) : 0;
   }
 
   // The volume's colour lines as an RGBA16UI image (what resolve shading writes).
@@ -243,28 +280,45 @@ class ComputeInterpolator {
     std::uint64_t activePixels = 0, quads = 0, lackingQuads = 0, rows = 0, frontQuads = 0, lackingTrimmed = 0;
   };
   Counts counts() const {
-    GLuint v[kCounterBytes / 4] = {};
+    GLuint v[kCounts] = {};
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
-    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, kCounterBytes, v);
+    glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof v, v);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
     return {v[0], v[1], v[2], v[3], v[4], v[5]};
   }
 
  private:
-  static constexpr GLsizeiptr kCounterBytes = 24;  // Counters of interpolate.comp.glsl
-  // Quad slots on llvmpipe, one per workgroup, each serving every kQuadSlots-th row: more than
-  // the threads llvmpipe runs workgroups on (LP_MAX_THREADS, 16 in Mesa 22), so that they share
-  // the rows evenly. 48 KiB each at segments of 256 (1.5 MiB, 0.14 bytes per output pixel on
-  // the main job).
-  static constexpr GLuint kQuadSlots = 32;
-  static constexpr int kSegment = 256;  // source pixels whose quads share memory at once
-  // The segment of 256 takes about 27 KiB of shared memory (28 with resolve shading); GL 4.3's
-  // minimum, and llvmpipe's, is 32 KiB. Piecewise specular keeps splits + 2 half lobes and a
-  // colour per sample beside it (5 KiB at 4 splits), so it halves the segment (about 15 KiB
-  // freed; 32 splits then take 9.9 KiB).
-  static int segmentFor(const RenderOptions& o) {
+  // Quad slots on llvmpipe: one for each workgroup running (interpolate.comp.glsl's main takes
+  // the first free one), and llvmpipe runs one a thread at a time. Twice its threads, so that a
+  // workgroup finds one free at its first or second try. 48 KiB each at segments of 256, 96 at
+  // 512.
+  static constexpr int kSlotsPerThread = 2;
+  static constexpr int kMaxSlots = 2 * 16;  // llvmpipe's LP_MAX_THREADS is 16
+  static int quadSlots(int threads) { return std::clamp(kSlotsPerThread * threads, kSlotsPerThread, kMaxSlots); }
+  // Counters of interpolate.comp.glsl: kCounts counts, then a lock word a quad slot.
+  static constexpr int kCounts = 7, kLoopLimited = 6;
+  static constexpr GLsizeiptr kCounterBytes = (kCounts + kMaxSlots) * 4;
+  // A slot holds three times the quads a segment may make (two at most a pixel: captured, in
+  // order, lacking), two texels of 16 bytes a quad (kSlotTexels of interpolate.comp.glsl).
+  static std::uint64_t slotBytes(int slots, int segment) {
+    return static_cast<std::uint64_t>(slots) * 3 * (2 * static_cast<std::uint64_t>(segment)) * 2 * 16;
+  }
+  // Source pixels whose quads a workgroup holds at once. In shared memory (a GPU) the segment of
+  // 256 takes about 27 KiB (28 with resolve shading); GL 4.3's minimum, and llvmpipe's, is 32
+  // KiB. With the quads in a slot (llvmpipe) shared memory keeps only the samples, so rows up to
+  // kWideSegment wide take one segment: one capture, ordering and view loop a row rather than
+  // two (the wide-angle atrium@2 rail, 400 wide, BENCHMARKS (ac)), where each lane's sample mask
+  // (96 bits, interpolate.comp.glsl) holds its share. Piecewise specular keeps splits + 2 half
+  // lobes and a colour per sample beside it (5 KiB at 4 splits), so it halves the segment of
+  // 256 (about 15 KiB freed; 32 splits then take 9.9 KiB).
+  static constexpr int kSegment = 256;
+  static constexpr int kWideSegment = 512;
+  static constexpr int kMaxSoftwareLanes = 64;
+  static int segmentFor(const RenderOptions& o, bool quadTexels, int local) {
     const bool piecewise = o.specular && o.specularMode == SpecularMode::Piecewise;
-    return piecewise ? kSegment / 2 : kSegment;
+    if (piecewise) return kSegment / 2;
+    const bool wide = quadTexels && o.width > kSegment && (kWideSegment + 3 + local - 1) / local <= 96;
+    return wide ? kWideSegment : kSegment;
   }
   // A storage buffer of `texels` texels of `texelBytes` with its texture-buffer view in
   // `format`, reallocated when the count changes (`have`); none for 0 texels.
@@ -309,6 +363,12 @@ class ComputeInterpolator {
   gl::Buffer quads_{gl::NoCreate};
   gl::Texture quadsView_{gl::NoCreate};
   std::uint64_t quadTexelCount_ = 0;
+  int local_ = 8, segment_ = kSegment, slots_ = 0;  // invocations, segment and quad slots of this frame
+  // Chunks of views a row's workgroups take: 1 until a row runs out of llvmpipe's loop
+  // iterations; kept for the frames after (of the same size: beginFrame).
+  int viewChunks_ = 1;
+  std::array<GLuint, kCounts> counted_{};  // the counters after the last dispatch (llvmpipe)
+  std::uint64_t chunkedTexels_ = 0;
   double keyLow_ = 0.0;
 };
 

@@ -6,6 +6,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <spdlog/spdlog.h>
@@ -186,6 +187,8 @@ Context::Context(bool debugOutput) {
   glGetInteger64v(GL_MAX_TEXTURE_BUFFER_SIZE, &textureBuffer);
   caps_.maxTextureBufferTexels = static_cast<std::uint64_t>(std::max<GLint64>(textureBuffer, 0));
   caps_.softwareLanes = softwareLanesOf(info_.renderer);
+  if (caps_.softwareLanes > 0)
+    caps_.softwareThreads = softwareThreadsOf(std::getenv("LP_NUM_THREADS"), std::thread::hardware_concurrency());
   caps_.int64 = hasGlExtension("GL_ARB_gpu_shader_int64");
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
@@ -202,6 +205,12 @@ int softwareLanesOf(const std::string& renderer) {
   if (start == bits) return 0;
   const int width = std::stoi(renderer.substr(start, bits - start));
   return width >= 32 && width % 32 == 0 ? width / 32 : 0;
+}
+
+int softwareThreadsOf(const char* lpNumThreads, unsigned processors) {
+  long threads = static_cast<long>(processors);
+  if (lpNumThreads && *lpNumThreads) threads = std::strtol(lpNumThreads, nullptr, 10);
+  return static_cast<int>(std::clamp<long>(threads, 1, 16));
 }
 
 Context::~Context() {

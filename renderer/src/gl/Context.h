@@ -20,12 +20,18 @@ struct Capabilities {
   std::uint64_t maxTextureBufferTexels = 0;  // GL_MAX_TEXTURE_BUFFER_SIZE
   // SIMD lanes of a software rasterizer that runs shaders on the CPU (llvmpipe), 0 on a GPU.
   int softwareLanes = 0;
+  // The threads such a rasterizer runs workgroups on (softwareThreadsOf), 0 on a GPU.
+  int softwareThreads = 0;
   bool int64 = false;  // GL_ARB_gpu_shader_int64: 64-bit integers in shaders
 };
 
 // The SIMD lanes llvmpipe reports in its renderer string ("llvmpipe (LLVM 15.0.6, 256 bits)":
 // 256 / 32 = 8), 0 for any other renderer.
 int softwareLanesOf(const std::string& renderer);
+
+// The threads llvmpipe runs draws and dispatches on: LP_NUM_THREADS where set (`lpNumThreads`),
+// else the processors online (`processors`), at most its LP_MAX_THREADS (16); at least 1.
+int softwareThreadsOf(const char* lpNumThreads, unsigned processors);
 
 class Context {
  public:
