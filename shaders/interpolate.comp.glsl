@@ -136,6 +136,10 @@ uniform int uTwo;  // 2, unknown to the compiler (main)
 // where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
 uniform int uRowSkip, uRowBase, uLayerIndex;
+// On llvmpipe (uRowListed 1) workgroup i draws row rowList[i]: only the rows where this layer has
+// a sample are dispatched (ComputeInterpolator::listRows); otherwise workgroup y draws row y.
+layout(std430, binding = BIND_ROW_LIST) readonly buffer RowList { uint rowList[]; };
+uniform int uRowListed;
 #ifdef DEPTH_OUT
 layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
 #endif
@@ -1108,7 +1112,7 @@ void main() {
   barrier();
   gQuadSlot = sSlot * kSlotTexels;
 #endif
-  interpolateRow(int(gl_WorkGroupID.x));
+  interpolateRow(uRowListed != 0 ? int(rowList[gl_WorkGroupID.x]) : int(gl_WorkGroupID.x));
   int turns = 0;
   for (int i = 0; i < uTwo; ++i) ++turns;
   if (lane == 0 && turns != uTwo) atomicAdd(loopLimited, 1u);

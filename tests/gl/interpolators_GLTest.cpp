@@ -298,6 +298,35 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
   }
 }
 
+// On llvmpipe, where the acquisition counted each source row's layers (single pass), only the
+// rows where a layer has a sample are dispatched (ComputeInterpolator::listRows): the views and
+// every counter must be the same to the bit as with every row dispatched (EPIVOL_ROW_LIST=0), on
+// the atrium (deeper layers with empty rows) and the cube (rows without any sample), dual and
+// center. (Listing the rows of layer k + 1 for layer k fails it.)
+TEST(Interpolators, RowListsDoNotChangeTheViews) {
+  for (const char* name : {"atrium", "cube"}) {
+    for (Pipeline p : {Pipeline::Dual, Pipeline::Center}) {
+      SCOPED_TRACE(std::string(name) + (p == Pipeline::Dual ? " dual" : " center"));
+      const SceneData scene = builtinScene(name, 1);
+      const auto id = renderer().makeResident(scene);
+      const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, 160.0 / 120.0, scene.viewHint));
+      RenderOptions o = options(p, 160, 120);
+      o.interpolator = Interpolator::Compute;
+      o.acquisition = Acquisition::SinglePass;
+      const auto [off, on] = switchedOffThenOn("EPIVOL_ROW_LIST", [&] { return test::renderViews(id, rail, o); });
+      renderer().release(id);
+      EXPECT_EQ(off.stats.counters.at("epipolar_row_list"), 0);
+      // On a GPU every row is dispatched in both frames: nothing to compare (CI runs on llvmpipe).
+      if (on.stats.counters.at("epipolar_row_list") == 0) GTEST_SKIP() << "row lists are for llvmpipe";
+      EXPECT_LT(on.stats.counters.at("epipolar_rows"), on.stats.counters.at("layers") * 120) << "some rows skipped";
+      for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads",
+                            "epipolar_lacking_trimmed", "epipolar_front_quads"})
+        EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
+      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+    }
+  }
+}
+
 // llvmpipe ends every loop of a workgroup once its loops have taken 65535 iterations together
 // (LP_MAX_TGSI_LOOP_ITERATIONS): a row past that would silently lose what it had left to draw.
 // The compute interpolator counts such workgroups and draws the layer again with each row's

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "epipolar/ResolveShading.h"
 #include "epipolar/SourceLayers.h"
@@ -58,6 +59,7 @@ class ComputeInterpolator {
     if (wideKeys_) clear(keys_, 0);
     clear(counters_, 0);
     counted_ = {};
+    rowCountsOf_ = nullptr;  // the acquisition counts them again
     if (!resolve.attributes) clear(in.volume.colorLines(), 0);  // resolve writes every texel
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -84,6 +86,7 @@ class ComputeInterpolator {
     in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
     in.counters["epipolar_loop_redraws"] = 0;
+    in.counters["epipolar_row_list"] = 0;  // 1 where a layer's rows were listed (listRows)
     in.counters["epipolar_loop_checked"] = in.caps.softwareLanes > 0 ? 1 : 0;  // llvmpipe's loop limit
     if (texels != chunkedTexels_) viewChunks_ = 1;
     chunkedTexels_ = texels;
@@ -132,6 +135,11 @@ class ComputeInterpolator {
       if (words > joinTexels_) ensureImageBuffer(joins_, joinsView_, joinTexels_, words, 4, GL_R32UI);
       in.memory["epipolar_front_joins"] = joinTexels_ * 4;
     }
+    listRows(in, layer);
+    if (rowsListed_ && rows_.empty()) {  // no row of this layer has a sample
+      in.timer.mark("interpolation");
+      return;
+    }
     // Per neighbouring source, the views between the two: those this source is nearest to, and
     // the rest, where the neighbour is nearer and this one adds only what it may lack.
     bool asked = false;
@@ -167,10 +175,43 @@ class ComputeInterpolator {
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
     in.counters["epipolar_view_chunks"] = viewChunks_;
+    if (rowsListed_) in.counters["epipolar_row_list"] = 1;
     in.timer.mark("interpolation");
   }
 
  private:
+  // On llvmpipe a workgroup costs about a microsecond even where it only finds its row empty in
+  // this layer (DamagedHelmet's eight dispatches of 256 rows: 2.6 of its 15 ms, most of it in the
+  // deeper layers, where a few dozen rows have a sample): where the acquisition counted each
+  // row's layers (single pass), they are read back once per source and only the rows where this
+  // layer has a sample are dispatched (rows_, uploaded to rowList_). On a GPU a skipped row
+  // costs next to nothing and the counts stay where they are.
+  void listRows(FrameInputs& in, const LayerTextures& layer) {
+    rowsListed_ = in.caps.softwareLanes > 0 && layer.rowLayers && !envOff("EPIVOL_ROW_LIST");
+    if (!rowsListed_) return;
+    const int h = in.options.height;
+    if (layer.rowLayers != rowCountsOf_ || layer.row0 != rowCountsBase_ || layer.index == 0) {
+      rowCounts_.resize(static_cast<size_t>(h));
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, layer.rowLayers->id());
+      glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(layer.row0) * 4, h * 4, rowCounts_.data());
+      rowCountsOf_ = layer.rowLayers;
+      rowCountsBase_ = layer.row0;
+    }
+    rows_.clear();
+    for (int y = 0; y < h; ++y)
+      if (rowCounts_[static_cast<size_t>(y)] > static_cast<GLuint>(layer.index)) rows_.push_back(static_cast<GLuint>(y));
+    if (rows_.empty()) return;
+    if (rowList_.id() == 0 || rowListTexels_ < static_cast<std::uint64_t>(h)) {
+      rowList_ = gl::Buffer{};
+      rowListTexels_ = static_cast<std::uint64_t>(h);
+      glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowList_.id());
+      glBufferData(GL_SHADER_STORAGE_BUFFER, h * 4, nullptr, GL_DYNAMIC_DRAW);
+    }
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, rowList_.id());
+    glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, static_cast<GLsizeiptr>(rows_.size() * 4), rows_.data());
+    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+  }
+
   void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
                 const LayerTextures& layer, const ServedViews& served) {
     const CameraRail& rail = in.rail;
@@ -197,6 +238,8 @@ class ComputeInterpolator {
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowLayers,
                      layer.rowLayers ? layer.rowLayers->id() : counters_.id());
     prog.set("uRowSkip", layer.rowLayers ? 1 : 0);
+    prog.set("uRowListed", rowsListed_ ? 1 : 0);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowList, rowsListed_ ? rowList_.id() : counters_.id());
     prog.set("uRowBase", layer.row0);
     prog.set("uLayerIndex", layer.index);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
@@ -233,7 +276,8 @@ class ComputeInterpolator {
     const int groupsOfViews = (served.touchLast - served.touchFirst + local_) / local_;
     for (;;) {
       prog.set("uViewChunks", viewChunks_);
-      glDispatchCompute(static_cast<GLuint>(in.options.height), static_cast<GLuint>(viewChunks_), 1);
+      const GLuint rows = static_cast<GLuint>(rowsListed_ ? rows_.size() : static_cast<size_t>(in.options.height));
+      glDispatchCompute(rows, static_cast<GLuint>(viewChunks_), 1);
       // The next layer reads the same lines as images, the output pass as a storage buffer.
       glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
                       GL_BUFFER_UPDATE_BARRIER_BIT);
@@ -368,6 +412,13 @@ class ComputeInterpolator {
   // iterations; kept for the frames after (of the same size: beginFrame).
   int viewChunks_ = 1;
   std::array<GLuint, kCounts> counted_{};  // the counters after the last dispatch (llvmpipe)
+  // listRows: this layer's rows, the source's row counts read back, and the buffer they go to.
+  bool rowsListed_ = false;
+  std::vector<GLuint> rows_, rowCounts_;
+  const gl::Buffer* rowCountsOf_ = nullptr;
+  int rowCountsBase_ = -1;
+  gl::Buffer rowList_{gl::NoCreate};
+  std::uint64_t rowListTexels_ = 0;
   std::uint64_t chunkedTexels_ = 0;
   double keyLow_ = 0.0;
 };

@@ -38,9 +38,10 @@ inline constexpr int kCullTriangles = 9, kCullVertices = 10, kCullGroupDraws = 1
                      kCullDrawRows = 13;
 // Storage buffers of the compute interpolator: counters, the source rows' layer counts
 // (LayerTextures::rowLayers), the Lines volume's depth, and on llvmpipe the Lines volume's and
-// the row image's texels and the quads again as 64-bit words for their stores (LINE_WORDS).
+// the row image's texels and the quads again as 64-bit words for their stores (LINE_WORDS), and
+// on llvmpipe the rows a dispatch draws (ComputeInterpolator::listRows).
 inline constexpr int kCounters = 1, kRowLayers = 2, kLineDepth = 3, kLineWords = 4, kRowWords = 5,
-                     kQuadWords = 6;
+                     kQuadWords = 6, kRowList = 7;
 // Image units of the compute interpolator: the Lines volume (key + colour, RGBA16UI) and, on
 // deep rails, float depth keys (R32F), and the current layer's texels of each source row (colour
 // as RGBA32F, or resolve shading's attributes as RGBA32UI), all texture-buffer views of storage
@@ -70,6 +71,7 @@ inline std::vector<std::string> defines() {
           d("BIND_COUNTERS", kCounters),         d("BIND_ROW_LAYERS", kRowLayers),         d("BIND_LINE_DEPTH", kLineDepth),
           d("BIND_LINE_WORDS", kLineWords),      d("BIND_ROW_WORDS", kRowWords),
           d("BIND_QUAD_WORDS", kQuadWords),      d("BIND_IMAGE_QUADS", kImageQuads),
+          d("BIND_ROW_LIST", kRowList),
           d("BIND_IMAGE_LINES", kImageLines),    d("BIND_IMAGE_KEYS", kImageKeys),
           d("BIND_IMAGE_ROW_TEXELS", kImageRowTexels),    d("BIND_IMAGE_JOINS", kImageJoins),
           d("BIND_OUT_LINE_COLOR", kOutLineColor), d("BIND_OUT_LINE_DEPTH", kOutLineDepth)};
