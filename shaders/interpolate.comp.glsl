@@ -1,8 +1,8 @@
 #version 430 core
 // The compute interpolator: DrawDepthLayer without the rasterizer. One workgroup owns one
-// epipolar plane (one source row y; with QUAD_TEXELS one after another, every 32nd); within it
-// each invocation owns whole view lines of that plane, so visibility is resolved with plain
-// loads and stores (no atomics, no other writer).
+// epipolar plane (one source row y, or one chunk of its views: main); within it each invocation
+// owns whole view lines of that plane, so visibility is resolved with plain loads and stores (no
+// atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples (depth, normal, colour) are copied once into shared memory, and
