@@ -59,7 +59,6 @@ class ComputeInterpolator {
     if (wideKeys_) clear(keys_, 0);
     clear(counters_, 0);
     counted_ = {};
-    rowCountsOf_ = nullptr;  // the acquisition counts them again
     if (!resolve.attributes) clear(in.volume.colorLines(), 0);  // resolve writes every texel
     if (in.volume.hasDepth()) clear(in.volume.depthLines(), 0x7F800000u);
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
@@ -190,11 +189,11 @@ class ComputeInterpolator {
     rowsListed_ = in.caps.softwareLanes > 0 && layer.rowLayers && !envOff("EPIVOL_ROW_LIST");
     if (!rowsListed_) return;
     const int h = in.options.height;
-    if (layer.rowLayers != rowCountsOf_ || layer.row0 != rowCountsBase_ || layer.index == 0) {
+    // A source's layers come in order from 0: its counts are read with its first.
+    if (layer.index == 0 || layer.row0 != rowCountsBase_) {
       rowCounts_.resize(static_cast<size_t>(h));
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, layer.rowLayers->id());
       glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(layer.row0) * 4, h * 4, rowCounts_.data());
-      rowCountsOf_ = layer.rowLayers;
       rowCountsBase_ = layer.row0;
     }
     rows_.clear();
@@ -415,7 +414,6 @@ class ComputeInterpolator {
   // listRows: this layer's rows, the source's row counts read back, and the buffer they go to.
   bool rowsListed_ = false;
   std::vector<GLuint> rows_, rowCounts_;
-  const gl::Buffer* rowCountsOf_ = nullptr;
   int rowCountsBase_ = -1;
   gl::Buffer rowList_{gl::NoCreate};
   std::uint64_t rowListTexels_ = 0;
