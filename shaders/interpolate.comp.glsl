@@ -246,7 +246,12 @@ int takeLowest(inout uvec3 bits) {
   bits[w] = word & (word - 1u);
   return 32 * w + findLSB(word);
 }
+#ifndef OTHER_DEPTH
+// The segment's depths, for the occlusion scan's moved columns (movedColumn). Elsewhere a sample's
+// depth is fetched from the layer: a gather, where a shared-memory load or store is a loop over
+// the lanes on llvmpipe (DamagedHelmet's stage about -2 %).
 shared float sDepth[kSamples];
+#endif
 #if defined(SPECULAR) || defined(RESOLVE)
 // Kept only where the pixel loop or the coverage code reads them; capture fetches its normals
 // from the layer (a gather, where storing a vec4 to shared memory is four loops over the lanes
@@ -373,7 +378,10 @@ layout(binding = BIND_OTHER_NORMAL) uniform sampler2DArray uOtherNormal;
 uniform int uOtherBase, uOtherLayers;
 uniform float uOtherSrcShift;
 const float kHeldDepth = 5e-3;  // relative 1/z a held sample may lie outside the pair's range
-const float kHeldSmooth = 0.9;  // least cosine between the pair's normals: no crease between them
+// Pixels of disparity over the rail by which the other source's surface between the pair may
+// miss the sample: its chord there (1/z linear between their centres) then stands in for it in
+// every view as a coalesced run stands in for its pixels (runEnd's tolerance).
+const float kHeldChord = 0.25;
 Sample otherSample(int x, int y, int k, float z) {
   Sample s;
   s.xs = float(x) + 0.5;
@@ -383,10 +391,12 @@ Sample otherSample(int x, int y, int k, float z) {
 }
 // Whether the other source holds the sample at column x of row y (depth z) as well as this one
 // does: moved into the other source's row (column o), the two pixel centres around o are one
-// smooth surface in one of its layers (joined as one surface, as its capture would join them,
-// with no crease between them: a chord across a convex crease lies behind the surface, and this
-// source's samples of it win there) and the sample's 1/z lies between theirs. Outside its frustum
-// nothing is held.
+// surface in one of its layers (joined as one surface, as its capture would join them) whose
+// chord passes through the sample, within kHeldChord pixels of disparity. Across a convex crease
+// the chord lies behind the surface, so this source adds its samples there. The test is on the
+// geometry itself, not on how far the pair's normals turn: interpolated vertex normals turn
+// without a crease (DamagedHelmet: a quarter of its quads were added for that alone, BENCHMARKS
+// (ad)). Outside its frustum nothing is held.
 bool heldByOther(int x, int y, float z) {
   float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
   int c0 = int(floor(o - 0.5));
@@ -400,7 +410,8 @@ bool heldByOther(int x, int y, float z) {
     float lo = min(1.0 / za, 1.0 / zb), hi = max(1.0 / za, 1.0 / zb);
     if (iz >= lo - tol && iz <= hi + tol) {
       Sample a = otherSample(c0, y, k, za), b = otherSample(c0 + 1, y, k, zb);
-      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && dot(a.normal, b.normal) > kHeldSmooth;
+      float chord = mix(1.0 / za, 1.0 / zb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
+      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord;
     }
   }
   return false;
@@ -492,6 +503,7 @@ vec3 specularAt(int i, float tv) {
   return vec3(unpackHalf2x16(c.x), unpackHalf2x16(c.y).x) * lobe;
 }
 #endif
+#ifndef OTHER_DEPTH
 shared float sChunkMax[LOCAL_SIZE];
 // Scan position k of the segment moved into the other source's row, negated when the scan runs
 // leftward, so that a nearer sample crossing over is always a larger value; empty: -3e38.
@@ -502,12 +514,13 @@ float movedColumn(bool rightward, int k, int segW) {
   float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
   return rightward ? o : -o;
 }
+#endif
 
 Sample segmentSample(ivec2 p) {
   int i = sampleIndex(p.x);
   Sample s;
   s.xs = float(p.x) + 0.5;
-  s.z = sDepth[i];
+  s.z = texelFetch(uLayerDepth, p, 0).r;
   s.color = vec4(0.0);  // unused here: fragments take their colour from uRowTexels
 #ifdef SHARED_NORMALS
   s.normal = sNormal[i].xyz;
@@ -846,7 +859,9 @@ void interpolateRow(int y) {
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
       float z = inside ? texelFetch(uLayerDepth, ivec2(clamp(x, 0, w - 1), y), 0).r : 0.0;
+#ifndef OTHER_DEPTH
       sDepth[i] = z;
+#endif
       if (z > 0.0) mine[m >> 5] |= 1u << uint(m & 31);
     }
     bool any = mine != uvec3(0u);  // one store a lane, not one a sample (a shared store is a loop over lanes)
