@@ -382,6 +382,9 @@ const float kHeldDepth = 5e-3;  // relative 1/z a held sample may lie outside th
 // miss the sample: its chord there (1/z linear between their centres) then stands in for it in
 // every view as a coalesced run stands in for its pixels (runEnd's tolerance).
 const float kHeldChord = 0.25;
+// Least cosine between the pair's normals (60 degrees): beyond it they straddle a crease, whose
+// faces do not blend.
+const float kHeldCrease = 0.5;
 Sample otherSample(int x, int y, int k, float z) {
   Sample s;
   s.xs = float(x) + 0.5;
@@ -392,11 +395,12 @@ Sample otherSample(int x, int y, int k, float z) {
 // Whether the other source holds the sample at column x of row y (depth z) as well as this one
 // does: moved into the other source's row (column o), the two pixel centres around o are one
 // surface in one of its layers (joined as one surface, as its capture would join them) whose
-// chord passes through the sample, within kHeldChord pixels of disparity. Across a convex crease
-// the chord lies behind the surface, so this source adds its samples there. The test is on the
-// geometry itself, not on how far the pair's normals turn: interpolated vertex normals turn
-// without a crease (DamagedHelmet: a quarter of its quads were added for that alone, BENCHMARKS
-// (ad)). Outside its frustum nothing is held.
+// chord passes through the sample, within kHeldChord pixels of disparity, and whose normals do
+// not turn past kHeldCrease: across a crease the chord lies off the surface and blends two
+// faces. The chord carries the test: interpolated vertex normals turn by more than 26 degrees
+// between neighbouring pixels without a crease, and with that as the test (until ee4c644) a
+// quarter of DamagedHelmet's quads were added to the other source's views for it alone
+// (BENCHMARKS (ad)). Outside its frustum nothing is held.
 bool heldByOther(int x, int y, float z) {
   float o = float(x) + 0.5 + uOtherShift * (1.0 / z - uInvFocus);
   int c0 = int(floor(o - 0.5));
@@ -411,7 +415,8 @@ bool heldByOther(int x, int y, float z) {
     if (iz >= lo - tol && iz <= hi + tol) {
       Sample a = otherSample(c0, y, k, za), b = otherSample(c0 + 1, y, k, zb);
       float chord = mix(1.0 / za, 1.0 / zb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
-      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord;
+      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord &&
+             dot(a.normal, b.normal) > kHeldCrease;
     }
   }
   return false;
