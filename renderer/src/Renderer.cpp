@@ -596,25 +596,32 @@ struct Renderer::Impl {
     drawInto(img, x, y, w, h, volume.hasDepth());
   }
 
-  // glReadPixels of rows [0, h) of an attachment in pieces of at most readbackPieceBytes (GL is
-  // bottom-up, images top-down): one transfer of a whole 16384 x 8192 float quilt (2 GiB)
-  // crashed Mesa's memcpy.
+  // glReadPixels of rows [0, h) of an attachment in pieces of at most readbackPieceBytes of the
+  // destination (one transfer of a whole 16384 x 8192 float quilt, 2 GiB, crashed Mesa's memcpy),
+  // straight into `dst`: GL's rows are bottom-up, so each piece lands on the image rows it
+  // becomes, in GL's order, and is turned over there. A staging copy of each piece, as before,
+  // was a second quilt-sized allocation per read; on this machine its page faults and copy were
+  // a fifth of a 64-view float quilt's read-back (docs/BENCHMARKS.md (ad)).
   void readTopDown(GLenum attachment, GLenum format, int channels, int w, int h, float* dst,
                    std::size_t dstStride) {
     const std::size_t rowFloats = static_cast<std::size_t>(w) * channels;
-    const std::uint64_t rowBytes = rowFloats * sizeof(float);
+    const std::uint64_t strideBytes = dstStride * sizeof(float);
     const int rowsPerPiece =
-        static_cast<int>(std::clamp<std::uint64_t>(readbackPieceBytes / rowBytes, 1, h));
-    std::vector<float> piece(rowFloats * rowsPerPiece);
+        static_cast<int>(std::clamp<std::uint64_t>(readbackPieceBytes / strideBytes, 1, h));
     glPixelStorei(GL_PACK_ALIGNMENT, 4);
+    glPixelStorei(GL_PACK_ROW_LENGTH, static_cast<GLint>(dstStride / channels));
     glReadBuffer(attachment);
     for (int y0 = 0; y0 < h; y0 += rowsPerPiece) {
       const int n = std::min(rowsPerPiece, h - y0);
-      glReadPixels(0, y0, w, n, format, GL_FLOAT, piece.data());
-      for (int r = 0; r < n; ++r)
-        std::copy_n(piece.data() + static_cast<std::size_t>(r) * rowFloats, rowFloats,
-                    dst + static_cast<std::size_t>(h - 1 - y0 - r) * dstStride);
+      // GL rows y0 .. y0 + n - 1 are image rows h - 1 - y0 .. h - y0 - n.
+      float* block = dst + static_cast<std::size_t>(h - y0 - n) * dstStride;
+      glReadPixels(0, y0, w, n, format, GL_FLOAT, block);
+      for (int r = 0; r < n / 2; ++r)
+        std::swap_ranges(block + static_cast<std::size_t>(r) * dstStride,
+                         block + static_cast<std::size_t>(r) * dstStride + rowFloats,
+                         block + static_cast<std::size_t>(n - 1 - r) * dstStride);
     }
+    glPixelStorei(GL_PACK_ROW_LENGTH, 0);
   }
 
   ImageF blankImage(int w, int h) const {
