@@ -5,8 +5,9 @@
 // atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
-//   1. the segment's samples (depth, normal, colour) are copied once into shared memory, and
-//      each sample's colour into the row of uRowTexels;
+//   1. the segment's samples are loaded once: which pixels hold one (sOccupied), what the
+//      pixel loop and the coverage code read of them in shared memory, and each sample's colour
+//      into the row of uRowTexels (capture fetches depths and normals from the layer);
 //   2. capture: invocations scan blocks of EPI_COMPUTE_RUN_LIMIT pixels (CaptureActivePixels,
 //      with the coalescing of epipolar.glsl) and build the quads the geometry interpolator
 //      emits (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus
@@ -133,7 +134,8 @@ layout(std430, binding = BIND_COUNTERS) buffer Counters {
 uniform int uViewChunks;
 uniform int uTwo;  // 2, unknown to the compiler (main)
 // Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
-// where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling).
+// where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling), or
+// only rows with a sample are dispatched (uRowListed).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
 uniform int uRowSkip, uRowBase, uLayerIndex;
 // On llvmpipe (uRowListed 1) workgroup i draws row rowList[i]: only the rows where this layer has
@@ -279,16 +281,16 @@ int gRow = 0;   // y * W
 const int kHiddenWords = (kSamples + 31) / 32 + 1;
 shared uint sHiddenBits[kHiddenWords];
 void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
-// Whether any sample i0 .. i1 (at most 33 apart) is marked. Two loads, whichever case (on
-// llvmpipe both sides of a branch are made).
 // The marks of samples i0 .. i1 (at most 33 apart) in the words of i0 and i1, the others
-// masked out (both the same word when i0 and i1 share one).
+// masked out (both the same word when i0 and i1 share one). Two loads, whichever case (on
+// llvmpipe both sides of a branch are made).
 uvec2 hiddenWords(int i0, int i1) {
   uint low = ~0u << uint(i0 & 31), high = ~0u >> uint(31 - (i1 & 31));
   int w0 = i0 >> 5, w1 = i1 >> 5;
   uint a = sHiddenBits[w0], b = sHiddenBits[w1];
   return w0 == w1 ? uvec2(a & low & high) : uvec2(a & low, b & high);
 }
+// Whether any sample i0 .. i1 is marked.
 bool anyHidden(int i0, int i1) { return hiddenWords(i0, i1) != uvec2(0u); }
 // The first and last marked sample of i0 .. i1 (some marked).
 ivec2 hiddenRange(int i0, int i1) {
@@ -411,10 +413,10 @@ bool heldByOther(int x, int y, float z) {
     float zb = texelFetch(uOtherDepth, ivec3(c0 + 1, y, uOtherBase + k), 0).r;
     if (za <= 0.0 && zb <= 0.0) return false;  // deeper layers are empty here too
     if (za <= 0.0 || zb <= 0.0) continue;
-    float lo = min(1.0 / za, 1.0 / zb), hi = max(1.0 / za, 1.0 / zb);
-    if (iz >= lo - tol && iz <= hi + tol) {
+    float wa = 1.0 / za, wb = 1.0 / zb;
+    if (iz >= min(wa, wb) - tol && iz <= max(wa, wb) + tol) {
       Sample a = otherSample(c0, y, k, za), b = otherSample(c0 + 1, y, k, zb);
-      float chord = mix(1.0 / za, 1.0 / zb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
+      float chord = mix(wa, wb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
       return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord &&
              dot(a.normal, b.normal) > kHeldCrease;
     }
@@ -522,13 +524,12 @@ float movedColumn(bool rightward, int k, int segW) {
 #endif
 
 Sample segmentSample(ivec2 p) {
-  int i = sampleIndex(p.x);
   Sample s;
   s.xs = float(p.x) + 0.5;
   s.z = texelFetch(uLayerDepth, p, 0).r;
   s.color = vec4(0.0);  // unused here: fragments take their colour from uRowTexels
 #ifdef SHARED_NORMALS
-  s.normal = sNormal[i].xyz;
+  s.normal = sNormal[sampleIndex(p.x)].xyz;
 #else
   s.normal = texelFetch(uLayerNormal, p, 0).xyz;
 #endif

@@ -601,7 +601,7 @@ struct Renderer::Impl {
   // straight into `dst`: GL's rows are bottom-up, so each piece lands on the image rows it
   // becomes, in GL's order, and is turned over there. A staging copy of each piece, as before,
   // was a second quilt-sized allocation per read; on this machine its page faults and copy were
-  // a fifth of a 64-view float quilt's read-back (docs/BENCHMARKS.md (ad)).
+  // about a third of a 64-view float quilt's read-back (docs/BENCHMARKS.md (ad)).
   void readTopDown(GLenum attachment, GLenum format, int channels, int w, int h, float* dst,
                    std::size_t dstStride) {
     const std::size_t rowFloats = static_cast<std::size_t>(w) * channels;

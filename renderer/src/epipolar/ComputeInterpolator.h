@@ -236,7 +236,8 @@ class ComputeInterpolator {
     // Without row counts the binding is the counters (never read then).
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowLayers,
                      layer.rowLayers ? layer.rowLayers->id() : counters_.id());
-    prog.set("uRowSkip", layer.rowLayers ? 1 : 0);
+    // Listed rows all have a sample in this layer: the shader's own test would only repeat it.
+    prog.set("uRowSkip", layer.rowLayers && !rowsListed_ ? 1 : 0);
     prog.set("uRowListed", rowsListed_ ? 1 : 0);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowList, rowsListed_ ? rowList_.id() : counters_.id());
     prog.set("uRowBase", layer.row0);
@@ -410,6 +411,7 @@ class ComputeInterpolator {
   // Chunks of views a row's workgroups take: 1 until a row runs out of llvmpipe's loop
   // iterations; kept for the frames after (of the same size: beginFrame).
   int viewChunks_ = 1;
+  std::uint64_t chunkedTexels_ = 0;  // the frame size viewChunks_ was found for
   std::array<GLuint, kCounts> counted_{};  // the counters after the last dispatch (llvmpipe)
   // listRows: this layer's rows, the source's row counts read back, and the buffer they go to.
   bool rowsListed_ = false;
@@ -417,7 +419,6 @@ class ComputeInterpolator {
   int rowCountsBase_ = -1;
   gl::Buffer rowList_{gl::NoCreate};
   std::uint64_t rowListTexels_ = 0;
-  std::uint64_t chunkedTexels_ = 0;
   double keyLow_ = 0.0;
 };
 
