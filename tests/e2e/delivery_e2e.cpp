@@ -307,9 +307,11 @@ TEST(Delivery, SmallRendersOvertakeOnlyOtherConnections) {
 // A connection with more than half its window unread gets nothing new started: its second
 // stream stays queued (not rendered into certain overflow) while another client is served, and
 // runs once the client reads. Without the pause the second stream started at once and was
-// CANCELLED after one frame.
+// CANCELLED after one frame. The window holds 16 of the 256 KiB slices: with 4 (1 MiB) the
+// kernel's socket buffers, which grow while the client does not read, once took the two slices
+// that bring the unread part below half, and the second stream ran before the pause was seen.
 TEST(Delivery, UnreadWindowPausesTheConnectionsNextRender) {
-  Daemon daemon{{.args = {"--client-window", "1MiB"}, .tcp = true}};
+  Daemon daemon{{.args = {"--client-window", "4MiB"}, .tcp = true}};
   Client client(daemon.endpoint());
   as<protocol::SceneLoadedReply>(client.call("load", builtinLoad("cube", "cube")));
   StuckClient stuck(daemon.endpoint());
