@@ -226,8 +226,10 @@ vec4 quadX(int i) { return sQuadX[i]; }
 uvec4 quadK(int i) { return sQuadK[i]; }
 #endif
 shared int sQuadCount[kBlocks];
-shared int sBlockOutside[kBlocks];  // quads of the block flagged kOutside
-shared int sBlockTrimmed[kBlocks];  // of those, the ones flagged kLackingOnly
+// Per block, its quads in each list (x: this source's own views in the low 16 bits, the lacking
+// ones in the high), and of those the ones behind the front (FRONT_CULL; y: own, lacking and
+// all, 8 bits each): one load a block where the ordering sums them.
+shared uvec2 sBlockLists[kBlocks];
 // The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
 // loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
 // One array, the lacking ones from kQuads: each view reads its next quad with one load (a choice
@@ -322,6 +324,14 @@ uniform float uFrontMargin;
 // either and the keys' quantisation) for the test to prove anything.
 const float kFrontGap = 0.02;
 uint gJoins = 0u;  // the block's joins: bit k, pixel x0 + k is joined (kind 1) to x0 + k + 1
+#ifdef FRONT_CULL
+// The quads behind the front, block by block: their capture indices, and the reach |shift|
+// below which the front hides the whole of each (frontReach) with its low two bits replaced by
+// the lists it is in (1: this source's own views, 2: the lacking ones). The ordering puts them
+// after the others, by that reach, so that a view stops at the first one it finds hidden whole:
+// every one after it is hidden too.
+shared uint sFrontAt[kQuads], sFrontKey[kQuads];
+#endif
 int gFrontDir = 1;  // the side the rays of this dispatch's views cross to (+1: right, a < 0)
 uint gFront = 0u;   // frontOf the record being built, for each of its quads
 int joinWords() { return (int(uSize.x) + 31) / 32; }  // a word per block of a row
@@ -367,6 +377,17 @@ uint frontOf(int pa, int pb, int y, float wa, float wb) {
   float viewStep = abs(0.5 * uSize.x * uP00 * uViewStep);
   if (float(gFrontDir) * (float(xe) + 0.5 - xs) - uFrontMargin < 2.0 * viewStep * (we - ws)) return 0u;
   return uint(xe + 1) | (packHalf2x16(vec2(we * 1.001, 0.0)) << 16);
+}
+#endif
+#ifdef FRONT_CULL
+// The reach |shift| of the views (on the side the rays cross to) below which the front (run end
+// and depth: frontOf) hides the whole of quad x: the view loop's test holds at both its ends,
+// each linear in the reach (negative: no such view).
+float frontReach(vec4 x, uint front) {
+  float xe = float(front & 0xFFFFu) - 0.5, we = unpackHalf2x16(front >> 16).x, dir = float(gFrontDir);
+  float ra = (dir * (xe - x.x) - uFrontMargin) / (we - x.y - uInvFocus);
+  float rb = (dir * (xe - x.z) - uFrontMargin) / (we - x.w - uInvFocus);
+  return min(ra, rb);
 }
 #endif
 
@@ -537,6 +558,7 @@ Sample segmentSample(ivec2 p) {
 }
 
 int gBlock = 0, gCount = 0, gOutside = 0, gFronted = 0, gTrimmed = 0;
+int gFronts = 0, gFrontOwn = 0, gFrontLacking = 0;  // of the block's quads, those behind the front (FRONT_CULL)
 float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
@@ -587,6 +609,13 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   if (trim) k.z &= ~uint(kOutside);
   // One call site, one or two quads (on llvmpipe every call site runs, whatever its branch).
   for (int j = 0, n = trim ? 2 : 1; j < n; ++j) storeQuad(i + j, j == 0 ? x : xt, j == 0 ? k : kt);
+#ifdef FRONT_CULL
+  if (front != 0u) {
+    gFronts += trim ? 2 : 1;
+    gFrontOwn += 1;
+    gFrontLacking += outside ? 1 : 0;
+  }
+#endif
   gOutside += outside ? 1 : 0;
   gCount += trim ? 2 : 1;
   gTrimmed += trim ? 1 : 0;
@@ -687,6 +716,11 @@ void captureBlock(int block, int x0, int y) {
 #ifdef FRONT_JOINS
   gJoins = 0u;
 #endif
+#ifdef FRONT_CULL
+  gFronts = 0;
+  gFrontOwn = 0;
+  gFrontLacking = 0;
+#endif
   // Blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter. A record starts at each pixel
   // with a sample that no run before it covers (a run's last pixel starts the next record).
   uint left = sOccupied[block];
@@ -700,8 +734,11 @@ void captureBlock(int block, int x0, int y) {
     left = next >= 32 ? 0u : left & (~0u << uint(next));
   }
   sQuadCount[block] = gCount;
-  sBlockOutside[block] = gOutside;
-  sBlockTrimmed[block] = gTrimmed;
+  uint fronts = 0u;
+#ifdef FRONT_CULL
+  fronts = uint(gFrontOwn) | (uint(gFrontLacking) << 8) | (uint(gFronts) << 16);
+#endif
+  sBlockLists[block] = uvec2(uint(gCount - gTrimmed - gFrontOwn) | (uint(gOutside - gFrontLacking) << 16), fronts);
 #ifdef FRONT_JOINS
   imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(gJoins));
 #endif
@@ -785,33 +822,80 @@ void storeAttributes(int texel, uint key, Attributes a, Attributes b, float t, f
 #endif
 
 // The segment's quads in order, and of those the ones flagged kOutside (the lacking ones), for
-// the view loop: their indices (sOrder), or with QUAD_TEXELS the quads themselves.
+// the view loop: their indices (sOrder), or with QUAD_TEXELS the quads themselves. Behind the
+// front (FRONT_CULL), each list holds first the quads the front hides from no view, in order,
+// then the others by the reach below which it hides them whole (ties in order): a view stops at
+// the first of those it finds hidden whole.
+void placeQuad(int k, bool own, bool lacking, int at, int lackingAt) {
+#ifdef QUAD_TEXELS
+  vec4 x = quadX(k);
+  uvec4 q = quadK(k);
+  if (own) storeQuad(kQuads + at, x, q);
+  if (lacking) storeQuad(2 * kQuads + lackingAt, x, q);
+#else
+  if (own) sOrder[at] = k;
+  if (lacking) sOrder[kQuads + lackingAt] = k;
+#endif
+}
+// A block's quads in each list (own, lacking) and of those behind the front (own, lacking, all).
+ivec2 listsOf(uvec2 n) { return ivec2(n.x & 0xFFFFu, n.x >> 16); }
+ivec3 behindOf(uvec2 n) { return ivec3(n.y & 0xFFu, (n.y >> 8) & 0xFFu, n.y >> 16); }
 void orderQuads(int lane, int blocks) {
+  // How many quads each list holds, those behind the front apart.
+  int own = 0, lacking = 0, frontOwn = 0, frontLacking = 0, fronts = 0;
+  for (int c = 0; c < blocks; ++c) {
+    uvec2 n = sBlockLists[c];
+    own += listsOf(n).x;
+    lacking += listsOf(n).y;
+    frontOwn += behindOf(n).x;
+    frontLacking += behindOf(n).y;
+    fronts += behindOf(n).z;
+  }
   for (int b = lane; b < blocks; b += LOCAL_SIZE) {
-    int at = 0, lackingAt = 0;
+    int at = 0, lackingAt = 0, frontAt = 0;  // where block b's quads go
     for (int c = 0; c < b; ++c) {
-      at += sQuadCount[c] - sBlockTrimmed[c];
-      lackingAt += sBlockOutside[c];
+      uvec2 n = sBlockLists[c];
+      at += listsOf(n).x;
+      lackingAt += listsOf(n).y;
+      frontAt += behindOf(n).z;
     }
     for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
       uvec4 q = quadK(k);
-      bool own = (q.z & kLackingOnly) == 0u, lacking = (q.z & uint(kOutside)) != 0u;
-#ifdef QUAD_TEXELS
-      vec4 x = quadX(k);
-      if (own) storeQuad(kQuads + at, x, q);
-      if (lacking) storeQuad(2 * kQuads + lackingAt, x, q);
-#else
-      if (own) sOrder[at] = k;
-      if (lacking) sOrder[kQuads + lackingAt] = k;
+      bool isOwn = (q.z & kLackingOnly) == 0u, isLacking = (q.z & uint(kOutside)) != 0u;
+#ifdef FRONT_CULL
+      if (q.w != 0u) {  // behind the front: placed below, by its reach
+        sFrontAt[frontAt] = uint(k);
+        sFrontKey[frontAt++] = (floatBitsToUint(frontReach(quadX(k), q.w)) & ~3u) | (isOwn ? 1u : 0u) | (isLacking ? 2u : 0u);
+        continue;
+      }
 #endif
-      at += own ? 1 : 0;
-      lackingAt += lacking ? 1 : 0;
-    }
-    if (b == blocks - 1) {
-      sOrdered = at;
-      sLackingOrdered = lackingAt;
+      placeQuad(k, isOwn, isLacking, at, lackingAt);
+      at += isOwn ? 1 : 0;
+      lackingAt += isLacking ? 1 : 0;
     }
   }
+  if (lane == 0) {
+    sOrdered = own + frontOwn;
+    sLackingOrdered = lacking + frontLacking;
+  }
+#ifdef FRONT_CULL
+  // Those behind the front after the others, by their reach (ties in order), spread over the
+  // lanes: each counts the ones before it.
+  barrier();
+  for (int j = lane; j < fronts; j += LOCAL_SIZE) {
+    uint key = sFrontKey[j];
+    float r = uintBitsToFloat(key & ~3u);
+    int ownRank = 0, lackingRank = 0;
+    for (int m = 0; m < fronts; ++m) {
+      uint key2 = sFrontKey[m];
+      float r2 = uintBitsToFloat(key2 & ~3u);
+      bool before = r2 < r || (r2 == r && m < j);
+      ownRank += before && (key2 & 1u) != 0u ? 1 : 0;
+      lackingRank += before && (key2 & 2u) != 0u ? 1 : 0;
+    }
+    placeQuad(int(sFrontAt[j]), (key & 1u) != 0u, (key & 2u) != 0u, own + ownRank, lacking + lackingRank);
+  }
+#endif
 #ifdef QUAD_TEXELS
   memoryBarrier();  // the lists are read by all lanes
 #endif
@@ -1008,9 +1092,10 @@ void interpolateRow(int y) {
           float xe = float(qk.w & 0xFFFFu) - 0.5, we = unpackHalf2x16(qk.w >> 16).x, dir = float(gFrontDir);
           float f0 = dir * (xe - qx.x) - uFrontMargin - reach * (we - qx.y - uInvFocus);
           float f1 = reach * (qx.w - qx.y) - dir * (qx.z - qx.x);
-          if (f1 == 0.0) {
-            if (f0 > 0.0) continue;
-          } else {
+          // Hidden whole (at both ends), and so is every quad after it: they are ordered by the
+          // reach below which that holds (orderQuads).
+          if (f0 > 0.0 && f0 + f1 > 0.0) break;
+          if (f1 != 0.0) {
             float pT = clamp(xa - 0.5 + (-f0 / f1) * (xb - xa), -1.0e6, 1.0e6);
             if (f1 > 0.0)
               p1 = min(p1, int(floor(pT)) + 1);

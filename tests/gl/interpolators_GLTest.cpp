@@ -177,7 +177,9 @@ TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
 // off (EPIVOL_FRONT_CULL=0), on a parallel and an off-axis rail, with source and resolve shading
 // (point coverage: the test is off with coverage extent, whose samples may cover part of a pixel).
 // The atrium's pillars stand before its walls: quads lie behind the front, and some are counted.
-// (A margin of -6 pixels in place of +1.75 fails it.)
+// Each view stops at the first such quad it finds hidden whole, the quads being ordered by the
+// reach below which they are. (A margin of -6 pixels in place of +1.75 fails it, and so does
+// leaving those quads in capture order.)
 TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
