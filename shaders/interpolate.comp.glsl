@@ -238,6 +238,14 @@ shared uvec2 sBlockLists[kBlocks];
 shared int sOrder[2 * kQuads];
 #endif
 shared int sOrdered, sLackingOrdered;
+// Quads behind the front are ranked by their reach only where a segment holds at most
+// FRONT_RANKED of them (the ranking is quadratic, and on llvmpipe a workgroup's loops share 65535
+// iterations); otherwise they stay in capture order, and a view skips each it finds hidden whole
+// (EPIVOL_FRONT_ORDER=0: never ranked). sFrontRanked: this segment's are.
+#ifndef FRONT_RANKED
+#define FRONT_RANKED 64
+#endif
+shared int sFrontRanked;
 // The segment's samples, from one pixel left of it to one right of the next block's first.
 const int kSamples = SEGMENT + 3;
 #if (SEGMENT + 3 + LOCAL_SIZE - 1) / LOCAL_SIZE > 96
@@ -851,19 +859,20 @@ void orderQuads(int lane, int blocks) {
     frontLacking += behindOf(n).y;
     fronts += behindOf(n).z;
   }
+  bool ranked = fronts <= FRONT_RANKED;
   for (int b = lane; b < blocks; b += LOCAL_SIZE) {
     int at = 0, lackingAt = 0, frontAt = 0;  // where block b's quads go
     for (int c = 0; c < b; ++c) {
       uvec2 n = sBlockLists[c];
-      at += listsOf(n).x;
-      lackingAt += listsOf(n).y;
+      at += listsOf(n).x + (ranked ? 0 : behindOf(n).x);
+      lackingAt += listsOf(n).y + (ranked ? 0 : behindOf(n).y);
       frontAt += behindOf(n).z;
     }
     for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
       uvec4 q = quadK(k);
       bool isOwn = (q.z & kLackingOnly) == 0u, isLacking = (q.z & uint(kOutside)) != 0u;
 #ifdef FRONT_CULL
-      if (q.w != 0u) {  // behind the front: placed below, by its reach
+      if (ranked && q.w != 0u) {  // behind the front: placed below, by its reach
         sFrontAt[frontAt] = uint(k);
         sFrontKey[frontAt++] = (floatBitsToUint(frontReach(quadX(k), q.w)) & ~3u) | (isOwn ? 1u : 0u) | (isLacking ? 2u : 0u);
         continue;
@@ -877,12 +886,13 @@ void orderQuads(int lane, int blocks) {
   if (lane == 0) {
     sOrdered = own + frontOwn;
     sLackingOrdered = lacking + frontLacking;
+    sFrontRanked = ranked ? 1 : 0;
   }
 #ifdef FRONT_CULL
   // Those behind the front after the others, by their reach (ties in order), spread over the
   // lanes: each counts the ones before it.
   barrier();
-  for (int j = lane; j < fronts; j += LOCAL_SIZE) {
+  for (int j = lane; ranked && j < fronts; j += LOCAL_SIZE) {
     uint key = sFrontKey[j];
     float r = uintBitsToFloat(key & ~3u);
     int ownRank = 0, lackingRank = 0;
@@ -1047,6 +1057,9 @@ void interpolateRow(int y) {
 #endif
     barrier();
     orderQuads(lane, blocks);
+#ifdef FRONT_CULL
+    bool frontRanked = sFrontRanked != 0;
+#endif
 
     for (int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE; v <= uTouchLast; v += LOCAL_SIZE * uViewChunks) {
       float bv = uViewOffset0 + float(v) * uViewStep;
@@ -1092,9 +1105,12 @@ void interpolateRow(int y) {
           float xe = float(qk.w & 0xFFFFu) - 0.5, we = unpackHalf2x16(qk.w >> 16).x, dir = float(gFrontDir);
           float f0 = dir * (xe - qx.x) - uFrontMargin - reach * (we - qx.y - uInvFocus);
           float f1 = reach * (qx.w - qx.y) - dir * (qx.z - qx.x);
-          // Hidden whole (at both ends), and so is every quad after it: they are ordered by the
-          // reach below which that holds (orderQuads).
-          if (f0 > 0.0 && f0 + f1 > 0.0) break;
+          // Hidden whole (at both ends), and where they are ordered by the reach below which that
+          // holds (orderQuads), so is every quad after it.
+          if (f0 > 0.0 && f0 + f1 > 0.0) {
+            if (frontRanked) break;
+            continue;
+          }
           if (f1 != 0.0) {
             float pT = clamp(xa - 0.5 + (-f0 / f1) * (xb - xa), -1.0e6, 1.0e6);
             if (f1 > 0.0)

@@ -178,8 +178,10 @@ TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
 // (point coverage: the test is off with coverage extent, whose samples may cover part of a pixel).
 // The atrium's pillars stand before its walls: quads lie behind the front, and some are counted.
 // Each view stops at the first such quad it finds hidden whole, the quads being ordered by the
-// reach below which they are. (A margin of -6 pixels in place of +1.75 fails it, and so does
-// leaving those quads in capture order.)
+// reach below which they are; where a segment holds too many to rank (EPIVOL_FRONT_ORDER=0:
+// always), they stay in capture order and a view skips each one hidden whole. (A margin of -6
+// pixels in place of +1.75 fails it, and so does stopping at the first hidden quad in capture
+// order.)
 TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
@@ -197,9 +199,15 @@ TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
       const Frame8 off = render(id, rail, o, Interpolator::Compute);
       unsetenv("EPIVOL_FRONT_CULL");
       const Frame8 on = render(id, rail, o, Interpolator::Compute);
+      setenv("EPIVOL_FRONT_ORDER", "0", 1);
+      const Frame8 unranked = render(id, rail, o, Interpolator::Compute);
+      unsetenv("EPIVOL_FRONT_ORDER");
       EXPECT_EQ(off.stats.counters.at("epipolar_front_quads"), 0);
       EXPECT_GT(on.stats.counters.at("epipolar_front_quads"), 0);
-      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+      for (size_t v = 0; v < on.views.size(); ++v) {
+        ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+        ASSERT_EQ(unranked.views[v].rgba, off.views[v].rgba) << "view " << v << ", in capture order";
+      }
     }
   }
   renderer().release(id);

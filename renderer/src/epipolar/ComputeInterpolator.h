@@ -129,6 +129,10 @@ class ComputeInterpolator {
     const DepthLayers front = source < kept.size() && cull ? kept[source] : DepthLayers{};
     if (front.depth) {
       defines.push_back(layer.index == 0 ? "FRONT_JOINS" : "FRONT_CULL");
+      // The quads behind the front ranked by reach, so that a view stops at the first it finds
+      // hidden whole (interpolate.comp.glsl, FRONT_RANKED); EPIVOL_FRONT_ORDER=0 leaves them in
+      // capture order (the views are the same).
+      if (layer.index != 0 && envOff("EPIVOL_FRONT_ORDER")) defines.push_back("FRONT_RANKED 0");
       const std::uint64_t blocks = (in.options.width + contract::kComputeRunLimit - 1) / contract::kComputeRunLimit;
       const std::uint64_t words = sources.size() * static_cast<std::uint64_t>(in.options.height) * blocks;
       if (words > joinTexels_) ensureImageBuffer(joins_, joinsView_, joinTexels_, words, 4, GL_R32UI);

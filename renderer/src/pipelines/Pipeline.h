@@ -94,7 +94,7 @@ bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::v
 using gl::makeTexture2D;
 // Whether environment variable `name` is "0": the switches that turn an optimisation off whose
 // views are the same either way, for tests and measurements (EPIVOL_FRONT_CULL,
-// EPIVOL_LINE_WORDS, EPIVOL_SAMPLE_CULL).
+// EPIVOL_FRONT_ORDER, EPIVOL_LINE_WORDS, EPIVOL_SAMPLE_CULL).
 inline bool envOff(const char* name) {
   const char* env = std::getenv(name);
   return env && std::string(env) == "0";
