@@ -241,11 +241,10 @@ shared int sOrdered, sLackingOrdered;
 // Quads behind the front are ranked by their reach only where a segment holds at most
 // FRONT_RANKED of them (the ranking is quadratic, and on llvmpipe a workgroup's loops share 65535
 // iterations); otherwise they stay in capture order, and a view skips each it finds hidden whole
-// (EPIVOL_FRONT_ORDER=0: never ranked). sFrontRanked: this segment's are.
+// (EPIVOL_FRONT_ORDER=0: never ranked).
 #ifndef FRONT_RANKED
 #define FRONT_RANKED 64
 #endif
-shared int sFrontRanked;
 // The segment's samples, from one pixel left of it to one right of the next block's first.
 const int kSamples = SEGMENT + 3;
 #if (SEGMENT + 3 + LOCAL_SIZE - 1) / LOCAL_SIZE > 96
@@ -388,14 +387,17 @@ uint frontOf(int pa, int pb, int y, float wa, float wb) {
 }
 #endif
 #ifdef FRONT_CULL
-// The reach |shift| of the views (on the side the rays cross to) below which the front (run end
-// and depth: frontOf) hides the whole of quad x: the view loop's test holds at both its ends,
-// each linear in the reach (negative: no such view).
+// The view loop's test, at a point of a quad (source column xs, 1/z - 1/D = w) seen with reach
+// |shift| r: hidden where frontSlack(xs) - r frontGap(w) > 0, with the front's run end and
+// depth (xe, we) = frontEnd(frontOf) (pixel centre, 1/z).
+vec2 frontEnd(uint front) { return vec2(float(front & 0xFFFFu) - 0.5, unpackHalf2x16(front >> 16).x); }
+float frontSlack(float xe, float xs) { return float(gFrontDir) * (xe - xs) - uFrontMargin; }
+float frontGap(float we, float w) { return we - w - uInvFocus; }
+// The reach below which the front hides the whole of quad x, the test holding at both its ends
+// (negative: no such view).
 float frontReach(vec4 x, uint front) {
-  float xe = float(front & 0xFFFFu) - 0.5, we = unpackHalf2x16(front >> 16).x, dir = float(gFrontDir);
-  float ra = (dir * (xe - x.x) - uFrontMargin) / (we - x.y - uInvFocus);
-  float rb = (dir * (xe - x.z) - uFrontMargin) / (we - x.w - uInvFocus);
-  return min(ra, rb);
+  vec2 e = frontEnd(front);
+  return min(frontSlack(e.x, x.x) / frontGap(e.y, x.y), frontSlack(e.x, x.z) / frontGap(e.y, x.w));
 }
 #endif
 
@@ -848,7 +850,8 @@ void placeQuad(int k, bool own, bool lacking, int at, int lackingAt) {
 // A block's quads in each list (own, lacking) and of those behind the front (own, lacking, all).
 ivec2 listsOf(uvec2 n) { return ivec2(n.x & 0xFFFFu, n.x >> 16); }
 ivec3 behindOf(uvec2 n) { return ivec3(n.y & 0xFFu, (n.y >> 8) & 0xFFu, n.y >> 16); }
-void orderQuads(int lane, int blocks) {
+// Returns whether the quads behind the front were ranked (the same on every lane).
+bool orderQuads(int lane, int blocks) {
   // How many quads each list holds, those behind the front apart.
   int own = 0, lacking = 0, frontOwn = 0, frontLacking = 0, fronts = 0;
   for (int c = 0; c < blocks; ++c) {
@@ -886,7 +889,6 @@ void orderQuads(int lane, int blocks) {
   if (lane == 0) {
     sOrdered = own + frontOwn;
     sLackingOrdered = lacking + frontLacking;
-    sFrontRanked = ranked ? 1 : 0;
   }
 #ifdef FRONT_CULL
   // Those behind the front after the others, by their reach (ties in order), spread over the
@@ -910,6 +912,7 @@ void orderQuads(int lane, int blocks) {
   memoryBarrier();  // the lists are read by all lanes
 #endif
   barrier();
+  return ranked;
 }
 
 // Epipolar plane y: its segments' samples, quads and views.
@@ -1056,10 +1059,7 @@ void interpolateRow(int y) {
     memoryBarrier();  // the quads (an image, or with LINE_WORDS its storage view) are read by all lanes
 #endif
     barrier();
-    orderQuads(lane, blocks);
-#ifdef FRONT_CULL
-    bool frontRanked = sFrontRanked != 0;
-#endif
+    bool frontRanked = orderQuads(lane, blocks);
 
     for (int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE; v <= uTouchLast; v += LOCAL_SIZE * uViewChunks) {
       float bv = uViewOffset0 + float(v) * uViewStep;
@@ -1102,9 +1102,9 @@ void interpolateRow(int y) {
 #ifdef FRONT_CULL
         if (qk.w != 0u && frontSide) {
           // Hidden where f0 + f1 u > 0, u = (px + 0.5 - xa) / (xb - xa) along the span.
-          float xe = float(qk.w & 0xFFFFu) - 0.5, we = unpackHalf2x16(qk.w >> 16).x, dir = float(gFrontDir);
-          float f0 = dir * (xe - qx.x) - uFrontMargin - reach * (we - qx.y - uInvFocus);
-          float f1 = reach * (qx.w - qx.y) - dir * (qx.z - qx.x);
+          vec2 e = frontEnd(qk.w);
+          float f0 = frontSlack(e.x, qx.x) - reach * frontGap(e.y, qx.y);
+          float f1 = reach * (qx.w - qx.y) - float(gFrontDir) * (qx.z - qx.x);
           // Hidden whole (at both ends), and where they are ordered by the reach below which that
           // holds (orderQuads), so is every quad after it.
           if (f0 > 0.0 && f0 + f1 > 0.0) {

@@ -195,13 +195,12 @@ TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
       o.shading = shading;
       o.acquisition = Acquisition::SinglePass;
       o.coverage = Coverage::Point;  // with coverage extent the test is off (a sample may cover part of its pixel)
-      setenv("EPIVOL_FRONT_CULL", "0", 1);
-      const Frame8 off = render(id, rail, o, Interpolator::Compute);
-      unsetenv("EPIVOL_FRONT_CULL");
-      const Frame8 on = render(id, rail, o, Interpolator::Compute);
-      setenv("EPIVOL_FRONT_ORDER", "0", 1);
-      const Frame8 unranked = render(id, rail, o, Interpolator::Compute);
-      unsetenv("EPIVOL_FRONT_ORDER");
+      const auto draw = [&] { return render(id, rail, o, Interpolator::Compute); };
+      const auto [off, on] = switchedOffThenOn("EPIVOL_FRONT_CULL", draw);
+      const Frame8 unranked = [&] {
+        ScopedEnv e("EPIVOL_FRONT_ORDER", "0");
+        return draw();
+      }();
       EXPECT_EQ(off.stats.counters.at("epipolar_front_quads"), 0);
       EXPECT_GT(on.stats.counters.at("epipolar_front_quads"), 0);
       for (size_t v = 0; v < on.views.size(); ++v) {
