@@ -103,7 +103,7 @@ int runEnd(int s, int y) {
   float is = 1.0 / prev.z;
   float lo = -3.0e38, hi = 3.0e38;
   int e = s;
-  while (e < limit) {
+  if (e < limit) do {  // tested at its end: see interpolate.comp.glsl's loops
     Sample next = fetch(ivec2(e + 1, y));
     if (joinKind(prev, next, ys) != 1) break;
     float rn = 1.0 / float(e + 1 - s), in1 = 1.0 / next.z;
@@ -112,7 +112,6 @@ int runEnd(int s, int y) {
     lo = max(lo, slope - tol * rn);
     hi = min(hi, slope + tol * rn);
     prev = next;
-    ++e;
-  }
+  } while (++e < limit);
   return e;
 }

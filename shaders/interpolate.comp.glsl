@@ -49,6 +49,13 @@
 
 layout(local_size_x = LOCAL_SIZE) in;
 
+// Loops here are tested at their end (do-while, guarded by an if where they may run no
+// iteration). On llvmpipe a loop leaves only at its end, once no lane is left in it: a loop
+// tested at its start runs its whole body once more, for no lane, every time it is entered
+// (its gathers, its stores' loops over the lanes, its inner loops). The pixel loop alone runs
+// for each quad and view; tested at their end, the loops of this file made DamagedHelmet's
+// stage 13 % faster, PineTree's 16 % (docs/BENCHMARKS.md (ag)).
+
 #if defined(SPECULAR) || defined(RESOLVE)
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 #endif
@@ -357,21 +364,23 @@ uint frontOf(int pa, int pb, int y, float wa, float wb) {
   if (gFrontDir > 0) {  // the first boundary at or right of pa that is not joined
     // Two words at most: a run found longer is taken to end there (which proves less).
     int last = min((pa >> 5) + 1, words - 1);
-    for (int k = pa >> 5; k <= last && end < 0; ++k) {
+    int k = pa >> 5;
+    do {
       uint open = ~imageLoad(uJoins, row + k).r & (k == (pa >> 5) ? ~0u << uint(pa & 31) : ~0u);
       if (open != 0u) end = k * 32 + findLSB(open);
-    }
+    } while (end < 0 && ++k <= last);
     if (end < 0) end = last * 32 + 31;
     if (end < pb) return 0u;
   } else {  // the first boundary at or left of pb - 1 that is not joined, the pixel after it
     end = max(((pb - 1) >> 5) - 1, 0) * 32;
-    for (int k = (pb - 1) >> 5; k >= max(((pb - 1) >> 5) - 1, 0) && pb > 0; --k) {
+    int k = (pb - 1) >> 5;
+    if (pb > 0) do {
       uint open = ~imageLoad(uJoins, row + k).r & (k == ((pb - 1) >> 5) ? ~0u >> uint(31 - ((pb - 1) & 31)) : ~0u);
       if (open != 0u) {
         end = k * 32 + findMSB(open) + 1;
         break;
       }
-    }
+    } while (--k >= max(((pb - 1) >> 5) - 1, 0));
     if (end > pa) return 0u;
   }
   int xe = end - gFrontDir;  // the join beyond x' must exist too
@@ -439,7 +448,8 @@ bool heldByOther(int x, int y, float z) {
   int c0 = int(floor(o - 0.5));
   if (c0 < 0 || c0 + 1 >= int(uSize.x)) return false;
   float iz = 1.0 / z, tol = kHeldDepth * iz, ys = float(y) + 0.5;
-  for (int k = 0; k < uOtherLayers; ++k) {
+  int k = 0;
+  if (k < uOtherLayers) do {
     float za = texelFetch(uOtherDepth, ivec3(c0, y, uOtherBase + k), 0).r;
     float zb = texelFetch(uOtherDepth, ivec3(c0 + 1, y, uOtherBase + k), 0).r;
     if (za <= 0.0 && zb <= 0.0) return false;  // deeper layers are empty here too
@@ -451,7 +461,7 @@ bool heldByOther(int x, int y, float z) {
       return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord &&
              dot(a.normal, b.normal) > kHeldCrease;
     }
-  }
+  } while (++k < uOtherLayers);
   return false;
 }
 #endif
@@ -618,7 +628,9 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 #endif
   if (trim) k.z &= ~uint(kOutside);
   // One call site, one or two quads (on llvmpipe every call site runs, whatever its branch).
-  for (int j = 0, n = trim ? 2 : 1; j < n; ++j) storeQuad(i + j, j == 0 ? x : xt, j == 0 ? k : kt);
+  int j = 0;
+  do storeQuad(i + j, j == 0 ? x : xt, j == 0 ? k : kt);
+  while (++j < (trim ? 2 : 1));
 #ifdef FRONT_CULL
   if (front != 0u) {
     gFronts += trim ? 2 : 1;
@@ -735,14 +747,14 @@ void captureBlock(int block, int x0, int y) {
   // with a sample that no run before it covers (a run's last pixel starts the next record).
   uint left = sOccupied[block];
   uint found = 0u;
-  while (left != 0u) {
+  if (left != 0u) do {
     int i = x0 + findLSB(left);
     int e = runEnd(i, y);
     buildQuads(i, y, e - i);
     ++found;
     int next = (e > i ? e : i + 1) - x0;
     left = next >= 32 ? 0u : left & (~0u << uint(next));
-  }
+  } while (left != 0u);
   sQuadCount[block] = gCount;
   uint fronts = 0u;
 #ifdef FRONT_CULL
@@ -854,24 +866,28 @@ ivec3 behindOf(uvec2 n) { return ivec3(n.y & 0xFFu, (n.y >> 8) & 0xFFu, n.y >> 1
 bool orderQuads(int lane, int blocks) {
   // How many quads each list holds, those behind the front apart.
   int own = 0, lacking = 0, frontOwn = 0, frontLacking = 0, fronts = 0;
-  for (int c = 0; c < blocks; ++c) {
+  int c = 0;
+  do {
     uvec2 n = sBlockLists[c];
     own += listsOf(n).x;
     lacking += listsOf(n).y;
     frontOwn += behindOf(n).x;
     frontLacking += behindOf(n).y;
     fronts += behindOf(n).z;
-  }
+  } while (++c < blocks);
   bool ranked = fronts <= FRONT_RANKED;
-  for (int b = lane; b < blocks; b += LOCAL_SIZE) {
+  int b = lane;
+  if (b < blocks) do {
     int at = 0, lackingAt = 0, frontAt = 0;  // where block b's quads go
-    for (int c = 0; c < b; ++c) {
+    c = 0;
+    if (b > 0) do {
       uvec2 n = sBlockLists[c];
       at += listsOf(n).x + (ranked ? 0 : behindOf(n).x);
       lackingAt += listsOf(n).y + (ranked ? 0 : behindOf(n).y);
       frontAt += behindOf(n).z;
-    }
-    for (int k = b * kBlockQuads, last = k + sQuadCount[b]; k < last; ++k) {
+    } while (++c < b);
+    int k = b * kBlockQuads, last = k + sQuadCount[b];
+    if (k < last) do {
       uvec4 q = quadK(k);
       bool isOwn = (q.z & kLackingOnly) == 0u, isLacking = (q.z & uint(kOutside)) != 0u;
 #ifdef FRONT_CULL
@@ -884,8 +900,9 @@ bool orderQuads(int lane, int blocks) {
       placeQuad(k, isOwn, isLacking, at, lackingAt);
       at += isOwn ? 1 : 0;
       lackingAt += isLacking ? 1 : 0;
-    }
-  }
+    } while (++k < last);
+    b += LOCAL_SIZE;
+  } while (b < blocks);
   if (lane == 0) {
     sOrdered = own + frontOwn;
     sLackingOrdered = lacking + frontLacking;
@@ -894,19 +911,21 @@ bool orderQuads(int lane, int blocks) {
   // Those behind the front after the others, by their reach (ties in order), spread over the
   // lanes: each counts the ones before it.
   barrier();
-  for (int j = lane; ranked && j < fronts; j += LOCAL_SIZE) {
+  int j = lane;
+  if (ranked && j < fronts) do {
     uint key = sFrontKey[j];
     float r = uintBitsToFloat(key & ~3u);
-    int ownRank = 0, lackingRank = 0;
-    for (int m = 0; m < fronts; ++m) {
+    int ownRank = 0, lackingRank = 0, m = 0;
+    do {
       uint key2 = sFrontKey[m];
       float r2 = uintBitsToFloat(key2 & ~3u);
       bool before = r2 < r || (r2 == r && m < j);
       ownRank += before && (key2 & 1u) != 0u ? 1 : 0;
       lackingRank += before && (key2 & 2u) != 0u ? 1 : 0;
-    }
+    } while (++m < fronts);
     placeQuad(int(sFrontAt[j]), (key & 1u) != 0u, (key & 2u) != 0u, own + ownRank, lacking + lackingRank);
-  }
+    j += LOCAL_SIZE;
+  } while (j < fronts);
 #endif
 #ifdef QUAD_TEXELS
   memoryBarrier();  // the lists are read by all lanes
@@ -942,13 +961,16 @@ void interpolateRow(int y) {
   bool rightward = uOtherShift > 0.0;
   int segments = (w + SEGMENT - 1) / SEGMENT;
   if (lane == 0) sCrossing = -3.0e38;
-  for (int segIndex = 0; segIndex < segments; ++segIndex) {
+  int segIndex = 0;
+  do {
     gSeg0 = (rightward ? segIndex : segments - 1 - segIndex) * SEGMENT;
     int segW = min(SEGMENT, w - gSeg0);
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
-    for (int i = lane; i < kBlocks; i += LOCAL_SIZE) sOccupied[i] = 0u;
-    for (int i = lane; i < kHiddenWords; i += LOCAL_SIZE) sHiddenBits[i] = 0u;
+    int i = lane;
+    if (i < kBlocks) do sOccupied[i] = 0u; while ((i += LOCAL_SIZE) < kBlocks);
+    i = lane;
+    if (i < kHiddenWords) do sHiddenBits[i] = 0u; while ((i += LOCAL_SIZE) < kHiddenWords);
     barrier();  // the previous segment's quads and samples are no longer read
     // The segment's samples and the three beyond it that runs and joins reach (a last, narrower
     // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations). Their
@@ -958,7 +980,9 @@ void interpolateRow(int y) {
     // full, take half the iterations; a full layer the same).
     const int loaded = min(kSamples, segW + 3);
     uvec3 mine = uvec3(0u);  // bit m of word m / 32: this lane's m-th sample has a depth
-    for (int i = lane, m = 0; i < loaded; i += LOCAL_SIZE, ++m) {
+    i = lane;
+    int m = 0;
+    if (i < loaded) do {
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
       float z = inside ? texelFetch(uLayerDepth, ivec2(clamp(x, 0, w - 1), y), 0).r : 0.0;
@@ -966,9 +990,11 @@ void interpolateRow(int y) {
       sDepth[i] = z;
 #endif
       if (z > 0.0) mine[m >> 5] |= 1u << uint(m & 31);
-    }
+      i += LOCAL_SIZE;
+      ++m;
+    } while (i < loaded);
     bool any = mine != uvec3(0u);  // one store a lane, not one a sample (a shared store is a loop over lanes)
-    while (mine != uvec3(0u)) {
+    if (mine != uvec3(0u)) do {
       int i = lane + takeLowest(mine) * LOCAL_SIZE;
       int x = gSeg0 - 1 + i;  // inside the row: only those have a depth
       ivec2 p = ivec2(x, y);
@@ -1006,7 +1032,7 @@ void interpolateRow(int y) {
       // Asked here, by the lane that loaded the sample: no loop and barrier of its own.
       if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
 #endif
-    }
+    } while (mine != uvec3(0u));
     if (any) sAny = 1u;
     memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
     barrier();
@@ -1015,7 +1041,8 @@ void interpolateRow(int y) {
     if (sAny == 0u) {
 #ifdef FRONT_JOINS
       // The front's runs are read across segments: an empty one has no joins.
-      for (int b = lane; b < blocks; b += LOCAL_SIZE) imageStore(uJoins, joinRow(y) + (gSeg0 >> 5) + b, uvec4(0u));
+      int b = lane;
+      if (b < blocks) do imageStore(uJoins, joinRow(y) + (gSeg0 >> 5) + b, uvec4(0u)); while ((b += LOCAL_SIZE) < blocks);
 #endif
       continue;
     }
@@ -1031,7 +1058,8 @@ void interpolateRow(int y) {
       int chunk = (segW + LOCAL_SIZE - 1) / LOCAL_SIZE;
       int k0 = lane * chunk, k1 = min(k0 + chunk, segW);
       float local = -3.0e38;
-      for (int k = k0; k < k1; ++k) local = max(local, movedColumn(rightward, k, segW));
+      int k = k0;
+      if (k < k1) do local = max(local, movedColumn(rightward, k, segW)); while (++k < k1);
       sChunkMax[lane] = local;
       barrier();
       if (lane == 0) {
@@ -1045,23 +1073,29 @@ void interpolateRow(int y) {
       }
       barrier();
       float carry = sChunkMax[lane];
-      for (int k = k0; k < k1; ++k) {
+      k = k0;
+      if (k < k1) do {
         int i = sampleIndex(rightward ? gSeg0 + k : gSeg0 + segW - 1 - k);
         float m = movedColumn(rightward, k, segW);
         if (m > -1.0e38 && carry > m - 2.0) markHidden(i);
         carry = max(carry, m);
-      }
+      } while (++k < k1);
     }
     barrier();
 #endif
-    for (int b = lane; b < blocks; b += LOCAL_SIZE) captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
+    int b = lane;
+    if (b < blocks) do {
+      captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
+      b += LOCAL_SIZE;
+    } while (b < blocks);
 #ifdef QUAD_TEXELS
     memoryBarrier();  // the quads (an image, or with LINE_WORDS its storage view) are read by all lanes
 #endif
     barrier();
     bool frontRanked = orderQuads(lane, blocks);
 
-    for (int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE; v <= uTouchLast; v += LOCAL_SIZE * uViewChunks) {
+    int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE;
+    if (v <= uTouchLast) do {
       float bv = uViewOffset0 + float(v) * uViewStep;
       float shift = halfW * (uSrcOffset - bv);
       float dist = abs(bv - uSrcOffset) * uBiasNorm;
@@ -1084,7 +1118,8 @@ void interpolateRow(int y) {
       bool frontSide = (shift < 0.0) == (gFrontDir > 0);
       float reach = abs(shift);
 #endif
-      for (int i = 0, n = primary ? sOrdered : sLackingOrdered; i < n; ++i) {
+      int n = primary ? sOrdered : sLackingOrdered, i = 0;
+      if (n > 0) do {
 #ifdef QUAD_TEXELS
         int k = (primary ? kQuads : 2 * kQuads) + i;
 #else
@@ -1140,7 +1175,9 @@ void interpolateRow(int y) {
         float keyScale = 65534.0 / (1.0 - uKeyLow);
         float q0 = (kA - uKeyLow) * keyScale + 0.5, dq1 = dk * keyScale;
         float dxs = (qx.z - qx.x) * inv;
-        for (int px = p0; px <= p1; ++px) {
+        // Tested at its end (see the top of the file): every lane here has p0 <= p1, or has left.
+        int px = p0;
+        do {
           float t = float(px) + 0.5 - xa;
           float d = kA + t * dk, q = q0 + t * dq1, xs = qx.x + t * dxs;
           // A branch, not a continue: on llvmpipe a loop's continue mask costs more than an if's.
@@ -1197,10 +1234,10 @@ void interpolateRow(int y) {
 #endif
 #endif  // RESOLVE
           }
-        }
-      }
-    }
-  }
+        } while (++px <= p1);
+      } while (++i < n);
+    } while ((v += LOCAL_SIZE * uViewChunks) <= uTouchLast);
+  } while (++segIndex < segments);
   barrier();
   if (lane == 0 && gl_WorkGroupID.y == 0u) {  // each chunk captures the same
     atomicAdd(rowsRun, 1u);
