@@ -97,9 +97,10 @@ void main() {
     for (int k = 0; k < uMaxLayers; ++k) {
       uint best = NODE_END;
       float bestKey = 0.0, bestZ = 0.0;
-      for (uint i = head, next = NODE_END; i != NODE_END; i = next) {
+      uint i = head;
+      if (i != NODE_END) do {  // tested at its end (see interpolate.comp.glsl's loops)
         uvec4 node = nodeAt(2u * i);
-        next = node.x;
+        uint next = node.x;
         float key = sortKey(node);
         float z = uintBitsToFloat(node.y);
         if (key < clearKey && (k == 0 || follows(i, z, prev, prevAlpha)) &&
@@ -108,7 +109,8 @@ void main() {
           bestKey = key;
           bestZ = z;
         }
-      }
+        i = next;
+      } while (i != NODE_END);
       if (best == NODE_END) break;
       if (k < uStoredLayers) storeLayer(p, k, best);
       prev = bestZ;

@@ -91,14 +91,15 @@ bool mayCoverSample(int draw, ivec4 head, bool cullBack, int t) {
   float epsY;
   if (!holdsCentre(min(y.x, min(y.y, y.z)), max(y.x, max(y.y, y.z)), uSize.y, terms.y, terms.z, minW, epsY))
     return false;
-  for (int i = 0; i < uCameras; ++i) {
+  int i = 0;
+  if (i < uCameras) do {  // tested at its end (see interpolate.comp.glsl's loops)
     vec4 windowX = texelFetch(uDrawRows, rows + 4 + i);
     vec3 x = vec3(dot(windowX, a0), dot(windowX, a1), dot(windowX, a2)) / w;
     float epsX;
     if (holdsCentre(min(x.x, min(x.y, x.z)), max(x.x, max(x.y, x.z)), uSize.x, terms.x, terms.z, minW, epsX) &&
         !(cullBack && facesAway(x, y, max(epsX, epsY))))
       return true;
-  }
+  } while (++i < uCameras);
   return false;
 }
 
@@ -109,10 +110,11 @@ void main() {
   bool cullBack = texelFetch(uDrawInts, CULL_DRAW_TEXELS * draw + 1).x != 0;
   int chunk = (group - head.w) * CULL_GROUP + int(local);
   uint kept = 0u;
-  for (int k = 0; k < CULL_CHUNK; ++k) {
+  int k = 0;
+  do {
     int t = chunk * CULL_CHUNK + k;
     if (t < head.y && mayCoverSample(draw, head, cullBack, t)) kept |= 1u << k;
-  }
+  } while (++k < CULL_CHUNK);
   sPrefix[local] = uint(bitCount(kept));
   barrier();
   if (local == 0u) groups[group] = prefixSums();
@@ -171,13 +173,14 @@ void main() {
   uint at = groups[group] + (c >> 8);
   // The chunk's first triangle in the index buffer: its draw's, and its place among the draw's.
   int t0 = head.x + (chunk - CULL_GROUP * head.w) * CULL_CHUNK;
-  for (int k = 0; k < CULL_CHUNK; ++k) {
+  int k = 0;
+  do {
     if ((c & (1u << k)) == 0u) continue;
     uvec3 corners = texelFetch(uTriangles, t0 + k).xyz;
     list[3u * at] = corners.x;
     list[3u * at + 1u] = corners.y;
     list[3u * at + 2u] = corners.z;
     ++at;
-  }
+  } while (++k < CULL_CHUNK);
 }
 #endif
