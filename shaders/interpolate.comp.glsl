@@ -113,14 +113,14 @@ layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32ui) uniform coherent uimageBuffer 
 layout(binding = BIND_IMAGE_ROW_TEXELS, rgba32f) uniform coherent imageBuffer uRowTexels;
 #endif
 #ifdef LINE_WORDS
-// The same texels as two 64-bit words each, for the stores (two loops over the lanes where the
-// image store of four words is four).
-layout(std430, binding = BIND_ROW_WORDS) coherent buffer RowWords { uint64_t rowWords[]; };
+// The same texels as two 64-bit words each, for the stores: one store of both is one loop over
+// the lanes (a storage-buffer store loops over the lanes once, storing all its components in
+// each), where the image store of four words is four.
+layout(std430, binding = BIND_ROW_WORDS) coherent buffer RowWords { u64vec2 rowWords[]; };
 #endif
 void storeRowTexel(int texel, uvec4 words) {
 #ifdef LINE_WORDS
-  rowWords[2 * texel] = packUint2x32(words.xy);
-  rowWords[2 * texel + 1] = packUint2x32(words.zw);
+  rowWords[texel] = u64vec2(packUint2x32(words.xy), packUint2x32(words.zw));
 #elif defined(RESOLVE)
   imageStore(uRowTexels, texel, words);
 #else
@@ -203,22 +203,22 @@ const int kQuads = kBlocks * kBlockQuads;
 // on one of its threads, so there are twice its threads (uSlots), not one a row.
 layout(binding = BIND_IMAGE_QUADS, rgba32ui) uniform coherent uimageBuffer uQuads;
 #ifdef LINE_WORDS
-layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { uint64_t quadWords[]; };
+// A quad's two texels as four 64-bit words: one store, one loop over the lanes (the slot's first
+// texel is even).
+layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { u64vec4 quadWords[]; };
 #endif
 const int kSlotTexels = 6 * kQuads;
 int gQuadSlot = 0;  // the slot's first texel
-void storeQuadTexel(int texel, uvec4 words) {
-#ifdef LINE_WORDS
-  quadWords[2 * texel] = packUint2x32(words.xy);
-  quadWords[2 * texel + 1] = packUint2x32(words.zw);
-#else
-  imageStore(uQuads, texel, words);
-#endif
-}
+void storeQuadTexel(int texel, uvec4 words) { imageStore(uQuads, texel, words); }
 uvec4 quadTexel(int i, int part) { return imageLoad(uQuads, gQuadSlot + 2 * i + part); }
 void storeQuad(int i, vec4 x, uvec4 k) {
+#ifdef LINE_WORDS
+  uvec4 b = floatBitsToUint(x);
+  quadWords[(gQuadSlot >> 1) + i] = u64vec4(packUint2x32(b.xy), packUint2x32(b.zw), packUint2x32(k.xy), packUint2x32(k.zw));
+#else
   storeQuadTexel(gQuadSlot + 2 * i, floatBitsToUint(x));
   storeQuadTexel(gQuadSlot + 2 * i + 1, k);
+#endif
 }
 vec4 quadX(int i) { return uintBitsToFloat(quadTexel(i, 0)); }
 uvec4 quadK(int i) { return quadTexel(i, 1); }
