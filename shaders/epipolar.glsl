@@ -94,24 +94,40 @@ int joinKind(Sample l, Sample r, float ys) {
 // boundary (every uRunLimit pixels), so capture scans each block on its own.
 uniform int uRunLimit;
 
-int runEnd(int s, int y) {
+// The run from pixel s (its sample `first`), with what building its quads reads of it, so that
+// capture fetches nothing twice: the join kind from s to s + 1 and that sample (at the row's end
+// none: 0 and `first`), the run's last sample and the depth of the one before it.
+struct RunWalk {
+  int e;          // the run's last pixel (s: no run)
+  int firstKind;  // joinKind(s, s + 1)
+  Sample second;  // the sample at s + 1
+  Sample last;    // the sample at e
+  float beforeLastZ;  // the depth at e - 1 (e > s)
+};
+RunWalk walkRun(Sample first, int s, int y) {
   int w = int(uSize.x);
   int limit = min(w - 1, (s / uRunLimit + 1) * uRunLimit);
   float ys = float(y) + 0.5;
   float tol = 0.25 / max(disparityScale(), 1e-12);
-  Sample prev = fetch(ivec2(s, y));
-  float is = 1.0 / prev.z;
+  RunWalk run = RunWalk(s, 0, first, first, first.z);
+  float is = 1.0 / first.z;
   float lo = -3.0e38, hi = 3.0e38;
-  int e = s;
-  if (e < limit) do {  // tested at its end: see interpolate.comp.glsl's loops
-    Sample next = fetch(ivec2(e + 1, y));
-    if (joinKind(prev, next, ys) != 1) break;
-    float rn = 1.0 / float(e + 1 - s), in1 = 1.0 / next.z;
+  if (run.e < limit) do {  // tested at its end: see interpolate.comp.glsl's loops
+    Sample next = fetch(ivec2(run.e + 1, y));
+    int kind = joinKind(run.last, next, ys);
+    if (run.e == s) {
+      run.firstKind = kind;
+      run.second = next;
+    }
+    if (kind != 1) break;
+    float rn = 1.0 / float(run.e + 1 - s), in1 = 1.0 / next.z;
     float slope = (in1 - is) * rn;
     if (slope < lo || slope > hi) break;
     lo = max(lo, slope - tol * rn);
     hi = min(hi, slope + tol * rn);
-    prev = next;
-  } while (++e < limit);
-  return e;
+    run.beforeLastZ = run.last.z;
+    run.last = next;
+  } while (++run.e < limit);
+  return run;
 }
+int runEnd(int s, int y) { return walkRun(fetch(ivec2(s, y)), s, y).e; }

@@ -667,17 +667,16 @@ float anchorIn(int x, CoverageExtent e) { return clamp(float(x) + 0.5, float(x) 
 float anchorOf(int x) { return anchorIn(x, codeOf(x)); }
 #endif
 
-void buildQuads(int x, int y, int stride) {
+// The record at pixel x (sample c, its run `run`), joined to the pixel before it by kind `left`
+// (that pixel's depth: leftZ): capture carries these from record to record, fetching nothing
+// twice (on llvmpipe a fetch costs as much in a lane that does not need it).
+void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
   int w = int(uSize.x);
-  float ys = float(y) + 0.5;
-  ivec2 p = ivec2(x, y);
-  Sample c = fetch(p);
-  Sample l = x > 0 ? fetch(p - ivec2(1, 0)) : c;
-  Sample r = x + 1 < w ? fetch(p + ivec2(1, 0)) : c;
-  int left = x > 0 ? joinKind(l, c, ys) : 0;
-  int right = x + 1 < w ? joinKind(c, r, ys) : 0;
+  int stride = run.e - x;
+  Sample r = run.second;
+  int right = run.firstKind;
   bool joinLeft = left != 0, joinRight = right != 0;
-  float slope = max(joinLeft ? abs(c.z - l.z) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
+  float slope = max(joinLeft ? abs(c.z - leftZ) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
   float loneLeft = c.xs - 0.5 - uWiden, loneRight = c.xs + 0.5 + uWiden;
 #ifdef COVERAGE_EXTENT
   // A thin sample's quads end at its extent: lone sides span exactly it, and a join between two
@@ -693,7 +692,7 @@ void buildQuads(int x, int y, int stride) {
 #ifdef FRONT_CULL
   // The record's quads lie within x .. x + its run or join: one front for all of them.
   int reachEnd = stride > 0 ? x + stride : joinRight ? x + 1 : x;
-  gFront = frontOf(x, reachEnd, y, 1.0 / c.z, 1.0 / fetch(ivec2(reachEnd, y)).z);
+  gFront = frontOf(x, reachEnd, y, 1.0 / c.z, 1.0 / (stride > 0 ? run.last.z : joinRight ? r.z : c.z));
 #endif
 #ifdef FRONT_JOINS
   int bit = x & 31;  // blocks start at multiples of 32
@@ -711,7 +710,7 @@ void buildQuads(int x, int y, int stride) {
   int last = x;
   float lone = 1.0;
   if (stride > 0) {
-    end = fetch(p + ivec2(stride, 0));
+    end = run.last;
 #ifdef COVERAGE_EXTENT
     end.xs = anchorOf(x + stride);
 #endif
@@ -747,12 +746,28 @@ void captureBlock(int block, int x0, int y) {
   // with a sample that no run before it covers (a run's last pixel starts the next record).
   uint left = sOccupied[block];
   uint found = 0u;
+  // A record starting at pixel nextAt is joined to the one before it by kind carried (that
+  // pixel's depth: carriedZ), known from the record before; at the block's first pixel, found
+  // here; after a pixel without a sample, 0.
+  int nextAt = x0, carried = 0;
+  float carriedZ = 0.0;
+  if (x0 > 0 && (left & 1u) != 0u) {
+    Sample l = fetch(ivec2(x0 - 1, y));
+    carried = joinKind(l, fetch(ivec2(x0, y)), float(y) + 0.5);
+    carriedZ = l.z;
+  }
   if (left != 0u) do {
     int i = x0 + findLSB(left);
-    int e = runEnd(i, y);
-    buildQuads(i, y, e - i);
+    Sample c = fetch(ivec2(i, y));
+    RunWalk run = walkRun(c, i, y);
+    int e = run.e;
+    buildQuads(i, y, c, run, i == nextAt ? carried : 0, carriedZ);
     ++found;
-    int next = (e > i ? e : i + 1) - x0;
+    // The next record starts at the run's last pixel, joined to it (kind 1), or after this one.
+    nextAt = e > i ? e : i + 1;
+    carried = e > i ? 1 : run.firstKind;
+    carriedZ = e > i ? run.beforeLastZ : c.z;
+    int next = nextAt - x0;
     left = next >= 32 ? 0u : left & (~0u << uint(next));
   } while (left != 0u);
   sQuadCount[block] = gCount;
