@@ -59,7 +59,7 @@ float disparityScale() { return 0.5 * uSize.x * uP00 * abs(uViewStep) * float(uV
 // pixel edge are two thin objects with a gap between them, unless they are one surface (kind 1)
 // and both cover their pixel centres (the surface's next triangle covers the rest of the pixel);
 // a band's sample (one that misses its centre) joins only across the edge it covers.
-bool coverageApart(int x, bool oneSurface);
+bool coverageApart(Sample l, Sample r, bool oneSurface);
 #endif
 // surfaceJoin: the same for pixels of the source camera with shift srcShift, from depth and
 // normals alone.
@@ -79,7 +79,7 @@ int surfaceJoin(Sample l, Sample r, float ys, float srcShift) {
 int joinKind(Sample l, Sample r, float ys) {
   int kind = surfaceJoin(l, r, ys, uSrcShift);
 #ifdef COVERAGE_EXTENT
-  if (kind != 0 && coverageApart(int(l.xs), kind == 1)) return 0;
+  if (kind != 0 && coverageApart(l, r, kind == 1)) return 0;
 #endif
   return kind;
 }

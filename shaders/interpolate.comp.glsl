@@ -277,11 +277,10 @@ shared float sDepth[kSamples];
 #define SHARED_NORMALS
 shared vec4 sNormal[kSamples];   // xyz normal, w specular exponent (resolve: coverage code)
 #endif
-// Per sample: RESOLVE: u, v unorm16; material and Lambert term (attributesAt). Otherwise its
-// colour as half4, kept only for coverage extent's code in its alpha (codeOf): the pixel
+#ifdef RESOLVE
+// Per sample: u, v unorm16; material and Lambert term (attributesAt). Source shading's pixel
 // loop reads the colours from uRowTexels.
 shared uvec2 sColour[kSamples];
-#ifdef RESOLVE
 shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, unorm16 over the range
 #endif
 shared uint sActive, sQuads, sLacking, sFront, sTrimmed;
@@ -568,11 +567,21 @@ Sample segmentSample(ivec2 p) {
   Sample s;
   s.xs = float(p.x) + 0.5;
   s.z = texelFetch(uLayerDepth, p, 0).r;
-  s.color = vec4(0.0);  // unused here: fragments take their colour from uRowTexels
+  // Fragments take their colour from uRowTexels; with coverage extent the alpha is the sample's
+  // code (codeOf), fetched with the sample (a fetch of the layer where it was two shared-memory
+  // loads, each a loop over the lanes, for every join test).
+  s.color = vec4(0.0);
 #ifdef SHARED_NORMALS
-  s.normal = sNormal[sampleIndex(p.x)].xyz;
+  vec4 n = sNormal[sampleIndex(p.x)];
+  s.normal = n.xyz;
+#ifdef RESOLVE
+  s.color.a = n.w;  // resolve shading's layers keep the code there
+#endif
 #else
   s.normal = texelFetch(uLayerNormal, p, 0).xyz;
+#endif
+#if defined(COVERAGE_EXTENT) && !defined(RESOLVE)
+  s.color.a = texelFetch(uLayerColor, p, 0).a;
 #endif
   return s;
 }
@@ -649,22 +658,15 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
 // Coverage extent (coverage.geom.glsl, source_sample.glsl, coverage_code.glsl): the part [lo,
 // hi] of its pixel a sample's surface covers, from the colour's alpha; none recorded for an
 // ordinary sample (the whole pixel, and lone sides half a pixel plus uWiden as before).
-CoverageExtent codeOf(int x) {
-#ifdef RESOLVE
-  return decodeCoverage(sNormal[sampleIndex(x)].w);  // resolve shading's layers keep the code there
-#else
-  return decodeCoverage(unpackHalf2x16(sColour[sampleIndex(x)].y).y);
-#endif
-}
+CoverageExtent codeOf(Sample s) { return decodeCoverage(s.color.a); }
 // A crease ends a lone side but not a join: the next face goes on from it.
-bool coverageApart(int x, bool oneSurface) {
-  CoverageExtent l = codeOf(x), r = codeOf(x + 1);
+bool coverageApart(Sample ls, Sample rs, bool oneSurface) {
+  CoverageExtent l = codeOf(ls), r = codeOf(rs);
   bool contiguous = coverageJoinSpan(l).y >= 1.0 && coverageJoinSpan(r).x <= 0.0;
   return !contiguous && (!oneSurface || l.band || r.band);
 }
 // Where a quad of the sample at x starts or ends: its centre, moved into its extent e.
 float anchorIn(int x, CoverageExtent e) { return clamp(float(x) + 0.5, float(x) + e.span.x, float(x) + e.span.y); }
-float anchorOf(int x) { return anchorIn(x, codeOf(x)); }
 #endif
 
 // The record at pixel x (sample c, its run `run`), joined to the pixel before it by kind `left`
@@ -681,13 +683,13 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
 #ifdef COVERAGE_EXTENT
   // A thin sample's quads end at its extent: lone sides span exactly it, and a join between two
   // samples of one thin strip meets where the strip crosses their common pixel edge.
-  CoverageExtent extent = codeOf(x);
+  CoverageExtent extent = codeOf(c);
   if (extent.recorded) {
     loneLeft = float(x) + extent.span.x;
     loneRight = float(x) + extent.span.y;
   }
   c.xs = anchorIn(x, extent);
-  if (x + 1 < w) r.xs = anchorOf(x + 1);
+  if (x + 1 < w) r.xs = anchorIn(x + 1, codeOf(r));
 #endif
 #ifdef FRONT_CULL
   // The record's quads lie within x .. x + its run or join: one front for all of them.
@@ -712,7 +714,7 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
   if (stride > 0) {
     end = run.last;
 #ifdef COVERAGE_EXTENT
-    end.xs = anchorOf(x + stride);
+    end.xs = anchorIn(x + stride, codeOf(end));
 #endif
     last = x + stride;
     lone = 0.0;
@@ -1034,9 +1036,6 @@ void interpolateRow(int y) {
       sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
       storeRowTexel(gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
-#ifdef COVERAGE_EXTENT
-      sColour[i] = uvec2(packHalf2x16(c.rg), packHalf2x16(c.ba));
-#endif
       storeRowTexel(gRow + x, floatBitsToUint(c));
 #ifdef SPEC_PIECEWISE
       if (uSpecularOn != 0)
