@@ -691,23 +691,9 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
   c.xs = anchorIn(x, extent);
   if (x + 1 < w) r.xs = anchorIn(x + 1, codeOf(r));
 #endif
-#ifdef FRONT_CULL
-  // The record's quads lie within x .. x + its run or join: one front for all of them.
-  int reachEnd = stride > 0 ? x + stride : joinRight ? x + 1 : x;
-  gFront = frontOf(x, reachEnd, y, 1.0 / c.z, 1.0 / (stride > 0 ? run.last.z : joinRight ? r.z : c.z));
-#endif
-#ifdef FRONT_JOINS
-  int bit = x & 31;  // blocks start at multiples of 32
-  if (right == 1) gJoins |= 1u << uint(bit);
-  if (stride > 0) gJoins |= (stride >= 32 ? ~0u : (1u << uint(stride)) - 1u) << uint(bit);
-#endif
-  Sample edge = c;
-  if (!joinLeft) {
-    edge.xs = loneLeft;
-    addQuad(edge, c, x, x, 1.0, slope);
-  }
-  // Then its run, its join to the right neighbour or its lone right side, in one call: on
-  // llvmpipe every call site runs, whichever branch its lanes take.
+  // Its lone left side (below), then its run, its join to the right neighbour or its lone
+  // right side, from c to `end` (pixel `last`), in one call: on llvmpipe every call site runs,
+  // whichever branch its lanes take.
   Sample end = c;
   int last = x;
   float lone = 1.0;
@@ -724,6 +710,20 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
     lone = right == 2 ? 1.0 : 0.0;
   } else {
     end.xs = loneRight;
+  }
+#ifdef FRONT_CULL
+  // The record's quads lie within x .. last: one front for all of them.
+  gFront = frontOf(x, last, y, 1.0 / c.z, 1.0 / end.z);
+#endif
+#ifdef FRONT_JOINS
+  int bit = x & 31;  // blocks start at multiples of 32
+  if (right == 1) gJoins |= 1u << uint(bit);
+  if (stride > 0) gJoins |= (stride >= 32 ? ~0u : (1u << uint(stride)) - 1u) << uint(bit);
+#endif
+  Sample edge = c;
+  if (!joinLeft) {
+    edge.xs = loneLeft;
+    addQuad(edge, c, x, x, 1.0, slope);
   }
   addQuad(c, end, x, last, lone, slope);
 }
