@@ -94,40 +94,37 @@ int joinKind(Sample l, Sample r, float ys) {
 // boundary (every uRunLimit pixels), so capture scans each block on its own.
 uniform int uRunLimit;
 
-// The run from pixel s (its sample `first`), with what building its quads reads of it, so that
-// capture fetches nothing twice: the join kind from s to s + 1 and that sample (at the row's end
-// none: 0 and `first`), the run's last sample and the depth of the one before it.
-struct RunWalk {
-  int e;          // the run's last pixel (s: no run)
-  int firstKind;  // joinKind(s, s + 1)
-  Sample second;  // the sample at s + 1
-  Sample last;    // the sample at e
-  float beforeLastZ;  // the depth at e - 1 (e > s)
+// The chord test, one pixel at a time: a chord from a run's first pixel (its 1/z: start) within
+// tol of every pixel taken so far, its slope bounded to [lo, hi].
+struct Chord {
+  float start, lo, hi;
 };
-RunWalk walkRun(Sample first, int s, int y) {
-  int w = int(uSize.x);
-  int limit = min(w - 1, (s / uRunLimit + 1) * uRunLimit);
-  float ys = float(y) + 0.5;
-  float tol = 0.25 / max(disparityScale(), 1e-12);
-  RunWalk run = RunWalk(s, 0, first, first, first.z);
-  float is = 1.0 / first.z;
-  float lo = -3.0e38, hi = 3.0e38;
-  if (run.e < limit) do {  // tested at its end: see interpolate.comp.glsl's loops
-    Sample next = fetch(ivec2(run.e + 1, y));
-    int kind = joinKind(run.last, next, ys);
-    if (run.e == s) {
-      run.firstKind = kind;
-      run.second = next;
-    }
-    if (kind != 1) break;
-    float rn = 1.0 / float(run.e + 1 - s), in1 = 1.0 / next.z;
-    float slope = (in1 - is) * rn;
-    if (slope < lo || slope > hi) break;
-    lo = max(lo, slope - tol * rn);
-    hi = min(hi, slope + tol * rn);
-    run.beforeLastZ = run.last.z;
-    run.last = next;
-  } while (++run.e < limit);
-  return run;
+Chord chordFrom(float start) { return Chord(start, -3.0e38, 3.0e38); }
+// Whether the pixel `steps` pixels on from the first (its 1/z: w) extends the run; if so the
+// bounds narrow to it.
+bool chordTakes(inout Chord c, int steps, float w, float tol) {
+  float rn = 1.0 / float(steps);
+  float slope = (w - c.start) * rn;
+  if (slope < c.lo || slope > c.hi) return false;
+  c.lo = max(c.lo, slope - tol * rn);
+  c.hi = min(c.hi, slope + tol * rn);
+  return true;
 }
-int runEnd(int s, int y) { return walkRun(fetch(ivec2(s, y)), s, y).e; }
+float chordTolerance() { return 0.25 / max(disparityScale(), 1e-12); }
+// The last pixel a run from pixel s may reach.
+int runLimit(int s) { return min(int(uSize.x) - 1, (s / uRunLimit + 1) * uRunLimit); }
+
+// The last pixel of the run from pixel s (s: no run).
+int runEnd(int s, int y) {
+  int limit = runLimit(s), e = s;
+  float ys = float(y) + 0.5;
+  float tol = chordTolerance();
+  Sample last = fetch(ivec2(s, y));
+  Chord chord = chordFrom(1.0 / last.z);
+  if (e < limit) do {  // tested at its end: see interpolate.comp.glsl's loops
+    Sample next = fetch(ivec2(e + 1, y));
+    if (joinKind(last, next, ys) != 1 || !chordTakes(chord, e + 1 - s, 1.0 / next.z, tol)) break;
+    last = next;
+  } while (++e < limit);
+  return e;
+}

@@ -6,12 +6,14 @@
 //
 // Per segment of the source row (SEGMENT pixels):
 //   1. the segment's samples are loaded once: which pixels hold one (sOccupied), what the
-//      pixel loop and the coverage code read of them in shared memory, and each sample's colour
-//      into the row of uRowTexels (capture fetches depths and normals from the layer);
-//   2. capture: invocations scan blocks of EPI_COMPUTE_RUN_LIMIT pixels (CaptureActivePixels,
-//      with the coalescing of epipolar.glsl) and build the quads the geometry interpolator
-//      emits (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus
-//      uWiden), a join to the right neighbour, or a run;
+//      pixel loop and the coverage code read of them in shared memory, each sample's colour
+//      into the row of uRowTexels (capture fetches depths and normals from the layer), and its
+//      join kind to the next pixel (sKinds);
+//   2. capture (CaptureActivePixels, with the coalescing of epipolar.glsl): invocations find
+//      which pixels of their blocks of EPI_COMPUTE_RUN_LIMIT start a record (recordStarts),
+//      then share the records out evenly and build the quads the geometry interpolator emits
+//      (its runs stop at 16 pixels, these at 32): a lone side (half a pixel plus uWiden), a
+//      join to the right neighbour, or a run;
 //   3. resolve: each invocation walks all quads for its views. A quad between samples a and b
 //      covers, in the view with offset b_v, the pixel centres in [x_a(v), x_b(v)), with
 //      x(v) = xs + (W/2) P00 (b_s - b_v) (1/z - 1/D): a 1-D span per view instead of a sliver
@@ -179,13 +181,12 @@ const uint kLackingOnly = 1u << 31;
 #if EPI_COMPUTE_RUN_LIMIT != 32
 #error "a block's pixels are the 32 bits of sOccupied's words"
 #endif
-// A block of EPI_COMPUTE_RUN_LIMIT pixels makes at most two quads per pixel: a record stores a
-// lone left side and one more, and a run of three pixels or more (its record takes two of the
-// block's pixels at least, since runs end at the next block's first pixel, uRunLimit <=
-// EPI_COMPUTE_RUN_LIMIT) a third, its trimmed copy (LACKING_TRIM).
-const int kBlockQuads = 2 * EPI_COMPUTE_RUN_LIMIT;
+// A record makes at most two quads per pixel it owns (its own up to the next record's): a lone
+// left side and one more, and a run of three pixels or more (which owns two at least) a third,
+// its trimmed copy (LACKING_TRIM). Runs end at the next block's first pixel at the latest
+// (uRunLimit <= EPI_COMPUTE_RUN_LIMIT), so a segment's records own its pixels alone.
 const int kBlocks = SEGMENT / EPI_COMPUTE_RUN_LIMIT;
-const int kQuads = kBlocks * kBlockQuads;
+const int kQuads = 2 * SEGMENT;
 
 // Per quad: (xs_a, 1/z_a - 1/D, xs_b, 1/z_b - 1/D); the fall of its depth keys per unit of
 // normalised distance (s_a, s_b) and its source pixel range with the kOutside flag, and the
@@ -232,11 +233,14 @@ void storeQuad(int i, vec4 x, uvec4 k) {
 vec4 quadX(int i) { return sQuadX[i]; }
 uvec4 quadK(int i) { return sQuadK[i]; }
 #endif
-shared int sQuadCount[kBlocks];
-// Per block, its quads in each list (x: this source's own views in the low 16 bits, the lacking
-// ones in the high), and of those the ones behind the front (FRONT_CULL; y: own, lacking and
-// all, 8 bits each): one load a block where the ordering sums them.
-shared uvec2 sBlockLists[kBlocks];
+// Per lane, the quads of its records (captureRecords) in each list (x: this source's own views in
+// the low 16 bits, the lacking ones in the high), and of those the ones behind the front
+// (FRONT_CULL; y: own, lacking and all, 8 bits each): one load a lane where the ordering sums
+// them.
+shared uvec2 sLaneLists[LOCAL_SIZE];
+#if 3 * ((SEGMENT + LOCAL_SIZE - 1) / LOCAL_SIZE) > 255
+#error "a lane's quads behind the front are counted in 8 bits"
+#endif
 // The segment's quads in order (their indices), and of those the ones flagged kOutside: one flat
 // loop per view instead of one per block (blocks hold a quad or two) and flag tests per quad.
 // One array, the lacking ones from kQuads: each view reads its next quad with one load (a choice
@@ -296,6 +300,29 @@ int gRow = 0;   // y * W
 const int kHiddenWords = (kSamples + 31) / 32 + 1;
 shared uint sHiddenBits[kHiddenWords];
 void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
+// Per sample of the segment, its join kind to the next (joinKind: 0, 1 or 2) in two bits: found
+// while the samples are loaded, spread over the lanes, where a block's walk found them one pixel
+// after another (PineTree's capture kept a fifth of its lanes busy).
+const int kKindWords = (kSamples + 15) / 16 + 1;
+shared uint sKinds[kKindWords];
+int kindAt(int i) { return int((sKinds[i >> 4] >> (2u * uint(i & 15))) & 3u); }
+// Bit k of v's even bits, 2 k, as bit k.
+uint evenBits(uint v) {
+  v &= 0x55555555u;
+  v = (v | (v >> 1)) & 0x33333333u;
+  v = (v | (v >> 2)) & 0x0F0F0F0Fu;
+  v = (v | (v >> 4)) & 0x00FF00FFu;
+  return (v | (v >> 8)) & 0x0000FFFFu;
+}
+// Bit k: pixel x0 + k of block `block` is joined to the next as one surface (kind 1).
+uint joinedBits(int block) {
+  int w0 = 2 * block;  // samples 32 block + 1 + k
+  uint a = sKinds[w0], b = sKinds[w0 + 1], c = sKinds[w0 + 2];
+  return (evenBits(a & ~(a >> 1)) >> 1) | (evenBits(b & ~(b >> 1)) << 15) | (evenBits(c & ~(c >> 1)) << 31);
+}
+// Per block, the pixels that start a record (CaptureActivePixels): those with a sample that no
+// run before them covers.
+shared uint sRecords[kBlocks];
 // The marks of samples i0 .. i1 (at most 33 apart) in the words of i0 and i1, the others
 // masked out (both the same word when i0 and i1 share one). Two loads, whichever case (on
 // llvmpipe both sides of a branch are made).
@@ -336,7 +363,6 @@ uniform float uFrontMargin;
 // The front must lie nearer than the quad by this much relative 1/z (beyond any depth bias of
 // either and the keys' quantisation) for the test to prove anything.
 const float kFrontGap = 0.02;
-uint gJoins = 0u;  // the block's joins: bit k, pixel x0 + k is joined (kind 1) to x0 + k + 1
 #ifdef FRONT_CULL
 // The quads behind the front, block by block: their capture indices, and the reach |shift|
 // below which the front hides the whole of each (frontReach) with its low two bits replaced by
@@ -563,31 +589,42 @@ float movedColumn(bool rightward, int k, int segW) {
 }
 #endif
 
-Sample segmentSample(ivec2 p) {
+// The sample of source pixel x from its texels: what joins and quads read of it. Fragments take
+// their colour from uRowTexels; with coverage extent the alpha is the sample's code (codeOf),
+// fetched with the sample (a fetch of the layer where it was two shared-memory loads, each a
+// loop over the lanes, for every join test).
+Sample layerSample(int x, float z, vec4 normal, vec4 colour) {
   Sample s;
-  s.xs = float(p.x) + 0.5;
-  s.z = texelFetch(uLayerDepth, p, 0).r;
-  // Fragments take their colour from uRowTexels; with coverage extent the alpha is the sample's
-  // code (codeOf), fetched with the sample (a fetch of the layer where it was two shared-memory
-  // loads, each a loop over the lanes, for every join test).
+  s.xs = float(x) + 0.5;
+  s.z = z;
   s.color = vec4(0.0);
-#ifdef SHARED_NORMALS
-  vec4 n = sNormal[sampleIndex(p.x)];
-  s.normal = n.xyz;
+  s.normal = normal.xyz;
 #ifdef RESOLVE
-  s.color.a = n.w;  // resolve shading's layers keep the code there
-#endif
-#else
-  s.normal = texelFetch(uLayerNormal, p, 0).xyz;
-#endif
-#if defined(COVERAGE_EXTENT) && !defined(RESOLVE)
-  s.color.a = texelFetch(uLayerColor, p, 0).a;
+  s.color.a = normal.w;  // resolve shading's layers keep the code there
+#elif defined(COVERAGE_EXTENT)
+  s.color.a = colour.a;
 #endif
   return s;
 }
+// Only what layerSample reads of the colour.
+vec4 codeTexel(ivec2 p) {
+#if defined(COVERAGE_EXTENT) && !defined(RESOLVE)
+  return texelFetch(uLayerColor, p, 0);
+#else
+  return vec4(0.0);
+#endif
+}
+Sample segmentSample(ivec2 p) {
+#ifdef SHARED_NORMALS
+  vec4 n = sNormal[sampleIndex(p.x)];
+#else
+  vec4 n = texelFetch(uLayerNormal, p, 0);
+#endif
+  return layerSample(p.x, texelFetch(uLayerDepth, p, 0).r, n, codeTexel(p));
+}
 
-int gBlock = 0, gCount = 0, gOutside = 0, gFronted = 0, gTrimmed = 0;
-int gFronts = 0, gFrontOwn = 0, gFrontLacking = 0;  // of the block's quads, those behind the front (FRONT_CULL)
+int gQuadBase = 0, gCount = 0, gOutside = 0, gFronted = 0, gTrimmed = 0;
+int gFronts = 0, gFrontOwn = 0, gFrontLacking = 0;  // of the lane's quads, those behind the front (FRONT_CULL)
 float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
@@ -597,7 +634,7 @@ void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
   // The key at the farthest view (normalised distance 1), as the geometry path's end vertex.
   float farA = uNear / (a.z + clamp(kA, -0.5 * a.z, a.z));
   float farB = uNear / (b.z + clamp(kB, -0.5 * b.z, b.z));
-  int i = gBlock * kBlockQuads + gCount;
+  int i = gQuadBase + gCount;
   vec4 x = vec4(a.xs, 1.0 / a.z - uInvFocus, b.xs, 1.0 / b.z - uInvFocus);
   int pixels = pa | (pb << 15);
   // Outside the other source's frustum: it cannot hold this part of the surface.
@@ -669,16 +706,12 @@ bool coverageApart(Sample ls, Sample rs, bool oneSurface) {
 float anchorIn(int x, CoverageExtent e) { return clamp(float(x) + 0.5, float(x) + e.span.x, float(x) + e.span.y); }
 #endif
 
-// The record at pixel x (sample c, its run `run`), joined to the pixel before it by kind `left`
-// (that pixel's depth: leftZ): capture carries these from record to record, fetching nothing
-// twice (on llvmpipe a fetch costs as much in a lane that does not need it).
-void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
-  int w = int(uSize.x);
-  int stride = run.e - x;
-  Sample r = run.second;
-  int right = run.firstKind;
+// The quads of the record at pixel x (sample c): joined to the pixel before it by kind `left`
+// (that pixel's depth: leftZ) and to the next by kind `right` (its depth: rightZ); its run, its
+// join or its lone right side ends at pixel `last` (x for a lone side), whose sample is `end`.
+void buildQuads(int x, int y, Sample c, int left, float leftZ, int right, float rightZ, Sample end, int last) {
   bool joinLeft = left != 0, joinRight = right != 0;
-  float slope = max(joinLeft ? abs(c.z - leftZ) : 0.0, joinRight ? abs(r.z - c.z) : 0.0);
+  float slope = max(joinLeft ? abs(c.z - leftZ) : 0.0, joinRight ? abs(rightZ - c.z) : 0.0);
   float loneLeft = c.xs - 0.5 - uWiden, loneRight = c.xs + 0.5 + uWiden;
 #ifdef COVERAGE_EXTENT
   // A thin sample's quads end at its extent: lone sides span exactly it, and a join between two
@@ -689,36 +722,16 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
     loneRight = float(x) + extent.span.y;
   }
   c.xs = anchorIn(x, extent);
-  if (x + 1 < w) r.xs = anchorIn(x + 1, codeOf(r));
+  end.xs = anchorIn(last, codeOf(end));
 #endif
   // Its lone left side (below), then its run, its join to the right neighbour or its lone
-  // right side, from c to `end` (pixel `last`), in one call: on llvmpipe every call site runs,
-  // whichever branch its lanes take.
-  Sample end = c;
-  int last = x;
-  float lone = 1.0;
-  if (stride > 0) {
-    end = run.last;
-#ifdef COVERAGE_EXTENT
-    end.xs = anchorIn(x + stride, codeOf(end));
-#endif
-    last = x + stride;
-    lone = 0.0;
-  } else if (joinRight) {
-    end = r;
-    last = x + 1;
-    lone = right == 2 ? 1.0 : 0.0;
-  } else {
-    end.xs = loneRight;
-  }
+  // right side, from c to `end`, in one call: on llvmpipe every call site runs, whichever branch
+  // its lanes take. Only a join that is not one surface (kind 2) is biased as a silhouette.
+  if (!joinRight) end.xs = loneRight;
+  float lone = right == 1 ? 0.0 : 1.0;
 #ifdef FRONT_CULL
   // The record's quads lie within x .. last: one front for all of them.
   gFront = frontOf(x, last, y, 1.0 / c.z, 1.0 / end.z);
-#endif
-#ifdef FRONT_JOINS
-  int bit = x & 31;  // blocks start at multiples of 32
-  if (right == 1) gJoins |= 1u << uint(bit);
-  if (stride > 0) gJoins |= (stride >= 32 ? ~0u : (1u << uint(stride)) - 1u) << uint(bit);
 #endif
   Sample edge = c;
   if (!joinLeft) {
@@ -728,60 +741,127 @@ void buildQuads(int x, int y, Sample c, RunWalk run, int left, float leftZ) {
   addQuad(c, end, x, last, lone, slope);
 }
 
-// CaptureActivePixels for one block: the records of capture.geom.glsl, turned into quads.
-void captureBlock(int block, int x0, int y) {
-  int w = int(uSize.x);
-  gBlock = block;
+// The pixels strictly inside the run s .. e, as bits of the block from x0.
+uint insideRun(int s, int e, int x0) {
+  int from = s - x0 + 1, to = e - x0;  // bits from .. to - 1
+  uint below = to >= 32 ? ~0u : (1u << uint(to)) - 1u;
+  return from >= 32 ? 0u : below & (~0u << uint(from));
+}
+// CaptureActivePixels, first for one block: which of its pixels start a record (sRecords), from
+// the join kinds (sKinds) and the chord test along its chains of joined pixels (coalescing,
+// epipolar.glsl). One lane a block, but only a depth fetch a joined pixel; the records' quads
+// are built spread over the lanes (captureRecords).
+void recordStarts(int block, int x0, int y) {
+  uint joined = joinedBits(block);
+  uint covered = 0u;  // pixels inside a run: they start no record
+  uint chains = joined & ~(joined << 1);  // where a chain of joined pixels starts
+  int end = min(int(uSize.x) - 1, x0 + EPI_COMPUTE_RUN_LIMIT);  // the block's runs end here at the latest
+  float tol = chordTolerance();
+  if (chains != 0u) do {
+    // Along the chain, run after run: a run ends where the chord test fails or at its limit, and
+    // the next starts at its last pixel.
+    int s = x0 + findLSB(chains), e = s, limit = runLimit(s);
+    float w = 1.0 / texelFetch(uLayerDepth, ivec2(s, y), 0).r;  // 1/z at e
+    Chord chord = chordFrom(w);
+    do {
+      float next = 1.0 / texelFetch(uLayerDepth, ivec2(e + 1, y), 0).r;
+      if (e >= limit || !chordTakes(chord, e + 1 - s, next, tol)) {
+        covered |= insideRun(s, e, x0);
+        s = e;
+        chord = chordFrom(w);
+        // As runEnd would start it (its first step fails only for a 1/z out of range: then the
+        // next record starts at e + 1).
+        if (!chordTakes(chord, 1, next, tol)) {
+          s = e + 1;
+          chord = chordFrom(next);
+        }
+        limit = runLimit(s);
+      }
+      w = next;
+    } while (++e < end && (joined & (1u << uint(e - x0))) != 0u);
+    covered |= insideRun(s, e, x0);
+    chains = e - x0 >= 32 ? 0u : chains & (~0u << uint(e - x0));
+  } while (chains != 0u);
+  sRecords[block] = sOccupied[block] & ~covered;
+#ifdef FRONT_JOINS
+  // The first layer's joins (kind 1), for the deeper layers' front test.
+  imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(joined));
+#endif
+}
+
+// The n-th set bit (from 0) of a word that has more than n.
+int nthBit(uint word, int n) {
+  int at = 0, width = 16;
+  do {
+    int low = bitCount(bitfieldExtract(word, at, width));
+    if (n >= low) {
+      n -= low;
+      at += width;
+    }
+  } while ((width >>= 1) > 0);
+  return at;
+}
+
+// The quads of the record at pixel s, the next record starting at pixel `next`: a record joined
+// to the next pixel as one surface (kind 1) is a run to it (the pixels between are inside it;
+// with none between, its quad is the join's). Two fetches of a sample and two of a depth, where
+// its neighbours' samples are not needed whole.
+void captureRecord(int s, int next, int y) {
+  int w = int(uSize.x), i = sampleIndex(s);
+  int right = kindAt(i), left = kindAt(i - 1);
+  int last = right == 1 ? next : right == 2 ? s + 1 : s;
+  float leftZ = texelFetch(uLayerDepth, ivec2(max(s - 1, 0), y), 0).r;
+  float rightZ = texelFetch(uLayerDepth, ivec2(min(s + 1, w - 1), y), 0).r;
+  buildQuads(s, y, fetch(ivec2(s, y)), left, leftZ, right, rightZ, fetch(ivec2(last, y)), last);
+}
+
+// CaptureActivePixels, then for the segment's records (sRecords): lane `lane` takes its share
+// of them, in order, and builds their quads from slot 2 (s0 - gSeg0) on, s0 its first record's
+// pixel (a lane's records own the pixels from s0 to the next lane's first). One block a lane, the
+// lanes waited for the busiest: 19 % of PineTree's capture passes had a lane at work, 28 % of
+// DamagedHelmet's.
+void captureRecords(int lane, int blocks, int segW, int y) {
   gCount = 0;
   gOutside = 0;
   gFronted = 0;
   gTrimmed = 0;
-#ifdef FRONT_JOINS
-  gJoins = 0u;
-#endif
 #ifdef FRONT_CULL
   gFronts = 0;
   gFrontOwn = 0;
   gFrontLacking = 0;
 #endif
-  // Blocks are EPI_COMPUTE_RUN_LIMIT wide; runs may be shorter. A record starts at each pixel
-  // with a sample that no run before it covers (a run's last pixel starts the next record).
-  uint left = sOccupied[block];
-  uint found = 0u;
-  // A record starting at pixel nextAt is joined to the one before it by kind carried (that
-  // pixel's depth: carriedZ), known from the record before; at the block's first pixel, found
-  // here; after a pixel without a sample, 0.
-  int nextAt = x0, carried = 0;
-  float carriedZ = 0.0;
-  if (x0 > 0 && (left & 1u) != 0u) {
-    Sample l = fetch(ivec2(x0 - 1, y));
-    carried = joinKind(l, fetch(ivec2(x0, y)), float(y) + 0.5);
-    carriedZ = l.z;
+  int total = 0, c = 0;
+  do total += bitCount(sRecords[c]); while (++c < blocks);
+  int r0 = lane * total / LOCAL_SIZE, r1 = (lane + 1) * total / LOCAL_SIZE;
+  gQuadBase = 0;
+  if (r0 < r1) {
+    // The block of record r0, and its records from r0 on.
+    int block = 0, before = 0;
+    uint rest = sRecords[0];
+    if (before + bitCount(rest) <= r0) do {
+      before += bitCount(rest);
+      rest = sRecords[++block];
+    } while (before + bitCount(rest) <= r0);
+    rest &= ~0u << uint(nthBit(rest, r0 - before));
+    int s = gSeg0 + EPI_COMPUTE_RUN_LIMIT * block + findLSB(rest);
+    rest &= rest - 1u;
+    gQuadBase = 2 * (s - gSeg0);
+    int r = r0;
+    do {
+      if (rest == 0u && block + 1 < blocks) do rest = sRecords[++block]; while (rest == 0u && block + 1 < blocks);
+      // A run of the segment's last record may end at the next segment's first pixel.
+      int next = rest != 0u ? gSeg0 + EPI_COMPUTE_RUN_LIMIT * block + findLSB(rest) : gSeg0 + segW;
+      rest &= rest - 1u;
+      captureRecord(s, next, y);
+      s = next;
+    } while (++r < r1);
   }
-  if (left != 0u) do {
-    int i = x0 + findLSB(left);
-    Sample c = fetch(ivec2(i, y));
-    RunWalk run = walkRun(c, i, y);
-    int e = run.e;
-    buildQuads(i, y, c, run, i == nextAt ? carried : 0, carriedZ);
-    ++found;
-    // The next record starts at the run's last pixel, joined to it (kind 1), or after this one.
-    nextAt = e > i ? e : i + 1;
-    carried = e > i ? 1 : run.firstKind;
-    carriedZ = e > i ? run.beforeLastZ : c.z;
-    int next = nextAt - x0;
-    left = next >= 32 ? 0u : left & (~0u << uint(next));
-  } while (left != 0u);
-  sQuadCount[block] = gCount;
   uint fronts = 0u;
 #ifdef FRONT_CULL
   fronts = uint(gFrontOwn) | (uint(gFrontLacking) << 8) | (uint(gFronts) << 16);
 #endif
-  sBlockLists[block] = uvec2(uint(gCount - gTrimmed - gFrontOwn) | (uint(gOutside - gFrontLacking) << 16), fronts);
-#ifdef FRONT_JOINS
-  imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(gJoins));
-#endif
-  if (found > 0u) atomicAdd(sActive, found);
+  sLaneLists[lane] = uvec2(uint(gCount - gTrimmed - gFrontOwn) | (uint(gOutside - gFrontLacking) << 16), fronts);
+  if (r1 > r0) atomicAdd(sActive, uint(r1 - r0));
 #ifdef FRONT_CULL
   if (gFronted > 0) atomicAdd(sFront, uint(gFronted));
 #endif
@@ -876,34 +956,33 @@ void placeQuad(int k, bool own, bool lacking, int at, int lackingAt) {
   if (lacking) sOrder[kQuads + lackingAt] = k;
 #endif
 }
-// A block's quads in each list (own, lacking) and of those behind the front (own, lacking, all).
+// A lane's quads in each list (own, lacking) and of those behind the front (own, lacking, all).
 ivec2 listsOf(uvec2 n) { return ivec2(n.x & 0xFFFFu, n.x >> 16); }
 ivec3 behindOf(uvec2 n) { return ivec3(n.y & 0xFFu, (n.y >> 8) & 0xFFu, n.y >> 16); }
 // Returns whether the quads behind the front were ranked (the same on every lane).
-bool orderQuads(int lane, int blocks) {
+bool orderQuads(int lane) {
   // How many quads each list holds, those behind the front apart.
   int own = 0, lacking = 0, frontOwn = 0, frontLacking = 0, fronts = 0;
   int c = 0;
   do {
-    uvec2 n = sBlockLists[c];
+    uvec2 n = sLaneLists[c];
     own += listsOf(n).x;
     lacking += listsOf(n).y;
     frontOwn += behindOf(n).x;
     frontLacking += behindOf(n).y;
     fronts += behindOf(n).z;
-  } while (++c < blocks);
+  } while (++c < LOCAL_SIZE);
   bool ranked = fronts <= FRONT_RANKED;
-  int b = lane;
-  if (b < blocks) do {
-    int at = 0, lackingAt = 0, frontAt = 0;  // where block b's quads go
+  {
+    int at = 0, lackingAt = 0, frontAt = 0;  // where this lane's quads go
     c = 0;
-    if (b > 0) do {
-      uvec2 n = sBlockLists[c];
+    if (lane > 0) do {
+      uvec2 n = sLaneLists[c];
       at += listsOf(n).x + (ranked ? 0 : behindOf(n).x);
       lackingAt += listsOf(n).y + (ranked ? 0 : behindOf(n).y);
       frontAt += behindOf(n).z;
-    } while (++c < b);
-    int k = b * kBlockQuads, last = k + sQuadCount[b];
+    } while (++c < lane);
+    int k = gQuadBase, last = k + gCount;  // captureRecords' (the same lane's)
     if (k < last) do {
       uvec4 q = quadK(k);
       bool isOwn = (q.z & kLackingOnly) == 0u, isLacking = (q.z & uint(kOutside)) != 0u;
@@ -918,8 +997,7 @@ bool orderQuads(int lane, int blocks) {
       at += isOwn ? 1 : 0;
       lackingAt += isLacking ? 1 : 0;
     } while (++k < last);
-    b += LOCAL_SIZE;
-  } while (b < blocks);
+  }
   if (lane == 0) {
     sOrdered = own + frontOwn;
     sLackingOrdered = lacking + frontLacking;
@@ -988,6 +1066,8 @@ void interpolateRow(int y) {
     if (i < kBlocks) do sOccupied[i] = 0u; while ((i += LOCAL_SIZE) < kBlocks);
     i = lane;
     if (i < kHiddenWords) do sHiddenBits[i] = 0u; while ((i += LOCAL_SIZE) < kHiddenWords);
+    i = lane;
+    if (i < kKindWords) do sKinds[i] = 0u; while ((i += LOCAL_SIZE) < kKindWords);
     barrier();  // the previous segment's quads and samples are no longer read
     // The segment's samples and the three beyond it that runs and joins reach (a last, narrower
     // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations). Their
@@ -1046,6 +1126,13 @@ void interpolateRow(int y) {
       // Asked here, by the lane that loaded the sample: no loop and barrier of its own.
       if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
 #endif
+      // Its join to the next pixel (the segment's samples from the one left of it).
+      if (i <= segW && x + 1 < w) {
+        ivec2 q = ivec2(x + 1, y);
+        Sample r = layerSample(x + 1, texelFetch(uLayerDepth, q, 0).r, texelFetch(uLayerNormal, q, 0), codeTexel(q));
+        int kind = joinKind(layerSample(x, z, normal, c), r, ys);
+        if (kind != 0) atomicOr(sKinds[i >> 4], uint(kind) << (2u * uint(i & 15)));
+      }
     } while (mine != uvec3(0u));
     if (any) sAny = 1u;
     memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
@@ -1060,7 +1147,11 @@ void interpolateRow(int y) {
 #endif
       continue;
     }
-#ifndef OTHER_DEPTH
+    int b = lane;
+    if (b < blocks) do recordStarts(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y); while ((b += LOCAL_SIZE) < blocks);
+#ifdef OTHER_DEPTH
+    barrier();
+#else
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
       // other source to the left (shift > 0) a sample is hidden there when some sample left of
@@ -1097,16 +1188,12 @@ void interpolateRow(int y) {
     }
     barrier();
 #endif
-    int b = lane;
-    if (b < blocks) do {
-      captureBlock(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y);
-      b += LOCAL_SIZE;
-    } while (b < blocks);
+    captureRecords(lane, blocks, segW, y);
 #ifdef QUAD_TEXELS
     memoryBarrier();  // the quads (an image, or with LINE_WORDS its storage view) are read by all lanes
 #endif
     barrier();
-    bool frontRanked = orderQuads(lane, blocks);
+    bool frontRanked = orderQuads(lane);
 
     int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE;
     if (v <= uTouchLast) do {
