@@ -111,8 +111,9 @@ bool chordTakes(inout Chord c, int steps, float w, float tol) {
   return true;
 }
 float chordTolerance() { return 0.25 / max(disparityScale(), 1e-12); }
-// The last pixel a run from pixel s may reach.
-int runLimit(int s) { return min(int(uSize.x) - 1, (s / uRunLimit + 1) * uRunLimit); }
+// The last pixel a run from pixel s may reach: the next block's first (uRunLimit is a power of
+// two, VolumeContract.h; on llvmpipe an integer division is a real one, in every pass).
+int runLimit(int s) { return min(int(uSize.x) - 1, (s | (uRunLimit - 1)) + 1); }
 
 // The last pixel of the run from pixel s (s: no run).
 int runEnd(int s, int y) {

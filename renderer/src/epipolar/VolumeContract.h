@@ -17,6 +17,8 @@ inline constexpr int kRunLimit = 16;
 // pixels make 21 % fewer quads on the main job and its stage 6 % faster at the same error
 // (34.169 against 34.171 dB); 64 leave too few blocks to capture in parallel (slower again).
 inline constexpr int kComputeRunLimit = 32;
+// Both are powers of two: a run's limit is found without a division (epipolar.glsl's runLimit).
+static_assert((kRunLimit & (kRunLimit - 1)) == 0 && (kComputeRunLimit & (kComputeRunLimit - 1)) == 0);
 
 // Texture units of a source layer, read by capture and both interpolators.
 inline constexpr int kLayerColor = 0, kLayerDepth = 1, kLayerNormal = 2, kLayerSpecular = 3;
