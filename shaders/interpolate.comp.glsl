@@ -473,21 +473,25 @@ bool heldByOther(int x, int y, float z) {
   int c0 = int(floor(o - 0.5));
   if (c0 < 0 || c0 + 1 >= int(uSize.x)) return false;
   float iz = 1.0 / z, tol = kHeldDepth * iz, ys = float(y) + 0.5;
-  int k = 0;
+  // The first layer whose pair brackets the sample's depth; only its pair is then tested (after
+  // the loop: on llvmpipe a loop's body runs whole in every pass that any lane makes).
+  int k = 0, found = -1;
+  float za = 0.0, zb = 0.0;
   if (k < uOtherLayers) do {
-    float za = texelFetch(uOtherDepth, ivec3(c0, y, uOtherBase + k), 0).r;
-    float zb = texelFetch(uOtherDepth, ivec3(c0 + 1, y, uOtherBase + k), 0).r;
-    if (za <= 0.0 && zb <= 0.0) return false;  // deeper layers are empty here too
-    if (za <= 0.0 || zb <= 0.0) continue;
-    float wa = 1.0 / za, wb = 1.0 / zb;
-    if (iz >= min(wa, wb) - tol && iz <= max(wa, wb) + tol) {
-      Sample a = otherSample(c0, y, k, za), b = otherSample(c0 + 1, y, k, zb);
-      float chord = mix(wa, wb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
-      return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord &&
-             dot(a.normal, b.normal) > kHeldCrease;
+    za = texelFetch(uOtherDepth, ivec3(c0, y, uOtherBase + k), 0).r;
+    zb = texelFetch(uOtherDepth, ivec3(c0 + 1, y, uOtherBase + k), 0).r;
+    if (za <= 0.0 && zb <= 0.0) break;  // deeper layers are empty here too
+    if (za > 0.0 && zb > 0.0 && iz >= min(1.0 / za, 1.0 / zb) - tol && iz <= max(1.0 / za, 1.0 / zb) + tol) {
+      found = k;
+      break;
     }
   } while (++k < uOtherLayers);
-  return false;
+  if (found < 0) return false;
+  float wa = 1.0 / za, wb = 1.0 / zb;
+  Sample a = otherSample(c0, y, found, za), b = otherSample(c0 + 1, y, found, zb);
+  float chord = mix(wa, wb, clamp(o - float(c0) - 0.5, 0.0, 1.0));
+  return surfaceJoin(a, b, ys, uOtherSrcShift) == 1 && abs(iz - chord) * disparityScale() <= kHeldChord &&
+         dot(a.normal, b.normal) > kHeldCrease;
 }
 #endif
 

@@ -145,8 +145,10 @@ TEST(Interpolators, ComputeCarriesAcrossSegments) {
 // fewer masked loops) and as many lanes as views on a GPU (gl::Capabilities::softwareLanes).
 // Each view stays one lane's, its quads in the same order, so the views must be the same to the
 // bit: with the GPU's rule (20 views: 24 lanes), 8 lanes and 4 (fewer than a segment's blocks),
-// dual and center, source and resolve shading. (Clearing the blocks' occupancy one lane a block,
-// which leaves four of eight stale with 4 lanes, fails it.)
+// dual and center, source and resolve shading. Capture shares each segment's records out over
+// the lanes, so every lane count splits them differently: their quads, and the order they are
+// drawn in, must not change. (Clearing the blocks' occupancy one lane a block, which leaves four
+// of eight stale with 4 lanes, fails it; so does taking a lane's first record one too late.)
 TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
   const SceneData atrium = builtinScene("atrium", 0);
   const auto id = renderer().makeResident(atrium);
