@@ -210,15 +210,14 @@ layout(std430, binding = BIND_QUAD_WORDS) coherent buffer QuadWords { u64vec4 qu
 #endif
 const int kSlotTexels = 6 * kQuads;
 int gQuadSlot = 0;  // the slot's first texel
-void storeQuadTexel(int texel, uvec4 words) { imageStore(uQuads, texel, words); }
 uvec4 quadTexel(int i, int part) { return imageLoad(uQuads, gQuadSlot + 2 * i + part); }
 void storeQuad(int i, vec4 x, uvec4 k) {
 #ifdef LINE_WORDS
   uvec4 b = floatBitsToUint(x);
   quadWords[(gQuadSlot >> 1) + i] = u64vec4(packUint2x32(b.xy), packUint2x32(b.zw), packUint2x32(k.xy), packUint2x32(k.zw));
 #else
-  storeQuadTexel(gQuadSlot + 2 * i, floatBitsToUint(x));
-  storeQuadTexel(gQuadSlot + 2 * i + 1, k);
+  imageStore(uQuads, gQuadSlot + 2 * i, floatBitsToUint(x));
+  imageStore(uQuads, gQuadSlot + 2 * i + 1, k);
 #endif
 }
 vec4 quadX(int i) { return uintBitsToFloat(quadTexel(i, 0)); }
@@ -745,12 +744,10 @@ void buildQuads(int x, int y, Sample c, int left, float leftZ, int right, float 
   addQuad(c, end, x, last, lone, slope);
 }
 
+// Bits k .. 31 of a block's word (none for k >= 32: a shift by 32 is undefined).
+uint bitsFrom(int k) { return k >= 32 ? 0u : ~0u << uint(k); }
 // The pixels strictly inside the run s .. e, as bits of the block from x0.
-uint insideRun(int s, int e, int x0) {
-  int from = s - x0 + 1, to = e - x0;  // bits from .. to - 1
-  uint below = to >= 32 ? ~0u : (1u << uint(to)) - 1u;
-  return from >= 32 ? 0u : below & (~0u << uint(from));
-}
+uint insideRun(int s, int e, int x0) { return bitsFrom(s - x0 + 1) & ~bitsFrom(e - x0); }
 // CaptureActivePixels, first for one block: which of its pixels start a record (sRecords), from
 // the join kinds (sKinds) and the chord test along its chains of joined pixels (coalescing,
 // epipolar.glsl). One lane a block, but only a depth fetch a joined pixel; the records' quads
@@ -784,7 +781,7 @@ void recordStarts(int block, int x0, int y) {
       w = next;
     } while (++e < end && (joined & (1u << uint(e - x0))) != 0u);
     covered |= insideRun(s, e, x0);
-    chains = e - x0 >= 32 ? 0u : chains & (~0u << uint(e - x0));
+    chains &= bitsFrom(e - x0);
   } while (chains != 0u);
   sRecords[block] = sOccupied[block] & ~covered;
 #ifdef FRONT_JOINS
