@@ -147,10 +147,13 @@ uniform int uTwo;  // 2, unknown to the compiler (main)
 // only rows with a sample are dispatched (uRowListed).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
 uniform int uRowSkip, uRowBase, uLayerIndex;
-// On llvmpipe (uRowListed 1) workgroup i draws row rowList[i]: only the rows where this layer has
-// a sample are dispatched (ComputeInterpolator::listRows); otherwise workgroup y draws row y.
+// On llvmpipe (uRowListed 1) the rows are rowList's: only those where this layer has a sample,
+// dealt to its threads (ComputeInterpolator::listRows); otherwise row y is y.
 layout(std430, binding = BIND_ROW_LIST) readonly buffer RowList { uint rowList[]; };
 uniform int uRowListed;
+// Workgroup i draws rows i uRowsPerGroup .. (i + 1) uRowsPerGroup - 1 of the uRows, one after
+// another (llvmpipe: ComputeInterpolator::rowsPerGroup_; 1 on a GPU).
+uniform int uRowsPerGroup, uRows;
 #ifdef DEPTH_OUT
 layout(std430, binding = BIND_LINE_DEPTH) writeonly buffer LineDepth { float lineDepth[]; };
 #endif
@@ -1356,11 +1359,11 @@ uniform int uSlots;
 shared int sSlot;
 #endif
 
-// One row (and chunk of views) a workgroup. llvmpipe ends every loop of a workgroup once all its
-// loops have taken LP_MAX_TGSI_LOOP_ITERATIONS (65535) iterations together, whatever their
-// bounds: a row past that would lose what it had left to draw. A loop of uTwo iterations at the
-// end runs once then; the workgroup counts itself in loopLimited, and ComputeInterpolator
-// draws the layer again in more chunks of views.
+// A chunk of views of uRowsPerGroup rows a workgroup. llvmpipe ends every loop of a workgroup
+// once all its loops have taken LP_MAX_TGSI_LOOP_ITERATIONS (65535) iterations together, whatever
+// their bounds: a row past that would lose what it had left to draw. A loop of uTwo iterations at
+// the end runs once then; the workgroup counts itself in loopLimited, and ComputeInterpolator
+// draws the layer again with a row a workgroup, then in more chunks of views.
 void main() {
   int lane = int(gl_LocalInvocationID.x);
 #ifdef QUAD_TEXELS
@@ -1373,7 +1376,11 @@ void main() {
   barrier();
   gQuadSlot = sSlot * kSlotTexels;
 #endif
-  interpolateRow(uRowListed != 0 ? int(rowList[gl_WorkGroupID.x]) : int(gl_WorkGroupID.x));
+  int r = int(gl_WorkGroupID.x) * uRowsPerGroup, last = min(r + uRowsPerGroup, uRows);
+  do {
+    interpolateRow(uRowListed != 0 ? int(rowList[r]) : r);
+    barrier();  // the next row's segments reuse the shared state
+  } while (++r < last);
   int turns = 0;
   for (int i = 0; i < uTwo; ++i) ++turns;
   if (lane == 0 && turns != uTwo) atomicAdd(loopLimited, 1u);

@@ -341,7 +341,8 @@ TEST(Interpolators, RowListsDoNotChangeTheViews) {
 // llvmpipe ends every loop of a workgroup once its loops have taken 65535 iterations together
 // (LP_MAX_TGSI_LOOP_ITERATIONS): a row past that would silently lose what it had left to draw.
 // The compute interpolator counts such workgroups and draws the layer again with each row's
-// views in more workgroups (chunks). With EPIVOL_COMPUTE_LOOP_BURN=40000 each view a lane takes
+// views in more workgroups: first a row a workgroup where it drew several, then the views in
+// chunks. With EPIVOL_COMPUTE_LOOP_BURN=40000 each view a lane takes
 // costs 40000 iterations more: on llvmpipe (8 lanes) a dual row of 16 views takes two each, one
 // chunk runs out and two do not. The views must be the same to the bit as without the burn, the
 // layers drawn again on llvmpipe and the chunks kept for the next frames of that size, whose
@@ -365,7 +366,9 @@ TEST(Interpolators, RowsOutOfLoopIterationsAreDrawnAgain) {
   EXPECT_EQ(plain.stats.counters.at("epipolar_loop_redraws"), 0);
   EXPECT_EQ(plain.stats.counters.at("epipolar_view_chunks"), 1);
   if (plain.stats.counters.at("epipolar_loop_checked") == 1) {  // llvmpipe
-    EXPECT_GT(burnt[0].stats.counters.at("epipolar_loop_redraws"), 0);
+    EXPECT_GT(plain.stats.counters.at("epipolar_rows_per_group"), 1);
+    EXPECT_EQ(burnt[0].stats.counters.at("epipolar_rows_per_group"), 1) << "a row a workgroup first";
+    EXPECT_GT(burnt[0].stats.counters.at("epipolar_loop_redraws"), 1);
     EXPECT_EQ(burnt[0].stats.counters.at("epipolar_view_chunks"), 2);
     EXPECT_EQ(burnt[1].stats.counters.at("epipolar_loop_redraws"), 0) << "the chunks are kept";
     EXPECT_EQ(burnt[1].stats.counters.at("epipolar_view_chunks"), 2);

@@ -3,6 +3,10 @@
 // the threads llvmpipe runs workgroups on (the compute interpolator's quad slots follow them).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
 #include "gl/Context.h"
 
 using epivol::gl::softwareLanesOf;
@@ -30,4 +34,26 @@ TEST(SoftwareThreads, LpNumThreadsOverridesTheProcessorsWithinLlvmpipesLimits) {
   EXPECT_EQ(softwareThreadsOf(nullptr, 64), 16);  // LP_MAX_THREADS
   EXPECT_EQ(softwareThreadsOf("0", 8), 1);        // workgroups run on the calling thread
   EXPECT_EQ(softwareThreadsOf(nullptr, 0), 1);    // the processors unknown
+}
+
+// gl::dealtToThreads: rows dealt so that each of llvmpipe's contiguous shares of a dispatch
+// (lp_cs_tpool.c) is every threads-th row, the remainder last in order.
+TEST(SoftwareThreads, RowsAreDealtSoThatEachThreadsShareSpansTheWhole) {
+  using epivol::gl::dealtToThreads;
+  const std::vector<std::uint32_t> rows = {10, 11, 12, 13, 14, 15, 16, 17};
+  EXPECT_EQ(dealtToThreads(rows, 2), (std::vector<std::uint32_t>{10, 12, 14, 16, 11, 13, 15, 17}));
+  EXPECT_EQ(dealtToThreads(rows, 3), (std::vector<std::uint32_t>{10, 13, 11, 14, 12, 15, 16, 17}));
+  EXPECT_EQ(dealtToThreads(rows, 1), rows);
+  EXPECT_EQ(dealtToThreads(rows, 0), rows);
+  EXPECT_EQ(dealtToThreads(rows, 16), rows);  // fewer rows than threads: one each
+  EXPECT_TRUE(dealtToThreads({}, 2).empty());
+  // Every row once, whatever the counts.
+  for (int n = 0; n < 40; ++n)
+    for (int t = 1; t <= 5; ++t) {
+      std::vector<std::uint32_t> in(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) in[static_cast<size_t>(i)] = static_cast<std::uint32_t>(3 * i + 1);
+      std::vector<std::uint32_t> out = dealtToThreads(in, t);
+      std::sort(out.begin(), out.end());
+      EXPECT_EQ(out, in) << n << " rows, " << t << " threads";
+    }
 }

@@ -87,7 +87,10 @@ class ComputeInterpolator {
     in.counters["epipolar_loop_redraws"] = 0;
     in.counters["epipolar_row_list"] = 0;  // 1 where a layer's rows were listed (listRows)
     in.counters["epipolar_loop_checked"] = in.caps.softwareLanes > 0 ? 1 : 0;  // llvmpipe's loop limit
-    if (texels != chunkedTexels_) viewChunks_ = 1;
+    if (texels != chunkedTexels_) {
+      viewChunks_ = 1;
+      rowsPerGroup_ = kRowsPerGroup;
+    }
     chunkedTexels_ = texels;
   }
 
@@ -178,6 +181,7 @@ class ComputeInterpolator {
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
     in.counters["epipolar_view_chunks"] = viewChunks_;
+    in.counters["epipolar_rows_per_group"] = rowsListed_ ? rowsPerGroup_ : 1;
     if (rowsListed_) in.counters["epipolar_row_list"] = 1;
     in.timer.mark("interpolation");
   }
@@ -189,20 +193,29 @@ class ComputeInterpolator {
   // row's layers (single pass), they are read back once per source and only the rows where this
   // layer has a sample are dispatched (rows_, uploaded to rowList_). On a GPU a skipped row
   // costs next to nothing and the counts stay where they are.
+  // The rows, all of them where none were counted (peeling), are dealt to llvmpipe's threads
+  // (gl::dealtToThreads): it gives each thread a contiguous share of the workgroups, and a
+  // scene's rows cost what its silhouette holds there. In order, one thread drew DamagedHelmet's
+  // dense half while the other waited (9 % of the stage; the views are the same to the bit).
   void listRows(FrameInputs& in, const LayerTextures& layer) {
-    rowsListed_ = in.caps.softwareLanes > 0 && layer.rowLayers && !envOff("EPIVOL_ROW_LIST");
+    rowsListed_ = in.caps.softwareLanes > 0 && !envOff("EPIVOL_ROW_LIST");
     if (!rowsListed_) return;
     const int h = in.options.height;
-    // A source's layers come in order from 0: its counts are read with its first.
-    if (layer.index == 0 || layer.row0 != rowCountsBase_) {
-      rowCounts_.resize(static_cast<size_t>(h));
-      glBindBuffer(GL_SHADER_STORAGE_BUFFER, layer.rowLayers->id());
-      glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(layer.row0) * 4, h * 4, rowCounts_.data());
-      rowCountsBase_ = layer.row0;
-    }
     rows_.clear();
-    for (int y = 0; y < h; ++y)
-      if (rowCounts_[static_cast<size_t>(y)] > static_cast<GLuint>(layer.index)) rows_.push_back(static_cast<GLuint>(y));
+    if (layer.rowLayers) {
+      // A source's layers come in order from 0: its counts are read with its first.
+      if (layer.index == 0 || layer.row0 != rowCountsBase_) {
+        rowCounts_.resize(static_cast<size_t>(h));
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, layer.rowLayers->id());
+        glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, static_cast<GLintptr>(layer.row0) * 4, h * 4, rowCounts_.data());
+        rowCountsBase_ = layer.row0;
+      }
+      for (int y = 0; y < h; ++y)
+        if (rowCounts_[static_cast<size_t>(y)] > static_cast<GLuint>(layer.index)) rows_.push_back(static_cast<GLuint>(y));
+    } else {
+      for (int y = 0; y < h; ++y) rows_.push_back(static_cast<GLuint>(y));
+    }
+    rows_ = gl::dealtToThreads(rows_, in.caps.softwareThreads);
     if (rows_.empty()) return;
     if (rowList_.id() == 0 || rowListTexels_ < static_cast<std::uint64_t>(h)) {
       rowList_ = gl::Buffer{};
@@ -274,14 +287,18 @@ class ComputeInterpolator {
       prog.set("uSlots", slots_);
     }
     prog.set("uTwo", 2);
-    // A workgroup a row and chunk of views. On llvmpipe a row whose loops ran out of iterations
-    // (interpolate.comp.glsl's main) is drawn again with its views in twice the chunks: drawing
-    // a quad again changes nothing, each view's texels being its own invocation's, in quad order.
+    // A workgroup a chunk of views of a row, on llvmpipe of rowsPerGroup_ listed rows in turn. There
+    // a workgroup whose loops ran out of iterations (interpolate.comp.glsl's main) is drawn again
+    // with a row a workgroup, then with its views in twice the chunks: drawing a quad again changes
+    // nothing, each view's texels being its own invocation's, in quad order.
     const int groupsOfViews = (served.touchLast - served.touchFirst + local_) / local_;
     for (;;) {
       prog.set("uViewChunks", viewChunks_);
-      const GLuint rows = static_cast<GLuint>(rowsListed_ ? rows_.size() : static_cast<size_t>(in.options.height));
-      glDispatchCompute(rows, static_cast<GLuint>(viewChunks_), 1);
+      const int rows = rowsListed_ ? static_cast<int>(rows_.size()) : in.options.height;
+      const int perGroup = rowsListed_ ? rowsPerGroup_ : 1;
+      prog.set("uRows", rows);
+      prog.set("uRowsPerGroup", perGroup);
+      glDispatchCompute(static_cast<GLuint>((rows + perGroup - 1) / perGroup), static_cast<GLuint>(viewChunks_), 1);
       // The next layer reads the same lines as images, the output pass as a storage buffer.
       glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
                       GL_BUFFER_UPDATE_BARRIER_BIT);
@@ -297,6 +314,12 @@ class ComputeInterpolator {
       // Every row is drawn again: the counts as they were before this dispatch.
       glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof counted_, counted_.data());
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+      if (perGroup > 1) {
+        rowsPerGroup_ = 1;
+        ++in.counters["epipolar_loop_redraws"];
+        spdlog::debug("compute interpolator: {} workgroups out of loop iterations, a row each", limited);
+        continue;
+      }
       if (viewChunks_ >= groupsOfViews)
         throw Error("the compute interpolator's rows of " + std::to_string(in.options.width) +
                         " pixels exceed llvmpipe's loop limit (LP_MAX_TGSI_LOOP_ITERATIONS, 65535) even with " +
@@ -415,6 +438,11 @@ class ComputeInterpolator {
   // Chunks of views a row's workgroups take: 1 until a row runs out of llvmpipe's loop
   // iterations; kept for the frames after (of the same size: beginFrame).
   int viewChunks_ = 1;
+  // Listed rows a workgroup draws in turn (llvmpipe): a workgroup costs about a microsecond
+  // before its first instruction there, and a dispatch of DamagedHelmet's front layer has 142
+  // rows. A few, so that the loops of most rows fit llvmpipe's limit together.
+  static constexpr int kRowsPerGroup = 4;
+  int rowsPerGroup_ = kRowsPerGroup;
   std::uint64_t chunkedTexels_ = 0;  // the frame size viewChunks_ was found for
   std::array<GLuint, kCounts> counted_{};  // the counters after the last dispatch (llvmpipe)
   // listRows: this layer's rows, the source's row counts read back, and the buffer they go to.

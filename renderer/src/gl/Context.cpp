@@ -213,6 +213,14 @@ int softwareThreadsOf(const char* lpNumThreads, unsigned processors) {
   return static_cast<int>(std::clamp<long>(threads, 1, 16));
 }
 
+std::vector<std::uint32_t> dealtToThreads(const std::vector<std::uint32_t>& items, int threads) {
+  const std::size_t t = static_cast<std::size_t>(std::max(threads, 1)), q = items.size() / t;
+  std::vector<std::uint32_t> dealt(items);
+  for (std::size_t share = 0; share < t; ++share)
+    for (std::size_t j = 0; j < q; ++j) dealt[share * q + j] = items[j * t + share];
+  return dealt;
+}
+
 Context::~Context() {
   if (display_ != EGL_NO_DISPLAY) {
     eglMakeCurrent(display_, EGL_NO_SURFACE, EGL_NO_SURFACE, EGL_NO_CONTEXT);

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "epivol/Renderer.h"
 #include "gl/Gl.h"
@@ -32,6 +33,14 @@ int softwareLanesOf(const std::string& renderer);
 // The threads llvmpipe runs draws and dispatches on: LP_NUM_THREADS where set (`lpNumThreads`),
 // else the processors online (`processors`), at most its LP_MAX_THREADS (16); at least 1.
 int softwareThreadsOf(const char* lpNumThreads, unsigned processors);
+
+// llvmpipe hands each of its `threads` a fixed, contiguous share of a dispatch's workgroups: with
+// n = q threads + r, thread t (whichever comes first) runs workgroups t q .. t q + q - 1, and the
+// last r go one at a time (lp_cs_tpool.c). Where the work of `items` (rows, in order) changes
+// across them, a share of neighbours can cost twice another's while that thread idles. Returns
+// the items dealt like cards: the t-th share takes every threads-th of the first q threads items
+// from the t-th on, the last r stay last; each share is then a sample of the whole.
+std::vector<std::uint32_t> dealtToThreads(const std::vector<std::uint32_t>& items, int threads);
 
 class Context {
  public:
