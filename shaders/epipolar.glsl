@@ -2,9 +2,20 @@
 // epipolar plane needs, and the one test of whether two neighbouring source pixels are joined,
 // so capture (which coalesces runs) and drawing (which emits them) always agree.
 // Bindings and limits come from the C++ contract (renderer/src/epipolar/VolumeContract.h).
+#ifdef LAYER_ARRAYS
+// Several layers of a source in one dispatch (the compute interpolator with single-pass
+// acquisition): the acquisition's 2-D arrays, and the slice of the layer being drawn.
+layout(binding = BIND_LAYER_COLOR) uniform sampler2DArray uLayerColor;
+layout(binding = BIND_LAYER_DEPTH) uniform sampler2DArray uLayerDepth;
+layout(binding = BIND_LAYER_NORMAL) uniform sampler2DArray uLayerNormal;
+int gLayerSlice = 0;
+#define layerFetch(layer, p) texelFetch(layer, ivec3(p, gLayerSlice), 0)
+#else
 layout(binding = BIND_LAYER_COLOR) uniform sampler2D uLayerColor;
 layout(binding = BIND_LAYER_DEPTH) uniform sampler2D uLayerDepth;
 layout(binding = BIND_LAYER_NORMAL) uniform sampler2D uLayerNormal;
+#define layerFetch(layer, p) texelFetch(layer, p, 0)
+#endif
 
 uniform vec2 uSize;         // W, H of a view
 uniform float uP00, uP11;
@@ -37,9 +48,9 @@ Sample fetch(ivec2 p) { return segmentSample(p); }
 Sample fetch(ivec2 p) {
   Sample s;
   s.xs = float(p.x) + 0.5;
-  s.z = texelFetch(uLayerDepth, p, 0).r;
-  s.color = texelFetch(uLayerColor, p, 0);
-  s.normal = texelFetch(uLayerNormal, p, 0).xyz;
+  s.z = layerFetch(uLayerDepth, p).r;
+  s.color = layerFetch(uLayerColor, p);
+  s.normal = layerFetch(uLayerNormal, p).xyz;
   return s;
 }
 #endif

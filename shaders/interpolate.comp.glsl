@@ -58,7 +58,9 @@ layout(local_size_x = LOCAL_SIZE) in;
 // for each quad and view; tested at their end, the loops of this file made DamagedHelmet's
 // stage 13 % faster, PineTree's 16 % (docs/BENCHMARKS.md (ag)).
 
-#if defined(SPECULAR) || defined(RESOLVE)
+#if (defined(SPECULAR) || defined(RESOLVE)) && defined(LAYER_ARRAYS)
+layout(binding = BIND_LAYER_SPECULAR) uniform sampler2DArray uLayerSpecular;
+#elif defined(SPECULAR) || defined(RESOLVE)
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
 #endif
 
@@ -147,6 +149,10 @@ uniform int uTwo;  // 2, unknown to the compiler (main)
 // only rows with a sample are dispatched (uRowListed).
 layout(std430, binding = BIND_ROW_LAYERS) readonly buffer RowLayers { uint rowLayers[]; };
 uniform int uRowSkip, uRowBase, uLayerIndex;
+#ifdef LAYER_ARRAYS
+uniform int uLayerLast;    // the last layer of this dispatch
+uniform int uLayerSlice0;  // the arrays' slice of layer 0
+#endif
 // On llvmpipe (uRowListed 1) the rows are rowList's: only those where this layer has a sample,
 // dealt to its threads (ComputeInterpolator::listRows); otherwise row y is y.
 layout(std430, binding = BIND_ROW_LIST) readonly buffer RowList { uint rowList[]; };
@@ -526,7 +532,7 @@ float specPosition(int peak, int k) {
 
 // The lobes of sample i (source pixel p at view-space position pos, normal n, exponent e).
 void prepareSpecular(int i, ivec2 p, vec3 pos, vec3 n, float e) {
-  vec3 c = texelFetch(uLayerSpecular, p, 0).rgb * uLightColor;
+  vec3 c = layerFetch(uLayerSpecular, p).rgb * uLightColor;
   int peak = -1;
   float nl = dot(n, uLightDir);
   if (nl > 0.0 && uViews >= 3 && uViewStep != 0.0) {
@@ -615,7 +621,7 @@ Sample layerSample(int x, float z, vec4 normal, vec4 colour) {
 // Only what layerSample reads of the colour.
 vec4 codeTexel(ivec2 p) {
 #if defined(COVERAGE_EXTENT) && !defined(RESOLVE)
-  return texelFetch(uLayerColor, p, 0);
+  return layerFetch(uLayerColor, p);
 #else
   return vec4(0.0);
 #endif
@@ -624,9 +630,9 @@ Sample segmentSample(ivec2 p) {
 #ifdef SHARED_NORMALS
   vec4 n = sNormal[sampleIndex(p.x)];
 #else
-  vec4 n = texelFetch(uLayerNormal, p, 0);
+  vec4 n = layerFetch(uLayerNormal, p);
 #endif
-  return layerSample(p.x, texelFetch(uLayerDepth, p, 0).r, n, codeTexel(p));
+  return layerSample(p.x, layerFetch(uLayerDepth, p).r, n, codeTexel(p));
 }
 
 int gQuadBase = 0, gCount = 0, gOutside = 0, gFronted = 0, gTrimmed = 0;
@@ -765,10 +771,10 @@ void recordStarts(int block, int x0, int y) {
     // Along the chain, run after run: a run ends where the chord test fails or at its limit, and
     // the next starts at its last pixel.
     int s = x0 + findLSB(chains), e = s, limit = runLimit(s);
-    float w = 1.0 / texelFetch(uLayerDepth, ivec2(s, y), 0).r;  // 1/z at e
+    float w = 1.0 / layerFetch(uLayerDepth, ivec2(s, y)).r;  // 1/z at e
     Chord chord = chordFrom(w);
     do {
-      float next = 1.0 / texelFetch(uLayerDepth, ivec2(e + 1, y), 0).r;
+      float next = 1.0 / layerFetch(uLayerDepth, ivec2(e + 1, y)).r;
       if (e >= limit || !chordTakes(chord, e + 1 - s, next, tol)) {
         covered |= insideRun(s, e, x0);
         s = e;
@@ -814,8 +820,8 @@ void captureRecord(int s, int next, int y) {
   int w = int(uSize.x), i = sampleIndex(s);
   int right = kindAt(i), left = kindAt(i - 1);
   int last = right == 1 ? next : right == 2 ? s + 1 : s;
-  float leftZ = texelFetch(uLayerDepth, ivec2(max(s - 1, 0), y), 0).r;
-  float rightZ = texelFetch(uLayerDepth, ivec2(min(s + 1, w - 1), y), 0).r;
+  float leftZ = layerFetch(uLayerDepth, ivec2(max(s - 1, 0), y)).r;
+  float rightZ = layerFetch(uLayerDepth, ivec2(min(s + 1, w - 1), y)).r;
   buildQuads(s, y, fetch(ivec2(s, y)), left, leftZ, right, rightZ, fetch(ivec2(last, y)), last);
 }
 
@@ -1033,10 +1039,10 @@ bool orderQuads(int lane) {
   return ranked;
 }
 
-// Epipolar plane y: its segments' samples, quads and views.
-void interpolateRow(int y) {
+// Epipolar plane y in layer `layer`: its segments' samples, quads and views.
+void interpolateRow(int y, int layer) {
   // Deeper layers are mostly empty: a row without a sample in this one adds nothing.
-  if (uRowSkip != 0 && rowLayers[uRowBase + y] <= uint(uLayerIndex)) return;
+  if (uRowSkip != 0 && rowLayers[uRowBase + y] <= uint(layer)) return;
   int lane = int(gl_LocalInvocationID.x);
   int w = int(uSize.x);
   float ys = float(y) + 0.5;
@@ -1086,7 +1092,7 @@ void interpolateRow(int y) {
     if (i < loaded) do {
       int x = gSeg0 - 1 + i;
       bool inside = x >= 0 && x < w;
-      float z = inside ? texelFetch(uLayerDepth, ivec2(clamp(x, 0, w - 1), y), 0).r : 0.0;
+      float z = inside ? layerFetch(uLayerDepth, ivec2(clamp(x, 0, w - 1), y)).r : 0.0;
 #ifndef OTHER_DEPTH
       sDepth[i] = z;
 #endif
@@ -1099,14 +1105,14 @@ void interpolateRow(int y) {
       int i = lane + takeLowest(mine) * LOCAL_SIZE;
       int x = gSeg0 - 1 + i;  // inside the row: only those have a depth
       ivec2 p = ivec2(x, y);
-      float z = texelFetch(uLayerDepth, p, 0).r;  // a gather again, where sDepth is a loop over lanes
+      float z = layerFetch(uLayerDepth, p).r;  // a gather again, where sDepth is a loop over lanes
       int k = x - gSeg0;
       if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
-      vec4 normal = texelFetch(uLayerNormal, p, 0);
+      vec4 normal = layerFetch(uLayerNormal, p);
 #ifdef SHARED_NORMALS
       sNormal[i] = normal;
 #endif
-      vec4 c = texelFetch(uLayerColor, p, 0);
+      vec4 c = layerFetch(uLayerColor, p);
 #ifdef RESOLVE
       // Texture coordinates from their coarse and fine halves (source_sample.glsl) to 16
       // bits each, as the texel stores them; the material from the coarse halves' integer
@@ -1116,7 +1122,7 @@ void interpolateRow(int y) {
       uint material = uint(c.r) + 4u * uint(c.b);
       sColour[i] = uvec2(packUnorm2x16(fract(c.rb + c.ga * (1.0 / 256.0))),
                          material | (uint(ndl * 65535.0 + 0.5) << 16));
-      vec4 f = texelFetch(uLayerSpecular, p, 0);
+      vec4 f = layerFetch(uLayerSpecular, p);
       sFootprint[i] = packUnorm2x16(f.rb + f.ga * (1.0 / 255.0));
       storeRowTexel(gRow + x, uvec4(sColour[i], sFootprint[i], 0u));
 #else
@@ -1133,7 +1139,7 @@ void interpolateRow(int y) {
       // Its join to the next pixel (the segment's samples from the one left of it).
       if (i <= segW && x + 1 < w) {
         ivec2 q = ivec2(x + 1, y);
-        Sample r = layerSample(x + 1, texelFetch(uLayerDepth, q, 0).r, texelFetch(uLayerNormal, q, 0), codeTexel(q));
+        Sample r = layerSample(x + 1, layerFetch(uLayerDepth, q).r, layerFetch(uLayerNormal, q), codeTexel(q));
         int kind = joinKind(layerSample(x, z, normal, c), r, ys);
         if (kind != 0) atomicOr(sKinds[i >> 4], uint(kind) << (2u * uint(i & 15)));
       }
@@ -1328,7 +1334,7 @@ void interpolateRow(int y) {
               float ts = sourceBlend(xs, pa, pb, sx);
               int near = ts < 0.5 ? sx : min(sx + 1, pb);
               vec3 n = mix(sNormal[sampleIndex(sx)].xyz, sNormal[sampleIndex(min(sx + 1, pb))].xyz, ts);
-              vec4 spec = vec4(texelFetch(uLayerSpecular, ivec2(near, y), 0).rgb, sNormal[sampleIndex(near)].w);
+              vec4 spec = vec4(layerFetch(uLayerSpecular, ivec2(near, y)).rgb, sNormal[sampleIndex(near)].w);
               vec3 pos = sourcePosition(xs, ys, 1.0 / invZ) + vec3(uSrcOffset - bv, 0.0, 0.0);
               colour += shadeSpecular(spec, normalize(n), pos);
             }
@@ -1378,8 +1384,20 @@ void main() {
 #endif
   int r = int(gl_WorkGroupID.x) * uRowsPerGroup, last = min(r + uRowsPerGroup, uRows);
   do {
-    interpolateRow(uRowListed != 0 ? int(rowList[r]) : r);
-    barrier();  // the next row's segments reuse the shared state
+    int y = uRowListed != 0 ? int(rowList[r]) : r;
+    // Layers uLayerIndex .. uLayerLast in turn, in each row only those that have a sample there
+    // (LAYER_ARRAYS; the listed rows have uLayerIndex at least).
+    int layer = uLayerIndex, end = uLayerIndex;
+#ifdef LAYER_ARRAYS
+    end = min(uLayerLast, int(rowLayers[uRowBase + y]) - 1);
+#endif
+    do {
+#ifdef LAYER_ARRAYS
+      gLayerSlice = uLayerSlice0 + layer;
+#endif
+      interpolateRow(y, layer);
+      barrier();  // the next row's segments reuse the shared state
+    } while (++layer <= end);
   } while (++r < last);
   int turns = 0;
   for (int i = 0; i < uTwo; ++i) ++turns;

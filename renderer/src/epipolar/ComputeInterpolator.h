@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -94,11 +95,27 @@ class ComputeInterpolator {
     chunkedTexels_ = texels;
   }
 
-  // Layer `layer` of source `source` of `sources`. `kept[o]`, where given, are source o's depth
-  // layers: the dispatch towards neighbour o then adds what o does not hold by asking them
-  // (OTHER_DEPTH) rather than estimating it from this layer.
+  // The first of a source's layers that interpolate() can draw with the layers after it in one
+  // dispatch, where they lie in arrays: 1 where the first layer's dispatch records the front
+  // that the deeper ones test (FRONT_JOINS), else 0. On llvmpipe a dispatch costs 40-140 us
+  // before its first workgroup (PineTree's ten a frame); EPIVOL_LAYER_ARRAYS=0 draws each layer
+  // in its own (the views are the same to the bit).
+  int mergedFrom(const FrameInputs& in, size_t source, const std::vector<DepthLayers>& kept) const {
+    if (envOff("EPIVOL_LAYER_ARRAYS")) return std::numeric_limits<int>::max();
+    return frontCull(in) && source < kept.size() && kept[source].depth ? 1 : 0;
+  }
+
+  // Layer `layer` of source `source` of `sources`, and with `count` > 1 the source's next
+  // count - 1 layers after it, in one dispatch (from their arrays, layer.arrays: each
+  // workgroup draws its rows' layers in order, as dispatches layer by layer would). `kept[o]`,
+  // where given, are source o's depth layers: the dispatch towards neighbour o then adds what o
+  // does not hold by asking them (OTHER_DEPTH) rather than estimating it from this layer.
   void interpolate(FrameInputs& in, const std::vector<SourceCamera>& sources, size_t source,
-                   const LayerTextures& layer, const std::vector<DepthLayers>& kept = {}) {
+                   const LayerTextures& layer, const std::vector<DepthLayers>& kept = {}, int count = 1) {
+    const bool arrays = count > 1;
+    if (arrays && !(layer.arrays.depth && layer.rowLayers))
+      throw Error("the compute interpolator draws several layers at once only from arrays with row counts",
+                  ErrorKind::Failure);
     const SourceCamera& cam = sources[source];
     const CameraRail& rail = in.rail;
     const bool piecewise = in.options.specular && in.options.specularMode == SpecularMode::Piecewise;
@@ -110,6 +127,7 @@ class ComputeInterpolator {
       defines.push_back("SPEC_SPLITS " + std::to_string(in.options.specularSplits));
     }
     if (in.volume.hasDepth()) defines.push_back("DEPTH_OUT");
+    if (arrays) defines.push_back("LAYER_ARRAYS");
     if (in.options.coverage == Coverage::Extent) defines.push_back("COVERAGE_EXTENT");
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (lineWords_) defines.push_back("LINE_WORDS");
@@ -128,8 +146,7 @@ class ComputeInterpolator {
     // draws only the part of its span the front does not prove hidden: the depth tests left out
     // are ones it would lose. Not with coverage extent: a joined sample of the front may cover
     // part of its pixel only.
-    const bool cull = !envOff("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
-    const DepthLayers front = source < kept.size() && cull ? kept[source] : DepthLayers{};
+    const DepthLayers front = source < kept.size() && frontCull(in) ? kept[source] : DepthLayers{};
     if (front.depth) {
       defines.push_back(layer.index == 0 ? "FRONT_JOINS" : "FRONT_CULL");
       // The quads behind the front ranked by reach, so that a view stops at the first it finds
@@ -176,7 +193,7 @@ class ComputeInterpolator {
         prog.set("uJoinBase", static_cast<int>(source) * in.options.height);
         glBindImageTexture(contract::kImageJoins, joinsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
       }
-      dispatch(in, prog, sources.size(), cam, layer, served);
+      dispatch(in, prog, sources.size(), cam, layer, served, layer.index + count - 1);
     }
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
@@ -228,8 +245,14 @@ class ComputeInterpolator {
     glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   }
 
+  // Whether deeper layers are drawn only where the source's first layer does not hide them
+  // (interpolate(): FRONT_JOINS, FRONT_CULL).
+  static bool frontCull(const FrameInputs& in) {
+    return !envOff("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
+  }
+
   void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
-                const LayerTextures& layer, const ServedViews& served) {
+                const LayerTextures& layer, const ServedViews& served, int last) {
     const CameraRail& rail = in.rail;
     const int n = rail.views();
     in.setShading(prog);
@@ -248,7 +271,13 @@ class ComputeInterpolator {
     prog.set("uEdgeBias", sourceCount > 1 ? 1.0f : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
-    bindLayer(layer);
+    if (last > layer.index) {
+      bindLayerArrays(layer);
+      prog.set("uLayerLast", last);
+      prog.set("uLayerSlice0", layer.slice0);
+    } else {
+      bindLayer(layer);
+    }
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
     // Without row counts the binding is the counters (never read then).
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowLayers,

@@ -223,6 +223,8 @@ void SinglePassAcquisition::ensureLayers(int w, int h, bool specular, int layers
     l.depth = view(depthArray_, GL_R32F, k);
     l.normal = view(normalArray_, GL_RGBA16F, k);
     if (specular) l.specular = view(specularArray_, GL_RGBA8, k);
+    l.arrays = {&colorArray_, &depthArray_, &normalArray_, specular ? &specularArray_ : nullptr};
+    l.slice0 = k - l.index;
   }
 }
 

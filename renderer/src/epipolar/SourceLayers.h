@@ -39,6 +39,13 @@ struct LayerTextures {
   // number `index`, is empty. Null: every row is interpolated.
   const gl::Buffer* rowLayers = nullptr;
   int row0 = 0, index = 0;
+  // Where the acquisition keeps its layers as slices of 2-D arrays (single pass): those arrays,
+  // and the slice of this layer's layer 0 (this layer is slice0 + index), so that the compute
+  // interpolator can draw several layers in one dispatch. Null: one texture per layer.
+  struct Arrays {
+    const gl::Texture *color = nullptr, *depth = nullptr, *normal = nullptr, *specular = nullptr;
+  } arrays;
+  int slice0 = 0;
 };
 
 // A source's depth and normal layers kept while another source is interpolated (single-pass
@@ -172,6 +179,19 @@ inline void bindLayer(const LayerTextures& layer) {
     glActiveTexture(GL_TEXTURE0 + unit);
     glBindTexture(GL_TEXTURE_2D, *tex ? tex->id() : layer.color.id());
   }
+}
+// The arrays that hold the layer (its slices, LayerTextures::arrays) at the same units.
+inline void bindLayerArrays(const LayerTextures& layer) {
+  const LayerTextures::Arrays& a = layer.arrays;
+  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, a.color},
+                                                       {contract::kLayerDepth, a.depth},
+                                                       {contract::kLayerNormal, a.normal},
+                                                       {contract::kLayerSpecular, a.specular}};
+  for (const auto& [unit, tex] : units) {
+    glActiveTexture(GL_TEXTURE0 + unit);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, tex ? tex->id() : a.color->id());
+  }
+  glActiveTexture(GL_TEXTURE0);
 }
 
 class SourceAcquisition {

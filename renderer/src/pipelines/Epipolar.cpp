@@ -101,10 +101,18 @@ class EpipolarPipeline final : public PipelineImpl {
           counts[s].push_back(capacity);
           if (capacity == 0) break;
         }
-        if (compute)
-          compute_.interpolate(in, sources, s, layer, kept);
-        else
+        if (compute) {
+          // Where the layers lie in arrays with exact counts (single pass), the non-empty ones
+          // from mergedFrom on are drawn in one dispatch.
+          int last = k;
+          if (layer.arrays.depth && !late && k >= compute_.mergedFrom(in, s, kept))
+            while (last + 1 < layers && acquisition.nonEmpty(last + 1) > 0) counts[s].push_back(acquisition.nonEmpty(++last));
+          compute_.interpolate(in, sources, s, layer, kept, last - k + 1);
+          drawn += last - k;
+          k = last;
+        } else {
           interpolator_.interpolate(in, sources[s], static_cast<int>(sources.size()), layer, capacity);
+        }
         ++drawn;
       }
       if (late) {
