@@ -338,6 +338,36 @@ TEST(Interpolators, RowListsDoNotChangeTheViews) {
   }
 }
 
+// With single-pass acquisition a source's layers lie in 2-D arrays, and one dispatch draws those
+// from ComputeInterpolator::mergedFrom on (the first with coverage extent, else the second, after
+// the first has recorded the front): each workgroup draws its rows' layers in order, so the
+// views and every counter must be the same to the bit as with a dispatch a layer
+// (EPIVOL_LAYER_ARRAYS=0), in fewer dispatches. The atrium at detail 2, dual and center, point
+// coverage and extent. (Drawing a row's layers from the second in the merged dispatch, or
+// dropping its last, fails it.)
+TEST(Interpolators, LayerArraysDoNotChangeTheViews) {
+  const SceneData scene = builtinScene("atrium", 2);
+  const auto id = renderer().makeResident(scene);
+  for (Pipeline p : {Pipeline::Dual, Pipeline::Center}) {
+    for (Coverage c : {Coverage::Point, Coverage::Extent}) {
+      SCOPED_TRACE(std::string(p == Pipeline::Dual ? "dual" : "center") + (c == Coverage::Point ? " point" : " extent"));
+      const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, 160.0 / 120.0, scene.viewHint));
+      RenderOptions o = options(p, 160, 120);
+      o.interpolator = Interpolator::Compute;
+      o.acquisition = Acquisition::SinglePass;
+      o.coverage = c;
+      const auto [off, on] = switchedOffThenOn("EPIVOL_LAYER_ARRAYS", [&] { return test::renderViews(id, rail, o); });
+      EXPECT_GE(on.stats.counters.at("layers"), 3) << "deeper layers to merge";
+      EXPECT_LT(on.stats.counters.at("epipolar_dispatches"), off.stats.counters.at("epipolar_dispatches"));
+      for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads",
+                            "epipolar_lacking_trimmed", "epipolar_front_quads"})
+        EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
+      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+    }
+  }
+  renderer().release(id);
+}
+
 // llvmpipe ends every loop of a workgroup once its loops have taken 65535 iterations together
 // (LP_MAX_TGSI_LOOP_ITERATIONS): a row past that would silently lose what it had left to draw.
 // The compute interpolator counts such workgroups and draws the layer again with each row's

@@ -86,6 +86,7 @@ class ComputeInterpolator {
     in.counters["epipolar_quad_texels"] = quadTexels_ ? 1 : 0;
     in.counters["epipolar_held_asked"] = 0;
     in.counters["epipolar_loop_redraws"] = 0;
+    in.counters["epipolar_dispatches"] = 0;
     in.counters["epipolar_row_list"] = 0;  // 1 where a layer's rows were listed (listRows)
     in.counters["epipolar_loop_checked"] = in.caps.softwareLanes > 0 ? 1 : 0;  // llvmpipe's loop limit
     if (texels != chunkedTexels_) {
@@ -328,6 +329,7 @@ class ComputeInterpolator {
       prog.set("uRows", rows);
       prog.set("uRowsPerGroup", perGroup);
       glDispatchCompute(static_cast<GLuint>((rows + perGroup - 1) / perGroup), static_cast<GLuint>(viewChunks_), 1);
+      ++in.counters["epipolar_dispatches"];
       // The next layer reads the same lines as images, the output pass as a storage buffer.
       glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
                       GL_BUFFER_UPDATE_BARRIER_BIT);
