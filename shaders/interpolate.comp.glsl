@@ -5,7 +5,7 @@
 // atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
-//   1. the segment's samples are loaded once: which pixels hold one (sOccupied), what the
+//   1. the segment's samples are loaded once: which pixels hold one (sKinds), what the
 //      pixel loop and the coverage code read of them in shared memory, each sample's colour
 //      into the row of uRowTexels (capture fetches depths and normals from the layer), and its
 //      join kind to the next pixel (sKinds);
@@ -188,7 +188,7 @@ const int kOutside = 1 << 30;      // quad flag: outside the other source's frus
 const uint kLackingOnly = 1u << 31;
 
 #if EPI_COMPUTE_RUN_LIMIT != 32
-#error "a block's pixels are the 32 bits of sOccupied's words"
+#error "a block's pixels are the 32 bits of a word (blockBits, sRecords)"
 #endif
 // A record makes at most two quads per pixel it owns (its own up to the next record's): a lone
 // left side and one more, and a run of three pixels or more (which owns two at least) a third,
@@ -297,9 +297,6 @@ shared uint sFootprint[kSamples];  // log2 texels per source pixel, x and y, uno
 #endif
 shared uint sActive, sQuads, sLacking, sFront, sTrimmed;
 shared uint sAny;  // the segment has a sample in this layer
-// Per block of the segment, which of its pixels have a sample (bit k: pixel x0 + k): capture
-// visits only those (on llvmpipe a loop iteration costs its whole body, whatever it skips).
-shared uint sOccupied[kBlocks];
 
 int gSeg0 = 0;  // first pixel of the current segment
 int gRow = 0;   // y * W
@@ -308,12 +305,14 @@ int gRow = 0;   // y * W
 const int kHiddenWords = (kSamples + 31) / 32 + 1;
 shared uint sHiddenBits[kHiddenWords];
 void markHidden(int i) { atomicOr(sHiddenBits[i >> 5], 1u << uint(i & 31)); }
-// Per sample of the segment, its join kind to the next (joinKind: 0, 1 or 2) in two bits: found
-// while the samples are loaded, spread over the lanes, where a block's walk found them one pixel
-// after another (PineTree's capture kept a fifth of its lanes busy).
+// Per sample of the segment, whether there is one and its join kind to the next (joinKind: 0, 1
+// or 2) as one code in two bits, 1 + kind (0: none): found while the samples are loaded, spread
+// over the lanes, where a block's walk found them one pixel after another (PineTree's capture
+// kept a fifth of its lanes busy). One shared atomic a sample: on llvmpipe each is a loop over
+// the lanes (a second word of occupied pixels was 2 % of DamagedHelmet's stage).
 const int kKindWords = (kSamples + 15) / 16 + 1;
 shared uint sKinds[kKindWords];
-int kindAt(int i) { return int((sKinds[i >> 4] >> (2u * uint(i & 15))) & 3u); }
+int kindAt(int i) { return max(int((sKinds[i >> 4] >> (2u * uint(i & 15))) & 3u) - 1, 0); }
 // Bit k of v's even bits, 2 k, as bit k.
 uint evenBits(uint v) {
   v &= 0x55555555u;
@@ -322,11 +321,14 @@ uint evenBits(uint v) {
   v = (v | (v >> 4)) & 0x00FF00FFu;
   return (v | (v >> 8)) & 0x0000FFFFu;
 }
-// Bit k: pixel x0 + k of block `block` is joined to the next as one surface (kind 1).
-uint joinedBits(int block) {
+// Per code of a word of sKinds, one bit: joined as one surface (code 2), or else there is a sample.
+uint codeBits(uint v, bool joined) { return evenBits(joined ? (v >> 1) & ~v : v | (v >> 1)); }
+// Bit k: pixel x0 + k of block `block` is joined to the next as one surface (kind 1), or else
+// has a sample.
+uint blockBits(int block, bool joined) {
   int w0 = 2 * block;  // samples 32 block + 1 + k
-  uint a = sKinds[w0], b = sKinds[w0 + 1], c = sKinds[w0 + 2];
-  return (evenBits(a & ~(a >> 1)) >> 1) | (evenBits(b & ~(b >> 1)) << 15) | (evenBits(c & ~(c >> 1)) << 31);
+  return (codeBits(sKinds[w0], joined) >> 1) | (codeBits(sKinds[w0 + 1], joined) << 15) |
+         (codeBits(sKinds[w0 + 2], joined) << 31);
 }
 // Per block, the pixels that start a record (CaptureActivePixels): those with a sample that no
 // run before them covers.
@@ -762,7 +764,7 @@ uint insideRun(int s, int e, int x0) { return bitsFrom(s - x0 + 1) & ~bitsFrom(e
 // epipolar.glsl). One lane a block, but only a depth fetch a joined pixel; the records' quads
 // are built spread over the lanes (captureRecords).
 void recordStarts(int block, int x0, int y) {
-  uint joined = joinedBits(block);
+  uint joined = blockBits(block, true);
   uint covered = 0u;  // pixels inside a run: they start no record
   uint chains = joined & ~(joined << 1);  // where a chain of joined pixels starts
   int end = min(int(uSize.x) - 1, x0 + EPI_COMPUTE_RUN_LIMIT);  // the block's runs end here at the latest
@@ -792,7 +794,7 @@ void recordStarts(int block, int x0, int y) {
     covered |= insideRun(s, e, x0);
     chains &= bitsFrom(e - x0);
   } while (chains != 0u);
-  sRecords[block] = sOccupied[block] & ~covered;
+  sRecords[block] = blockBits(block, false) & ~covered;
 #ifdef FRONT_JOINS
   // The first layer's joins (kind 1), for the deeper layers' front test.
   imageStore(uJoins, joinRow(y) + (x0 >> 5), uvec4(joined));
@@ -1073,8 +1075,6 @@ void interpolateRow(int y, int layer) {
     int blocks = (segW + EPI_COMPUTE_RUN_LIMIT - 1) / EPI_COMPUTE_RUN_LIMIT;
     if (lane == 0) sAny = 0u;
     int i = lane;
-    if (i < kBlocks) do sOccupied[i] = 0u; while ((i += LOCAL_SIZE) < kBlocks);
-    i = lane;
     if (i < kHiddenWords) do sHiddenBits[i] = 0u; while ((i += LOCAL_SIZE) < kHiddenWords);
     i = lane;
     if (i < kKindWords) do sKinds[i] = 0u; while ((i += LOCAL_SIZE) < kKindWords);
@@ -1106,8 +1106,6 @@ void interpolateRow(int y, int layer) {
       int x = gSeg0 - 1 + i;  // inside the row: only those have a depth
       ivec2 p = ivec2(x, y);
       float z = layerFetch(uLayerDepth, p).r;  // a gather again, where sDepth is a loop over lanes
-      int k = x - gSeg0;
-      if (k >= 0 && k < SEGMENT) atomicOr(sOccupied[k >> 5], 1u << uint(k & 31));
       vec4 normal = layerFetch(uLayerNormal, p);
 #ifdef SHARED_NORMALS
       sNormal[i] = normal;
@@ -1137,12 +1135,13 @@ void interpolateRow(int y, int layer) {
       if (uHasOther != 0 && !heldByOther(x, y, z)) markHidden(i);
 #endif
       // Its join to the next pixel (the segment's samples from the one left of it).
+      int kind = 0;
       if (i <= segW && x + 1 < w) {
         ivec2 q = ivec2(x + 1, y);
         Sample r = layerSample(x + 1, layerFetch(uLayerDepth, q).r, layerFetch(uLayerNormal, q), codeTexel(q));
-        int kind = joinKind(layerSample(x, z, normal, c), r, ys);
-        if (kind != 0) atomicOr(sKinds[i >> 4], uint(kind) << (2u * uint(i & 15)));
+        kind = joinKind(layerSample(x, z, normal, c), r, ys);
       }
+      atomicOr(sKinds[i >> 4], uint(1 + kind) << (2u * uint(i & 15)));
     } while (mine != uvec3(0u));
     if (any) sAny = 1u;
     memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
