@@ -343,14 +343,21 @@ TEST(Interpolators, RowListsDoNotChangeTheViews) {
 // the first has recorded the front): each workgroup draws its rows' layers in order, so the
 // views and every counter must be the same to the bit as with a dispatch a layer
 // (EPIVOL_LAYER_ARRAYS=0), in fewer dispatches. The atrium at detail 2, dual and center, point
-// coverage and extent. (Drawing a row's layers from the second in the merged dispatch, or
-// dropping its last, fails it.)
+// coverage and extent, and dual with every row dispatched (EPIVOL_ROW_LIST=0, as on a GPU: each
+// workgroup then finds its row's layers itself). (Drawing a row's layers from the second in the
+// merged dispatch, or dropping its last, fails it.)
 TEST(Interpolators, LayerArraysDoNotChangeTheViews) {
   const SceneData scene = builtinScene("atrium", 2);
   const auto id = renderer().makeResident(scene);
-  for (Pipeline p : {Pipeline::Dual, Pipeline::Center}) {
-    for (Coverage c : {Coverage::Point, Coverage::Extent}) {
-      SCOPED_TRACE(std::string(p == Pipeline::Dual ? "dual" : "center") + (c == Coverage::Point ? " point" : " extent"));
+  for (int variant = 0; variant < 5; ++variant) {
+    const Pipeline p = variant % 2 == 0 ? Pipeline::Dual : Pipeline::Center;
+    const Coverage c = variant / 2 == 1 ? Coverage::Extent : Coverage::Point;
+    const bool everyRow = variant == 4;
+    {
+      std::optional<ScopedEnv> rows;
+      if (everyRow) rows.emplace("EPIVOL_ROW_LIST", "0");
+      SCOPED_TRACE(std::string(p == Pipeline::Dual ? "dual" : "center") + (c == Coverage::Point ? " point" : " extent") +
+                   (everyRow ? ", every row" : ""));
       const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, 160.0 / 120.0, scene.viewHint));
       RenderOptions o = options(p, 160, 120);
       o.interpolator = Interpolator::Compute;
