@@ -5,10 +5,10 @@
 // atomics, no other writer).
 //
 // Per segment of the source row (SEGMENT pixels):
-//   1. the segment's samples are loaded once: which pixels hold one (sKinds), what the
-//      pixel loop and the coverage code read of them in shared memory, each sample's colour
-//      into the row of uRowTexels (capture fetches depths and normals from the layer), and its
-//      join kind to the next pixel (sKinds);
+//   1. the segment's samples are loaded once: what the pixel loop and the coverage code read of
+//      them in shared memory, each sample's colour into the row of uRowTexels (capture fetches
+//      depths and normals from the layer), and which pixels hold one with its join kind to the
+//      next pixel (sKinds);
 //   2. capture (CaptureActivePixels, with the coalescing of epipolar.glsl): invocations find
 //      which pixels of their blocks of EPI_COMPUTE_RUN_LIMIT start a record (recordStarts),
 //      then share the records out evenly and build the quads the geometry interpolator emits
@@ -58,10 +58,12 @@ layout(local_size_x = LOCAL_SIZE) in;
 // for each quad and view; tested at their end, the loops of this file made DamagedHelmet's
 // stage 13 % faster, PineTree's 16 % (docs/BENCHMARKS.md (ag)).
 
-#if (defined(SPECULAR) || defined(RESOLVE)) && defined(LAYER_ARRAYS)
-layout(binding = BIND_LAYER_SPECULAR) uniform sampler2DArray uLayerSpecular;
-#elif defined(SPECULAR) || defined(RESOLVE)
+#if defined(SPECULAR) || defined(RESOLVE)
+#ifdef LAYER_ARRAYS
+layout(binding = BIND_LAYER_SPECULAR) uniform sampler2DArray uLayerSpecular;  // as epipolar.glsl's
+#else
 layout(binding = BIND_LAYER_SPECULAR) uniform sampler2D uLayerSpecular;
+#endif
 #endif
 
 

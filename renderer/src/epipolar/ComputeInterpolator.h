@@ -194,7 +194,7 @@ class ComputeInterpolator {
         prog.set("uJoinBase", static_cast<int>(source) * in.options.height);
         glBindImageTexture(contract::kImageJoins, joinsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
       }
-      dispatch(in, prog, sources.size(), cam, layer, served, layer.index + count - 1);
+      dispatch(in, prog, sources.size(), cam, layer, served, count);
     }
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
@@ -214,7 +214,7 @@ class ComputeInterpolator {
   // The rows, all of them where none were counted (peeling), are dealt to llvmpipe's threads
   // (gl::dealtToThreads): it gives each thread a contiguous share of the workgroups, and a
   // scene's rows cost what its silhouette holds there. In order, one thread drew DamagedHelmet's
-  // dense half while the other waited (9 % of the stage; the views are the same to the bit).
+  // dense half while the other waited (7 % of the stage; the views are the same to the bit).
   void listRows(FrameInputs& in, const LayerTextures& layer) {
     rowsListed_ = in.caps.softwareLanes > 0 && !envOff("EPIVOL_ROW_LIST");
     if (!rowsListed_) return;
@@ -253,7 +253,7 @@ class ComputeInterpolator {
   }
 
   void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
-                const LayerTextures& layer, const ServedViews& served, int last) {
+                const LayerTextures& layer, const ServedViews& served, int count) {
     const CameraRail& rail = in.rail;
     const int n = rail.views();
     in.setShading(prog);
@@ -272,12 +272,10 @@ class ComputeInterpolator {
     prog.set("uEdgeBias", sourceCount > 1 ? 1.0f : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
-    if (last > layer.index) {
-      bindLayerArrays(layer);
-      prog.set("uLayerLast", last);
+    bindLayer(layer, count > 1);
+    if (count > 1) {
+      prog.set("uLayerLast", layer.index + count - 1);
       prog.set("uLayerSlice0", layer.slice0);
-    } else {
-      bindLayer(layer);
     }
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
     // Without row counts the binding is the counters (never read then).
@@ -469,7 +467,7 @@ class ComputeInterpolator {
   // Chunks of views a row's workgroups take: 1 until a row runs out of llvmpipe's loop
   // iterations; kept for the frames after (of the same size: beginFrame).
   int viewChunks_ = 1;
-  // Listed rows a workgroup draws in turn (llvmpipe): a workgroup costs about a microsecond
+  // Listed rows a workgroup draws in turn (llvmpipe): a workgroup costs about 2 us of a thread
   // before its first instruction there, and a dispatch of DamagedHelmet's front layer has 142
   // rows. A few, so that the loops of most rows fit llvmpipe's limit together.
   static constexpr int kRowsPerGroup = 4;

@@ -169,29 +169,20 @@ void drawSourceScene(ProgramCache& programs, FrameInputs& in, const SourceCamera
   passes(true, Set::Swept);
 }
 
-// Binds a source layer to the texture units of the contract.
-inline void bindLayer(const LayerTextures& layer) {
-  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, &layer.color},
-                                                       {contract::kLayerDepth, &layer.depth},
-                                                       {contract::kLayerNormal, &layer.normal},
-                                                       {contract::kLayerSpecular, &layer.specular}};
-  for (const auto& [unit, tex] : units) {
-    glActiveTexture(GL_TEXTURE0 + unit);
-    glBindTexture(GL_TEXTURE_2D, *tex ? tex->id() : layer.color.id());
-  }
-}
-// The arrays that hold the layer (its slices, LayerTextures::arrays) at the same units.
-inline void bindLayerArrays(const LayerTextures& layer) {
+// Binds a source layer to the texture units of the contract; with `arrays`, the 2-D arrays that
+// hold it (LayerTextures::arrays) instead, as GL_TEXTURE_2D_ARRAY. A texture the layer lacks
+// (specular) is stood in for by its colour.
+inline void bindLayer(const LayerTextures& layer, bool arrays = false) {
   const LayerTextures::Arrays& a = layer.arrays;
-  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, a.color},
-                                                       {contract::kLayerDepth, a.depth},
-                                                       {contract::kLayerNormal, a.normal},
-                                                       {contract::kLayerSpecular, a.specular}};
+  const std::pair<int, const gl::Texture*> units[] = {{contract::kLayerColor, arrays ? a.color : &layer.color},
+                                                       {contract::kLayerDepth, arrays ? a.depth : &layer.depth},
+                                                       {contract::kLayerNormal, arrays ? a.normal : &layer.normal},
+                                                       {contract::kLayerSpecular, arrays ? a.specular : &layer.specular}};
+  const gl::Texture& standIn = arrays ? *a.color : layer.color;
   for (const auto& [unit, tex] : units) {
     glActiveTexture(GL_TEXTURE0 + unit);
-    glBindTexture(GL_TEXTURE_2D_ARRAY, tex ? tex->id() : a.color->id());
+    glBindTexture(arrays ? GL_TEXTURE_2D_ARRAY : GL_TEXTURE_2D, tex && *tex ? tex->id() : standIn.id());
   }
-  glActiveTexture(GL_TEXTURE0);
 }
 
 class SourceAcquisition {

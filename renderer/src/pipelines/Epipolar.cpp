@@ -106,7 +106,8 @@ class EpipolarPipeline final : public PipelineImpl {
           // from mergedFrom on are drawn in one dispatch.
           int last = k;
           if (layer.arrays.depth && !late && k >= compute_.mergedFrom(in, s, kept))
-            while (last + 1 < layers && acquisition.nonEmpty(last + 1) > 0) counts[s].push_back(acquisition.nonEmpty(++last));
+            for (std::uint64_t next; last + 1 < layers && (next = acquisition.nonEmpty(last + 1)) > 0; ++last)
+              counts[s].push_back(next);
           compute_.interpolate(in, sources, s, layer, kept, last - k + 1);
           drawn += last - k;
           k = last;
