@@ -268,6 +268,7 @@ int runBench(const BenchArgs& a) {
   json doc = {{"date", today()},
               {"gl_renderer", renderer.info().renderer},
               {"gl_version", renderer.info().version},
+              {"gl_pinned_threads", renderer.info().pinnedThreads},
               {"reference", a.reference},
               {"frames_per_round", a.frames},
               {"rounds", a.rounds},

@@ -265,6 +265,7 @@ int runSequence(const RenderArgs& a, const RenderOptions& opt, glm::ivec2 size, 
     r["height"] = size.y;
     r["pipeline"] = a.pipeline;
     r["gl_renderer"] = renderer.info().renderer;
+    r["gl_pinned_threads"] = renderer.info().pinnedThreads;
     r["frames"] = {{"first", frames.first}, {"last", frames.last}, {"rendered", rendered}, {"skipped", skipped}};
     if (anim) r["animation"] = {{"name", anim->name}, {"fps", sf.fps}};
     r["setup_ms"] = setupMs;
@@ -459,6 +460,7 @@ int runRender(RenderArgs a) {
     r["height"] = size.y;
     r["pipeline"] = a.pipeline;
     r["gl_renderer"] = renderer.info().renderer;
+    r["gl_pinned_threads"] = renderer.info().pinnedThreads;
     r["gl_platform"] = renderer.info().platform;
     r["frames"] = a.frames;
     r["frame_ms"] = bench::statsJson(cpu);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "gl/Context.h"
@@ -56,4 +57,23 @@ TEST(SoftwareThreads, RowsAreDealtSoThatEachThreadsShareSpansTheWhole) {
       std::sort(out.begin(), out.end());
       EXPECT_EQ(out, in) << n << " rows, " << t << " threads";
     }
+}
+
+// gl::pinnedPlacement: llvmpipe's rasterizer threads ("llvmpipe-N") and its compute pool's (named
+// as the process) each in turn over the allowed CPUs; no other thread, and none with one CPU.
+TEST(SoftwareThreads, DriverThreadsArePinnedOnePerCpuAndNoOthers) {
+  using epivol::gl::pinnedPlacement;
+  using epivol::gl::TaskThread;
+  using Placed = std::vector<std::pair<int, int>>;
+  const std::vector<TaskThread> started = {{11, "llvmpipe-0"}, {12, "llvmpipe-1"}, {13, "epivold"},
+                                           {14, "epivold"},    {15, "epivold:disk$0"}, {16, "ZMQbg/IO/0"}};
+  EXPECT_EQ(pinnedPlacement(started, "epivold", {0, 1}), (Placed{{11, 0}, {12, 1}, {13, 0}, {14, 1}}));
+  // The CPUs the process may use, whichever they are; more threads than CPUs go round again.
+  EXPECT_EQ(pinnedPlacement(started, "epivold", {3}), Placed{});
+  EXPECT_EQ(pinnedPlacement(started, "epivold", {2, 5, 7}), (Placed{{11, 2}, {12, 5}, {13, 2}, {14, 5}}));
+  const std::vector<TaskThread> many = {{1, "llvmpipe-0"}, {2, "llvmpipe-1"}, {3, "llvmpipe-2"}};
+  EXPECT_EQ(pinnedPlacement(many, "x", {0, 1}), (Placed{{1, 0}, {2, 1}, {3, 0}}));
+  // The process's name unknown: only the rasterizer's, which llvmpipe names.
+  EXPECT_EQ(pinnedPlacement(started, "", {0, 1}), (Placed{{11, 0}, {12, 1}}));
+  EXPECT_TRUE(pinnedPlacement({}, "epivold", {0, 1}).empty());
 }

@@ -177,6 +177,8 @@ Coverage resolveCoverage(const RenderOptions& effective, std::uint64_t thinTrian
 struct ContextInfo {
   std::string platform;  // "device" or "surfaceless"
   std::string vendor, renderer, version;
+  // llvmpipe's threads pinned one per CPU (gl::pinnedPlacement; EPIVOL_PIN_THREADS=0: none).
+  int pinnedThreads = 0;
 };
 
 // What the GL context allows, read once when it is created.

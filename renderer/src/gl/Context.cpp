@@ -1,8 +1,14 @@
 #include "gl/Context.h"
 
+#include <dirent.h>
+#include <sched.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <cstdlib>
 #include <algorithm>
 #include <cctype>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <string>
@@ -120,7 +126,56 @@ bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::s
   return true;
 }
 
+namespace {
+
+// The threads of this process (Linux: /proc/self/task), in order, with their names.
+std::vector<TaskThread> processThreads() {
+  std::vector<TaskThread> threads;
+  if (DIR* dir = opendir("/proc/self/task")) {
+    while (const dirent* e = readdir(dir)) {
+      if (e->d_name[0] == '.') continue;
+      std::ifstream comm(std::string("/proc/self/task/") + e->d_name + "/comm");
+      TaskThread t{std::atoi(e->d_name), {}};
+      std::getline(comm, t.name);
+      threads.push_back(t);
+    }
+    closedir(dir);
+  }
+  std::sort(threads.begin(), threads.end(), [](const TaskThread& a, const TaskThread& b) { return a.tid < b.tid; });
+  return threads;
+}
+
+// Pins the threads the driver started since `before` (pinnedPlacement); returns how many.
+int pinDriverThreads(const std::vector<TaskThread>& before) {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) return 0;
+  std::vector<int> cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+  const int self = static_cast<int>(syscall(SYS_gettid));
+  std::string selfName;
+  std::vector<TaskThread> started;
+  for (const TaskThread& t : processThreads()) {
+    if (t.tid == self) selfName = t.name;
+    const bool old = std::any_of(before.begin(), before.end(), [&](const TaskThread& b) { return b.tid == t.tid; });
+    if (!old) started.push_back(t);
+  }
+  int pinned = 0;
+  for (const auto& [tid, cpu] : pinnedPlacement(started, selfName, cpus)) {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpu, &one);
+    if (sched_setaffinity(tid, sizeof one, &one) == 0) ++pinned;
+  }
+  return pinned;
+}
+
+}  // namespace
+
 Context::Context(bool debugOutput) {
+  // llvmpipe starts its threads when the display is initialised (pinDriverThreads).
+  const std::vector<TaskThread> before = processThreads();
   std::string why;
   bool ok = false;
   if (epoxy_has_egl_extension(EGL_NO_DISPLAY, "EGL_EXT_device_enumeration") &&
@@ -190,10 +245,14 @@ Context::Context(bool debugOutput) {
   if (caps_.softwareLanes > 0)
     caps_.softwareThreads = softwareThreadsOf(std::getenv("LP_NUM_THREADS"), std::thread::hardware_concurrency());
   caps_.int64 = hasGlExtension("GL_ARB_gpu_shader_int64");
+  const char* pin = std::getenv("EPIVOL_PIN_THREADS");
+  if (caps_.softwareLanes > 0 && !(pin && std::string(pin) == "0")) info_.pinnedThreads = pinDriverThreads(before);
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,
                info_.version, info_.vendor);
+  if (info_.pinnedThreads > 0)
+    spdlog::debug("{} of the software rasterizer's threads pinned one per CPU", info_.pinnedThreads);
 }
 
 int softwareLanesOf(const std::string& renderer) {
@@ -211,6 +270,20 @@ int softwareThreadsOf(const char* lpNumThreads, unsigned processors) {
   long threads = static_cast<long>(processors);
   if (lpNumThreads && *lpNumThreads) threads = std::strtol(lpNumThreads, nullptr, 10);
   return static_cast<int>(std::clamp<long>(threads, 1, 16));
+}
+
+std::vector<std::pair<int, int>> pinnedPlacement(const std::vector<TaskThread>& started,
+                                                const std::string& processName, const std::vector<int>& cpus) {
+  std::vector<std::pair<int, int>> placed;
+  if (cpus.size() < 2) return placed;
+  std::size_t rasterizer = 0, compute = 0;
+  for (const TaskThread& t : started) {
+    if (t.name.rfind("llvmpipe-", 0) == 0)
+      placed.emplace_back(t.tid, cpus[rasterizer++ % cpus.size()]);
+    else if (!processName.empty() && t.name == processName)
+      placed.emplace_back(t.tid, cpus[compute++ % cpus.size()]);
+  }
+  return placed;
 }
 
 std::vector<std::uint32_t> dealtToThreads(const std::vector<std::uint32_t>& items, int threads) {

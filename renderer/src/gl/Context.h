@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "epivol/Renderer.h"
@@ -41,6 +42,23 @@ int softwareThreadsOf(const char* lpNumThreads, unsigned processors);
 // the items dealt like cards: the t-th share takes every threads-th of the first q threads items
 // from the t-th on, the last r stay last; each share is then a sample of the whole.
 std::vector<std::uint32_t> dealtToThreads(const std::vector<std::uint32_t>& items, int threads);
+
+// A thread of this process: its id and name (/proc/self/task/<tid>/comm).
+struct TaskThread {
+  int tid = 0;
+  std::string name;
+};
+
+// Where llvmpipe's threads go, one per CPU: of the threads the driver `started` while the display
+// was initialised, its rasterizer's ("llvmpipe-0", "llvmpipe-1", ...) in turn over `cpus`, and
+// its compute pool's (named as the process, `processName`) in turn over them again; none with
+// fewer than two CPUs, and no other thread (the shader cache's, anything else). Unpinned, Linux
+// places a dispatch's second worker beside the first when it wakes them, and a dispatch that
+// lasts less than a few milliseconds then runs on one CPU: the compute stage's short dispatches
+// took the sum of their workgroups' time, not the larger share (docs/BENCHMARKS.md (aj)).
+// Returns (tid, cpu) pairs.
+std::vector<std::pair<int, int>> pinnedPlacement(const std::vector<TaskThread>& started,
+                                                const std::string& processName, const std::vector<int>& cpus);
 
 class Context {
  public:
