@@ -60,7 +60,8 @@ TEST(SoftwareThreads, RowsAreDealtSoThatEachThreadsShareSpansTheWhole) {
 }
 
 // gl::pinnedPlacement: llvmpipe's rasterizer threads ("llvmpipe-N") and its compute pool's (named
-// as the process) each in turn over the allowed CPUs; no other thread, and none with one CPU.
+// as the thread that initialised the display) each in turn over the allowed CPUs; no other
+// thread, and none with one CPU.
 TEST(SoftwareThreads, DriverThreadsArePinnedOnePerCpuAndNoOthers) {
   using epivol::gl::pinnedPlacement;
   using epivol::gl::TaskThread;
@@ -73,7 +74,7 @@ TEST(SoftwareThreads, DriverThreadsArePinnedOnePerCpuAndNoOthers) {
   EXPECT_EQ(pinnedPlacement(started, "epivold", {2, 5, 7}), (Placed{{11, 2}, {12, 5}, {13, 2}, {14, 5}}));
   const std::vector<TaskThread> many = {{1, "llvmpipe-0"}, {2, "llvmpipe-1"}, {3, "llvmpipe-2"}};
   EXPECT_EQ(pinnedPlacement(many, "x", {0, 1}), (Placed{{1, 0}, {2, 1}, {3, 0}}));
-  // The process's name unknown: only the rasterizer's, which llvmpipe names.
+  // The creating thread's name unknown: only the rasterizer's, which llvmpipe names.
   EXPECT_EQ(pinnedPlacement(started, "", {0, 1}), (Placed{{11, 0}, {12, 1}}));
   EXPECT_TRUE(pinnedPlacement({}, "epivold", {0, 1}).empty());
 }

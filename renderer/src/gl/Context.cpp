@@ -154,15 +154,15 @@ int pinDriverThreads(const std::vector<TaskThread>& before) {
   for (int c = 0; c < CPU_SETSIZE; ++c)
     if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
   const int self = static_cast<int>(syscall(SYS_gettid));
-  std::string selfName;
+  std::string creator;  // the name llvmpipe's unnamed threads inherit
   std::vector<TaskThread> started;
   for (const TaskThread& t : processThreads()) {
-    if (t.tid == self) selfName = t.name;
+    if (t.tid == self) creator = t.name;
     const bool old = std::any_of(before.begin(), before.end(), [&](const TaskThread& b) { return b.tid == t.tid; });
     if (!old) started.push_back(t);
   }
   int pinned = 0;
-  for (const auto& [tid, cpu] : pinnedPlacement(started, selfName, cpus)) {
+  for (const auto& [tid, cpu] : pinnedPlacement(started, creator, cpus)) {
     cpu_set_t one;
     CPU_ZERO(&one);
     CPU_SET(cpu, &one);
@@ -175,7 +175,9 @@ int pinDriverThreads(const std::vector<TaskThread>& before) {
 
 Context::Context(bool debugOutput) {
   // llvmpipe starts its threads when the display is initialised (pinDriverThreads).
-  const std::vector<TaskThread> before = processThreads();
+  const char* pin = std::getenv("EPIVOL_PIN_THREADS");
+  const bool pinning = !(pin && std::string(pin) == "0");
+  const std::vector<TaskThread> before = pinning ? processThreads() : std::vector<TaskThread>{};
   std::string why;
   bool ok = false;
   if (epoxy_has_egl_extension(EGL_NO_DISPLAY, "EGL_EXT_device_enumeration") &&
@@ -245,8 +247,7 @@ Context::Context(bool debugOutput) {
   if (caps_.softwareLanes > 0)
     caps_.softwareThreads = softwareThreadsOf(std::getenv("LP_NUM_THREADS"), std::thread::hardware_concurrency());
   caps_.int64 = hasGlExtension("GL_ARB_gpu_shader_int64");
-  const char* pin = std::getenv("EPIVOL_PIN_THREADS");
-  if (caps_.softwareLanes > 0 && !(pin && std::string(pin) == "0")) info_.pinnedThreads = pinDriverThreads(before);
+  if (pinning && caps_.softwareLanes > 0) info_.pinnedThreads = pinDriverThreads(before);
   spdlog::debug("GL limits: texture {}, array layers {}, storage block {} bytes", caps_.maxTextureSize,
                 caps_.maxArrayLayers, caps_.maxStorageBlockBytes);
   spdlog::info("GL context: {} via EGL {} ({}, {})", info_.renderer, info_.platform,
@@ -273,14 +274,14 @@ int softwareThreadsOf(const char* lpNumThreads, unsigned processors) {
 }
 
 std::vector<std::pair<int, int>> pinnedPlacement(const std::vector<TaskThread>& started,
-                                                const std::string& processName, const std::vector<int>& cpus) {
+                                                const std::string& creatorName, const std::vector<int>& cpus) {
   std::vector<std::pair<int, int>> placed;
   if (cpus.size() < 2) return placed;
   std::size_t rasterizer = 0, compute = 0;
   for (const TaskThread& t : started) {
     if (t.name.rfind("llvmpipe-", 0) == 0)
       placed.emplace_back(t.tid, cpus[rasterizer++ % cpus.size()]);
-    else if (!processName.empty() && t.name == processName)
+    else if (!creatorName.empty() && t.name == creatorName)
       placed.emplace_back(t.tid, cpus[compute++ % cpus.size()]);
   }
   return placed;

@@ -51,14 +51,15 @@ struct TaskThread {
 
 // Where llvmpipe's threads go, one per CPU: of the threads the driver `started` while the display
 // was initialised, its rasterizer's ("llvmpipe-0", "llvmpipe-1", ...) in turn over `cpus`, and
-// its compute pool's (named as the process, `processName`) in turn over them again; none with
+// its compute pool's (unnamed: they inherit the name of the thread that initialised the display,
+// `creatorName`) in turn over them again; none with
 // fewer than two CPUs, and no other thread (the shader cache's, anything else). Unpinned, Linux
 // places a dispatch's second worker beside the first when it wakes them, and a dispatch that
 // lasts less than a few milliseconds then runs on one CPU: the compute stage's short dispatches
 // took the sum of their workgroups' time, not the larger share (docs/BENCHMARKS.md (aj)).
 // Returns (tid, cpu) pairs.
 std::vector<std::pair<int, int>> pinnedPlacement(const std::vector<TaskThread>& started,
-                                                const std::string& processName, const std::vector<int>& cpus);
+                                                const std::string& creatorName, const std::vector<int>& cpus);
 
 class Context {
  public:
