@@ -172,7 +172,7 @@ uniform float uViewOffset0; // b of view 0
 uniform float uBias;        // relative depth bias per unit of normalised distance
 uniform float uBiasNorm;    // 1 / (largest |b - b_s| over the rail)
 uniform float uNear;
-uniform float uEdgeBias;    // extra relative bias of lone sides (silhouettes)
+uniform float uEdgeBias;    // extra relative bias of lone sides (silhouettes) at the farthest view
 uniform int uSpecularOn;
 uniform int uTouchFirst, uTouchLast;      // the views this dispatch writes
 uniform int uPrimaryFirst, uPrimaryLast;  // of those, the views this source is nearest to
@@ -645,9 +645,10 @@ float gYs = 0.0;  // the source row's centre
 uniform float uWiden;       // how much wider than half a pixel a lone side is
 
 void addQuad(Sample a, Sample b, int pa, int pb, float edge, float slope) {
-  float kA = ((uBias + edge * uEdgeBias) * a.z + slope) * uBiasNorm;
-  float kB = ((uBias + edge * uEdgeBias) * b.z + slope) * uBiasNorm;
-  // The key at the farthest view (normalised distance 1), as the geometry path's end vertex.
+  // The bias at the farthest view (normalised distance 1), as the geometry path's end vertex: a
+  // depth, relative to the sample's (uBias, uEdgeBias) plus its slope, so in the scene's units.
+  float kA = (uBias + edge * uEdgeBias) * a.z + slope;
+  float kB = (uBias + edge * uEdgeBias) * b.z + slope;
   float farA = uNear / (a.z + clamp(kA, -0.5 * a.z, a.z));
   float farB = uNear / (b.z + clamp(kB, -0.5 * b.z, b.z));
   int i = gQuadBase + gCount;

@@ -10,6 +10,8 @@
 #include <string>
 #include <utility>
 
+#include <glm/gtc/matrix_transform.hpp>
+
 #include "Evaluation.h"
 #include "epivol/Renderer.h"
 #include "support/Frames.h"
@@ -482,6 +484,42 @@ TEST(Interpolators, DualComputeIsAsGoodAsGeometry) {
     EXPECT_GE(c.perView.back().q.psnr_db, 60.0);
   }
   renderer().release(id);
+}
+
+// The views do not depend on the scene's units: a scene and its copy ten times larger, each on
+// its own rail (the larger ten times larger), must give the same views up to float rounding. The
+// depth biases are relative to depth (and the slope term is a depth), so they scale with the
+// scene. Measured 69.6-93.2 dB between the two with the geometry interpolator and 88.5-90.7 with
+// the compute one, bounded at 60. The compute interpolator divided its bias by the rail's reach
+// as well (until ComputeInterpolator's kEdgeBias), so its silhouettes over the background moved
+// with the units: 40.0 and 42.2 dB.
+TEST(Interpolators, ViewsDoNotDependOnTheScenesUnits) {
+  constexpr double kScale = 10.0;
+  for (const char* name : {"highlights", "pickets"}) {
+    const SceneData scene = builtinScene(name, 0);
+    SceneData large = scene;
+    const glm::dmat4 scale = glm::scale(glm::dmat4(1.0), glm::dvec3(kScale));
+    for (Instance& i : large.instances) i.world = scale * i.world;
+    const auto id = renderer().makeResident(scene), largeId = renderer().makeResident(large);
+    const RailParams p = defaultRailFor(scene.worldBounds(), 12, 120.0 / 90.0, scene.viewHint);
+    RailParams q = p;
+    q.center *= kScale;
+    q.target *= kScale;
+    q.baseline *= kScale;
+    q.nearPlane *= kScale;
+    q.farPlane *= kScale;
+    if (q.focus) *q.focus *= kScale;
+    for (Interpolator i : {Interpolator::Geometry, Interpolator::Compute}) {
+      RenderOptions o = options(Pipeline::Dual, 120, 90);
+      o.coverage = Coverage::Point;  // the geometry interpolator has no coverage extent
+      const Frame8 a = render(id, CameraRail(p), o, i), b = render(largeId, CameraRail(q), o, i);
+      const auto d = bench::evaluate(b.views, a.views);
+      SCOPED_TRACE(std::string(name) + (i == Interpolator::Compute ? ", compute" : ", geometry"));
+      EXPECT_GE(d.psnr.mean, 60.0);
+    }
+    renderer().release(id);
+    renderer().release(largeId);
+  }
 }
 
 }  // namespace

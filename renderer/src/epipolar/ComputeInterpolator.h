@@ -269,7 +269,7 @@ class ComputeInterpolator {
     prog.set("uBiasNorm", static_cast<float>(reach > 0 ? 1.0 / reach : 0.0));
     prog.set("uNear", static_cast<float>(rail.params().nearPlane));
     prog.set("uWiden", 0.05f);
-    prog.set("uEdgeBias", sourceCount > 1 ? 1.0f : 0.0f);
+    prog.set("uEdgeBias", sourceCount > 1 ? kEdgeBias : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
     bindLayer(layer, count > 1);
@@ -437,6 +437,17 @@ class ComputeInterpolator {
   }
   // The row texels' format: colour as floats, or resolve shading's attributes.
   GLenum rowTexelFormat() const { return resolve_.attributes ? GL_RGBA32UI : GL_RGBA32F; }
+  // Where two sources overlap, a lone side (a silhouette, splatted half a pixel past its sample)
+  // lies this fraction of its depth farther at the farthest view, so that the other source's
+  // sample of what is behind it wins near that source (the geometry path's edge bias, 1.0 there).
+  // Until 2026-12-25 the shader divided the whole bias by the rail's reach as well, so it followed
+  // the scene's units: 0.48 on the atrium's rails (2 units wide), 0.06 on PineTree's, 0.875 on
+  // the GL tests' (1 unit), clamped at 1 on DamagedHelmet's. Measured (docs/BENCHMARKS.md (ak)):
+  // over 19 rails of 9 scenes 0.35-0.5 did best (+0.04-0.09 dB mean), 0.625 -0.21 and 1.0 -0.66,
+  // while the thin geometry of tests/gl/coverage_GLTest.cpp wants more: its louvres' middle
+  // views give 44.75 dB at 0.5, 46.04 at 0.625 and 46.67 at 0.875 (Coverage.CreasesEndLoneSides
+  // asks 45), its boxes 37.24, 37.97 and 40.11. 0.625 is the least that keeps the louvres.
+  static constexpr float kEdgeBias = 0.625f;
   static constexpr double kPackedDepthRatio = 16.0;  // far / near up to which keys fit 16 bits
   // Pixels every point of a deeper sample's quads lies within (they reach the neighbouring
   // pixel centres, a lone side half a pixel and uWiden; a coalesced run of the front deviates
