@@ -37,6 +37,8 @@ target_include_directories(thin_geometry_test PRIVATE ${CMAKE_SOURCE_DIR}/render
 target_include_directories(procedural_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 target_include_directories(software_lanes_test PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 epivol_add_test_dir(gl "*_GLTest.cpp" gl)
+# The context test reads the process's threads as the context does (gl::processThreads).
+target_include_directories(context_GLTest PRIVATE ${CMAKE_SOURCE_DIR}/renderer/src)
 epivol_add_test_dir(e2e "*_e2e.cpp" e2e)
 
 # The end-to-end tests drive the real daemon over ZeroMQ (tests/e2e/DaemonFixture.h) and run the

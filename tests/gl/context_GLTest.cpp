@@ -3,13 +3,12 @@
 // them with its compute pool's. Elsewhere (a GPU, one CPU) nothing is pinned.
 #include <gtest/gtest.h>
 
-#include <dirent.h>
 #include <sched.h>
 
-#include <fstream>
 #include <string>
 
 #include "epivol/Renderer.h"
+#include "gl/Context.h"
 
 using namespace epivol;
 
@@ -32,18 +31,11 @@ TEST(Context, LlvmpipesThreadsArePinnedOnePerCpu) {
     GTEST_SKIP() << "pinning applies to llvmpipe with two CPUs or more: " << info.renderer;
   }
   int rasterizer = 0;
-  DIR* dir = opendir("/proc/self/task");
-  ASSERT_NE(dir, nullptr);
-  while (const dirent* e = readdir(dir)) {
-    if (e->d_name[0] == '.') continue;
-    std::ifstream comm(std::string("/proc/self/task/") + e->d_name + "/comm");
-    std::string name;
-    std::getline(comm, name);
-    if (name.rfind("llvmpipe-", 0) != 0) continue;
+  for (const gl::TaskThread& t : gl::processThreads()) {
+    if (t.name.rfind("llvmpipe-", 0) != 0) continue;
     ++rasterizer;
-    EXPECT_EQ(allowedCpus(std::atoi(e->d_name)), 1) << name;
+    EXPECT_EQ(allowedCpus(t.tid), 1) << t.name;
   }
-  closedir(dir);
   EXPECT_GE(rasterizer, 2);
   // Its rasterizer's threads and its compute pool's, as many of each.
   EXPECT_EQ(info.pinnedThreads, 2 * rasterizer);

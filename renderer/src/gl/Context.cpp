@@ -126,9 +126,6 @@ bool Context::tryDisplay(EGLDisplay display, const std::string& platform, std::s
   return true;
 }
 
-namespace {
-
-// The threads of this process (Linux: /proc/self/task), in order, with their names.
 std::vector<TaskThread> processThreads() {
   std::vector<TaskThread> threads;
   if (DIR* dir = opendir("/proc/self/task")) {
@@ -144,6 +141,8 @@ std::vector<TaskThread> processThreads() {
   std::sort(threads.begin(), threads.end(), [](const TaskThread& a, const TaskThread& b) { return a.tid < b.tid; });
   return threads;
 }
+
+namespace {
 
 // Pins the threads the driver started since `before` (pinnedPlacement); returns how many.
 int pinDriverThreads(const std::vector<TaskThread>& before) {

@@ -48,6 +48,8 @@ struct TaskThread {
   int tid = 0;
   std::string name;
 };
+// The threads of this process (Linux: /proc/self/task), by id, with their names.
+std::vector<TaskThread> processThreads();
 
 // Where llvmpipe's threads go, one per CPU: of the threads the driver `started` while the display
 // was initialised, its rasterizer's ("llvmpipe-0", "llvmpipe-1", ...) in turn over `cpus`, and
