@@ -750,12 +750,18 @@ void buildQuads(int x, int y, Sample c, int left, float leftZ, int right, float 
   // The record's quads lie within x .. last: one front for all of them.
   gFront = frontOf(x, last, y, 1.0 / c.z, 1.0 / end.z);
 #endif
+  // An isolated sample (joined to neither neighbour) is one quad from its lone left side to its
+  // lone right one: both halves have its depth and the silhouette bias, so the texels are those
+  // of the two halves, and the span is never empty where a half-pixel side often is (PineTree's
+  // foliage: a fifth of its quads; the stage -6 %, docs/BENCHMARKS.md (al)).
   Sample edge = c;
-  if (!joinLeft) {
-    edge.xs = loneLeft;
-    addQuad(edge, c, x, x, 1.0, slope);
-  }
-  addQuad(c, end, x, last, lone, slope);
+  edge.xs = loneLeft;
+  bool isolated = !joinLeft && !joinRight;
+#ifdef ISOLATED_HALVES
+  isolated = false;  // tests: the two halves apart (EPIVOL_ISOLATED_QUADS=0)
+#endif
+  if (!joinLeft && !isolated) addQuad(edge, c, x, x, 1.0, slope);
+  addQuad(isolated ? edge : c, end, x, last, lone, slope);
 }
 
 // Bits k .. 31 of a block's word (none for k >= 32: a shift by 32 is undefined).

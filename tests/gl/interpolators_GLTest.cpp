@@ -486,6 +486,36 @@ TEST(Interpolators, DualComputeIsAsGoodAsGeometry) {
   renderer().release(id);
 }
 
+// A sample joined to neither neighbour is one quad, from its lone left side to its lone right one:
+// both halves have its depth and silhouette bias, so the views are those of the two halves drawn
+// apart (EPIVOL_ISOLATED_QUADS=0). Here vertical wires about 0.7 pixels wide and 4 apart, at four
+// depths, so that nearly every record is an isolated sample: measured 1348 quads for 1302
+// records, 2558 with the halves apart.
+TEST(Interpolators, AnIsolatedSampleIsOneQuad) {
+  SceneData s;
+  s.name = "wires";
+  s.materials.push_back(test::flatMaterial({0.9f, 0.6f, 0.2f}));
+  for (int i = 0; i < 14; ++i) test::addQuad(s, {-1.3 + 0.2 * i + 0.013 * (i % 3), 0, 0.1 * (i % 4)}, 0.035, 1.5, 0);
+  const auto id = renderer().makeResident(s);
+  const CameraRail rail(test::testRail({0, 0, 6}, {0, 0, 0}, 12, 0.6, 96.0 / 64.0, 0.5, 30));
+  // Point coverage: with coverage extent these wires cover parts of two pixels a row, joined.
+  RenderOptions o = options(Pipeline::Dual, 96, 64);
+  o.coverage = Coverage::Point;
+  const auto [apart, merged] =
+      switchedOffThenOn("EPIVOL_ISOLATED_QUADS", [&] { return render(id, rail, o, Interpolator::Compute); });
+  test::expectNoGlError();
+  const double records = test::counter(merged.stats, "active_pixels");
+  const double quads = test::counter(merged.stats, "epipolar_quads");
+  std::printf("wires: %.0f records, %.0f quads, %.0f with the halves apart\n", records, quads,
+              test::counter(apart.stats, "epipolar_quads"));
+  EXPECT_GT(records, 200);
+  EXPECT_LT(quads, 1.1 * records);
+  EXPECT_GT(test::counter(apart.stats, "epipolar_quads"), 1.8 * records);
+  for (size_t v = 0; v < merged.views.size(); ++v)
+    EXPECT_EQ(merged.views[v].rgba, apart.views[v].rgba) << "view " << v;
+  renderer().release(id);
+}
+
 // The views do not depend on the scene's units: a scene and its copy ten times larger, each on
 // its own rail (the larger ten times larger), must give the same views up to float rounding. The
 // depth biases are relative to depth (and the slope term is a depth), so they scale with the

@@ -115,6 +115,42 @@ TEST(Dual, FirstSourcesLayersSurviveTheSecondSourcesGrowing) {
   renderer().release(id);
 }
 
+// A scene both sources see as one surface (the cube: one layer each) is peeled from the second
+// frame on (auto acquisition, layer reduction's plan). Both first layers are then peeled before
+// either is interpolated, so the sources ask each other as with single pass: frame 1 (no plan
+// yet, peeled and interpolated source by source) flagged every quad lacking (estimated), frame 2
+// only those the other does not hold, and its views are single pass's to the bit (the two
+// acquisitions give the same layers).
+TEST(Dual, PeelingOneLayerASourceAsksTheNeighbour) {
+  const SceneData cube = builtinScene("cube", 0);
+  const auto id = renderer().makeResident(cube);
+  const CameraRail rail = test::framedRail(cube, 12);
+  RenderOptions peel = dual(96, 64, true);
+  peel.acquisition = Acquisition::Peel;
+  const test::Frame first = test::renderViews(id, rail, peel);
+  const test::Frame second = test::renderViews(id, rail, peel);
+  const test::Frame single = test::renderViews(id, rail, dual(96, 64, true));
+  test::expectNoGlError();
+  std::printf("cube: lacking quads %.0f estimated, %.0f asked (single pass %.0f) of %.0f\n",
+              counter(first.stats, "epipolar_lacking_quads"), counter(second.stats, "epipolar_lacking_quads"),
+              counter(single.stats, "epipolar_lacking_quads"), counter(second.stats, "epipolar_quads"));
+  EXPECT_EQ(counter(first.stats, "layer_reduction"), 0);
+  EXPECT_EQ(counter(first.stats, "epipolar_held_asked"), 0);
+  EXPECT_EQ(counter(second.stats, "layer_reduction"), 1);
+  EXPECT_EQ(counter(second.stats, "layers"), 2);
+  EXPECT_EQ(counter(second.stats, "epipolar_held_asked"), 1);
+  EXPECT_EQ(counter(second.stats, "epipolar_lacking_quads"), counter(single.stats, "epipolar_lacking_quads"));
+  // Measured: 176 of 440 quads lacking asked, 352 estimated.
+  EXPECT_LT(counter(second.stats, "epipolar_lacking_quads"), 0.75 * counter(first.stats, "epipolar_lacking_quads"));
+  const test::Difference d = test::difference(second, single);
+  EXPECT_EQ(d.pixels, 0) << "largest difference " << d.maxAbs;
+  // The frame after keeps asking (the slots are peeled again, not left from the last frame).
+  const test::Frame third = test::renderViews(id, rail, peel);
+  EXPECT_EQ(counter(third.stats, "epipolar_held_asked"), 1);
+  EXPECT_EQ(test::difference(third, second).pixels, 0);
+  renderer().release(id);
+}
+
 // The daemon admits a frame by estimateFrame's GPU bytes. With both sources' layers resident
 // that estimate must still cover what the frame allocates (scene apart): the atrium has four
 // layers a source, the first frame's node buffer is four nodes a pixel. The estimate used to

@@ -103,7 +103,7 @@ class ComputeInterpolator {
   // in its own (the views are the same to the bit).
   int mergedFrom(const FrameInputs& in, size_t source, const std::vector<DepthLayers>& kept) const {
     if (envOff("EPIVOL_LAYER_ARRAYS")) return std::numeric_limits<int>::max();
-    return frontCull(in) && source < kept.size() && kept[source].depth ? 1 : 0;
+    return frontOf(in, source, kept).depth ? 1 : 0;
   }
 
   // Layer `layer` of source `source` of `sources`, and with `count` > 1 the source's next
@@ -134,6 +134,9 @@ class ComputeInterpolator {
     if (lineWords_) defines.push_back("LINE_WORDS");
     if (quadTexels_) defines.push_back("QUAD_TEXELS");
     if (!envOff("EPIVOL_LACKING_TRIM")) defines.push_back("LACKING_TRIM");
+    // An isolated sample as one quad (interpolate.comp.glsl's buildQuads); EPIVOL_ISOLATED_QUADS=0
+    // draws its two halves apart, for tests.
+    if (envOff("EPIVOL_ISOLATED_QUADS")) defines.push_back("ISOLATED_HALVES");
     // Tests only: each view of a workgroup takes this many more loop iterations, so that a small
     // frame runs out of llvmpipe's (interpolate.comp.glsl's main).
     if (const char* burn = std::getenv("EPIVOL_COMPUTE_LOOP_BURN")) defines.push_back("LOOP_BURN " + std::to_string(std::atoi(burn)));
@@ -147,7 +150,7 @@ class ComputeInterpolator {
     // draws only the part of its span the front does not prove hidden: the depth tests left out
     // are ones it would lose. Not with coverage extent: a joined sample of the front may cover
     // part of its pixel only.
-    const DepthLayers front = source < kept.size() && frontCull(in) ? kept[source] : DepthLayers{};
+    const DepthLayers front = frontOf(in, source, kept);
     if (front.depth) {
       defines.push_back(layer.index == 0 ? "FRONT_JOINS" : "FRONT_CULL");
       // The quads behind the front ranked by reach, so that a view stops at the first it finds
@@ -250,6 +253,11 @@ class ComputeInterpolator {
   // (interpolate(): FRONT_JOINS, FRONT_CULL).
   static bool frontCull(const FrameInputs& in) {
     return !envOff("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
+  }
+  // The kept layers of `source` whose first is the front of its deeper ones: none without the
+  // front test, or where the source has one layer (its joins would have no reader).
+  static DepthLayers frontOf(const FrameInputs& in, size_t source, const std::vector<DepthLayers>& kept) {
+    return source < kept.size() && frontCull(in) && kept[source].layers > 1 ? kept[source] : DepthLayers{};
   }
 
   void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,

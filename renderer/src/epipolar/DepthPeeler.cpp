@@ -18,13 +18,37 @@ void setSourceView(const gl::Program& prog, const FrameInputs& in, const SourceC
 }
 
 int DepthPeeler::acquire(FrameInputs& in, const SourceCamera& cam, int source, int layers) {
+  // A source beyond the pair, or a layer peeled after it, reuses the slots.
+  if (source >= 2) kept_ = peeled_ = {};
   cam_ = cam;
   source_ = source;
   maxLayers_ = in.options.maxLayers;
   return layers;
 }
 
+void DepthPeeler::peelFirstLayers(FrameInputs& in, const SourceCamera& first, const SourceCamera& second) {
+  for (int s = 0; s < 2; ++s) {
+    acquire(in, s == 0 ? first : second, s, 1);
+    firstSlot_ = s;
+    peel(in, cam_, 0, query(0));
+    peeled_[static_cast<size_t>(s)] = kept_[static_cast<size_t>(s)] = true;
+  }
+  firstSlot_ = 0;
+}
+
+DepthLayers DepthPeeler::depthLayers(int source) const {
+  if (source < 0 || source >= 2 || !kept_[static_cast<size_t>(source)]) return {};
+  return {&depthArrays_[static_cast<size_t>(source)], &normalArrays_[static_cast<size_t>(source)], 0, 1};
+}
+
 const LayerTextures& DepthPeeler::layer(FrameInputs& in, int k) {
+  if (k == 0 && source_ < 2 && peeled_[static_cast<size_t>(source_)]) {
+    peeled_[static_cast<size_t>(source_)] = false;
+    slot_ = source_;
+    return current();
+  }
+  // Any other peel overwrites a slot the pair may still be asked about.
+  kept_ = peeled_ = {};
   // Layer k - 1 is current(): what it hides from every camera is masked out of layer k.
   const gl::Texture* occluders =
       visibility_ && k > 0 ? &visibility_->occluders(in, cam_, source_, k - 1, current()) : nullptr;
@@ -39,7 +63,7 @@ void DepthPeeler::peel(FrameInputs& in, const SourceCamera& cam, int k, size_t q
   const int w = in.options.width, h = in.options.height;
   const bool specular = layerExtra(in.options);
   ensure(w, h, specular);
-  slot_ = k == 0 ? 0 : 1 - slot_;
+  slot_ = k == 0 ? firstSlot_ : 1 - slot_;
   LayerTextures& cur = layers_[slot_];
   const LayerTextures& prev = layers_[1 - slot_];
 
@@ -100,6 +124,10 @@ void DepthPeeler::ensure(int w, int h, bool specular) {
       l.depth = makeTexture2D(GL_R32F, w, h);
       l.normal = makeTexture2D(GL_RGBA16F, w, h);
       l.specular.reset();
+    }
+    for (size_t s = 0; s < 2; ++s) {
+      depthArrays_[s] = gl::makeArrayView(layers_[s].depth, GL_R32F);
+      normalArrays_[s] = gl::makeArrayView(layers_[s].normal, GL_RGBA16F);
     }
     zbuffer_ = makeTexture2D(GL_DEPTH_COMPONENT32F, w, h);
   }

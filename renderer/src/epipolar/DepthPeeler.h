@@ -31,6 +31,15 @@ class DepthPeeler final : public SourceAcquisition {
   // Waits for query `query`: read at once, this is the stall the thesis notes.
   std::uint64_t samples(size_t query) const;
   const LayerTextures& current() const { return layers_[slot_]; }
+  // Dual with one layer a source (the layer plan's): peels layer 0 of sources 0 and 1 (`first`
+  // and `second`) into a slot each before either is interpolated, so that each source's compute
+  // interpolator can ask the other's layer what it holds (depthLayers, OTHER_DEPTH), as with
+  // single pass. The next layer(0) of each source, after its acquire(), returns its slot
+  // without peeling again.
+  void peelFirstLayers(FrameInputs& in, const SourceCamera& first, const SourceCamera& second);
+  // Source `source`'s first layer as peelFirstLayers left it (depth and normal as arrays of one
+  // layer); none where it did not peel it.
+  DepthLayers depthLayers(int source) const;
   std::uint64_t bytes() const { return bytes_; }  // the two layers and the z-buffer
 
  private:
@@ -40,6 +49,11 @@ class DepthPeeler final : public SourceAcquisition {
   ProgramCache& programs_;
   int w_ = 0, h_ = 0, slot_ = 0;
   std::array<LayerTextures, 2> layers_;
+  std::array<gl::Texture, 2> depthArrays_{gl::Texture{gl::NoCreate}, gl::Texture{gl::NoCreate}};
+  std::array<gl::Texture, 2> normalArrays_{gl::Texture{gl::NoCreate}, gl::Texture{gl::NoCreate}};
+  int firstSlot_ = 0;                    // the slot layer 0 is peeled into
+  std::array<bool, 2> peeled_{};         // peelFirstLayers' layer 0 of source 0, 1 not yet taken
+  std::array<bool, 2> kept_{};           // ... and still in its slot this frame
   gl::Texture zbuffer_{gl::NoCreate};
   gl::Framebuffer fbo_;
   std::vector<gl::Query> queries_;

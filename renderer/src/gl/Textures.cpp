@@ -45,6 +45,15 @@ Texture makeLayerView(const Texture& array, GLenum format, int layer) {
   return t;
 }
 
+Texture makeArrayView(const Texture& texture, GLenum format) {
+  Texture t;
+  glTextureView(t.id(), GL_TEXTURE_2D_ARRAY, texture.id(), format, 0, 1, 0, 1);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, t.id());
+  nearestClamped(GL_TEXTURE_2D_ARRAY);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, 0);
+  return t;
+}
+
 Texture makeBufferTexture(const Buffer& buffer, GLenum format) {
   Texture t;
   glBindTexture(GL_TEXTURE_BUFFER, t.id());

@@ -82,6 +82,14 @@ class EpipolarPipeline final : public PipelineImpl {
     const bool keepBoth =
         compute && acquire == Acquisition::SinglePass && sources.size() == 2 && in.options.askNeighbour;
     singlePass_.keepSources(keepBoth ? 2 : 1);
+    // The same with peeling where the layer plan has one layer a source (auto acquisition's
+    // choice for a scene both ends see as one surface, resolveAcquisition): both first layers
+    // are peeled before either is interpolated (DepthPeeler::peelFirstLayers). Without it each
+    // source drew nearly all its quads into the other's views as well (the 1-D occlusion
+    // estimate flags nearly every sample): the cube's stage 2.7 -> 2.1 ms (docs/BENCHMARKS.md (al)).
+    const bool peelBoth = compute && acquire == Acquisition::Peel && planned && sources.size() == 2 &&
+                          in.options.askNeighbour && plan_.counts.size() == 2 && plan_.counts[0].size() == 1 &&
+                          plan_.counts[1].size() == 1;
     std::vector<DepthLayers> kept;
     auto acquireSource = [&](size_t s) {
       return std::min(maxLayers, acquisition.acquire(in, sources[s], static_cast<int>(s),
@@ -147,6 +155,10 @@ class EpipolarPipeline final : public PipelineImpl {
         interpolateSource(0, first);
         interpolateSource(1, acquireSource(1));
       }
+    } else if (peelBoth) {
+      peeler_.peelFirstLayers(in, sources[0], sources[1]);
+      kept = {peeler_.depthLayers(0), peeler_.depthLayers(1)};
+      for (size_t s = 0; s < 2; ++s) interpolateSource(s, acquireSource(s));
     } else {
       for (size_t s = 0; s < sources.size(); ++s) interpolateSource(s, acquireSource(s));
     }
