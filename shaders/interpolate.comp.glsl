@@ -90,15 +90,17 @@ void storeTexel(int texel, uvec4 words) {
   imageStore(uLines, texel, words);
 #endif
 }
-// The half nearest to f (ties to even; +-inf beyond the halves), as packHalf2x16 gives it for
-// every value but NaN. With LINE_WORDS (llvmpipe) in integer code: there packHalf2x16 is a
-// software conversion of about three times the instructions.
+// The half nearest to colour channel f >= 0 (ties to even; +inf beyond the halves), as
+// packHalf2x16 gives it. With LINE_WORDS (llvmpipe) in integer code: there packHalf2x16 is a
+// software conversion of about three times the instructions. A colour is a blend of source
+// colours (and a specular term), never negative, so there is no sign; below 2^-14 the sum with
+// 0.5 rounds f to units of 2^-24, ties to even, in one addition (the stage -2 to -4 %).
 uint halfBits(float f) {
 #ifdef LINE_WORDS
-  uint u = floatBitsToUint(f), a = u & 0x7FFFFFFFu;
+  uint a = floatBitsToUint(f);
   uint normal = (a + 0x0FFFu + ((a >> 13) & 1u) - 0x38000000u) >> 13;  // exponent 127 -> 15
-  uint subnormal = uint(roundEven(uintBitsToFloat(a) * 16777216.0));    // below 2^-14: units of 2^-24
-  return ((u >> 16) & 0x8000u) | (a < 0x38800000u ? subnormal : min(normal, 0x7C00u));
+  uint subnormal = floatBitsToUint(f + 0.5) - 0x3F000000u;             // below 2^-14: units of 2^-24
+  return a < 0x38800000u ? subnormal : min(normal, 0x7C00u);
 #else
   return packHalf2x16(vec2(f, 0.0));
 #endif
@@ -1213,6 +1215,7 @@ void interpolateRow(int y, int layer) {
     barrier();
     bool frontRanked = orderQuads(lane);
 
+    const float keyScale = 65534.0 / (1.0 - uKeyLow);  // outside the loops: a division
     int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE;
     if (v <= uTouchLast) do {
       float bv = uViewOffset0 + float(v) * uViewStep;
@@ -1291,7 +1294,6 @@ void interpolateRow(int y, int layer) {
         // The key, quantised (below), and the source column, all linear along the span, each
         // from the pixel's distance to the span's start (not stepped: a span clipped at its
         // start by FRONT_CULL draws its other pixels to the bit as it would unclipped).
-        float keyScale = 65534.0 / (1.0 - uKeyLow);
         float q0 = (kA - uKeyLow) * keyScale + 0.5, dq1 = dk * keyScale;
         float dxs = (qx.z - qx.x) * inv;
         // Tested at its end (see the top of the file): every lane here has p0 <= p1, or has left.
