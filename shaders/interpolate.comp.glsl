@@ -1216,7 +1216,14 @@ void interpolateRow(int y, int layer) {
     bool frontRanked = orderQuads(lane);
 
     const float keyScale = 65534.0 / (1.0 - uKeyLow);  // outside the loops: a division
+    // Where llvmpipe's loop iterations ran out before the view loop (main), capture may have
+    // stopped short and left part of the quads from an earlier row: nothing is drawn then, and
+    // the workgroup is drawn again. Run out within the view loop, it draws a part of its quads'
+    // spans, each texel as it would (drawing again changes nothing).
+    int turns = 0;
+    for (int t = 0; t < uTwo; ++t) ++turns;
     int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE;
+    if (turns != uTwo) v = uTouchLast + 1;
     if (v <= uTouchLast) do {
       float bv = uViewOffset0 + float(v) * uViewStep;
       float shift = halfW * (uSrcOffset - bv);
@@ -1401,7 +1408,9 @@ void main() {
 #ifdef LAYER_ARRAYS
     end = min(uLayerLast, int(rowLayers[uRowBase + y]) - 1);
 #endif
-    do {
+    // A row listed for layer uLayerIndex may hold fewer layers than a later one drawn alone
+    // (ComputeInterpolator's layers a dispatch each): the same for the whole workgroup.
+    if (layer <= end) do {
 #ifdef LAYER_ARRAYS
       gLayerSlice = uLayerSlice0 + layer;
 #endif

@@ -176,9 +176,9 @@ TEST(Interpolators, ComputeLanesDoNotChangeTheViews) {
 }
 
 // Dual with single-pass acquisition draws a deeper layer's quad only where its source's first
-// layer, the front, does not prove it hidden (FRONT_CULL in interpolate.comp.glsl): the depth
-// tests left out are ones it would lose, so the views must be the same to the bit with the test
-// off (EPIVOL_FRONT_CULL=0), on a parallel and an off-axis rail, with source and resolve shading
+// layer, the front, does not prove it hidden (FRONT_CULL in interpolate.comp.glsl, on with
+// EPIVOL_FRONT_CULL=1): the depth tests left out are ones it would lose, so the views must be the
+// same to the bit with the test off (the default), on a parallel and an off-axis rail, with source and resolve shading
 // (point coverage: the test is off with coverage extent, whose samples may cover part of a pixel).
 // The atrium's pillars stand before its walls: quads lie behind the front, and some are counted.
 // Each view stops at the first such quad it finds hidden whole, the quads being ordered by the
@@ -200,9 +200,14 @@ TEST(Interpolators, FrontCullDoesNotChangeTheViews) {
       o.acquisition = Acquisition::SinglePass;
       o.coverage = Coverage::Point;  // with coverage extent the test is off (a sample may cover part of its pixel)
       const auto draw = [&] { return render(id, rail, o, Interpolator::Compute); };
-      const auto [off, on] = switchedOffThenOn("EPIVOL_FRONT_CULL", draw);
+      const Frame8 off = draw();
+      const Frame8 on = [&] {
+        ScopedEnv e("EPIVOL_FRONT_CULL", "1");
+        return draw();
+      }();
       const Frame8 unranked = [&] {
-        ScopedEnv e("EPIVOL_FRONT_ORDER", "0");
+        ScopedEnv e("EPIVOL_FRONT_CULL", "1");
+        ScopedEnv order("EPIVOL_FRONT_ORDER", "0");
         return draw();
       }();
       EXPECT_EQ(off.stats.counters.at("epipolar_front_quads"), 0);
@@ -381,7 +386,8 @@ TEST(Interpolators, LayerArraysDoNotChangeTheViews) {
 // (LP_MAX_TGSI_LOOP_ITERATIONS): a row past that would silently lose what it had left to draw.
 // The compute interpolator counts such workgroups and draws the layer again with each row's
 // views in more workgroups: first a row a workgroup where it drew several, then the views in
-// chunks. With EPIVOL_COMPUTE_LOOP_BURN=40000 each view a lane takes
+// chunks, the layers of a row (drawn in one workgroup) a dispatch each before that. With
+// EPIVOL_COMPUTE_LOOP_BURN=40000 each view a lane takes
 // costs 40000 iterations more: on llvmpipe (8 lanes) a dual row of 16 views takes two each, one
 // chunk runs out and two do not. The views must be the same to the bit as without the burn, the
 // layers drawn again on llvmpipe and the chunks kept for the next frames of that size, whose
@@ -412,6 +418,17 @@ TEST(Interpolators, RowsOutOfLoopIterationsAreDrawnAgain) {
     EXPECT_EQ(burnt[1].stats.counters.at("epipolar_loop_redraws"), 0) << "the chunks are kept";
     EXPECT_EQ(burnt[1].stats.counters.at("epipolar_view_chunks"), 2);
     EXPECT_EQ(after.stats.counters.at("epipolar_view_chunks"), 2);
+    // The row's layers, drawn in one workgroup, are drawn a layer a dispatch before its views are
+    // split into chunks (two chunks of a row would load different layers into its row texels).
+    EXPECT_EQ(plain.stats.counters.at("epipolar_layers_split"), 0);
+    EXPECT_EQ(burnt[0].stats.counters.at("epipolar_layers_split"), 1);
+    EXPECT_EQ(burnt[1].stats.counters.at("epipolar_layers_split"), 1);
+    EXPECT_EQ(after.stats.counters.at("epipolar_layers_split"), 1);
+    // A row's layers in one workgroup outrun the limit in two chunks as well: a layer a dispatch.
+    EXPECT_EQ(plain.stats.counters.at("epipolar_layers_split"), 0);
+    EXPECT_EQ(burnt[0].stats.counters.at("epipolar_layers_split"), 1);
+    EXPECT_EQ(burnt[1].stats.counters.at("epipolar_layers_split"), 1);
+    EXPECT_EQ(after.stats.counters.at("epipolar_layers_split"), 1);
   }
   for (const auto& f : burnt) {
     for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads"})

@@ -92,6 +92,7 @@ class ComputeInterpolator {
     if (texels != chunkedTexels_) {
       viewChunks_ = 1;
       rowsPerGroup_ = kRowsPerGroup;
+      splitLayers_ = false;
     }
     chunkedTexels_ = texels;
   }
@@ -197,8 +198,24 @@ class ComputeInterpolator {
         prog.set("uJoinBase", static_cast<int>(source) * in.options.height);
         glBindImageTexture(contract::kImageJoins, joinsView_.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
       }
-      dispatch(in, prog, sources.size(), cam, layer, served, count);
+      // The layers in one dispatch, or where a row of them ran out of llvmpipe's loop iterations
+      // even with a row a workgroup, one dispatch a layer (kept for the frames after), whose
+      // views may then be split into chunks.
+      if (count > 1 && !splitLayers_ && dispatch(in, prog, sources.size(), cam, layer, served, layer.index, count))
+        continue;
+      if (count > 1 && !splitLayers_) {
+        splitLayers_ = true;
+        ++in.counters["epipolar_loop_redraws"];
+        spdlog::debug("compute interpolator: rows of several layers out of loop iterations, a layer a dispatch");
+      }
+      for (int k = 0; k < (splitLayers_ ? count : 1); ++k)
+        if (!dispatch(in, prog, sources.size(), cam, layer, served, layer.index + k, count > 1 ? 1 : 0))
+          throw Error("the compute interpolator's rows of " + std::to_string(in.options.width) +
+                          " pixels exceed llvmpipe's loop limit (LP_MAX_TGSI_LOOP_ITERATIONS, 65535) even with " +
+                          std::to_string(local_) + " views and one layer a workgroup; use --interpolator geometry or a narrower view",
+                      ErrorKind::TooLarge);
     }
+    in.counters["epipolar_layers_split"] = splitLayers_ ? 1 : 0;
     // 1 when the sources asked each other's depth layers what they hold (dual, single pass).
     if (asked) in.counters["epipolar_held_asked"] = 1;
     in.counters["epipolar_view_chunks"] = viewChunks_;
@@ -250,9 +267,15 @@ class ComputeInterpolator {
   }
 
   // Whether deeper layers are drawn only where the source's first layer does not hide them
-  // (interpolate(): FRONT_JOINS, FRONT_CULL).
+  // (interpolate(): FRONT_JOINS, FRONT_CULL): only with EPIVOL_FRONT_CULL=1 since 2026-12-25.
+  // The views are the same either way, and the test now costs more than it saves on the real
+  // scenes: the stage without it, medians of interleaved runs, DamagedHelmet 64 x 256x256 -10 %,
+  // 32 x 320x240 -12 %, 32 x 256x256 -6 %, the bunny -9 %, PineTree with point coverage -17 %;
+  // the atrium's rails +0.6 % (main job), +3 % (atrium@2), -2 % (atrium@3) (docs/BENCHMARKS.md
+  // (al)). When it was added (4ee9686) it took the main job's stage 7-8 % faster, before the
+  // loops were tested at their end and the rows listed.
   static bool frontCull(const FrameInputs& in) {
-    return !envOff("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
+    return envOn("EPIVOL_FRONT_CULL") && in.options.coverage == Coverage::Point;
   }
   // The kept layers of `source` whose first is the front of its deeper ones: none without the
   // front test, or where the source has one layer (its joins would have no reader).
@@ -260,8 +283,12 @@ class ComputeInterpolator {
     return source < kept.size() && frontCull(in) && kept[source].layers > 1 ? kept[source] : DepthLayers{};
   }
 
-  void dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
-                const LayerTextures& layer, const ServedViews& served, int count) {
+  // Draws layers first .. first + count - 1 from the arrays (count 0: `layer` alone, from its
+  // textures). Returns false where a workgroup ran out of llvmpipe's loop iterations even with a
+  // row a workgroup and the views in the most chunks (the volume then holds part of the layers:
+  // drawing them again changes nothing it drew).
+  bool dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
+                const LayerTextures& layer, const ServedViews& served, int first, int count) {
     const CameraRail& rail = in.rail;
     const int n = rail.views();
     in.setShading(prog);
@@ -280,9 +307,9 @@ class ComputeInterpolator {
     prog.set("uEdgeBias", sourceCount > 1 ? kEdgeBias : 0.0f);
     prog.set("uSpecularOn", in.options.specular ? 1 : 0);
     prog.set("uKeyLow", static_cast<float>(keyLow_));
-    bindLayer(layer, count > 1);
-    if (count > 1) {
-      prog.set("uLayerLast", layer.index + count - 1);
+    bindLayer(layer, count > 0);
+    if (count > 0) {
+      prog.set("uLayerLast", first + count - 1);
       prog.set("uLayerSlice0", layer.slice0);
     }
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kCounters, counters_.id());
@@ -294,7 +321,7 @@ class ComputeInterpolator {
     prog.set("uRowListed", rowsListed_ ? 1 : 0);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, contract::kRowList, rowsListed_ ? rowList_.id() : counters_.id());
     prog.set("uRowBase", layer.row0);
-    prog.set("uLayerIndex", layer.index);
+    prog.set("uLayerIndex", first);
     const gl::Texture& target = resolve_.attributes ? *resolve_.attributes : linesView_;
     glBindImageTexture(contract::kImageLines, target.id(), 0, GL_FALSE, 0, GL_READ_WRITE, GL_RGBA16UI);
     if (lineWords_) {
@@ -339,14 +366,15 @@ class ComputeInterpolator {
       // The next layer reads the same lines as images, the output pass as a storage buffer.
       glMemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT | GL_SHADER_STORAGE_BARRIER_BIT |
                       GL_BUFFER_UPDATE_BARRIER_BIT);
-      if (in.caps.softwareLanes == 0) break;  // only llvmpipe limits loops
+      if (in.caps.softwareLanes == 0) return true;  // only llvmpipe limits loops
       std::array<GLuint, kCounts> now{};
       glBindBuffer(GL_SHADER_STORAGE_BUFFER, counters_.id());
       glGetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof now, now.data());
       const GLuint limited = now[kLoopLimited];
       if (limited == 0) {
         counted_ = now;
-        break;
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+        return true;
       }
       // Every row is drawn again: the counts as they were before this dispatch.
       glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof counted_, counted_.data());
@@ -357,16 +385,16 @@ class ComputeInterpolator {
         spdlog::debug("compute interpolator: {} workgroups out of loop iterations, a row each", limited);
         continue;
       }
-      if (viewChunks_ >= groupsOfViews)
-        throw Error("the compute interpolator's rows of " + std::to_string(in.options.width) +
-                        " pixels exceed llvmpipe's loop limit (LP_MAX_TGSI_LOOP_ITERATIONS, 65535) even with " +
-                        std::to_string(local_) + " views a workgroup; use --interpolator geometry or a narrower view",
-                    ErrorKind::TooLarge);
+      // Several layers a workgroup are not split into chunks of views: a row's chunks would load
+      // different layers into the same row texels at once. The caller draws a layer a dispatch.
+      if (count > 1 || viewChunks_ >= groupsOfViews) {
+        glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
+        return false;
+      }
       viewChunks_ = std::min(2 * viewChunks_, groupsOfViews);
       ++in.counters["epipolar_loop_redraws"];
       spdlog::debug("compute interpolator: {} rows out of loop iterations, views in {} chunks", limited, viewChunks_);
     }
-    glBindBuffer(GL_SHADER_STORAGE_BUFFER, 0);
   }
 
  public:
@@ -486,6 +514,9 @@ class ComputeInterpolator {
   // Chunks of views a row's workgroups take: 1 until a row runs out of llvmpipe's loop
   // iterations; kept for the frames after (of the same size: beginFrame).
   int viewChunks_ = 1;
+  // Whether a source's layers are drawn one dispatch each, where a row of them all ran out of
+  // llvmpipe's loop iterations in the most chunks of views (interpolate()); kept likewise.
+  bool splitLayers_ = false;
   // Listed rows a workgroup draws in turn (llvmpipe): a workgroup costs about 2 us of a thread
   // before its first instruction there, and a dispatch of DamagedHelmet's front layer has 142
   // rows. A few, so that the loops of most rows fit llvmpipe's limit together.
