@@ -433,6 +433,16 @@ class Daemon {
   const fs::path& dir() const { return dir_.path(); }
   fs::path logPath() const { return dir_.path() / "epivold.log"; }
   std::string log() const { return readText(logPath()); }
+  // Whether the log comes to hold `text` within `timeout`. The daemon writes a request's line
+  // after it sends the final reply, so a client may hold the reply before the line is there.
+  bool logShows(const std::string& text, std::chrono::milliseconds timeout = std::chrono::seconds(10)) const {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (log().find(text) == std::string::npos) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return true;
+  }
   Process& process() { return *process_; }
 
   // Pings until a pong comes; throws with the daemon's log if it exits or never answers.

@@ -181,8 +181,7 @@ TEST(ClientCommands, CtrlCCancelsTheRenderOnTheServer) {
   client.signal(SIGINT);
   EXPECT_EQ(client.wait(20s), 130) << readText(daemon.dir() / "client.log");
   EXPECT_NE(readText(daemon.dir() / "client.log").find("CANCELLED"), std::string::npos);
-  EXPECT_NE(daemon.log().find("CANCELLED: cancelled by a cancel request"), std::string::npos)
-      << daemon.log();
+  EXPECT_TRUE(daemon.logShows("CANCELLED: cancelled by a cancel request")) << daemon.log();
   waitForStats(watcher, [](const auto& s) { return s.active == 0; });
 }
 

@@ -148,6 +148,7 @@ TEST(Concurrency, ClientKilledMidStreamIsCleanedUp) {
   const auto stats =
       waitForStats(client, [](const auto& s) { return s.active == 0 && s.queueDepth == 0; });
   EXPECT_EQ(stats.scenes, 1u);
+  EXPECT_TRUE(daemon.logShows("CANCELLED: cancelled: the client disconnected")) << daemon.log();
   const std::string log = daemon.log();
   EXPECT_NE(log.find("is gone"), std::string::npos) << log;
   // 256 slices take far longer to stream than the disconnect takes to be noticed.
