@@ -285,8 +285,8 @@ class ComputeInterpolator {
 
   // Draws layers first .. first + count - 1 from the arrays (count 0: `layer` alone, from its
   // textures). Returns false where a workgroup ran out of llvmpipe's loop iterations even with a
-  // row a workgroup and the views in the most chunks (the volume then holds part of the layers:
-  // drawing them again changes nothing it drew).
+  // row a workgroup and, for one layer, the views in the most chunks (the volume then holds part
+  // of the layers: drawing them again changes nothing it drew).
   bool dispatch(FrameInputs& in, const gl::Program& prog, size_t sourceCount, const SourceCamera& cam,
                 const LayerTextures& layer, const ServedViews& served, int first, int count) {
     const CameraRail& rail = in.rail;
