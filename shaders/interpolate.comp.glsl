@@ -148,6 +148,13 @@ layout(std430, binding = BIND_COUNTERS) buffer Counters {
 // LOCAL_SIZE views of the row, from its own (the row's capture repeated per chunk).
 uniform int uViewChunks;
 uniform int uTwo;  // 2, unknown to the compiler (main)
+// Whether this workgroup's loops have run out of llvmpipe's iterations (main): a loop of uTwo
+// turns then takes one.
+bool loopsRanOut() {
+  int turns = 0;
+  for (int t = 0; t < uTwo; ++t) ++turns;
+  return turns != uTwo;
+}
 // Per source row the layers of its deepest pixel, from uRowBase (single-pass acquisition): a row
 // where this layer (uLayerIndex) is empty is skipped whole. uRowSkip 0: no counts (peeling), or
 // only rows with a sample are dispatched (uRowListed).
@@ -1220,10 +1227,8 @@ void interpolateRow(int y, int layer) {
     // stopped short and left part of the quads from an earlier row: nothing is drawn then, and
     // the workgroup is drawn again. Run out within the view loop, it draws a part of its quads'
     // spans, each texel as it would (drawing again changes nothing).
-    int turns = 0;
-    for (int t = 0; t < uTwo; ++t) ++turns;
     int v = uTouchFirst + lane + int(gl_WorkGroupID.y) * LOCAL_SIZE;
-    if (turns != uTwo) v = uTouchLast + 1;
+    if (loopsRanOut()) v = uTouchLast + 1;
     if (v <= uTouchLast) do {
       float bv = uViewOffset0 + float(v) * uViewStep;
       float shift = halfW * (uSrcOffset - bv);
@@ -1418,9 +1423,7 @@ void main() {
       barrier();  // the next row's segments reuse the shared state
     } while (++layer <= end);
   } while (++r < last);
-  int turns = 0;
-  for (int i = 0; i < uTwo; ++i) ++turns;
-  if (lane == 0 && turns != uTwo) atomicAdd(loopLimited, 1u);
+  if (lane == 0 && loopsRanOut()) atomicAdd(loopLimited, 1u);
 #ifdef QUAD_TEXELS
   memoryBarrier();
   barrier();  // every lane is done with the slot

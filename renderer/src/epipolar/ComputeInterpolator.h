@@ -201,15 +201,14 @@ class ComputeInterpolator {
       // The layers in one dispatch, or where a row of them ran out of llvmpipe's loop iterations
       // even with a row a workgroup, one dispatch a layer (kept for the frames after), whose
       // views may then be split into chunks.
-      if (count > 1 && !splitLayers_ && dispatch(in, prog, sources.size(), cam, layer, served, layer.index, count))
-        continue;
-      if (count > 1 && !splitLayers_) {
+      if (arrays && !splitLayers_) {
+        if (dispatch(in, prog, sources.size(), cam, layer, served, layer.index, count)) continue;
         splitLayers_ = true;
         ++in.counters["epipolar_loop_redraws"];
         spdlog::debug("compute interpolator: rows of several layers out of loop iterations, a layer a dispatch");
       }
-      for (int k = 0; k < (splitLayers_ ? count : 1); ++k)
-        if (!dispatch(in, prog, sources.size(), cam, layer, served, layer.index + k, count > 1 ? 1 : 0))
+      for (int k = 0; k < count; ++k)
+        if (!dispatch(in, prog, sources.size(), cam, layer, served, layer.index + k, arrays ? 1 : 0))
           throw Error("the compute interpolator's rows of " + std::to_string(in.options.width) +
                           " pixels exceed llvmpipe's loop limit (LP_MAX_TGSI_LOOP_ITERATIONS, 65535) even with " +
                           std::to_string(local_) + " views and one layer a workgroup; use --interpolator geometry or a narrower view",

@@ -17,6 +17,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "core/Switches.h"
 #include "epivol/Error.h"
 
 namespace epivol::gl {
@@ -174,8 +175,7 @@ int pinDriverThreads(const std::vector<TaskThread>& before) {
 
 Context::Context(bool debugOutput) {
   // llvmpipe starts its threads when the display is initialised (pinDriverThreads).
-  const char* pin = std::getenv("EPIVOL_PIN_THREADS");
-  const bool pinning = !(pin && std::string(pin) == "0");
+  const bool pinning = !envOff("EPIVOL_PIN_THREADS");
   const std::vector<TaskThread> before = pinning ? processThreads() : std::vector<TaskThread>{};
   std::string why;
   bool ok = false;

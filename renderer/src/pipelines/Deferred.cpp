@@ -37,8 +37,7 @@ class DeferredPipeline final : public PipelineImpl {
     const glm::dmat4 viewRel = in.rail.viewRelative();
     const glm::dvec3 center = in.rail.params().center;
     const float inf = INFINITY;
-    const char* cullEnv = std::getenv("EPIVOL_REFERENCE_SAMPLE_CULL");
-    const bool referenceCull = cullEnv && std::string(cullEnv) == "1";
+    const bool referenceCull = envOn("EPIVOL_REFERENCE_SAMPLE_CULL");
     for (int v = 0; v < in.rail.views(); ++v) {
       const glm::vec2 cam(static_cast<float>(in.rail.offset(v)),
                           static_cast<float>(in.rail.ndcShift(v)));

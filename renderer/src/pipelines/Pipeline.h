@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "ResidentScene.h"
+#include "core/Switches.h"
 #include "ViewVolume.h"
 #include "epivol/CameraRail.h"
 #include "epivol/Renderer.h"
@@ -92,19 +93,6 @@ bool cullScene(ProgramCache& programs, FrameInputs& in, const std::vector<glm::v
 
 // Small helpers shared by the pipelines.
 using gl::makeTexture2D;
-// Whether environment variable `name` is "0": the switches that turn an optimisation off whose
-// views are the same either way, for tests and measurements (EPIVOL_FRONT_ORDER,
-// EPIVOL_LINE_WORDS, EPIVOL_SAMPLE_CULL).
-inline bool envOff(const char* name) {
-  const char* env = std::getenv(name);
-  return env && std::string(env) == "0";
-}
-// Whether environment variable `name` is "1": the switches that turn on an optimisation that is
-// off by default, whose views are the same either way (EPIVOL_FRONT_CULL).
-inline bool envOn(const char* name) {
-  const char* env = std::getenv(name);
-  return env && std::string(env) == "1";
-}
 void checkFramebuffer(const char* what);
 
 }  // namespace epivol
