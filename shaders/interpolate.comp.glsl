@@ -51,6 +51,18 @@
 
 layout(local_size_x = LOCAL_SIZE) in;
 
+// The workgroup's control barrier. On llvmpipe a workgroup of its SIMD width (LOCKSTEP:
+// ComputeInterpolator) runs as one instruction stream, every lane at once: each instruction's
+// loads and stores are made for all lanes before the next, so one lane's store is there for the
+// others without a barrier. A barrier() there suspends and resumes the workgroup's coroutine,
+// saving and reloading what is live across it: at 13 a row that was 9-14 % of the stage. The
+// shared-memory barrier is kept, so that the compiler moves no shared access across it.
+#ifdef LOCKSTEP
+void groupBarrier() { memoryBarrierShared(); }
+#else
+void groupBarrier() { barrier(); }
+#endif
+
 // Loops here are tested at their end (do-while, guarded by an if where they may run no
 // iteration). On llvmpipe a loop leaves only at its end, once no lane is left in it: a loop
 // tested at its start runs its whole body once more, for no lane, every time it is entered
@@ -1035,7 +1047,7 @@ bool orderQuads(int lane) {
 #ifdef FRONT_CULL
   // Those behind the front after the others, by their reach (ties in order), spread over the
   // lanes: each counts the ones before it.
-  barrier();
+  groupBarrier();
   int j = lane;
   if (ranked && j < fronts) do {
     uint key = sFrontKey[j];
@@ -1055,7 +1067,7 @@ bool orderQuads(int lane) {
 #ifdef QUAD_TEXELS
   memoryBarrier();  // the lists are read by all lanes
 #endif
-  barrier();
+  groupBarrier();
   return ranked;
 }
 
@@ -1096,7 +1108,7 @@ void interpolateRow(int y, int layer) {
     if (i < kHiddenWords) do sHiddenBits[i] = 0u; while ((i += LOCAL_SIZE) < kHiddenWords);
     i = lane;
     if (i < kKindWords) do sKinds[i] = 0u; while ((i += LOCAL_SIZE) < kKindWords);
-    barrier();  // the previous segment's quads and samples are no longer read
+    groupBarrier();  // the previous segment's quads and samples are no longer read
     // The segment's samples and the three beyond it that runs and joins reach (a last, narrower
     // segment loads only as many: on llvmpipe a loop costs its longest lane's iterations). Their
     // depths first, each lane noting which of its samples (lane + m LOCAL_SIZE) are there; then
@@ -1163,7 +1175,7 @@ void interpolateRow(int y, int layer) {
     } while (mine != uvec3(0u));
     if (any) sAny = 1u;
     memoryBarrier();  // the row texels (an image, or with LINE_WORDS its storage view) are read by all lanes
-    barrier();
+    groupBarrier();
     // Deeper layers are mostly empty: a segment without a sample adds nothing (and moves the
     // occlusion scan's carry by nothing).
     if (sAny == 0u) {
@@ -1177,7 +1189,7 @@ void interpolateRow(int y, int layer) {
     int b = lane;
     if (b < blocks) do recordStarts(b, gSeg0 + b * EPI_COMPUTE_RUN_LIMIT, y); while ((b += LOCAL_SIZE) < blocks);
 #ifdef OTHER_DEPTH
-    barrier();
+    groupBarrier();
 #else
     if (uHasOther != 0) {
       // Moved into the other source's row, x lands at o(x) = xs + shift (1/z - 1/D). With the
@@ -1193,7 +1205,7 @@ void interpolateRow(int y, int layer) {
       int k = k0;
       if (k < k1) do local = max(local, movedColumn(rightward, k, segW)); while (++k < k1);
       sChunkMax[lane] = local;
-      barrier();
+      groupBarrier();
       if (lane == 0) {
         float running = sCrossing;
         for (int c = 0; c < LOCAL_SIZE; ++c) {
@@ -1203,7 +1215,7 @@ void interpolateRow(int y, int layer) {
         }
         sCrossing = running;
       }
-      barrier();
+      groupBarrier();
       float carry = sChunkMax[lane];
       k = k0;
       if (k < k1) do {
@@ -1213,13 +1225,13 @@ void interpolateRow(int y, int layer) {
         carry = max(carry, m);
       } while (++k < k1);
     }
-    barrier();
+    groupBarrier();
 #endif
     captureRecords(lane, blocks, segW, y);
 #ifdef QUAD_TEXELS
     memoryBarrier();  // the quads (an image, or with LINE_WORDS its storage view) are read by all lanes
 #endif
-    barrier();
+    groupBarrier();
     bool frontRanked = orderQuads(lane);
 
     const float keyScale = 65534.0 / (1.0 - uKeyLow);  // outside the loops: a division
@@ -1371,7 +1383,7 @@ void interpolateRow(int y, int layer) {
       } while (++i < n);
     } while ((v += LOCAL_SIZE * uViewChunks) <= uTouchLast);
   } while (++segIndex < segments);
-  barrier();
+  groupBarrier();
   if (lane == 0 && gl_WorkGroupID.y == 0u) {  // each chunk captures the same
     atomicAdd(rowsRun, 1u);
     atomicAdd(activePixels, sActive);
@@ -1401,7 +1413,7 @@ void main() {
     while (atomicCompSwap(slotLocks[s], 0u, 1u) != 0u) s = (s + 1) % uSlots;
     sSlot = s;
   }
-  barrier();
+  groupBarrier();
   gQuadSlot = sSlot * kSlotTexels;
 #endif
   int r = int(gl_WorkGroupID.x) * uRowsPerGroup, last = min(r + uRowsPerGroup, uRows);
@@ -1420,13 +1432,13 @@ void main() {
       gLayerSlice = uLayerSlice0 + layer;
 #endif
       interpolateRow(y, layer);
-      barrier();  // the next row's segments reuse the shared state
+      groupBarrier();  // the next row's segments reuse the shared state
     } while (++layer <= end);
   } while (++r < last);
   if (lane == 0 && loopsRanOut()) atomicAdd(loopLimited, 1u);
 #ifdef QUAD_TEXELS
   memoryBarrier();
-  barrier();  // every lane is done with the slot
+  groupBarrier();  // every lane is done with the slot
   if (lane == 0) atomicExchange(slotLocks[sSlot], 0u);
 #endif
 }

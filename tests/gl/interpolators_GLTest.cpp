@@ -316,6 +316,63 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
   }
 }
 
+// On llvmpipe a workgroup of the compute interpolator is one SIMD group, which runs in lockstep:
+// its control barriers are left out there (LOCKSTEP, interpolate.comp.glsl's groupBarrier). The
+// views and every counter must be the same to the bit as with the barriers (EPIVOL_LOCKSTEP=0):
+// dual with single pass (several layers a dispatch, both sources' layers asked) and with
+// peeling, resolve shading, coverage extent, piecewise specular, center, at 300 pixels wide (one
+// segment of 512) and 160 (one of 256). With more lanes than the SIMD width (EPIVOL_COMPUTE_LANES)
+// a workgroup runs as several groups in turn and keeps its barriers. (Leaving out the barriers
+// with 16 lanes fails it.)
+TEST(Interpolators, LockstepDoesNotChangeTheViews) {
+  struct Case {
+    const char* name;
+    const char* scene;
+    Pipeline pipeline;
+    int width, height;
+    void (*set)(RenderOptions&);
+  };
+  const Case cases[] = {
+      {"dual single pass", "atrium", Pipeline::Dual, 300, 40, [](RenderOptions& o) { o.acquisition = Acquisition::SinglePass; }},
+      {"dual peel", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.acquisition = Acquisition::Peel; }},
+      {"resolve", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.shading = Shading::Resolve; }},
+      {"extent", "pickets", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.coverage = Coverage::Extent; }},
+      {"piecewise", "highlights", Pipeline::Dual, 300, 40,
+       [](RenderOptions& o) {
+         o.specular = true;
+         o.specularMode = SpecularMode::Piecewise;
+       }},
+      {"center", "atrium", Pipeline::Center, 300, 40, [](RenderOptions&) {}}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const SceneData scene = builtinScene(c.scene, 0);
+    const auto id = renderer().makeResident(scene);
+    const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, double(c.width) / c.height, scene.viewHint));
+    RenderOptions o = options(c.pipeline, c.width, c.height);
+    o.interpolator = Interpolator::Compute;
+    c.set(o);
+    const auto [off, on] = switchedOffThenOn("EPIVOL_LOCKSTEP", [&] { return test::renderViews(id, rail, o); });
+    std::optional<test::Frame> wide;
+    if (c.pipeline == Pipeline::Center) {
+      const ScopedEnv lanes("EPIVOL_COMPUTE_LANES", "16");
+      wide = test::renderViews(id, rail, o);
+    }
+    renderer().release(id);
+    EXPECT_EQ(off.stats.counters.at("epipolar_lockstep"), 0);
+    // On a GPU both frames keep their barriers: nothing to compare (CI runs on llvmpipe).
+    if (on.stats.counters.at("epipolar_lockstep") == 0) GTEST_SKIP() << "lockstep workgroups are llvmpipe's";
+    EXPECT_GT(on.stats.counters.at("active_pixels"), 0);
+    for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads",
+                          "epipolar_lacking_trimmed", "epipolar_front_quads"})
+      EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
+    for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
+    if (wide) {
+      EXPECT_EQ(wide->stats.counters.at("epipolar_lockstep"), 0) << "16 lanes are two SIMD groups";
+      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(wide->views[v].rgba, off.views[v].rgba) << "view " << v;
+    }
+  }
+}
+
 // On llvmpipe, where the acquisition counted each source row's layers (single pass), only the
 // rows where a layer has a sample are dispatched (ComputeInterpolator::listRows): the views and
 // every counter must be the same to the bit as with every row dispatched (EPIVOL_ROW_LIST=0), on

@@ -78,6 +78,14 @@ class ComputeInterpolator {
     if (const char* env = std::getenv("EPIVOL_COMPUTE_LANES")) lanes = std::atoi(env);
     local_ = lanes > 0 ? std::clamp(lanes, 4, 64) : std::min(64, std::max(8, (in.rail.views() + 7) / 8 * 8));
     segment_ = segmentFor(in.options, quadTexels_, local_);
+    // On llvmpipe a workgroup of exactly its SIMD width runs in lockstep, so its barriers order
+    // nothing that the instruction stream does not (interpolate.comp.glsl's groupBarrier), and
+    // each one costs a coroutine switch there: without them DamagedHelmet's stage -13 %, the
+    // cube's -14 %, PineTree's at 100 views -9 %, the views the same to the bit. More lanes than
+    // that (EPIVOL_COMPUTE_LANES) run as several groups in turn and keep them; EPIVOL_LOCKSTEP=0
+    // keeps them too, for tests.
+    lockstep_ = in.caps.softwareLanes > 0 && local_ == in.caps.softwareLanes && !envOff("EPIVOL_LOCKSTEP");
+    in.counters["epipolar_lockstep"] = lockstep_ ? 1 : 0;
     slots_ = quadTexels_ ? quadSlots(in.caps.softwareThreads) : 0;
     if (quadTexels_) ensureImageBuffer(quads_, quadsView_, quadTexelCount_, slotBytes(slots_, segment_) / 16, 16, GL_RGBA32UI);
     if (quadTexelCount_ > 0) in.memory["epipolar_quads"] = quadTexelCount_ * 16;  // kept when switched off
@@ -134,6 +142,7 @@ class ComputeInterpolator {
     if (wideKeys_) defines.push_back("WIDE_KEYS");
     if (lineWords_) defines.push_back("LINE_WORDS");
     if (quadTexels_) defines.push_back("QUAD_TEXELS");
+    if (lockstep_) defines.push_back("LOCKSTEP");
     if (!envOff("EPIVOL_LACKING_TRIM")) defines.push_back("LACKING_TRIM");
     // An isolated sample as one quad (interpolate.comp.glsl's buildQuads); EPIVOL_ISOLATED_QUADS=0
     // draws its two halves apart, for tests.
@@ -506,6 +515,8 @@ class ComputeInterpolator {
   // (QUAD_TEXELS, interpolate.comp.glsl; docs/BENCHMARKS.md (ab)), the views the same to the
   // bit. A GPU keeps them in shared memory, where a load the whole workgroup makes is one.
   bool quadTexels_ = false;
+  // On llvmpipe, with a workgroup of its SIMD width: no control barriers (beginFrame).
+  bool lockstep_ = false;
   gl::Buffer quads_{gl::NoCreate};
   gl::Texture quadsView_{gl::NoCreate};
   std::uint64_t quadTexelCount_ = 0;
