@@ -259,24 +259,23 @@ TEST(Interpolators, LineWordsDoNotChangeTheViews) {
   }
 }
 
-// On llvmpipe the compute interpolator keeps a segment's quads in a storage buffer, a slot per
-// workgroup, read through an image (QUAD_TEXELS in interpolate.comp.glsl: a gather where a
-// shared-memory load is a loop over the lanes), and each workgroup serves every 32nd row. The
-// views must be the same to the bit as with the quads in shared memory (EPIVOL_QUAD_TEXELS=0):
-// dual with single pass (both sources' layers asked, deeper layers behind the front) and with
-// peeling, resolve shading, coverage extent, piecewise specular (segments of 128), center with
-// the quads stored through the image (EPIVOL_LINE_WORDS=0), at 300 pixels wide (with the quads
-// in slots one segment of 512, in shared memory two of 256) and 40 or 120 rows.
-TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
-  struct Case {
-    const char* name;
-    const char* scene;
-    Pipeline pipeline;
-    int width, height;
-    void (*set)(RenderOptions&);
-    bool imageStores;
-  };
-  const Case cases[] = {
+// The rails on which each llvmpipe-only path of the compute interpolator must give the views of
+// the path it replaces to the bit: dual with single pass (several layers a dispatch, both
+// sources' layers asked) and with peeling, resolve shading, coverage extent, piecewise specular
+// (segments of 128), center with the texels stored through the image (EPIVOL_LINE_WORDS=0), at
+// 300 pixels wide (with the quads in slots one segment of 512, in shared memory two of 256) and
+// 40 or 120 rows. `compare` gets each case's scene, rail and options and renders it as it needs.
+struct SwitchCase {
+  const char* name;
+  const char* scene;
+  Pipeline pipeline;
+  int width, height;
+  void (*set)(RenderOptions&);
+  bool imageStores;
+};
+template <class Compare>
+void forEachSwitchCase(Compare compare) {
+  const SwitchCase cases[] = {
       {"dual single pass", "atrium", Pipeline::Dual, 300, 40, [](RenderOptions& o) { o.acquisition = Acquisition::SinglePass; }, false},
       {"dual peel", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.acquisition = Acquisition::Peel; }, false},
       {"resolve", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.shading = Shading::Resolve; }, false},
@@ -288,7 +287,7 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
        },
        false},
       {"center, image stores", "atrium", Pipeline::Center, 300, 40, [](RenderOptions&) {}, true}};
-  for (const Case& c : cases) {
+  for (const SwitchCase& c : cases) {
     SCOPED_TRACE(c.name);
     const SceneData scene = builtinScene(c.scene, 0);
     const auto id = renderer().makeResident(scene);
@@ -296,81 +295,62 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
     RenderOptions o = options(c.pipeline, c.width, c.height);
     o.interpolator = Interpolator::Compute;
     c.set(o);
-    std::optional<ScopedEnv> imageStores;
-    if (c.imageStores) imageStores.emplace("EPIVOL_LINE_WORDS", "0");
-    const auto [off, on] = switchedOffThenOn("EPIVOL_QUAD_TEXELS", [&] { return test::renderViews(id, rail, o); });
-    imageStores.reset();
+    {
+      std::optional<ScopedEnv> imageStores;
+      if (c.imageStores) imageStores.emplace("EPIVOL_LINE_WORDS", "0");
+      compare(c, id, rail, o);
+    }
     renderer().release(id);
+    if (::testing::Test::IsSkipped() || ::testing::Test::HasFatalFailure()) return;
+  }
+}
+// The capture's counters and every view of two frames, the same to the bit.
+void expectSameFrames(const test::Frame& a, const test::Frame& b) {
+  EXPECT_GT(a.stats.counters.at("active_pixels"), 0);
+  for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads",
+                        "epipolar_lacking_trimmed", "epipolar_front_quads"})
+    EXPECT_EQ(a.stats.counters.at(k), b.stats.counters.at(k)) << k;
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (size_t v = 0; v < a.views.size(); ++v) ASSERT_EQ(a.views[v].rgba, b.views[v].rgba) << "view " << v;
+}
+
+// On llvmpipe the compute interpolator keeps a segment's quads in a storage buffer, a slot per
+// workgroup, read through an image (QUAD_TEXELS in interpolate.comp.glsl: a gather where a
+// shared-memory load is a loop over the lanes). The views must be the same to the bit as with the
+// quads in shared memory (EPIVOL_QUAD_TEXELS=0), on forEachSwitchCase's rails.
+TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
+  forEachSwitchCase([](const SwitchCase& c, Renderer::SceneId id, const CameraRail& rail, const RenderOptions& o) {
+    const auto [off, on] = switchedOffThenOn("EPIVOL_QUAD_TEXELS", [&] { return test::renderViews(id, rail, o); });
     EXPECT_EQ(off.stats.counters.at("epipolar_quad_texels"), 0);
     // On a GPU both frames keep the quads in shared memory: nothing to compare (CI runs on llvmpipe).
     if (on.stats.counters.at("epipolar_quad_texels") == 0) GTEST_SKIP() << "quad texels are for llvmpipe";
-    EXPECT_GT(on.stats.counters.at("active_pixels"), 0);
-    EXPECT_EQ(on.stats.counters.at("active_pixels"), off.stats.counters.at("active_pixels"));
     if (c.imageStores) {
       EXPECT_EQ(on.stats.counters.at("epipolar_line_words"), 0) << "the quads must take imageStore";
     }
-    for (const char* k : {"epipolar_quads", "epipolar_rows", "epipolar_lacking_quads", "epipolar_lacking_trimmed",
-                          "epipolar_front_quads"})
-      EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
-    for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
-  }
+    expectSameFrames(on, off);
+  });
 }
 
 // On llvmpipe a workgroup of the compute interpolator is one SIMD group, which runs in lockstep:
 // its control barriers are left out there (LOCKSTEP, interpolate.comp.glsl's groupBarrier). The
-// views and every counter must be the same to the bit as with the barriers (EPIVOL_LOCKSTEP=0):
-// dual with single pass (several layers a dispatch, both sources' layers asked) and with
-// peeling, resolve shading, coverage extent, piecewise specular, center, at 300 pixels wide (one
-// segment of 512) and 160 (one of 256). With more lanes than the SIMD width (EPIVOL_COMPUTE_LANES)
-// a workgroup runs as several groups in turn and keeps its barriers. (Leaving out the barriers
-// with 16 lanes fails it.)
+// views and every counter must be the same to the bit as with the barriers (EPIVOL_LOCKSTEP=0),
+// on forEachSwitchCase's rails. With more lanes than the SIMD width (EPIVOL_COMPUTE_LANES) a
+// workgroup runs as several groups in turn and keeps its barriers (center). (Leaving out the
+// barriers with 16 lanes fails it.)
 TEST(Interpolators, LockstepDoesNotChangeTheViews) {
-  struct Case {
-    const char* name;
-    const char* scene;
-    Pipeline pipeline;
-    int width, height;
-    void (*set)(RenderOptions&);
-  };
-  const Case cases[] = {
-      {"dual single pass", "atrium", Pipeline::Dual, 300, 40, [](RenderOptions& o) { o.acquisition = Acquisition::SinglePass; }},
-      {"dual peel", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.acquisition = Acquisition::Peel; }},
-      {"resolve", "atrium", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.shading = Shading::Resolve; }},
-      {"extent", "pickets", Pipeline::Dual, 160, 120, [](RenderOptions& o) { o.coverage = Coverage::Extent; }},
-      {"piecewise", "highlights", Pipeline::Dual, 300, 40,
-       [](RenderOptions& o) {
-         o.specular = true;
-         o.specularMode = SpecularMode::Piecewise;
-       }},
-      {"center", "atrium", Pipeline::Center, 300, 40, [](RenderOptions&) {}}};
-  for (const Case& c : cases) {
-    SCOPED_TRACE(c.name);
-    const SceneData scene = builtinScene(c.scene, 0);
-    const auto id = renderer().makeResident(scene);
-    const CameraRail rail(defaultRailFor(scene.worldBounds(), 12, double(c.width) / c.height, scene.viewHint));
-    RenderOptions o = options(c.pipeline, c.width, c.height);
-    o.interpolator = Interpolator::Compute;
-    c.set(o);
+  forEachSwitchCase([](const SwitchCase& c, Renderer::SceneId id, const CameraRail& rail, const RenderOptions& o) {
     const auto [off, on] = switchedOffThenOn("EPIVOL_LOCKSTEP", [&] { return test::renderViews(id, rail, o); });
-    std::optional<test::Frame> wide;
-    if (c.pipeline == Pipeline::Center) {
-      const ScopedEnv lanes("EPIVOL_COMPUTE_LANES", "16");
-      wide = test::renderViews(id, rail, o);
-    }
-    renderer().release(id);
     EXPECT_EQ(off.stats.counters.at("epipolar_lockstep"), 0);
     // On a GPU both frames keep their barriers: nothing to compare (CI runs on llvmpipe).
     if (on.stats.counters.at("epipolar_lockstep") == 0) GTEST_SKIP() << "lockstep workgroups are llvmpipe's";
-    EXPECT_GT(on.stats.counters.at("active_pixels"), 0);
-    for (const char* k : {"active_pixels", "epipolar_quads", "epipolar_rows", "epipolar_lacking_quads",
-                          "epipolar_lacking_trimmed", "epipolar_front_quads"})
-      EXPECT_EQ(on.stats.counters.at(k), off.stats.counters.at(k)) << k;
-    for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(on.views[v].rgba, off.views[v].rgba) << "view " << v;
-    if (wide) {
-      EXPECT_EQ(wide->stats.counters.at("epipolar_lockstep"), 0) << "16 lanes are two SIMD groups";
-      for (size_t v = 0; v < on.views.size(); ++v) ASSERT_EQ(wide->views[v].rgba, off.views[v].rgba) << "view " << v;
+    expectSameFrames(on, off);
+    if (c.pipeline == Pipeline::Center) {
+      const ScopedEnv lanes("EPIVOL_COMPUTE_LANES", "16");
+      const test::Frame wide = test::renderViews(id, rail, o);
+      EXPECT_EQ(wide.stats.counters.at("epipolar_lockstep"), 0) << "16 lanes are two SIMD groups";
+      expectSameFrames(wide, off);
     }
-  }
+  });
 }
 
 // On llvmpipe, where the acquisition counted each source row's layers (single pass), only the
