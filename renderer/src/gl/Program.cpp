@@ -102,11 +102,17 @@ Program::Program(const ProgramDesc& desc) {
   }
 }
 
+bool Program::declares(std::string_view name) const {
+  auto it = declared_.find(name);
+  if (it == declared_.end()) it = declared_.emplace(std::string(name), declaresUniform(source_, name)).first;
+  return it->second;
+}
+
 GLint Program::uniform(const char* name) const {
   auto it = uniforms_.find(name);
   if (it != uniforms_.end()) return it->second;
   const GLint loc = glGetUniformLocation(program_.id(), name);
-  if (loc < 0 && !declaresUniform(source_, name))
+  if (loc < 0 && !declares(name))
     throw Error("program " + names_ + " has no uniform '" + name + "'");
   uniforms_.emplace(name, loc);
   return loc;

@@ -34,7 +34,9 @@ class Program {
   // -1 when declared but optimised away; throws epivol::Error when no stage declares the name,
   // so a misspelt uniform fails at its first use instead of being set silently nowhere.
   GLint uniform(const char* name) const;
-  bool declares(std::string_view name) const { return declaresUniform(source_, name); }
+  // Whether a stage declares the uniform, the answer kept (a scan of the whole source, about
+  // 10 us for the compute interpolator's, made for every dispatch before).
+  bool declares(std::string_view name) const;
 
   void set(const char* name, int v) const;
   void set(const char* name, float v) const;
@@ -51,6 +53,7 @@ class Program {
   std::string names_;   // the stage files, for messages
   std::string source_;  // every stage after preprocessing, to tell absent from optimised away
   mutable std::map<std::string, GLint, std::less<>> uniforms_;
+  mutable std::map<std::string, bool, std::less<>> declared_;
 };
 
 // Expands `#include "name"` lines (one level deep is enough for our files, but nesting works)
