@@ -55,10 +55,12 @@ layout(local_size_x = LOCAL_SIZE) in;
 // ComputeInterpolator) runs as one instruction stream, every lane at once: each instruction's
 // loads and stores are made for all lanes before the next, so one lane's store is there for the
 // others without a barrier. A barrier() there suspends and resumes the workgroup's coroutine,
-// saving and reloading what is live across it: at 13 a row that was 9-14 % of the stage. The
-// shared-memory barrier is kept, so that the compiler moves no shared access across it.
+// saving and reloading what is live across it: at 5-8 a segment and 2 a row that was 8-15 % of
+// the stage. A memory barrier of the workgroup is kept, so that the compiler moves no access of
+// shared memory, the row texels or the quad slot across it (a segment's view loop reads the
+// slot that the next segment's capture rewrites, a layer the row texels the next one rewrites).
 #ifdef LOCKSTEP
-void groupBarrier() { memoryBarrierShared(); }
+void groupBarrier() { groupMemoryBarrier(); }
 #else
 void groupBarrier() { barrier(); }
 #endif

@@ -335,8 +335,9 @@ TEST(Interpolators, QuadTexelsDoNotChangeTheViews) {
 // its control barriers are left out there (LOCKSTEP, interpolate.comp.glsl's groupBarrier). The
 // views and every counter must be the same to the bit as with the barriers (EPIVOL_LOCKSTEP=0),
 // on forEachSwitchCase's rails. With more lanes than the SIMD width (EPIVOL_COMPUTE_LANES) a
-// workgroup runs as several groups in turn and keeps its barriers (center). (Leaving out the
-// barriers with 16 lanes fails it.)
+// workgroup runs as several groups in turn and keeps its barriers, and its views must be the
+// same too: at 8 lanes the barriers order nothing either way, at 16 they do. (Leaving out the
+// barriers with 16 lanes fails it: the center rail drew 1895 records of 2833.)
 TEST(Interpolators, LockstepDoesNotChangeTheViews) {
   forEachSwitchCase([](const SwitchCase& c, Renderer::SceneId id, const CameraRail& rail, const RenderOptions& o) {
     const auto [off, on] = switchedOffThenOn("EPIVOL_LOCKSTEP", [&] { return test::renderViews(id, rail, o); });
@@ -344,12 +345,10 @@ TEST(Interpolators, LockstepDoesNotChangeTheViews) {
     // On a GPU both frames keep their barriers: nothing to compare (CI runs on llvmpipe).
     if (on.stats.counters.at("epipolar_lockstep") == 0) GTEST_SKIP() << "lockstep workgroups are llvmpipe's";
     expectSameFrames(on, off);
-    if (c.pipeline == Pipeline::Center) {
-      const ScopedEnv lanes("EPIVOL_COMPUTE_LANES", "16");
-      const test::Frame wide = test::renderViews(id, rail, o);
-      EXPECT_EQ(wide.stats.counters.at("epipolar_lockstep"), 0) << "16 lanes are two SIMD groups";
-      expectSameFrames(wide, off);
-    }
+    const ScopedEnv lanes("EPIVOL_COMPUTE_LANES", "16");
+    const test::Frame wide = test::renderViews(id, rail, o);
+    EXPECT_EQ(wide.stats.counters.at("epipolar_lockstep"), 0) << "16 lanes are two SIMD groups";
+    expectSameFrames(wide, off);
   });
 }
 

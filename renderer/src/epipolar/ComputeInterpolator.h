@@ -80,8 +80,9 @@ class ComputeInterpolator {
     segment_ = segmentFor(in.options, quadTexels_, local_);
     // On llvmpipe a workgroup of exactly its SIMD width runs in lockstep, so its barriers order
     // nothing that the instruction stream does not (interpolate.comp.glsl's groupBarrier), and
-    // each one costs a coroutine switch there: without them DamagedHelmet's stage -13 %, the
-    // cube's -14 %, PineTree's at 100 views -9 %, the views the same to the bit. More lanes than
+    // each one costs a coroutine switch there: without them the stage -8 to -15 % (the cube -15 %,
+    // DamagedHelmet -9 to -10 %, the main job -11 %; docs/BENCHMARKS.md (am)), the views the same
+    // to the bit. More lanes than
     // that (EPIVOL_COMPUTE_LANES) run as several groups in turn and keep them; EPIVOL_LOCKSTEP=0
     // keeps them too, for tests.
     lockstep_ = in.caps.softwareLanes > 0 && local_ == in.caps.softwareLanes && !envOff("EPIVOL_LOCKSTEP");
