@@ -8,7 +8,7 @@
 namespace epivol {
 
 // Whether environment variable `name` is "0": an optimisation on by default turned off
-// (EPIVOL_FRONT_ORDER, EPIVOL_LINE_WORDS, EPIVOL_SAMPLE_CULL, EPIVOL_PIN_THREADS).
+// (EPIVOL_FRONT_ORDER, EPIVOL_LINE_WORDS, EPIVOL_LOCKSTEP, EPIVOL_SAMPLE_CULL, EPIVOL_PIN_THREADS).
 inline bool envOff(const char* name) {
   const char* env = std::getenv(name);
   return env && std::string(env) == "0";

@@ -82,9 +82,8 @@ class ComputeInterpolator {
     // nothing that the instruction stream does not (interpolate.comp.glsl's groupBarrier), and
     // each one costs a coroutine switch there: without them the stage -8 to -15 % (the cube -15 %,
     // DamagedHelmet -9 to -10 %, the main job -11 %; docs/BENCHMARKS.md (am)), the views the same
-    // to the bit. More lanes than
-    // that (EPIVOL_COMPUTE_LANES) run as several groups in turn and keep them; EPIVOL_LOCKSTEP=0
-    // keeps them too, for tests.
+    // to the bit. More lanes than that (EPIVOL_COMPUTE_LANES) run as several groups in turn and
+    // keep them; EPIVOL_LOCKSTEP=0 keeps them too, for tests.
     lockstep_ = in.caps.softwareLanes > 0 && local_ == in.caps.softwareLanes && !envOff("EPIVOL_LOCKSTEP");
     in.counters["epipolar_lockstep"] = lockstep_ ? 1 : 0;
     slots_ = quadTexels_ ? quadSlots(in.caps.softwareThreads) : 0;
